@@ -1,0 +1,1 @@
+"""PettingZoo environments: the generative process (the true world) agents act in."""

@@ -1,0 +1,1 @@
+"""Runners, the paper reproduction and the command-line interface."""

@@ -1,0 +1,102 @@
+"""The circumplex emotion readout: valence, arousal, polar form and labels.
+
+Scalars or arrays in, the same out; numpy only. Formulas follow DESIGN §3:
+
+* utility ``U = log P(o_t | C)`` of the observed visibility outcome;
+* expected utility ``EU = sum_o P(o | location_t, prior predictive) log P(o | C)``;
+* valence ``V = U - EU``;
+* arousal ``A = 2 H[Q(object | o_<=t)] / ln(S_object) - 1`` in [-1, 1];
+* ``r = hypot(V, A)``, ``theta = atan2(A, V) mod 360`` degrees;
+* eight half-open sectors ``[c - 22.5, c + 22.5)`` around the label centres below.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# The tick labels of the paper's circumplex plots, counter-clockwise from positive valence.
+LABEL_CENTRES_DEG: tuple[tuple[str, float], ...] = (
+    ("happy", 0.0),
+    ("excited", 45.0),
+    ("alert", 90.0),
+    ("angry", 135.0),
+    ("sad", 180.0),
+    ("depressed", 225.0),
+    ("calm", 270.0),
+    ("relaxed", 315.0),
+)
+LABELS: tuple[str, ...] = tuple(name for name, _ in LABEL_CENTRES_DEG)
+SECTOR_WIDTH_DEG: float = 360.0 / len(LABELS)
+
+
+def log_softmax(x: np.ndarray) -> np.ndarray:
+    """``log softmax(x)`` along the last axis, computed stably."""
+    x = np.asarray(x, dtype=float)
+    shifted = x - x.max(axis=-1, keepdims=True)
+    return shifted - np.log(np.exp(shifted).sum(axis=-1, keepdims=True))
+
+
+def utility(outcome: np.ndarray | int, log_c: np.ndarray) -> np.ndarray:
+    """``U = log P(o | C)`` for observed outcome indices.
+
+    Parameters
+    ----------
+    outcome : int or array of int
+        Observed outcome index (0 = visible, 1 = not visible for the paper's modality).
+    log_c : np.ndarray, shape (O,)
+        Log preferences ``log_softmax(C)``.
+    """
+    return np.asarray(log_c, dtype=float)[np.asarray(outcome)]
+
+
+def expected_utility(p_outcome: np.ndarray, log_c: np.ndarray) -> np.ndarray:
+    """``EU = sum_o P(o) log P(o | C)``.
+
+    Parameters
+    ----------
+    p_outcome : np.ndarray, shape (..., O)
+        Predicted outcome distribution(s).
+    log_c : np.ndarray, shape (O,)
+    """
+    return np.asarray(p_outcome, dtype=float) @ np.asarray(log_c, dtype=float)
+
+
+def entropy(q: np.ndarray) -> np.ndarray:
+    """Shannon entropy in nats along the last axis (``0 log 0 = 0``)."""
+    q = np.asarray(q, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(q > 0, q * np.log(np.where(q > 0, q, 1.0)), 0.0)
+    return -terms.sum(axis=-1)
+
+
+def arousal(entropy_nats: np.ndarray | float, num_states: int) -> np.ndarray:
+    """Signed, normalised arousal ``2 H / ln(S) - 1`` in [-1, 1].
+
+    Raises
+    ------
+    ValueError
+        If ``num_states < 2`` (ln S would be 0).
+    """
+    if num_states < 2:
+        raise ValueError(f"arousal needs at least two object states, got {num_states}")
+    return 2.0 * np.asarray(entropy_nats, dtype=float) / np.log(num_states) - 1.0
+
+
+def polar(valence: np.ndarray, arousal_value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Radius ``hypot(V, A)`` and four-quadrant angle ``atan2(A, V) mod 360`` in degrees."""
+    valence = np.asarray(valence, dtype=float)
+    arousal_value = np.asarray(arousal_value, dtype=float)
+    radius = np.hypot(valence, arousal_value)
+    angle = np.mod(np.degrees(np.arctan2(arousal_value, valence)), 360.0)
+    return radius, angle
+
+
+def label_index(angle_deg: np.ndarray | float) -> np.ndarray:
+    """Index into :data:`LABELS` of the half-open sector containing each angle."""
+    shifted = np.mod(np.asarray(angle_deg, dtype=float) + SECTOR_WIDTH_DEG / 2.0, 360.0)
+    return np.floor(shifted / SECTOR_WIDTH_DEG).astype(np.int64) % len(LABELS)
+
+
+def label_of(angle_deg: float) -> str:
+    """The circumplex label of one angle in degrees."""
+    return LABELS[int(label_index(angle_deg))]
