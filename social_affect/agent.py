@@ -1,0 +1,158 @@
+"""One step of a search agent: infer → read affect → plan → act.
+
+The agent holds no hidden state: its beliefs go in and come out of :func:`agent_step`
+explicitly, and its randomness comes only from the ``rng`` passed in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import emotion
+from .inference import exact_posterior, joint_distribution, marginals, predict
+from .model import GenerativeModel
+from .planning import action_marginals, select_action
+from .scenarios import SELECTIONS
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    """How an agent plans and acts.
+
+    Attributes
+    ----------
+    horizon : int
+        Policy length H >= 1.
+    gamma : float
+        Policy precision (> 0).
+    alpha : float
+        Action precision (> 0), used by stochastic selection.
+    selection : str
+        ``"stochastic"`` or ``"deterministic"``.
+    readout_modality : int
+        Modality whose preferences give utility (the paper's visibility modality).
+    readout_factor : int
+        Factor whose posterior entropy gives arousal (the paper's object factor).
+    """
+
+    horizon: int = 4
+    gamma: float = 16.0
+    alpha: float = 16.0
+    selection: str = "stochastic"
+    readout_modality: int = 1
+    readout_factor: int = 1
+
+    def __post_init__(self) -> None:
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1, got {self.horizon!r}")
+        for name in ("gamma", "alpha"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a finite number > 0, got {value}")
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+
+
+@dataclass(frozen=True)
+class Readout:
+    """The circumplex readout of one step (DESIGN §3)."""
+
+    utility: float
+    expected_utility: float
+    valence: float
+    entropy: float
+    arousal: float
+    radius: float
+    angle_deg: float
+    label: str
+
+
+@dataclass(frozen=True)
+class AgentStep:
+    """What one step produced.
+
+    Attributes
+    ----------
+    qs : tuple of np.ndarray
+        Posterior after the observation, ``qs[f]`` of shape ``(S_f,)``.
+    readout : Readout
+    marginal : np.ndarray, shape (U,)
+        Action marginal of the controllable factor.
+    action : int
+        Chosen control of the controllable factor.
+    """
+
+    qs: tuple[np.ndarray, ...]
+    readout: Readout
+    marginal: np.ndarray
+    action: int
+
+
+def read_affect(
+    model: GenerativeModel,
+    prior: Sequence[np.ndarray],
+    qs: Sequence[np.ndarray],
+    obs: Sequence[int],
+    settings: AgentSettings,
+) -> Readout:
+    """Valence, arousal and label of one step.
+
+    Utility and expected utility use modality ``settings.readout_modality`` only; the
+    prediction combines the posterior over every other factor (the agent's observed
+    location) with the prior over ``settings.readout_factor`` (the belief carried from t-1).
+    Arousal is the normalised entropy of the posterior over ``settings.readout_factor``.
+    """
+    m, f = settings.readout_modality, settings.readout_factor
+    log_c = model.log_C[m]
+    mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
+    p_outcome = np.tensordot(model.A_full[m], joint_distribution(mixed), axes=len(qs))
+    u = float(emotion.utility(obs[m], log_c))
+    eu = float(emotion.expected_utility(p_outcome, log_c))
+    valence = u - eu
+    h = float(emotion.entropy(qs[f]))
+    a = float(emotion.arousal(h, model.num_states[f]))
+    radius, angle = emotion.polar(valence, a)
+    return Readout(u, eu, valence, h, a, float(radius), float(angle), emotion.label_of(angle))
+
+
+def agent_step(
+    model: GenerativeModel,
+    settings: AgentSettings,
+    prior: Sequence[np.ndarray],
+    obs: Sequence[int],
+    rng: np.random.Generator,
+) -> AgentStep:
+    """Infer the posterior, read affect, plan and choose the next move.
+
+    Parameters
+    ----------
+    model : GenerativeModel
+    settings : AgentSettings
+    prior : sequence of np.ndarray
+        Belief before this observation (D at t = 0, else :func:`next_prior`).
+    obs : sequence of int
+        One outcome index per modality.
+    rng : np.random.Generator
+        Used by stochastic selection only.
+    """
+    joint, _ = exact_posterior(model, prior, obs)
+    qs = marginals(joint)
+    readout = read_affect(model, prior, qs, obs, settings)
+    marginal_per_factor = action_marginals(model, qs, settings.horizon, settings.gamma)
+    controlled = int(np.argmax(model.num_controls))
+    marginal = marginal_per_factor[controlled]
+    action = select_action(
+        marginal, settings.alpha, rng, deterministic=settings.selection == "deterministic"
+    )
+    return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
+
+
+def next_prior(model: GenerativeModel, qs: Sequence[np.ndarray], action: int) -> tuple[
+        np.ndarray, ...]:
+    """The prior for the next step: ``qs`` pushed through B under the chosen move."""
+    controlled = int(np.argmax(model.num_controls))
+    actions = [action if f == controlled else 0 for f in range(len(model.B))]
+    return predict(model, qs, actions)

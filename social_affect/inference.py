@@ -1,0 +1,188 @@
+"""State inference: the exact posterior, a mean-field fixed-point update, and free energy.
+
+Beliefs are tuples of per-factor marginals ``qs[f]`` of shape ``(S_f,)``. Observations are
+tuples of outcome indices, one per modality. Priors are factorised (a product of marginals),
+as in the agent's filter: the prior at t is the previous posterior pushed through B.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .model import GenerativeModel
+
+# log of the smallest positive double: stands in for log 0 so that 0 * log 0 terms stay 0.
+LOG_FLOOR = float(np.log(np.finfo(float).tiny))
+
+
+def safe_log(x: np.ndarray) -> np.ndarray:
+    """``log(x)`` with zeros mapped to :data:`LOG_FLOOR` instead of ``-inf``."""
+    return np.log(np.maximum(np.asarray(x, dtype=float), np.finfo(float).tiny))
+
+
+def _check_obs(model: GenerativeModel, obs: Sequence[int]) -> tuple[int, ...]:
+    obs = tuple(int(o) for o in obs)
+    if len(obs) != len(model.A):
+        raise ValueError(f"expected {len(model.A)} outcomes (one per modality), got {len(obs)}")
+    for m, (o, size) in enumerate(zip(obs, model.num_obs, strict=True)):
+        if not 0 <= o < size:
+            raise ValueError(f"outcome of modality {m} must lie in 0..{size - 1}, got {o}")
+    return obs
+
+
+def _check_beliefs(model: GenerativeModel, qs: Sequence[np.ndarray], what: str) -> None:
+    if len(qs) != len(model.B):
+        raise ValueError(f"{what} needs one marginal per factor ({len(model.B)}), got {len(qs)}")
+    for f, (q, size) in enumerate(zip(qs, model.num_states, strict=True)):
+        if np.shape(q) != (size,):
+            raise ValueError(f"{what}[{f}] must have shape ({size},), got {np.shape(q)}")
+
+
+def joint_likelihood(model: GenerativeModel, obs: Sequence[int]) -> np.ndarray:
+    """``P(o | s)`` over the joint state, shape ``(S_0, ..., S_{F-1})``."""
+    obs = _check_obs(model, obs)
+    likelihood = np.ones(model.num_states)
+    for a_full, o in zip(model.A_full, obs, strict=True):
+        likelihood = likelihood * a_full[o]
+    return likelihood
+
+
+def joint_distribution(qs: Sequence[np.ndarray]) -> np.ndarray:
+    """The product ``q_0 ⊗ q_1 ⊗ ...``, shape ``(S_0, ..., S_{F-1})``."""
+    joint = np.ones(())
+    for q in qs:
+        joint = np.multiply.outer(joint, q)
+    return joint
+
+
+def marginals(joint: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per-factor marginals of a joint distribution over ``(S_0, ..., S_{F-1})``."""
+    axes = tuple(range(joint.ndim))
+    return tuple(joint.sum(axis=tuple(a for a in axes if a != f)) for f in axes)
+
+
+def exact_posterior(
+    model: GenerativeModel, prior: Sequence[np.ndarray], obs: Sequence[int]
+) -> tuple[np.ndarray, float]:
+    """Bayes' rule on the joint state under a factorised prior.
+
+    Parameters
+    ----------
+    model : GenerativeModel
+    prior : sequence of np.ndarray
+        ``prior[f]`` of shape ``(S_f,)``.
+    obs : sequence of int
+        One outcome index per modality.
+
+    Returns
+    -------
+    posterior : np.ndarray, shape (S_0, ..., S_{F-1})
+        ``P(s | o)``, normalised.
+    log_evidence : float
+        ``ln P(o)`` under the prior.
+
+    Raises
+    ------
+    ValueError
+        If the observation has zero probability under the prior.
+    """
+    _check_beliefs(model, prior, "prior")
+    unnormalised = joint_distribution(prior) * joint_likelihood(model, obs)
+    evidence = unnormalised.sum()
+    if not evidence > 0:
+        raise ValueError(f"observation {tuple(obs)} has zero probability under the prior")
+    return unnormalised / evidence, float(np.log(evidence))
+
+
+def free_energy(
+    model: GenerativeModel,
+    qs: Sequence[np.ndarray],
+    prior: Sequence[np.ndarray],
+    obs: Sequence[int],
+) -> float:
+    """Variational free energy of a factorised posterior.
+
+    ``F = E_q[ln q(s) - ln P(s) - ln P(o | s)]`` with ``q`` and ``P(s)`` products of their
+    marginals; ``F >= -ln P(o)`` with equality at the exact posterior when it factorises.
+    """
+    _check_beliefs(model, qs, "qs")
+    _check_beliefs(model, prior, "prior")
+    complexity = sum(
+        float(np.sum(q * (safe_log(q) - safe_log(p)))) for q, p in zip(qs, prior, strict=True)
+    )
+    log_likelihood = safe_log(joint_likelihood(model, obs))
+    accuracy = float(np.sum(joint_distribution(qs) * log_likelihood))
+    return complexity - accuracy
+
+
+def fixed_point_posterior(
+    model: GenerativeModel,
+    prior: Sequence[np.ndarray],
+    obs: Sequence[int],
+    num_iter: int = 16,
+    tolerance: float = 1e-12,
+) -> tuple[tuple[np.ndarray, ...], list[float]]:
+    """Mean-field posterior by sequential, coordinate-wise fixed-point updates.
+
+    Each factor in turn is set to its optimum given the others,
+    ``ln q_f = ln P(s_f) + E_{q_\\f}[ln P(o | s)] + const``, so F never increases.
+
+    Parameters
+    ----------
+    model, prior, obs
+        As for :func:`exact_posterior`.
+    num_iter : int
+        Maximum number of sweeps over all factors (>= 1).
+    tolerance : float
+        Stop when a sweep lowers F by less than this.
+
+    Returns
+    -------
+    qs : tuple of np.ndarray
+        ``qs[f]`` of shape ``(S_f,)``.
+    history : list of float
+        F before the first sweep (q = prior) and after every sweep.
+    """
+    if num_iter < 1:
+        raise ValueError(f"num_iter must be >= 1, got {num_iter}")
+    _check_beliefs(model, prior, "prior")
+    log_likelihood = safe_log(joint_likelihood(model, obs))
+    log_prior = [safe_log(p) for p in prior]
+    qs = [np.asarray(p, dtype=float).copy() for p in prior]
+    history = [free_energy(model, qs, prior, obs)]
+    num_factors = len(qs)
+    for _ in range(num_iter):
+        for f in range(num_factors):
+            expected = log_likelihood
+            for g in range(num_factors - 1, -1, -1):  # contract the others, last axis first
+                if g != f:
+                    expected = np.tensordot(expected, qs[g], axes=([g], [0]))
+            logits = log_prior[f] + expected
+            weights = np.exp(logits - logits.max())
+            qs[f] = weights / weights.sum()
+        history.append(free_energy(model, qs, prior, obs))
+        if history[-2] - history[-1] < tolerance:
+            break
+    return tuple(qs), history
+
+
+def predict(model: GenerativeModel, qs: Sequence[np.ndarray], actions: Sequence[int]) -> tuple[
+        np.ndarray, ...]:
+    """Push beliefs through B: ``q'_f = B[f][:, :, u_f] @ q_f``.
+
+    Parameters
+    ----------
+    actions : sequence of int
+        One control index per factor (0 for uncontrollable factors).
+    """
+    _check_beliefs(model, qs, "qs")
+    if len(actions) != len(model.B):
+        raise ValueError(f"expected one action per factor ({len(model.B)}), got {len(actions)}")
+    out = []
+    for f, (b, q, u) in enumerate(zip(model.B, qs, actions, strict=True)):
+        if not 0 <= int(u) < b.shape[2]:
+            raise ValueError(f"action for factor {f} must lie in 0..{b.shape[2] - 1}, got {u}")
+        out.append(b[:, :, int(u)] @ q)
+    return tuple(out)
