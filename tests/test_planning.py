@@ -1,0 +1,307 @@
+"""Expected free energy: the enumerator against an obvious implementation and pymdp 0.0.7.1,
+and the exact recursion against the enumerator."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from social_affect import planning
+from social_affect.emotion import log_softmax
+from social_affect.model import GenerativeModel, visibility_likelihood
+from social_affect.planning import (
+    action_marginals,
+    enumerate_policies,
+    expected_free_energy,
+    first_action_marginals,
+    policy_posterior,
+    recursion_blocker,
+    select_action,
+)
+from social_affect.scenarios import PAPER_SCENARIOS, search_model
+from social_affect.worlds import location_transitions, paper_world, random_world
+
+FIXTURES = Path(__file__).parent / "fixtures" / "pymdp_efe.json"
+
+
+# --- an obvious, slow reference: loops over policies, steps, states and outcomes ---------
+
+
+def slow_efe(model: GenerativeModel, qs, policy: np.ndarray) -> float:
+    """EFE of one policy by the textbook definition, with explicit loops."""
+    predicted = [np.asarray(q, dtype=float) for q in qs]
+    total = 0.0
+    outcome_spaces = [range(o) for o in model.num_obs]
+    for step in policy:
+        predicted = [model.B[f][:, :, step[f]] @ predicted[f] for f in range(len(predicted))]
+        states = list(itertools.product(*[range(s) for s in model.num_states]))
+        outcomes = list(itertools.product(*outcome_spaces))
+
+        def p_outcome_given(state, outcome):
+            p = 1.0
+            for m, a in enumerate(model.A):
+                index = (outcome[m],) + tuple(state[f] for f in model.A_dependencies[m])
+                p *= a[index]
+            return p
+
+        q_state = {s: float(np.prod([predicted[f][s[f]] for f in range(len(s))])) for s in states}
+        q_out = {o: sum(q_state[s] * p_outcome_given(s, o) for s in states) for o in outcomes}
+        info_gain = 0.0
+        for s in states:
+            for o in outcomes:
+                p = p_outcome_given(s, o)
+                if q_state[s] > 0 and p > 0:
+                    info_gain += q_state[s] * p * np.log(p / q_out[o])
+        utility = 0.0
+        for m in range(len(model.A)):
+            log_c = log_softmax(model.C[m])
+            for o in outcomes:
+                utility += q_out[o] * log_c[o[m]]
+        total += -info_gain - utility
+    return total
+
+
+def random_model(rng, num_states, num_controls, num_obs, deps=None, floor=0.02):
+    def columns(shape):
+        x = rng.dirichlet(np.ones(shape[0]), size=shape[1:]).reshape(*shape[1:], shape[0])
+        x = np.moveaxis(x, -1, 0)
+        return (1 - floor * shape[0]) * x + floor
+
+    deps = deps or [tuple(range(len(num_states)))] * len(num_obs)
+    A = [columns((o, *[num_states[f] for f in dep])) for o, dep in zip(num_obs, deps, strict=True)]
+    B = [columns((s, s, u)) for s, u in zip(num_states, num_controls, strict=True)]
+    C = [rng.normal(size=o) for o in num_obs]
+    D = [rng.dirichlet(np.ones(s)) for s in num_states]
+    return GenerativeModel(A=A, B=B, C=C, D=D, A_dependencies=deps)
+
+
+@pytest.mark.parametrize("case_seed", range(6))
+def test_enumerator_matches_slow_reference(case_seed):
+    rng = np.random.default_rng(case_seed)
+    num_states = [3, 2] if case_seed % 2 else [3]
+    num_controls = [2, 1] if case_seed % 2 else [3]
+    num_obs = [2, 3] if case_seed % 3 else [3]
+    model = random_model(rng, num_states, num_controls, num_obs)
+    qs = [rng.dirichlet(np.ones(s)) for s in num_states]
+    policies = enumerate_policies(model.num_controls, 2)
+    G = expected_free_energy(model, qs, policies)
+    expected = [slow_efe(model, qs, p) for p in policies]
+    np.testing.assert_allclose(G, expected, rtol=0, atol=1e-12)
+
+
+def test_enumerate_policies_is_the_full_product_in_order():
+    policies = enumerate_policies([2, 1, 3], 2)
+    assert policies.shape == (36, 2, 3)
+    listed = [tuple(map(tuple, p)) for p in policies]
+    assert len(set(listed)) == 36
+    assert listed[0] == ((0, 0, 0), (0, 0, 0))
+    assert listed[1] == ((0, 0, 0), (0, 0, 1))  # the last factor of the last step varies fastest
+    assert listed[-1] == ((1, 0, 2), (1, 0, 2))
+    with pytest.raises(ValueError, match="horizon"):
+        enumerate_policies([2], 0)
+
+
+# --- pymdp 0.0.7.1 fixtures ---------------------------------------------------------------
+
+
+def _pymdp_cases():
+    data = json.loads(FIXTURES.read_text())
+    assert data["pymdp_version"] == "0.0.7.1"
+    return data["cases"]
+
+
+@pytest.mark.parametrize("case", _pymdp_cases(), ids=lambda c: c["name"])
+def test_enumerator_agrees_with_pymdp(case):
+    A = [np.array(a) for a in case["A"]]
+    B = [np.array(b) for b in case["B"]]
+    model = GenerativeModel(
+        A=A, B=B, C=[np.array(c) for c in case["C"]], D=[np.full(b.shape[0], 1 / b.shape[0]) for b in B]
+    )
+    qs = [np.array(q) for q in case["qs"]]
+    policies = np.array(case["policies"], dtype=np.int64)
+    np.testing.assert_array_equal(
+        policies, enumerate_policies(model.num_controls, case["policy_len"])
+    )
+    G = expected_free_energy(model, qs, policies)
+    # pymdp returns G as negative EFE, with exp(-16) and 1e-16 inside its logs (~1e-6 shift).
+    np.testing.assert_allclose(-G, case["G_pymdp"], rtol=0, atol=2e-5)
+    q_pi = policy_posterior(G, case["gamma"])
+    np.testing.assert_allclose(q_pi, case["q_pi"], rtol=0, atol=1e-8)
+    for ours, theirs in zip(
+        first_action_marginals(q_pi, policies, model.num_controls),
+        case["action_marginals"],
+        strict=True,
+    ):
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-8)
+
+
+# --- the exact recursion against the enumerator -------------------------------------------
+
+
+def search_on(world, rng, absent_state=True, object_B=None, extra_modality=False):
+    n = world.num_nodes
+    num_object = n + int(absent_state)
+    A = [np.eye(n), visibility_likelihood(n, rng.uniform(0.6, 1.0), absent_state)]
+    deps = [(0,), (0, 1)]
+    C = [np.zeros(n), np.array([rng.uniform(0.2, 3.0), 0.0])]
+    if extra_modality:  # a noisy cue about the object that does not depend on location
+        cue = rng.dirichlet(np.ones(3), size=num_object).T
+        A.append(cue)
+        deps.append((1,))
+        C.append(rng.normal(size=3))
+    B_object = np.eye(num_object)[:, :, None] if object_B is None else object_B
+    return GenerativeModel(
+        A=A,
+        B=[location_transitions(world.adjacency), B_object],
+        C=C,
+        D=[np.eye(n)[0], np.full(num_object, 1 / num_object)],
+        A_dependencies=deps,
+    )
+
+
+def _belief(rng, size):
+    weights = rng.dirichlet(np.full(size, rng.choice([0.2, 1.0, 5.0])))
+    return weights / weights.sum()
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3, 4])
+@pytest.mark.parametrize("case_seed", range(5))
+def test_recursion_matches_enumerator_on_random_graphs(horizon, case_seed):
+    rng = np.random.default_rng(100 * horizon + case_seed)
+    world = random_world(int(rng.integers(3, 7)), 0.5, rng)
+    model = search_on(world, rng, absent_state=bool(case_seed % 2))
+    start = np.eye(world.num_nodes)[rng.integers(world.num_nodes)]
+    qs = (start, _belief(rng, model.num_states[1]))
+    gamma = float(rng.choice([1.0, 4.0, 16.0]))
+    assert recursion_blocker(model, qs) is None
+    fast = action_marginals(model, qs, horizon, gamma, method="recursion")[0]
+    slow = action_marginals(model, qs, horizon, gamma, method="enumerate")[0]
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
+    assert fast.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3])
+def test_recursion_handles_drifting_beliefs_and_several_informative_modalities(horizon):
+    rng = np.random.default_rng(7 + horizon)
+    world = random_world(5, 0.5, rng)
+    drift = rng.dirichlet(np.ones(6) * 3, size=6).T[:, :, None]  # action-independent B
+    model = search_on(world, rng, absent_state=True, object_B=drift, extra_modality=True)
+    qs = (np.eye(5)[2], _belief(rng, 6))
+    assert recursion_blocker(model, qs) is None
+    fast = action_marginals(model, qs, horizon, 16.0, method="recursion")[0]
+    slow = action_marginals(model, qs, horizon, 16.0, method="enumerate")[0]
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(PAPER_SCENARIOS))
+def test_recursion_matches_enumerator_on_the_paper_model(name):
+    model = search_model(paper_world(), PAPER_SCENARIOS[name])
+    rng = np.random.default_rng(3)
+    qs = (np.eye(13)[int(rng.integers(13))], _belief(rng, model.num_states[1]))
+    fast = action_marginals(model, qs, 3, 16.0, method="recursion")[0]
+    slow = action_marginals(model, qs, 3, 16.0, method="enumerate")[0]
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
+
+
+def test_recursion_survives_extreme_precision():
+    rng = np.random.default_rng(11)
+    world = random_world(6, 0.4, rng)
+    model = search_on(world, rng)
+    qs = (np.eye(6)[0], _belief(rng, 7))
+    fast = action_marginals(model, qs, 3, 5000.0, method="recursion")[0]
+    slow = action_marginals(model, qs, 3, 5000.0, method="enumerate")[0]
+    assert np.all(np.isfinite(fast))
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
+
+
+def _two_controllable(rng):
+    return random_model(rng, [2, 2], [2, 2], [2])
+
+
+def test_blocker_names_each_condition():
+    rng = np.random.default_rng(0)
+    assert "exactly one" in recursion_blocker(_two_controllable(rng), [np.ones(2) / 2] * 2)
+    noisy = random_model(rng, [3, 2], [3, 1], [2])
+    assert "deterministic" in recursion_blocker(noisy, [np.eye(3)[0], np.ones(2) / 2])
+    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    unknown = (np.full(13, 1 / 13), paper.D[1])
+    assert "not known" in recursion_blocker(paper, unknown)
+    E = np.arange(1.0, 13.0 + 1)
+    assert "not uniform" in recursion_blocker(paper, paper.D, E)
+    with pytest.raises(ValueError, match="does not apply"):
+        action_marginals(paper, unknown, 2, 16.0, method="recursion")
+
+
+def test_auto_uses_the_recursion_exactly_where_it_applies(monkeypatch):
+    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
+    expected = action_marginals(paper, paper.D, 3, 16.0, method="enumerate")[0]
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the enumerator ran where the recursion applies")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(planning, "expected_free_energy", refuse)
+        got = action_marginals(paper, paper.D, 3, 16.0)[0]
+    np.testing.assert_allclose(got, expected, atol=1e-9)
+
+    unknown = (np.full(13, 1 / 13), paper.D[1])
+
+    def refuse_recursion(*args, **kwargs):
+        raise AssertionError("the recursion ran where it does not apply")
+
+    monkeypatch.setattr(planning, "recursive_log_marginals", refuse_recursion)
+    got = action_marginals(paper, unknown, 2, 16.0)[0]
+    assert got.sum() == pytest.approx(1.0)
+
+
+def test_policy_posterior_is_softmax_of_negative_gamma_G():
+    G = np.array([1.0, 2.0, 0.5])
+    q = policy_posterior(G, 2.0)
+    expected = np.exp(-2.0 * G) / np.exp(-2.0 * G).sum()
+    np.testing.assert_allclose(q, expected, atol=1e-15)
+    E = np.array([0.0, 1.0, 1.0])
+    q_e = policy_posterior(G, 2.0, E)
+    assert q_e[0] == 0.0 and q_e[2] > q_e[1]
+    with pytest.raises(ValueError, match="E must"):
+        policy_posterior(G, 1.0, np.array([1.0, -1.0, 1.0]))
+
+
+def test_deterministic_selection_breaks_ties_by_lowest_index():
+    assert select_action(np.array([0.2, 0.4, 0.4]), 16.0, None, deterministic=True) == 1
+    assert select_action(np.array([0.5, 0.1, 0.4]), 16.0, None, deterministic=True) == 0
+
+
+def test_stochastic_selection_follows_softmax_of_alpha_log_marginal():
+    marginal = np.array([0.5, 0.3, 0.2, 0.0])
+    alpha = 2.0
+    expected = marginal**alpha / (marginal**alpha).sum()
+    rng = np.random.default_rng(0)
+    draws = np.array([select_action(marginal, alpha, rng) for _ in range(20000)])
+    frequencies = np.bincount(draws, minlength=4) / draws.size
+    # binomial standard error at n = 20000 is < 0.0036; allow about 4 of them
+    np.testing.assert_allclose(frequencies, expected, atol=0.015)
+    assert frequencies[3] == 0.0
+    with pytest.raises(TypeError, match="rng"):
+        select_action(marginal, alpha, None)
+
+
+def test_same_rng_state_gives_the_same_action():
+    marginal = np.array([0.25, 0.25, 0.5])
+    a = [select_action(marginal, 1.0, np.random.default_rng(5)) for _ in range(3)]
+    assert len(set(a)) == 1
+
+
+def test_bad_arguments_are_rejected():
+    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    with pytest.raises(ValueError, match="horizon"):
+        action_marginals(paper, paper.D, 0, 16.0)
+    with pytest.raises(ValueError, match="method"):
+        action_marginals(paper, paper.D, 1, 16.0, method="fast")
+    with pytest.raises(ValueError, match="qs must"):
+        action_marginals(paper, (paper.D[0],), 1, 16.0)
+    with pytest.raises(ValueError, match="policies must"):
+        expected_free_energy(paper, paper.D, np.zeros((3, 2), dtype=int))
