@@ -18,12 +18,15 @@ def _parser() -> argparse.ArgumentParser:
     reproduce = commands.add_parser(
         "paper", help="reproduce the paper's five scenarios (traces, report, figures)"
     )
-    reproduce.add_argument("--seeds", type=int, default=10,
-                           help="number of seeds, run as 0..N-1 (default 10)")
-    reproduce.add_argument("--horizon", type=int, default=4,
-                           help="planning horizon H >= 1 (default 4)")
-    reproduce.add_argument("--out", default=str(paper.DEFAULT_OUT),
-                           help="output folder (default outputs/paper)")
+    reproduce.add_argument(
+        "--seeds", type=int, default=10, help="number of seeds, run as 0..N-1 (default 10)"
+    )
+    reproduce.add_argument(
+        "--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)"
+    )
+    reproduce.add_argument(
+        "--out", default=str(paper.DEFAULT_OUT), help="output folder (default outputs/paper)"
+    )
     return parser
 
 

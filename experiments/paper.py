@@ -70,10 +70,12 @@ CRITERIA: dict[str, dict[str, Criterion]] = {
     },
     "paper_s3": {
         "calm at t = 0": lambda r, c: r["label"].iloc[0] == "calm",
-        "angry at the first miss at node 6": lambda r, c: _label_at(
-            r, _first_miss_at(r, REMEMBERED_WRONG_NODE)) == "angry",
-        "relaxed or happy at the find": lambda r, c: _label_at(r, first_visible_t(r))
-        in ("relaxed", "happy"),
+        "angry at the first miss at node 6": lambda r, c: (
+            _label_at(r, _first_miss_at(r, REMEMBERED_WRONG_NODE)) == "angry"
+        ),
+        "relaxed or happy at the find": lambda r, c: (
+            _label_at(r, first_visible_t(r)) in ("relaxed", "happy")
+        ),
         "last label calm": lambda r, c: r["label"].iloc[-1] == "calm",
     },
     "paper_s4": {
@@ -84,9 +86,11 @@ CRITERIA: dict[str, dict[str, Criterion]] = {
     "paper_s5": {
         "at least two angry points": lambda r, c: int((r["label"] == "angry").sum()) >= 2,
         "at least one depressed or sad point": lambda r, c: bool(
-            r["label"].isin(["depressed", "sad"]).any()),
-        "final arousal above S4's mean": lambda r, c: float(r["arousal"].iloc[-1])
-        > c.mean_final_arousal_s4,
+            r["label"].isin(["depressed", "sad"]).any()
+        ),
+        "final arousal above S4's mean": lambda r, c: (
+            float(r["arousal"].iloc[-1]) > c.mean_final_arousal_s4
+        ),
     },
 }
 
@@ -98,15 +102,17 @@ def check_inputs(seeds: int, horizon: int) -> None:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
 
 
-def run_all(seeds: int = 10, horizon: int = 4, driver: str = "env",
-            progress: bool | None = None) -> pd.DataFrame:
+def run_all(
+    seeds: int = 10, horizon: int = 4, driver: str = "env", progress: bool | None = None
+) -> pd.DataFrame:
     """Every paper scenario for seeds 0..seeds-1 at one horizon, as one trace table.
 
     ``progress=None`` shows a bar only when attached to a terminal.
     """
     check_inputs(seeds, horizon)
-    jobs = [(s.with_horizon(horizon), seed) for s in PAPER_SCENARIOS.values()
-            for seed in range(seeds)]
+    jobs = [
+        (s.with_horizon(horizon), seed) for s in PAPER_SCENARIOS.values() for seed in range(seeds)
+    ]
     rows = []
     disable = None if progress is None else not progress
     for scenario, seed in tqdm(jobs, desc="paper runs", unit="run", disable=disable):
@@ -117,14 +123,19 @@ def run_all(seeds: int = 10, horizon: int = 4, driver: str = "env",
 def evaluate(traces: pd.DataFrame) -> pd.DataFrame:
     """Every criterion for every (scenario, seed): columns scenario, seed, criterion, passed."""
     runs = {key: run.sort_values("t") for key, run in traces.groupby(["scenario", "seed"])}
-    s4_final = [float(r["arousal"].iloc[-1]) for (name, _), r in runs.items()
-                if name == "paper_s4"]
+    s4_final = [float(r["arousal"].iloc[-1]) for (name, _), r in runs.items() if name == "paper_s4"]
     context = Context(float(np.mean(s4_final)) if s4_final else float("nan"))
     records = []
     for (name, seed), run in runs.items():
         for criterion, check in CRITERIA.get(name, {}).items():
-            records.append({"scenario": name, "seed": int(seed), "criterion": criterion,
-                            "passed": bool(check(run, context))})
+            records.append(
+                {
+                    "scenario": name,
+                    "seed": int(seed),
+                    "criterion": criterion,
+                    "passed": bool(check(run, context)),
+                }
+            )
     return pd.DataFrame.from_records(records, columns=["scenario", "seed", "criterion", "passed"])
 
 
@@ -145,8 +156,7 @@ def report_markdown(traces: pd.DataFrame, verdicts: pd.DataFrame, horizon: int) 
     """The reproduction report: narratives, find times and criterion counts per scenario."""
     seeds = sorted(traces["seed"].unique().tolist())
     lines = [
-        "# Reproduction of Pattisapu et al. (2024), *Free Energy in a Circumplex Model of "
-        "Emotion*",
+        "# Reproduction of Pattisapu et al. (2024), *Free Energy in a Circumplex Model of Emotion*",
         "",
         f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seeds), planning horizon {horizon}, "
         f"social-affect {social_affect.__version__}.",
@@ -157,23 +167,35 @@ def report_markdown(traces: pd.DataFrame, verdicts: pd.DataFrame, horizon: int) 
     return "\n".join(lines) + "\n"
 
 
-def _scenario_section(traces: pd.DataFrame, verdicts: pd.DataFrame, name: str,
-                      scenario: SearchScenario, num_seeds: int) -> list[str]:
+def _scenario_section(
+    traces: pd.DataFrame,
+    verdicts: pd.DataFrame,
+    name: str,
+    scenario: SearchScenario,
+    num_seeds: int,
+) -> list[str]:
     mine = traces[traces["scenario"] == name]
     if mine.empty:
         return []
     rep = representative_seed(verdicts, name)
-    lines = [f"## {name}: {scenario.description}", "",
-             f"- Paper (Table 2): {scenario.paper_narrative}"]
+    lines = [
+        f"## {name}: {scenario.description}",
+        "",
+        f"- Paper (Table 2): {scenario.paper_narrative}",
+    ]
     rep_run = _run(traces, name, rep)
-    lines.append(f"- This run (seed {rep}, representative): "
-                 f"{narrative(rep_run['label'].tolist(), rep_run['arousal'].tolist())}")
+    lines.append(
+        f"- This run (seed {rep}, representative): "
+        f"{narrative(rep_run['label'].tolist(), rep_run['arousal'].tolist())}"
+    )
     lines += ["", "| seed | found at t | narrative |", "|---:|---:|---|"]
     for seed, run in mine.groupby("seed"):
         run = run.sort_values("t")
         found = first_visible_t(run)
-        lines.append(f"| {seed} | {'—' if found is None else found} | "
-                     f"{narrative(run['label'].tolist(), run['arousal'].tolist())} |")
+        lines.append(
+            f"| {seed} | {'—' if found is None else found} | "
+            f"{narrative(run['label'].tolist(), run['arousal'].tolist())} |"
+        )
     lines += ["", f"| criterion | seeds meeting it (of {num_seeds}) |", "|---|---:|"]
     counts = verdicts[verdicts["scenario"] == name].groupby("criterion", sort=False)["passed"]
     for criterion, passed in counts:
@@ -191,13 +213,24 @@ def write_figures(traces: pd.DataFrame, verdicts: pd.DataFrame, out: Path) -> li
             continue
         seed = representative_seed(verdicts, name)
         run = _run(traces, name, seed)
-        paths.append(circumplex_figure(run, out / f"{name}_circumplex.png",
-                                       title=f"{name} (seed {seed}): {scenario.description}"))
+        paths.append(
+            circumplex_figure(
+                run,
+                out / f"{name}_circumplex.png",
+                title=f"{name} (seed {seed}): {scenario.description}",
+            )
+        )
         if name == "paper_s3":
             labels = search_model(world, scenario).state_labels[1]
-            paths.append(beliefs_figure(run, out / f"{name}_beliefs.png",
-                                        object_node=scenario.object_node, state_labels=labels,
-                                        title=f"{name} (seed {seed}): belief over the object"))
+            paths.append(
+                beliefs_figure(
+                    run,
+                    out / f"{name}_beliefs.png",
+                    object_node=scenario.object_node,
+                    state_labels=labels,
+                    title=f"{name} (seed {seed}): belief over the object",
+                )
+            )
     return paths
 
 
@@ -219,8 +252,9 @@ def provenance(seeds: int, horizon: int, driver: str) -> dict:
     }
 
 
-def reproduce(seeds: int = 10, horizon: int = 4, out: str | Path = DEFAULT_OUT,
-              progress: bool | None = None) -> dict[str, Path]:
+def reproduce(
+    seeds: int = 10, horizon: int = 4, out: str | Path = DEFAULT_OUT, progress: bool | None = None
+) -> dict[str, Path]:
     """Run the paper reproduction and write every output into ``out``.
 
     Returns

@@ -124,26 +124,28 @@ def run_scenario(scenario: SearchScenario, seed: int, driver: str = "env") -> li
         step = agent_step(model, settings, prior, (node, VISIBLE if visible else NOT_VISIBLE), rng)
         found = found or visible
         r = step.readout
-        rows.append({
-            "run_id": run_id(scenario.name, seed),
-            "scenario": scenario.name,
-            "seed": int(seed),
-            "agent": "agent_0",
-            "t": t,
-            "node": node,
-            "action": step.action,
-            "visible": visible,
-            "found": found,
-            "utility": r.utility,
-            "expected_utility": r.expected_utility,
-            "valence": r.valence,
-            "entropy": r.entropy,
-            "arousal": r.arousal,
-            "radius": r.radius,
-            "angle_deg": r.angle_deg,
-            "label": r.label,
-            "q_object": np.asarray(step.qs[settings.readout_factor], dtype=float),
-        })
+        rows.append(
+            {
+                "run_id": run_id(scenario.name, seed),
+                "scenario": scenario.name,
+                "seed": int(seed),
+                "agent": "agent_0",
+                "t": t,
+                "node": node,
+                "action": step.action,
+                "visible": visible,
+                "found": found,
+                "utility": r.utility,
+                "expected_utility": r.expected_utility,
+                "valence": r.valence,
+                "entropy": r.entropy,
+                "arousal": r.arousal,
+                "radius": r.radius,
+                "angle_deg": r.angle_deg,
+                "label": r.label,
+                "q_object": np.asarray(step.qs[settings.readout_factor], dtype=float),
+            }
+        )
         if t + 1 < scenario.num_steps:
             prior = next_prior(model, step.qs, step.action)
             node, visible = world.step(step.action)

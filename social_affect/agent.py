@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import emotion
-from .inference import exact_posterior, joint_distribution, marginals, predict
+from .inference import exact_posterior, marginals, predict
 from .model import GenerativeModel
 from .planning import action_marginals, select_action
 from .scenarios import SELECTIONS
@@ -108,7 +108,9 @@ def read_affect(
     m, f = settings.readout_modality, settings.readout_factor
     log_c = model.log_C[m]
     mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
-    p_outcome = np.tensordot(model.A_full[m], joint_distribution(mixed), axes=len(qs))
+    p_outcome = model.A_full[m]
+    for q in reversed(mixed):  # contract the state axes, last factor first
+        p_outcome = p_outcome @ q
     u = float(emotion.utility(obs[m], log_c))
     eu = float(emotion.expected_utility(p_outcome, log_c))
     valence = u - eu
@@ -150,8 +152,9 @@ def agent_step(
     return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
 
 
-def next_prior(model: GenerativeModel, qs: Sequence[np.ndarray], action: int) -> tuple[
-        np.ndarray, ...]:
+def next_prior(
+    model: GenerativeModel, qs: Sequence[np.ndarray], action: int
+) -> tuple[np.ndarray, ...]:
     """The prior for the next step: ``qs`` pushed through B under the chosen move."""
     controlled = int(np.argmax(model.num_controls))
     actions = [action if f == controlled else 0 for f in range(len(model.B))]

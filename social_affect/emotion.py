@@ -64,9 +64,8 @@ def expected_utility(p_outcome: np.ndarray, log_c: np.ndarray) -> np.ndarray:
 def entropy(q: np.ndarray) -> np.ndarray:
     """Shannon entropy in nats along the last axis (``0 log 0 = 0``)."""
     q = np.asarray(q, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        terms = np.where(q > 0, q * np.log(np.where(q > 0, q, 1.0)), 0.0)
-    return -terms.sum(axis=-1)
+    log_q = np.log(q, out=np.zeros_like(q), where=q > 0)
+    return -(q * log_q).sum(axis=-1)
 
 
 def arousal(entropy_nats: np.ndarray | float, num_states: int) -> np.ndarray:

@@ -168,8 +168,9 @@ def fixed_point_posterior(
     return tuple(qs), history
 
 
-def predict(model: GenerativeModel, qs: Sequence[np.ndarray], actions: Sequence[int]) -> tuple[
-        np.ndarray, ...]:
+def predict(
+    model: GenerativeModel, qs: Sequence[np.ndarray], actions: Sequence[int]
+) -> tuple[np.ndarray, ...]:
     """Push beliefs through B: ``q'_f = B[f][:, :, u_f] @ q_f``.
 
     Parameters

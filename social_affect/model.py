@@ -114,7 +114,11 @@ class GenerativeModel:
         if len(deps) != len(A):
             raise ValueError(f"A_dependencies has {len(deps)} entries for {len(A)} modalities")
         for m, (a, dep) in enumerate(zip(A, deps, strict=True)):
-            if not dep or list(dep) != sorted(set(dep)) or not all(0 <= f < num_factors for f in dep):
+            if (
+                not dep
+                or list(dep) != sorted(set(dep))
+                or not all(0 <= f < num_factors for f in dep)
+            ):
                 raise ValueError(
                     f"A_dependencies[{m}] = {dep} must be increasing factor indices in "
                     f"0..{num_factors - 1}"
@@ -135,8 +139,11 @@ class GenerativeModel:
         set_(self, "factor_names", _names(self.factor_names, num_factors, "factor"))
         set_(self, "modality_names", _names(self.modality_names, len(A), "modality"))
         set_(self, "state_labels", _labels(self.state_labels, num_states, "state_labels"))
-        set_(self, "outcome_labels", _labels(
-            self.outcome_labels, [a.shape[0] for a in A], "outcome_labels"))
+        set_(
+            self,
+            "outcome_labels",
+            _labels(self.outcome_labels, [a.shape[0] for a in A], "outcome_labels"),
+        )
 
     @property
     def num_states(self) -> tuple[int, ...]:
@@ -163,8 +170,9 @@ class GenerativeModel:
         """``A[m]`` broadcast to every factor: shape ``(O_m, S_0, ..., S_{F-1})``."""
         full = []
         for a, dep in zip(self.A, self.A_dependencies, strict=True):
-            shape = [a.shape[0]] + [self.num_states[f] if f in dep else 1 for f in
-                                    range(len(self.B))]
+            shape = [a.shape[0]] + [
+                self.num_states[f] if f in dep else 1 for f in range(len(self.B))
+            ]
             full.append(np.broadcast_to(a.reshape(shape), (a.shape[0], *self.num_states)))
         return tuple(full)
 

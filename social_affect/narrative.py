@@ -70,8 +70,10 @@ def narrative(
     while i < len(runs):
         # extend runs[i:j] while it keeps flickering between runs[i] and runs[i + 1]
         j = i
-        while j < len(runs) and runs[j].stop - runs[j].start <= flicker_max and (
-            j < i + 2 or runs[j].label == runs[j - 2].label
+        while (
+            j < len(runs)
+            and runs[j].stop - runs[j].start <= flicker_max
+            and (j < i + 2 or runs[j].label == runs[j - 2].label)
         ):
             j += 1
         if j - i >= 3:

@@ -147,9 +147,7 @@ def expected_free_energy(
     # Many policies share predicted beliefs (e.g. all "stay" variants): evaluate each once.
     unique, inverse = np.unique(stacked, axis=0, return_inverse=True)
     split = np.cumsum(model.num_states)[:-1]
-    unique_joint = np.stack(
-        [joint_distribution(np.split(row, split)).ravel() for row in unique]
-    )
+    unique_joint = np.stack([joint_distribution(np.split(row, split)).ravel() for row in unique])
     terms = efe_tables(model).step_efe(unique_joint)
     return terms[inverse.ravel()].reshape(horizon, num_policies).sum(axis=0)
 
@@ -195,16 +193,25 @@ def recursion_blocker(
     a one-hot current belief; every other factor uncontrolled; and a uniform policy prior
     over the full set of action sequences.
     """
+    blocker = _model_blocker(model)
+    if blocker is not None:
+        return blocker
+    c = controllable_factor(model)
+    if abs(float(np.max(qs[c])) - 1.0) > _ONE_HOT_TOLERANCE:
+        return f"factor {c}'s current state is not known (its belief is not one-hot)"
+    if E is not None and not np.allclose(E, np.ravel(E)[0]):
+        return "the policy prior E is not uniform"
+    return None
+
+
+@lru_cache(maxsize=64)
+def _model_blocker(model: GenerativeModel) -> str | None:
     c = controllable_factor(model)
     if c is None:
         return "the recursion needs exactly one factor with more than one control state"
     b = model.B[c]
     if not np.all((b == 0.0) | (b == 1.0)):
         return f"factor {c}'s transitions are not deterministic"
-    if abs(float(np.max(qs[c])) - 1.0) > _ONE_HOT_TOLERANCE:
-        return f"factor {c}'s current state is not known (its belief is not one-hot)"
-    if E is not None and not np.allclose(E, np.ravel(E)[0]):
-        return "the policy prior E is not uniform"
     return None
 
 
@@ -228,6 +235,9 @@ class NodeTables:
         ``next_state[i, u]``: where control u takes state i.
     transition_counts : np.ndarray, shape (N, N)
         ``T[i, j]``: number of controls that take i to j.
+    static_others : bool
+        True when every other factor's B is the identity, so their belief, and ``g``, is the
+        same at every step of a rollout.
     """
 
     factor: int
@@ -236,6 +246,12 @@ class NodeTables:
     utility: np.ndarray
     next_state: np.ndarray
     transition_counts: np.ndarray
+    static_others: bool
+
+    @property
+    def num_states(self) -> int:
+        """N, the number of states of the controllable factor."""
+        return self.next_state.shape[0]
 
     def node_efe(self, q_other: np.ndarray) -> np.ndarray:
         """One-step EFE of standing at each j, for a batch of beliefs over the other factors.
@@ -278,6 +294,11 @@ def node_tables(model: GenerativeModel) -> NodeTables:
         utility=utility,
         next_state=next_state.astype(np.int64),
         transition_counts=counts,
+        static_others=all(
+            b.shape[2] == 1 and np.array_equal(b[:, :, 0], np.eye(b.shape[0]))
+            for f, b in enumerate(model.B)
+            if f != c
+        ),
     )
 
 
@@ -328,15 +349,16 @@ def recursive_log_marginals(
     np.ndarray, shape (K, U)
         Normalised log marginals of the first control.
     """
-    num_agents, horizon, _ = node_efe.shape
+    _, horizon, _ = node_efe.shape
     transpose_counts = tables.transition_counts.T
     log_z = np.zeros(node_efe.shape[::2])
     for k in range(horizon - 1, 0, -1):
         a = -gamma * node_efe[:, k, :] + log_z
         shift = a.max(axis=1, keepdims=True)
-        with np.errstate(divide="ignore"):
-            log_z = np.log(np.exp(a - shift) @ transpose_counts) + shift
-        if not np.isfinite(log_z).all():  # underflow at extreme precisions: exact log-sum-exp
+        z = np.exp(a - shift) @ transpose_counts
+        if z.min() > 0.0:
+            log_z = np.log(z) + shift
+        else:  # underflow at extreme precisions: exact log-sum-exp over reachable nodes
             log_t = np.log(np.where(tables.transition_counts > 0, tables.transition_counts, 1.0))
             log_t[tables.transition_counts == 0] = -np.inf
             terms = log_t[None, :, :] + a[:, None, :]
@@ -390,7 +412,11 @@ def action_marginals(
         q_pi = policy_posterior(expected_free_energy(model, qs, policies), gamma, E)
         return first_action_marginals(q_pi, policies, model.num_controls)
     tables = node_tables(model)
-    g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
+    if tables.static_others:
+        others = joint_distribution([q for f, q in enumerate(qs) if f != tables.factor]).ravel()
+        g = np.broadcast_to(tables.node_efe(others[None]), (1, horizon, tables.num_states))
+    else:
+        g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
     current = np.array([int(np.argmax(qs[tables.factor]))])
     marginal = np.exp(recursive_log_marginals(g, current, tables, gamma)[0])
     return tuple(marginal if f == tables.factor else np.ones(1) for f in range(len(model.B)))
@@ -412,14 +438,7 @@ def select_action(
         return int(np.argmax(marginal))
     if not isinstance(rng, np.random.Generator):
         raise TypeError("stochastic selection needs rng=np.random.Generator")
-    with np.errstate(divide="ignore"):
-        log_marginal = np.log(marginal)
-    return sample_from_log(alpha * log_marginal, rng)
-
-
-def sample_from_log(logits: np.ndarray, rng: np.random.Generator) -> int:
-    """Index drawn from ``softmax(logits)`` with one uniform from ``rng``."""
-    with np.errstate(invalid="ignore"):
-        weights = np.exp(logits - np.max(logits))
+    # softmax(alpha ln m) = m**alpha / sum(m**alpha); rescale first so the power cannot underflow
+    weights = (marginal / marginal.max()) ** alpha
     cdf = np.cumsum(weights)
     return int(min(np.searchsorted(cdf, rng.random() * cdf[-1], side="right"), cdf.size - 1))

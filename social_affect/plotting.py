@@ -10,12 +10,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
-from .emotion import LABEL_CENTRES_DEG  # noqa: E402
-from .traces import atomic_write_bytes  # noqa: E402
+from .emotion import LABEL_CENTRES_DEG
+from .traces import atomic_write_bytes
 
 
 def _save(fig: plt.Figure, path: str | os.PathLike, dpi: int) -> Path:
@@ -76,13 +76,27 @@ def beliefs_figure(
     beliefs = np.stack(run["q_object"].to_numpy()).T  # (S_object, T)
     t = run["t"].to_numpy()
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
-    ax.imshow(beliefs, cmap="gray_r", vmin=0.0, vmax=1.0, aspect="auto", origin="lower",
-              extent=(t[0] - 0.5, t[-1] + 0.5, -0.5, beliefs.shape[0] - 0.5),
-              interpolation="nearest")
+    ax.imshow(
+        beliefs,
+        cmap="gray_r",
+        vmin=0.0,
+        vmax=1.0,
+        aspect="auto",
+        origin="lower",
+        extent=(t[0] - 0.5, t[-1] + 0.5, -0.5, beliefs.shape[0] - 0.5),
+        interpolation="nearest",
+    )
     ax.scatter(t, run["node"].to_numpy(), color="tab:blue", s=14, label="agent", zorder=3)
     if object_node is not None:
-        ax.scatter(t, np.full(t.shape, object_node), marker="x", color="red", s=18,
-                   label="object", zorder=3)
+        ax.scatter(
+            t,
+            np.full(t.shape, object_node),
+            marker="x",
+            color="red",
+            s=18,
+            label="object",
+            zorder=3,
+        )
     ax.set_xlabel("t")
     ax.set_ylabel("object location")
     if state_labels is None:

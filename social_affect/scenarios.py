@@ -82,8 +82,9 @@ class SearchScenario:
         for field_name in ("gamma", "alpha", "prior_precision", "preference"):
             value = float(getattr(self, field_name))
             if not np.isfinite(value) or (field_name in ("gamma", "alpha") and value <= 0):
-                raise ValueError(f"{field_name} must be a finite number (> 0 for precisions), "
-                                 f"got {value}")
+                raise ValueError(
+                    f"{field_name} must be a finite number (> 0 for precisions), got {value}"
+                )
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
 
@@ -97,8 +98,9 @@ def _positive_int(name: str, value: object) -> None:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
 
 
-def object_prior(num_nodes: int, absent_state: bool, remembered_node: int | None,
-                 precision: float) -> np.ndarray:
+def object_prior(
+    num_nodes: int, absent_state: bool, remembered_node: int | None, precision: float
+) -> np.ndarray:
     """Prior D over the object factor, shape ``(N + absent_state,)``."""
     num_object = num_nodes + int(absent_state)
     if num_object < 2:
@@ -106,8 +108,9 @@ def object_prior(num_nodes: int, absent_state: bool, remembered_node: int | None
     if remembered_node is None:
         return np.full(num_object, 1.0 / num_object)
     if not 0 <= remembered_node < num_nodes:
-        raise ValueError(f"remembered_node must be a node in 0..{num_nodes - 1}, "
-                         f"got {remembered_node}")
+        raise ValueError(
+            f"remembered_node must be a node in 0..{num_nodes - 1}, got {remembered_node}"
+        )
     logits = np.zeros(num_object)
     logits[remembered_node] = precision
     weights = np.exp(logits - logits.max())
@@ -126,8 +129,9 @@ def search_model(world: World, scenario: SearchScenario) -> GenerativeModel:
         raise ValueError(f"start node {scenario.start_node} is not in the graph (0..{n - 1})")
     if scenario.object_node is not None and not 0 <= scenario.object_node < n:
         raise ValueError(f"object node {scenario.object_node} is not in the graph (0..{n - 1})")
-    D_object = object_prior(n, scenario.absent_state, scenario.remembered_node,
-                            scenario.prior_precision)
+    D_object = object_prior(
+        n, scenario.absent_state, scenario.remembered_node, scenario.prior_precision
+    )
     num_object = D_object.size
     D_location = np.zeros(n)
     D_location[scenario.start_node] = 1.0
@@ -151,25 +155,47 @@ PAPER_SCENARIOS: dict[str, SearchScenario] = {
     s.name: s
     for s in (
         SearchScenario(
-            name="paper_s1", num_steps=30, object_node=5, absent_state=True,
+            name="paper_s1",
+            num_steps=30,
+            object_node=5,
+            absent_state=True,
             description="object present, uniform prior",
-            paper_narrative="Alert ⇒ Calm"),
+            paper_narrative="Alert ⇒ Calm",
+        ),
         SearchScenario(
-            name="paper_s2", num_steps=30, object_node=5, absent_state=True, remembered_node=5,
+            name="paper_s2",
+            num_steps=30,
+            object_node=5,
+            absent_state=True,
+            remembered_node=5,
             description="object present, correct precise prior (node 5)",
-            paper_narrative="Calm ⇒ Calmer"),
+            paper_narrative="Calm ⇒ Calmer",
+        ),
         SearchScenario(
-            name="paper_s3", num_steps=30, object_node=5, absent_state=True, remembered_node=6,
+            name="paper_s3",
+            num_steps=30,
+            object_node=5,
+            absent_state=True,
+            remembered_node=6,
             description="object present at 5, incorrect precise prior (node 6)",
-            paper_narrative="Calm ⇒ Angry ⇒ Decreasingly alert ⇒ Relaxed ⇒ Calm"),
+            paper_narrative="Calm ⇒ Angry ⇒ Decreasingly alert ⇒ Relaxed ⇒ Calm",
+        ),
         SearchScenario(
-            name="paper_s4", num_steps=40, object_node=None, absent_state=True,
+            name="paper_s4",
+            num_steps=40,
+            object_node=None,
+            absent_state=True,
             description='object absent, "maybe here" (absent state in the model)',
-            paper_narrative="Alert ⇒ Calm"),
+            paper_narrative="Alert ⇒ Calm",
+        ),
         SearchScenario(
-            name="paper_s5", num_steps=44, object_node=None, absent_state=False,
+            name="paper_s5",
+            num_steps=44,
+            object_node=None,
+            absent_state=False,
             description='object absent, "definitely here" (no absent state)',
-            paper_narrative="Alert ⇒ Anger ⇔ Depression"),
+            paper_narrative="Alert ⇒ Anger ⇔ Depression",
+        ),
     )
 }
 
@@ -179,7 +205,9 @@ def get_scenario(name: str) -> SearchScenario:
     try:
         return PAPER_SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(PAPER_SCENARIOS)}") from None
+        raise ValueError(
+            f"unknown scenario {name!r}; known: {', '.join(PAPER_SCENARIOS)}"
+        ) from None
 
 
 def scenario_world(scenario: SearchScenario) -> World:

@@ -59,9 +59,7 @@ def traces_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
     if missing:
         raise ValueError(f"trace rows lack the core columns {missing}")
     extra = [c for c in rows[0] if c not in CORE_COLUMNS]
-    arrays = [
-        pa.array([_plain(row[c]) for row in rows], type=t) for c, t in CORE_COLUMNS.items()
-    ]
+    arrays = [pa.array([_plain(row[c]) for row in rows], type=t) for c, t in CORE_COLUMNS.items()]
     arrays += [pa.array([_plain(row[c]) for row in rows]) for c in extra]
     return pa.Table.from_arrays(arrays, names=[*CORE_COLUMNS, *extra])
 

@@ -133,7 +133,9 @@ def world_from_networkx(graph: nx.Graph, name: str = "graph") -> World:
     try:
         labels = tuple(sorted(graph.nodes))
     except TypeError:
-        raise ValueError("node labels must be mutually sortable (e.g. all ints or all str)") from None
+        raise ValueError(
+            "node labels must be mutually sortable (e.g. all ints or all str)"
+        ) from None
     index = {label: i for i, label in enumerate(labels)}
     adjacency = np.zeros((len(labels), len(labels)), dtype=bool)
     for u, v in graph.edges:

@@ -44,7 +44,7 @@ def slow_efe(model: GenerativeModel, qs, policy: np.ndarray) -> float:
         def p_outcome_given(state, outcome):
             p = 1.0
             for m, a in enumerate(model.A):
-                index = (outcome[m],) + tuple(state[f] for f in model.A_dependencies[m])
+                index = (outcome[m], *tuple(state[f] for f in model.A_dependencies[m]))
                 p *= a[index]
             return p
 
@@ -119,7 +119,10 @@ def test_enumerator_agrees_with_pymdp(case):
     A = [np.array(a) for a in case["A"]]
     B = [np.array(b) for b in case["B"]]
     model = GenerativeModel(
-        A=A, B=B, C=[np.array(c) for c in case["C"]], D=[np.full(b.shape[0], 1 / b.shape[0]) for b in B]
+        A=A,
+        B=B,
+        C=[np.array(c) for c in case["C"]],
+        D=[np.full(b.shape[0], 1 / b.shape[0]) for b in B],
     )
     qs = [np.array(q) for q in case["qs"]]
     policies = np.array(case["policies"], dtype=np.int64)
