@@ -14,7 +14,7 @@ import numpy as np
 from . import emotion
 from .inference import exact_posterior, marginals, predict
 from .model import GenerativeModel
-from .planning import action_marginals, select_action
+from .planning import PLANNERS, action_marginals, select_action
 from .scenarios import SELECTIONS
 
 
@@ -36,6 +36,9 @@ class AgentSettings:
         Modality whose preferences give utility (the paper's visibility modality).
     readout_factor : int
         Factor whose posterior entropy gives arousal (the paper's object factor).
+    planner : str
+        ``"auto"`` (the exact recursion where it applies, else enumeration), ``"enumerate"``
+        (always the reference enumerator) or ``"recursion"`` (error where it does not apply).
     """
 
     horizon: int = 4
@@ -44,6 +47,7 @@ class AgentSettings:
     selection: str = "stochastic"
     readout_modality: int = 1
     readout_factor: int = 1
+    planner: str = "auto"
 
     def __post_init__(self) -> None:
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
@@ -54,6 +58,8 @@ class AgentSettings:
                 raise ValueError(f"{name} must be a finite number > 0, got {value}")
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+        if self.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
 
 
 @dataclass(frozen=True)
@@ -143,7 +149,9 @@ def agent_step(
     joint, _ = exact_posterior(model, prior, obs)
     qs = marginals(joint)
     readout = read_affect(model, prior, qs, obs, settings)
-    marginal_per_factor = action_marginals(model, qs, settings.horizon, settings.gamma)
+    marginal_per_factor = action_marginals(
+        model, qs, settings.horizon, settings.gamma, method=settings.planner
+    )
     controlled = int(np.argmax(model.num_controls))
     marginal = marginal_per_factor[controlled]
     action = select_action(

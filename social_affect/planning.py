@@ -28,6 +28,7 @@ from .inference import joint_distribution
 from .model import GenerativeModel
 
 _ONE_HOT_TOLERANCE = 1e-12
+PLANNERS = ("auto", "enumerate", "recursion")
 
 
 def _joint_outcome_likelihood(a_fulls: Sequence[np.ndarray]) -> np.ndarray:
@@ -401,7 +402,7 @@ def action_marginals(
     """
     if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
         raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
-    if method not in ("auto", "enumerate", "recursion"):
+    if method not in PLANNERS:
         raise ValueError(f"method must be 'auto', 'enumerate' or 'recursion', got {method!r}")
     qs = _check_qs(model, qs)
     blocker = recursion_blocker(model, qs, E)

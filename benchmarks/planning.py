@@ -1,0 +1,93 @@
+"""Agent-steps per second: the exact recursion against the enumerating evaluator.
+
+One agent-step is everything the agent does per observation — exact inference, the emotion
+readout, planning and action sampling, Python overhead included — on the paper's model
+(scenario 3's belief at t = 0, the object believed at node 6). Both planners run side by side
+in this one process so their ratio is measured under the same load. A last table shows the
+recursion batched over many agents in one numpy call (planning only).
+
+Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from social_affect.agent import AgentSettings, agent_step
+from social_affect.planning import node_tables, recursive_log_marginals
+from social_affect.scenarios import PAPER_SCENARIOS, search_model
+from social_affect.worlds import paper_world
+
+TARGET_MS = 0.2
+
+
+def steps_per_second(model, settings, seconds: float, min_steps: int = 3) -> float:
+    """Repeat one agent-step for about ``seconds`` and return the rate."""
+    rng = np.random.default_rng(0)
+    obs = (0, 1)  # at node 0, object not visible
+    agent_step(model, settings, model.D, obs, rng)  # warm caches
+    steps, start = 0, time.perf_counter()
+    while True:
+        agent_step(model, settings, model.D, obs, rng)
+        steps += 1
+        elapsed = time.perf_counter() - start
+        if steps >= min_steps and elapsed >= seconds:
+            return steps / elapsed
+
+
+def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> float:
+    """Agent-plans per second with ``agents`` agents planning in one call."""
+    tables = node_tables(model)
+    rng = np.random.default_rng(1)
+    beliefs = rng.dirichlet(np.ones(model.num_states[1]), size=agents)
+    current = rng.integers(0, model.num_states[0], size=agents)
+    calls, start = 0, time.perf_counter()
+    while True:
+        g = np.broadcast_to(tables.node_efe(beliefs)[:, None, :], (agents, horizon, tables.num_states))
+        recursive_log_marginals(g, current, tables, 16.0)
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls * agents / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--horizons", type=int, nargs="+", default=[1, 2, 3, 4])
+    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    args = parser.parse_args()
+    model = search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
+    print("agent-step = inference + readout + planning + sampling, paper model (13 nodes)")
+    print(
+        f"{'H':>2} {'policies':>9} {'recursion steps/s':>18} {'ms/step':>8} "
+        f"{'enumerator steps/s':>19} {'ms/step':>9} {'ratio':>8}"
+    )
+    for horizon in args.horizons:
+        fast = steps_per_second(
+            model, AgentSettings(horizon=horizon, planner="recursion"), args.seconds
+        )
+        slow = steps_per_second(
+            model, AgentSettings(horizon=horizon, planner="enumerate"), args.seconds
+        )
+        print(
+            f"{horizon:>2} {13**horizon:>9} {fast:>18.0f} {1e3 / fast:>8.3f} {slow:>19.1f} "
+            f"{1e3 / slow:>9.2f} {fast / slow:>7.0f}x"
+        )
+        if horizon == 4:
+            verdict = "meets" if 1e3 / fast <= TARGET_MS else "misses"
+            print(
+                f"   horizon 4: {1e3 / fast:.3f} ms per agent-step {verdict} the "
+                f"{TARGET_MS} ms target"
+            )
+    print("\nrecursion batched over agents (planning only, horizon 4)")
+    print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9}")
+    for agents in (1, 10, 100, 1000):
+        rate = batched_planning_rate(model, 4, agents, args.seconds / 2)
+        print(f"{agents:>7} {rate:>14.0f} {1e6 / rate:>9.2f}")
+
+
+if __name__ == "__main__":
+    main()
