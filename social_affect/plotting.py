@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,10 +13,12 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
-import pandas as pd
 
 from .emotion import LABEL_CENTRES_DEG
 from .traces import atomic_write_bytes
+
+if TYPE_CHECKING:  # tables arrive as pandas DataFrames; pandas itself is imported in traces
+    import pandas as pd
 
 
 def _save(fig: plt.Figure, path: str | os.PathLike, dpi: int) -> Path:

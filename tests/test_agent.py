@@ -1,0 +1,107 @@
+"""One agent step: infer → read affect → plan → act, with explicit beliefs and randomness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from social_affect.agent import AgentSettings, agent_step, next_prior, read_affect
+from social_affect.inference import exact_posterior, marginals
+from social_affect.scenarios import PAPER_SCENARIOS, search_model
+from social_affect.worlds import paper_world
+
+NOT_VISIBLE = 1
+
+
+@pytest.fixture(scope="module")
+def s3_model():
+    return search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
+
+
+def test_step_returns_normalised_beliefs_and_a_valid_action(s3_model):
+    step = agent_step(s3_model, AgentSettings(), s3_model.D, (0, NOT_VISIBLE),
+                      np.random.default_rng(0))
+    for q in step.qs:
+        assert q.sum() == pytest.approx(1.0, abs=1e-12)
+        assert (q >= 0).all()
+    assert step.qs[0][0] == pytest.approx(1.0)  # location is observed exactly
+    assert step.marginal.shape == (13,)
+    assert step.marginal.sum() == pytest.approx(1.0, abs=1e-12)
+    assert 0 <= step.action < 13
+
+
+def test_step_does_not_touch_its_inputs(s3_model):
+    prior = tuple(q.copy() for q in s3_model.D)
+    agent_step(s3_model, AgentSettings(), prior, (0, NOT_VISIBLE), np.random.default_rng(0))
+    for before, after in zip(s3_model.D, prior, strict=True):
+        np.testing.assert_array_equal(before, after)
+
+
+def test_same_generator_state_gives_the_same_step(s3_model):
+    a = agent_step(s3_model, AgentSettings(), s3_model.D, (0, 1), np.random.default_rng(9))
+    b = agent_step(s3_model, AgentSettings(), s3_model.D, (0, 1), np.random.default_rng(9))
+    assert a.action == b.action
+    assert a.readout == b.readout
+
+
+def test_deterministic_selection_takes_the_most_probable_move(s3_model):
+    # With the object remembered at node 6, the best first move from node 0 is towards hub 3.
+    step = agent_step(s3_model, AgentSettings(selection="deterministic"), s3_model.D,
+                      (0, NOT_VISIBLE), np.random.default_rng(0))
+    assert step.action == int(np.argmax(step.marginal)) == 3
+
+
+def test_enumerating_and_recursive_planners_agree_inside_a_step(s3_model):
+    fast = agent_step(s3_model, AgentSettings(horizon=2, planner="recursion"), s3_model.D,
+                      (0, NOT_VISIBLE), np.random.default_rng(1))
+    slow = agent_step(s3_model, AgentSettings(horizon=2, planner="enumerate"), s3_model.D,
+                      (0, NOT_VISIBLE), np.random.default_rng(1))
+    np.testing.assert_allclose(fast.marginal, slow.marginal, atol=1e-9)
+    assert fast.action == slow.action
+
+
+def test_readout_uses_prior_for_expectation_and_posterior_for_arousal(s3_model):
+    # Agent at node 6 (where it remembers the object) and does not see it: a bad surprise.
+    prior = (np.eye(13)[6], s3_model.D[1])
+    joint, _ = exact_posterior(s3_model, prior, (6, NOT_VISIBLE))
+    qs = marginals(joint)
+    r = read_affect(s3_model, prior, qs, (6, NOT_VISIBLE), AgentSettings())
+    q6 = s3_model.D[1][6]
+    others = 1.0 - q6 - s3_model.D[1][13]  # the other 12 nodes (absent is never visible)
+    p_visible = 0.95 * q6 + 0.05 * others
+    log_c = np.log(np.exp([1.0, 0.0]) / np.exp([1.0, 0.0]).sum())
+    assert r.expected_utility == pytest.approx(p_visible * log_c[0] + (1 - p_visible) * log_c[1])
+    assert r.utility == pytest.approx(log_c[1])
+    assert r.valence < -0.8  # much worse than expected
+    assert r.arousal > 0.0  # the miss spread the belief out
+    assert r.label == "angry"
+
+
+def test_next_prior_moves_the_location_along_edges(s3_model):
+    qs = (np.eye(13)[0], s3_model.D[1])
+    moved = next_prior(s3_model, qs, 3)  # 0-3 is an edge
+    stayed = next_prior(s3_model, qs, 5)  # 0-5 is not
+    assert int(np.argmax(moved[0])) == 3
+    assert int(np.argmax(stayed[0])) == 0
+    np.testing.assert_array_equal(moved[1], s3_model.D[1])  # the object does not move
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"horizon": 0}, "horizon"),
+        ({"gamma": 0.0}, "gamma"),
+        ({"alpha": float("nan")}, "alpha"),
+        ({"selection": "greedy"}, "selection"),
+        ({"planner": "fast"}, "planner"),
+    ],
+)
+def test_bad_settings_are_rejected(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        AgentSettings(**kwargs)
+
+
+def test_impossible_observation_is_reported(s3_model):
+    prior = (np.eye(13)[0], s3_model.D[1])
+    with pytest.raises(ValueError, match="zero probability"):
+        agent_step(s3_model, AgentSettings(), prior, (4, NOT_VISIBLE), np.random.default_rng(0))
