@@ -19,8 +19,9 @@ def s3_model():
 
 
 def test_step_returns_normalised_beliefs_and_a_valid_action(s3_model):
-    step = agent_step(s3_model, AgentSettings(), s3_model.D, (0, NOT_VISIBLE),
-                      np.random.default_rng(0))
+    step = agent_step(
+        s3_model, AgentSettings(), s3_model.D, (0, NOT_VISIBLE), np.random.default_rng(0)
+    )
     for q in step.qs:
         assert q.sum() == pytest.approx(1.0, abs=1e-12)
         assert (q >= 0).all()
@@ -46,16 +47,31 @@ def test_same_generator_state_gives_the_same_step(s3_model):
 
 def test_deterministic_selection_takes_the_most_probable_move(s3_model):
     # With the object remembered at node 6, the best first move from node 0 is towards hub 3.
-    step = agent_step(s3_model, AgentSettings(selection="deterministic"), s3_model.D,
-                      (0, NOT_VISIBLE), np.random.default_rng(0))
+    step = agent_step(
+        s3_model,
+        AgentSettings(selection="deterministic"),
+        s3_model.D,
+        (0, NOT_VISIBLE),
+        np.random.default_rng(0),
+    )
     assert step.action == int(np.argmax(step.marginal)) == 3
 
 
 def test_enumerating_and_recursive_planners_agree_inside_a_step(s3_model):
-    fast = agent_step(s3_model, AgentSettings(horizon=2, planner="recursion"), s3_model.D,
-                      (0, NOT_VISIBLE), np.random.default_rng(1))
-    slow = agent_step(s3_model, AgentSettings(horizon=2, planner="enumerate"), s3_model.D,
-                      (0, NOT_VISIBLE), np.random.default_rng(1))
+    fast = agent_step(
+        s3_model,
+        AgentSettings(horizon=2, planner="recursion"),
+        s3_model.D,
+        (0, NOT_VISIBLE),
+        np.random.default_rng(1),
+    )
+    slow = agent_step(
+        s3_model,
+        AgentSettings(horizon=2, planner="enumerate"),
+        s3_model.D,
+        (0, NOT_VISIBLE),
+        np.random.default_rng(1),
+    )
     np.testing.assert_allclose(fast.marginal, slow.marginal, atol=1e-9)
     assert fast.action == slow.action
 

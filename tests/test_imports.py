@@ -8,8 +8,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NUMPY_CORE = {"model", "inference", "planning", "emotion", "agent", "scenarios", "seeding",
-              "narrative"}
+NUMPY_CORE = {
+    "model",
+    "inference",
+    "planning",
+    "emotion",
+    "agent",
+    "scenarios",
+    "seeding",
+    "narrative",
+}
 ALLOWED_THIRD_PARTY = {
     "worlds": {"numpy", "networkx"},
     "traces": {"numpy", "pandas", "pyarrow"},
@@ -54,7 +62,9 @@ def _stdlib() -> set[str]:
     return set(sys.stdlib_module_names) | {"__future__"}
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "social_affect").glob("*.py")), ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "social_affect").glob("*.py")), ids=lambda p: p.stem
+)
 def test_library_modules_import_only_what_their_layer_allows(path):
     third_party = _runtime_imports(path) - _stdlib()
     assert not third_party & {"envs", "experiments"}, f"{path.name} imports upwards"
@@ -71,6 +81,7 @@ def test_envs_never_import_experiments(path):
 
 
 def test_networkx_enters_the_core_only_through_worlds():
-    users = {p.stem for p in (ROOT / "social_affect").glob("*.py")
-             if "networkx" in _runtime_imports(p)}
+    users = {
+        p.stem for p in (ROOT / "social_affect").glob("*.py") if "networkx" in _runtime_imports(p)
+    }
     assert users <= {"worlds"}
