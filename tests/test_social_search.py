@@ -1,0 +1,888 @@
+"""Tests for the shared search world: the engine (envs.social_search) and its PettingZoo shell."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import warnings
+
+import matplotlib
+import networkx as nx
+import numpy as np
+import pytest
+from gymnasium import spaces
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    seed_test,
+    state_test,
+)
+
+from envs import social_search_v0
+from envs.social_search import (
+    NOT_SEEN,
+    SocialSearchConfig,
+    apply_moves,
+    initial_state,
+    off_diagonal,
+    others_index,
+    seen_others,
+    step_world,
+)
+from social_affect.emotion import LABELS
+from social_affect.seeding import world_rng
+from social_affect.worlds import PAPER_EDGES, move_targets, paper_world, world_from_networkx
+
+matplotlib.use("Agg")  # nothing above imports pyplot, so this still takes effect
+
+N_PAPER = 13
+K = len(LABELS)
+
+# Small configurations for PettingZoo's own test utilities (they can be slow with many agents).
+CONFORMANCE_CONFIGS = {
+    "paper_default": {},
+    "three_radius_displays": {
+        "num_agents": 3,
+        "displays": True,
+        "observe_others": "radius",
+        "observe_locations": True,
+        "start_nodes": [0, 3, 6],
+    },
+    "per_agent_terminating": {
+        # agent_0 starts on its object and leaves in the first step; the others search on.
+        "num_agents": 4,
+        "objects": "per_agent",
+        "object_nodes": [0, "random", None, 12],
+        "terminate_on_find": True,
+        "displays": True,
+        "observe_others": "everyone",
+    },
+    "single_with_displays": {
+        "displays": True,
+        "observe_locations": True,
+        "observe_others": "colocated",
+    },
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Module functions and defaults
+# --------------------------------------------------------------------------------------------
+
+
+def test_module_functions_return_the_three_forms():
+    assert issubclass(social_search_v0.raw_env, ParallelEnv)
+    assert isinstance(social_search_v0.parallel_env(), social_search_v0.raw_env)
+    aec = social_search_v0.env()
+    assert isinstance(aec, AECEnv)
+    assert isinstance(aec.unwrapped, social_search_v0.raw_env)
+
+
+def test_defaults_are_the_paper_scenario_one_with_one_agent():
+    env = social_search_v0.parallel_env()
+    assert env.possible_agents == ["agent_0"]
+    assert env.max_cycles == 29
+    assert np.array_equal(env.world.adjacency, paper_world().adjacency)
+    assert env.action_space("agent_0") == spaces.Discrete(N_PAPER)
+    assert list(env.observation_space("agent_0").keys()) == ["location", "visible"]
+    obs, infos = env.reset(seed=0)
+    assert int(obs["agent_0"]["location"]) == 0
+    assert int(obs["agent_0"]["visible"]) == 0
+    assert infos["agent_0"]["object_node"] == 5
+    assert infos["agent_0"]["found"] is False
+
+
+def test_runner_contract_walk_to_the_object_and_truncate_after_29_steps():
+    env = social_search_v0.parallel_env()
+    obs, _ = env.reset(seed=11)
+    path = [3, 5] + [5] * 27  # 0 -> 3 -> 5, then stay on the object
+    locations, visible, rewards, truncated, terminated = [], [], [], [], []
+    for move in path:
+        obs, rew, term, trunc, _ = env.step({"agent_0": move})
+        locations.append(int(obs["agent_0"]["location"]))
+        visible.append(int(obs["agent_0"]["visible"]))
+        rewards.append(rew["agent_0"])
+        truncated.append(trunc["agent_0"])
+        terminated.append(term["agent_0"])
+    assert locations == [3] + [5] * 28
+    assert visible == [0] + [1] * 28
+    assert rewards == [0.0, 1.0] + [0.0] * 27  # paid once, in the step of the first sighting
+    assert truncated == [False] * 28 + [True]
+    assert not any(terminated)  # the paper's agent searches on after finding
+    assert env.agents == []
+
+
+def test_parallel_env_returns_python_types_and_obs_in_space():
+    env = social_search_v0.parallel_env(**CONFORMANCE_CONFIGS["three_radius_displays"])
+    rng = np.random.default_rng(0)
+    obs, infos = env.reset(seed=2)
+    for _ in range(10):
+        for agent, ob in obs.items():
+            assert env.observation_space(agent).contains(ob)
+            assert all(np.asarray(v).dtype == np.int64 for v in ob.values())
+        for info in infos.values():
+            assert {"node", "found", "found_at", "object_node", "t", "display"} <= set(info)
+            assert all(type(v) in (int, bool) for v in info.values())
+        obs, rew, term, trunc, infos = env.step(
+            {a: np.array([rng.integers(N_PAPER), rng.integers(K)]) for a in env.agents}
+        )
+        assert all(type(r) is float and math.isfinite(r) for r in rew.values())
+        assert all(type(v) is bool for v in (*term.values(), *trunc.values()))
+
+
+# --------------------------------------------------------------------------------------------
+# Dynamics
+# --------------------------------------------------------------------------------------------
+
+
+def test_move_to_a_non_adjacent_node_leaves_the_agent_in_place():
+    env = social_search_v0.parallel_env()
+    env.reset(seed=0)
+    moves_and_nodes = [(5, 0), (12, 0), (0, 0), (1, 1), (3, 1), (0, 0), (3, 3), (6, 6)]
+    for move, expected in moves_and_nodes:
+        obs, *_, infos = env.step({"agent_0": move})
+        assert int(obs["agent_0"]["location"]) == expected == infos["agent_0"]["node"]
+
+
+@st.composite
+def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
+    """A random connected graph: a random tree plus a few extra edges."""
+    n = draw(st.integers(2, max_nodes))
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for node in range(1, n):
+        graph.add_edge(node, draw(st.integers(0, node - 1)))
+    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
+    graph.add_edges_from((u, v) for u, v in extra if u != v)
+    return graph
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_vectorised_moves_match_a_per_agent_reference(data):
+    graph = data.draw(connected_graphs())
+    world = world_from_networkx(graph)
+    n_nodes = world.num_nodes
+    n_agents = data.draw(st.integers(1, 6))
+    nodes = st.integers(0, n_nodes - 1)
+    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    moves = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    acting = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    result = apply_moves(move_targets(world.adjacency), positions, moves, acting)
+    for i in range(n_agents):
+        expected = (
+            moves[i] if acting[i] and graph.has_edge(positions[i], moves[i]) else positions[i]
+        )
+        assert result[i] == expected
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_seen_others_matches_a_networkx_reference(data):
+    graph = data.draw(connected_graphs())
+    n_nodes = graph.number_of_nodes()
+    n_agents = data.draw(st.integers(1, 5))
+    mode = data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"]))
+    radius = data.draw(st.integers(0, 3))
+    config = SocialSearchConfig(
+        graph=graph,
+        num_agents=n_agents,
+        object_nodes=None,
+        observe_others=mode,
+        radius=radius,
+        displays=True,
+    )
+    nodes = st.integers(0, n_nodes - 1)
+    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    present = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    seen = seen_others(config, positions, present)
+    hops = dict(nx.all_pairs_shortest_path_length(graph))
+    assert seen.shape == (n_agents, n_agents - 1)
+    for i in range(n_agents):
+        others = [j for j in range(n_agents) if j != i]
+        for slot, j in enumerate(others):
+            distance = hops[int(positions[i])][int(positions[j])]
+            expected = (
+                present[j]
+                and {
+                    "none": False,
+                    "everyone": True,
+                    "radius": distance <= radius,
+                    "colocated": distance == 0,
+                }[mode]
+            )
+            assert seen[i, slot] == expected, (mode, i, j, distance)
+
+
+@settings(max_examples=30, deadline=None)
+@given(data=st.data())
+def test_random_configurations_keep_the_api_invariants(data):
+    graph = data.draw(connected_graphs(max_nodes=7))
+    n_nodes = graph.number_of_nodes()
+    n_agents = data.draw(st.integers(1, 4))
+    node_or_special = st.one_of(st.integers(0, n_nodes - 1), st.just("random"), st.none())
+    objects = data.draw(st.sampled_from(["shared", "per_agent"]))
+    n_objects = 1 if objects == "shared" else n_agents
+    env = social_search_v0.parallel_env(
+        graph=graph,
+        num_agents=n_agents,
+        start_nodes=data.draw(
+            st.lists(st.integers(0, n_nodes - 1), min_size=n_agents, max_size=n_agents)
+        ),
+        objects=objects,
+        object_nodes=data.draw(st.lists(node_or_special, min_size=n_objects, max_size=n_objects)),
+        observe_others=data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"])),
+        radius=data.draw(st.integers(0, 2)),
+        displays=data.draw(st.booleans()),
+        observe_locations=data.draw(st.booleans()),
+        terminate_on_find=data.draw(st.booleans()),
+        max_cycles=data.draw(st.integers(1, 12)),
+    )
+    seed = data.draw(st.integers(0, 2**16))
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(seed + i)  # reproducible examples for hypothesis
+    obs, infos = env.reset(seed=seed)
+    steps = 0
+    while True:
+        assert set(obs) == set(infos)
+        for agent, ob in obs.items():
+            assert env.observation_space(agent).contains(ob)
+            info = infos[agent]
+            assert info["node"] == int(ob["location"])
+            assert info["t"] == steps
+            assert int(ob["visible"]) == int(info["node"] == info["object_node"])
+            assert info["found"] == (info["found_at"] >= 0)
+        if not env.agents:
+            break
+        before = list(env.agents)
+        actions = {a: env.action_space(a).sample() for a in env.agents}
+        obs, rew, term, trunc, infos = env.step(actions)
+        steps += 1
+        assert set(obs) == set(rew) == set(term) == set(trunc) == set(before)
+        assert env.agents == [a for a in before if not (term[a] or trunc[a])]
+        assert all(not (term[a] and trunc[a]) for a in before)
+    assert steps <= env.max_cycles
+
+
+def test_others_index_lists_the_other_agents_in_order():
+    assert others_index(3).tolist() == [[1, 2], [0, 2], [0, 1]]
+    assert others_index(1).shape == (1, 0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_off_diagonal_is_the_others_index_gather(n):
+    full = np.arange(n * n * 2).reshape(n, n, 2)
+    expected = np.take_along_axis(full, others_index(n)[:, :, None], axis=1)
+    assert off_diagonal(full).shape == (n, n - 1, 2)
+    assert np.array_equal(off_diagonal(full), expected)
+    broadcast = np.broadcast_to(np.arange(n), (n, n))  # a row vector seen by everyone
+    assert np.array_equal(off_diagonal(broadcast), others_index(n))
+
+
+def test_visibility_is_exact_and_per_agent_objects_are_private():
+    env = social_search_v0.parallel_env(
+        num_agents=3, objects="per_agent", object_nodes=[3, 1, 3], start_nodes=[0, 0, 0]
+    )
+    env.reset(seed=0)
+    obs, rew, *_ = env.step({"agent_0": 3, "agent_1": 3, "agent_2": 2})
+    # agent_0 stands on its object; agent_1 stands on agent_0's object, not its own.
+    assert [int(obs[a]["visible"]) for a in env.possible_agents] == [1, 0, 0]
+    assert rew == {"agent_0": 1.0, "agent_1": 0.0, "agent_2": 0.0}
+    obs, rew, *_ = env.step({"agent_0": 0, "agent_1": 0, "agent_2": 0})
+    obs, rew, *_ = env.step({"agent_0": 3, "agent_1": 1, "agent_2": 3})
+    assert [int(obs[a]["visible"]) for a in env.possible_agents] == [1, 1, 1]
+    # agent_0 sees its object again but is not paid twice.
+    assert rew == {"agent_0": 0.0, "agent_1": 1.0, "agent_2": 1.0}
+
+
+def test_shared_object_is_found_by_each_agent_separately():
+    env = social_search_v0.parallel_env(num_agents=2, object_nodes=1)
+    env.reset(seed=0)
+    _, rew, *_ = env.step({"agent_0": 1, "agent_1": 2})
+    assert rew == {"agent_0": 1.0, "agent_1": 0.0}
+    _, rew, _, _, infos = env.step({"agent_0": 0, "agent_1": 0})
+    _, rew, _, _, infos = env.step({"agent_0": 0, "agent_1": 1})
+    assert rew == {"agent_0": 0.0, "agent_1": 1.0}
+    assert infos["agent_0"]["found_at"] == 1 and infos["agent_1"]["found_at"] == 3
+
+
+def test_an_agent_starting_on_its_object_is_paid_with_the_first_step():
+    env = social_search_v0.parallel_env(start_nodes=5, find_reward=2.5)
+    obs, infos = env.reset(seed=0)
+    assert int(obs["agent_0"]["visible"]) == 1
+    assert infos["agent_0"]["found"] is True and infos["agent_0"]["found_at"] == 0
+    _, rew, term, *_ = env.step({"agent_0": 3})  # walks away: the reset find is still paid
+    assert rew == {"agent_0": 2.5}
+    assert term == {"agent_0": False}
+    _, rew, *_ = env.step({"agent_0": 5})
+    assert rew == {"agent_0": 0.0}
+
+
+def test_terminate_on_find_removes_the_agent_in_that_step():
+    env = social_search_v0.parallel_env(num_agents=2, terminate_on_find=True, start_nodes=[5, 0])
+    env.reset(seed=0)
+    _, rew, term, trunc, _ = env.step({"agent_0": 5, "agent_1": 3})
+    assert term == {"agent_0": True, "agent_1": False}
+    assert trunc == {"agent_0": False, "agent_1": False}
+    assert rew["agent_0"] == 1.0
+    assert env.agents == ["agent_1"]
+    obs, rew, term, trunc, _ = env.step({"agent_1": 5})
+    assert set(obs) == {"agent_1"} and term == {"agent_1": True}
+    assert env.agents == []
+    assert env.step({}) == ({}, {}, {}, {}, {})
+
+
+def test_termination_in_the_last_step_is_not_also_a_truncation():
+    env = social_search_v0.parallel_env(terminate_on_find=True, max_cycles=2)
+    env.reset(seed=0)
+    env.step({"agent_0": 3})
+    _, _, term, trunc, _ = env.step({"agent_0": 5})
+    assert term == {"agent_0": True} and trunc == {"agent_0": False}
+
+
+def test_absent_object_is_never_visible_nor_rewarded():
+    env = social_search_v0.parallel_env(num_agents=3, object_nodes=None, max_cycles=60)
+    obs, infos = env.reset(seed=4)
+    assert all(info["object_node"] == -1 for info in infos.values())
+    rng = np.random.default_rng(1)
+    total = 0.0
+    while env.agents:
+        obs, rew, _, _, infos = env.step({a: int(rng.integers(N_PAPER)) for a in env.agents})
+        assert all(int(o["visible"]) == 0 for o in obs.values())
+        assert all(info["found"] is False and info["object_node"] == -1 for info in infos.values())
+        total += sum(rew.values())
+    assert total == 0.0
+
+
+def test_step_world_does_not_modify_its_input_state():
+    config = SocialSearchConfig(num_agents=2, displays=True)
+    state = initial_state(config, world_rng(0))
+    before = {k: np.array(getattr(state, k)) for k in ("positions", "found", "active")}
+    new, _ = step_world(config, state, np.array([3, 1]), np.array([0, 1]))
+    assert new.t == 1 and state.t == 0
+    assert new.positions.tolist() == [3, 1]
+    for key, value in before.items():
+        assert np.array_equal(getattr(state, key), value)
+    with pytest.raises(ValueError):
+        state.positions[0] = 4  # the snapshot's arrays are read-only
+
+
+# --------------------------------------------------------------------------------------------
+# Seeing others: displays and locations
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_label_displayed_in_a_step_is_seen_in_that_steps_observations():
+    env = social_search_v0.parallel_env(num_agents=3, displays=True, observe_others="everyone")
+    obs, _ = env.reset(seed=0)
+    assert all(o["others_labels"].tolist() == [NOT_SEEN, NOT_SEEN] for o in obs.values())
+    obs, _, _, _, infos = env.step(
+        {"agent_0": np.array([0, 1]), "agent_1": np.array([0, 2]), "agent_2": np.array([0, 3])}
+    )
+    assert obs["agent_0"]["others_labels"].tolist() == [2, 3]
+    assert obs["agent_1"]["others_labels"].tolist() == [1, 3]
+    assert obs["agent_2"]["others_labels"].tolist() == [1, 2]
+    assert [infos[a]["display"] for a in env.possible_agents] == [1, 2, 3]
+    obs, *_ = env.step({a: np.array([0, 7]) for a in env.agents})
+    assert obs["agent_1"]["others_labels"].tolist() == [7, 7]
+
+
+@pytest.mark.parametrize(
+    ("mode", "radius", "expected_labels", "expected_locations"),
+    [
+        # Agents at nodes 0, 1, 6, 0 display labels 1, 2, 3, 4. Node 1 and 0 are adjacent,
+        # node 6 is two hops from 0 and three from 1.
+        ("none", 1, [8, 8, 8], [13, 13, 13]),
+        ("everyone", 1, [2, 3, 4], [1, 6, 0]),
+        ("radius", 1, [2, 8, 4], [1, 13, 0]),
+        ("radius", 2, [2, 3, 4], [1, 6, 0]),
+        ("radius", 0, [8, 8, 4], [13, 13, 0]),
+        ("colocated", 5, [8, 8, 4], [13, 13, 0]),
+    ],
+)
+def test_what_agent_0_sees_of_the_others(mode, radius, expected_labels, expected_locations):
+    env = social_search_v0.parallel_env(
+        num_agents=4,
+        start_nodes=[0, 1, 6, 0],
+        displays=True,
+        observe_locations=True,
+        observe_others=mode,
+        radius=radius,
+    )
+    env.reset(seed=0)
+    nodes = [0, 1, 6, 0]
+    obs, *_ = env.step({f"agent_{i}": np.array([nodes[i], i + 1]) for i in range(4)})
+    assert obs["agent_0"]["others_labels"].tolist() == expected_labels
+    assert obs["agent_0"]["others_locations"].tolist() == expected_locations
+
+
+def test_locations_are_seen_at_reset_but_labels_are_not():
+    env = social_search_v0.parallel_env(
+        num_agents=2,
+        start_nodes=[0, 3],
+        displays=True,
+        observe_locations=True,
+        observe_others="everyone",
+    )
+    obs, _ = env.reset(seed=0)
+    assert obs["agent_0"]["others_labels"].tolist() == [NOT_SEEN]
+    assert obs["agent_0"]["others_locations"].tolist() == [3]
+    assert obs["agent_1"]["others_locations"].tolist() == [0]
+
+
+def test_locations_without_displays_have_no_label_slots():
+    env = social_search_v0.parallel_env(
+        num_agents=2, observe_locations=True, observe_others="everyone"
+    )
+    obs, _ = env.reset(seed=0)
+    assert list(obs["agent_0"]) == ["location", "visible", "others_locations"]
+    assert env.action_space("agent_0") == spaces.Discrete(N_PAPER)
+
+
+def test_finished_agents_are_not_seen_after_the_step_they_finish_in():
+    env = social_search_v0.parallel_env(
+        num_agents=3,
+        objects="per_agent",
+        object_nodes=[None, 0, None],  # agent_1 starts on its object
+        terminate_on_find=True,
+        displays=True,
+        observe_locations=True,
+        observe_others="everyone",
+    )
+    env.reset(seed=0)
+    obs, _, term, *_ = env.step({a: np.array([0, i + 1]) for i, a in enumerate(env.agents)})
+    assert term["agent_1"] is True
+    # agent_1 acted in this step, so its display and location are still seen...
+    assert obs["agent_0"]["others_labels"].tolist() == [2, 3]
+    assert obs["agent_0"]["others_locations"].tolist() == [0, 0]
+    obs, *_ = env.step({a: np.array([0, 5]) for a in env.agents})
+    # ...but not once it has left.
+    assert obs["agent_0"]["others_labels"].tolist() == [NOT_SEEN, 5]
+    assert obs["agent_0"]["others_locations"].tolist() == [N_PAPER, 0]
+    with pytest.raises(ValueError, match=r"agent_1.*terminated"):
+        env.step(
+            {"agent_0": np.array([0, 0]), "agent_1": np.array([0, 0]), "agent_2": np.array([0, 0])}
+        )
+
+
+def test_single_agent_has_empty_other_slots_and_a_display_action():
+    env = social_search_v0.parallel_env(displays=True, observe_locations=True)
+    space = env.observation_space("agent_0")
+    assert space["others_labels"].shape == (0,)
+    assert space["others_locations"].shape == (0,)
+    assert env.action_space("agent_0") == spaces.MultiDiscrete([N_PAPER, K])
+    obs, _ = env.reset(seed=0)
+    assert obs["agent_0"]["others_labels"].shape == (0,)
+    assert obs["agent_0"]["others_labels"].dtype == np.int64
+    assert space.contains(obs["agent_0"])
+    obs, *_ = env.step({"agent_0": np.array([3, 2])})
+    assert int(obs["agent_0"]["location"]) == 3
+    assert space.contains(obs["agent_0"])
+
+
+# --------------------------------------------------------------------------------------------
+# Seeding and determinism
+# --------------------------------------------------------------------------------------------
+
+
+def test_reset_seed_uses_the_world_stream_of_the_run_seed():
+    env = social_search_v0.parallel_env(num_agents=3, objects="per_agent", object_nodes="random")
+    _, infos = env.reset(seed=123)
+    _, infos_next = env.reset()  # seed=None continues the stream
+    reference = world_rng(123)
+    first = reference.integers(N_PAPER, size=3).tolist()
+    second = reference.integers(N_PAPER, size=3).tolist()
+    assert [infos[a]["object_node"] for a in env.possible_agents] == first
+    assert [infos_next[a]["object_node"] for a in env.possible_agents] == second
+    _, infos_again = env.reset(seed=123)
+    assert infos_again == infos
+
+
+def test_first_unseeded_reset_draws_fresh_entropy():
+    def placement() -> list[int]:
+        env = social_search_v0.parallel_env(
+            num_agents=20, objects="per_agent", object_nodes="random"
+        )
+        _, infos = env.reset()
+        return [info["object_node"] for info in infos.values()]
+
+    first, second = placement(), placement()
+    assert all(0 <= node < N_PAPER for node in first)
+    assert first != second  # equal with probability 13**-20
+
+
+def test_bad_seed_is_rejected():
+    env = social_search_v0.parallel_env()
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=-1)
+
+
+@pytest.mark.parametrize("object_nodes", [None, "random"])
+def test_200_steps_are_deterministic_with_several_agents_and_displays(object_nodes):
+    config = {
+        "num_agents": 5,
+        "objects": "per_agent",
+        "object_nodes": object_nodes,
+        "displays": True,
+        "observe_others": "radius",
+        "observe_locations": True,
+        "max_cycles": 200,
+    }
+    traces = []
+    for _ in range(2):
+        env = social_search_v0.parallel_env(**config)
+        rng = np.random.default_rng(99)
+        trace = [env.reset(seed=7)]
+        for _ in range(200):
+            actions = {a: np.array([rng.integers(N_PAPER), rng.integers(K)]) for a in env.agents}
+            trace.append(env.step(actions))
+            trace.append(env.state())
+        assert env.agents == []
+        traces.append(trace)
+    assert _plain(traces[0]) == _plain(traces[1])
+    # The trace really moves: agents visit several nodes.
+    assert len({tuple(s.tolist()[:5]) for s in traces[0][2::2]}) > 50
+
+
+def _plain(value):
+    """Nested results as plain Python values, for exact comparison."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray | np.generic):
+        return (value.dtype.str, value.tolist())
+    return value
+
+
+# --------------------------------------------------------------------------------------------
+# Spaces, fresh dicts, state
+# --------------------------------------------------------------------------------------------
+
+
+def test_spaces_are_built_once():
+    env = social_search_v0.parallel_env(num_agents=2, displays=True)
+    before = (env.observation_space("agent_1"), env.action_space("agent_1"))
+    env.reset(seed=0)
+    env.step({a: np.array([1, 1]) for a in env.agents})
+    assert env.observation_space("agent_1") is before[0]
+    assert env.action_space("agent_1") is before[1]
+    assert env.action_space("agent_0") is not env.action_space("agent_1")  # seeded separately
+    with pytest.raises(ValueError, match="agent_7"):
+        env.action_space("agent_7")
+
+
+def test_step_returns_fresh_dicts_and_arrays():
+    env = social_search_v0.parallel_env(num_agents=2, displays=True, observe_others="everyone")
+    env.reset(seed=0)
+    first = env.step({a: np.array([0, 1]) for a in env.agents})
+    first[0]["agent_0"]["others_labels"][:] = 0  # a caller scribbling on its observation...
+    first[4]["agent_0"]["node"] = 99
+    second = env.step({a: np.array([0, 1]) for a in env.agents})
+    for a, b in zip(first, second, strict=True):
+        assert a is not b
+    assert second[0]["agent_0"] is not first[0]["agent_0"]
+    assert second[0]["agent_0"]["others_labels"].tolist() == [1]  # ...changes nothing inside
+    assert second[4]["agent_0"]["node"] == 0
+
+
+def test_state_is_a_global_int_vector_inside_its_space():
+    env = social_search_v0.parallel_env(
+        num_agents=2, displays=True, start_nodes=[0, 3], object_nodes=None
+    )
+    with pytest.raises(RuntimeError, match="reset"):
+        env.state()
+    env.reset(seed=0)
+    env.step({"agent_0": np.array([1, 4]), "agent_1": np.array([5, 6])})
+    state = env.state()
+    assert state.dtype == np.int64
+    assert env.state_space.contains(state)
+    # positions | found | active | object (N = absent) | displayed
+    assert state.tolist() == [1, 5, 0, 0, 1, 1, N_PAPER, 4, 6]
+
+
+def test_max_cycles_is_assignable_and_validated():
+    env = social_search_v0.parallel_env()
+    world = env.world
+    env.max_cycles = 3
+    assert env.config.max_cycles == 3
+    assert env.world is world
+    env.reset(seed=0)
+    truncations = [env.step({"agent_0": 0})[3]["agent_0"] for _ in range(3)]
+    assert truncations == [False, False, True]
+    with pytest.raises(ValueError, match="max_cycles"):
+        env.max_cycles = 0
+
+
+def test_reset_accepts_options():
+    env = social_search_v0.parallel_env()
+    obs, infos = env.reset(seed=0, options={"anything": 1})
+    assert set(obs) == set(infos) == {"agent_0"}
+
+
+# --------------------------------------------------------------------------------------------
+# Bad input
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "action", [13, -1, 2.0, np.float64(1.0), True, np.bool_(False), "3", None, [1], np.array([1])]
+)
+def test_bad_discrete_action_names_the_agent_and_the_range(action):
+    env = social_search_v0.parallel_env(num_agents=2)
+    env.reset(seed=0)
+    before = env.state()
+    with pytest.raises(ValueError, match=r"agent_1.*0\.\.12"):
+        env.step({"agent_0": 1, "agent_1": action})
+    assert np.array_equal(env.state(), before)
+    assert env.world_state.t == 0
+
+
+@pytest.mark.parametrize("action", [3, np.int64(3), np.int32(3), np.uint8(3), np.array(3)])
+def test_python_and_numpy_integer_actions_are_equivalent(action):
+    env = social_search_v0.parallel_env()
+    env.reset(seed=0)
+    obs, *_ = env.step({"agent_0": action})
+    assert int(obs["agent_0"]["location"]) == 3
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([13, 0]),
+        np.array([0, 8]),
+        np.array([-1, 0]),
+        np.array([1.0, 2.0]),
+        np.array([True, False]),
+        np.array([1, 2, 3]),
+        [1, 2.0],
+        (1,),
+        5,
+        None,
+    ],
+)
+def test_bad_display_action_names_the_agent_and_the_ranges(action):
+    env = social_search_v0.parallel_env(num_agents=2, displays=True)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"agent_0.*0\.\.12.*0\.\.7"):
+        env.step({"agent_0": action, "agent_1": np.array([0, 0])})
+
+
+@pytest.mark.parametrize("action", [np.array([3, 2]), [3, 2], (3, 2), np.array([3, 2], np.int8)])
+def test_display_actions_may_be_arrays_lists_or_tuples(action):
+    env = social_search_v0.parallel_env(num_agents=2, displays=True, observe_others="everyone")
+    env.reset(seed=0)
+    obs, *_ = env.step({"agent_0": action, "agent_1": np.array([0, 0])})
+    assert int(obs["agent_0"]["location"]) == 3
+    assert obs["agent_1"]["others_labels"].tolist() == [2]
+
+
+def test_unknown_missing_and_non_dict_actions_are_rejected():
+    env = social_search_v0.parallel_env(num_agents=2)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({"agent_0": 0, "agent_1": 0})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="agent_9"):
+        env.step({"agent_0": 0, "agent_1": 0, "agent_9": 0})
+    with pytest.raises(ValueError, match=r"missing action for live agent 'agent_1'.*0\.\.12"):
+        env.step({"agent_0": 0})
+    with pytest.raises(ValueError, match="dict"):
+        env.step([0, 0])
+
+
+def test_bad_action_through_the_aec_form_is_a_value_error():
+    aec = social_search_v0.env(num_agents=2)
+    aec.reset(seed=0)
+    aec.step(1)
+    with pytest.raises(ValueError, match=r"agent_1.*0\.\.12"):
+        aec.step(99)
+
+
+@pytest.mark.parametrize(
+    ("config", "field"),
+    [
+        ({"start_nodes": 99}, "start_nodes"),
+        ({"num_agents": 2, "start_nodes": [0, 1, 2]}, "start_nodes"),
+        ({"num_agents": 0}, "num_agents"),
+        ({"num_agents": 2.0}, "num_agents"),
+        ({"radius": -1}, "radius"),
+        ({"graph": "hexagon"}, "hexagon"),
+        ({"graph": nx.Graph([(0, 1), (2, 3)])}, "connected"),
+        ({"graph": nx.DiGraph([(0, 1)])}, "undirected"),
+        ({"graph": nx.empty_graph(1)}, "two nodes"),
+        ({"graph": 13}, "graph"),
+        ({"graph": "grid", "graph_params": {"rows": 0, "cols": 3}}, "rows"),
+        ({"graph": "ring", "graph_params": {"size": 4}}, "ring"),
+        ({"graph": "random", "graph_params": {"n": 10, "p": 0.5}}, "seed"),
+        ({"graph": paper_world(), "graph_params": {"n": 3}}, "graph_params"),
+        ({"objects": "both"}, "objects"),
+        ({"object_nodes": "elsewhere"}, "object_nodes"),
+        ({"objects": "per_agent", "num_agents": 2, "object_nodes": [1]}, "object_nodes"),
+        ({"observe_others": "some"}, "observe_others"),
+        ({"max_cycles": 0}, "max_cycles"),
+        ({"find_reward": float("nan")}, "find_reward"),
+        ({"displays": "yes"}, "displays"),
+        ({"terminate_on_find": 1}, "terminate_on_find"),
+        ({"num_agent": 2}, "num_agents"),  # a typo: the message lists the allowed keywords
+        ({"render_mode": "video"}, "render_mode"),
+    ],
+)
+def test_bad_configuration_raises_before_anything_runs(config, field):
+    with pytest.raises(ValueError, match=field):
+        social_search_v0.parallel_env(**config)
+
+
+# --------------------------------------------------------------------------------------------
+# Graphs and node labels
+# --------------------------------------------------------------------------------------------
+
+
+def test_configuration_names_original_labels_and_the_env_uses_numbers():
+    grid = {"graph": "grid", "graph_params": {"rows": 2, "cols": 3}}
+    env = social_search_v0.parallel_env(
+        **grid, num_agents=2, start_nodes=(0, 1), object_nodes=(1, 2)
+    )
+    obs, infos = env.reset(seed=0)
+    assert [int(o["location"]) for o in obs.values()] == [1, 1]  # (0, 1) is one label for all
+    assert infos["agent_0"]["object_node"] == 5
+    env = social_search_v0.parallel_env(
+        **grid, num_agents=2, start_nodes=[[0, 0], [1, 2]], object_nodes=None
+    )
+    obs, _ = env.reset(seed=0)
+    assert [int(o["location"]) for o in obs.values()] == [0, 5]  # JSON-style lists work too
+
+    words = nx.Graph([("c", "b"), ("b", "a")])  # a path a - b - c, given out of order
+    env = social_search_v0.parallel_env(graph=words, start_nodes="c", object_nodes="a")
+    obs, infos = env.reset(seed=0)
+    assert int(obs["agent_0"]["location"]) == 2 and infos["agent_0"]["object_node"] == 0
+    obs, *_ = env.step({"agent_0": 1})
+    assert int(obs["agent_0"]["location"]) == 1
+
+
+def test_random_builder_takes_a_seed_and_is_reproducible():
+    params = {"n": 30, "p": 0.15, "seed": 5}
+    a = social_search_v0.parallel_env(graph="random", graph_params=params)
+    b = social_search_v0.parallel_env(graph="random", graph_params=dict(params))
+    c = social_search_v0.parallel_env(graph="random", graph_params={**params, "seed": 6})
+    assert np.array_equal(a.world.adjacency, b.world.adjacency)
+    assert not np.array_equal(a.world.adjacency, c.world.adjacency)
+    assert a.action_space("agent_0") == spaces.Discrete(30)
+
+
+def test_config_is_frozen_and_describes_itself_as_json():
+    config = SocialSearchConfig(num_agents=2, start_nodes=[0, 3], object_nodes="random")
+    with pytest.raises(AttributeError):
+        config.num_agents = 3
+    assert config.start_nodes == (0, 3)
+    described = json.loads(json.dumps(config.as_dict()))
+    assert described["start_nodes"] == [0, 3]
+    assert described["object_nodes"] == ["random"]
+    assert described["num_nodes"] == N_PAPER
+    env = social_search_v0.raw_env(config)
+    assert env.config is config
+    with pytest.raises(ValueError, match="not both"):
+        social_search_v0.raw_env(config, num_agents=2)
+
+
+def test_paper_edges_are_what_the_env_moves_along():
+    env = social_search_v0.parallel_env()
+    graph = nx.Graph(PAPER_EDGES)
+    for node in range(N_PAPER):
+        for target in range(N_PAPER):
+            state = initial_state(env.config, world_rng(0))
+            state = type(state)(**{**state.__dict__, "positions": np.array([node])})
+            new, _ = step_world(env.config, state, np.array([target]))
+            moved = int(new.positions[0])
+            assert moved == (target if graph.has_edge(node, target) else node)
+
+
+# --------------------------------------------------------------------------------------------
+# Rendering
+# --------------------------------------------------------------------------------------------
+
+
+def test_render_modes():
+    assert social_search_v0.raw_env.metadata["render_modes"] == ["human", "ansi", "rgb_array"]
+    env = social_search_v0.parallel_env(num_agents=2, displays=True, render_mode="ansi")
+    env.reset(seed=0)
+    env.step({"agent_0": np.array([3, 2]), "agent_1": np.array([1, 0])})
+    text = env.render()
+    assert isinstance(text, str)
+    lines = {line.split()[0]: line.split() for line in text.splitlines()[2:]}
+    assert lines["agent_0"][1:4] == ["3", "no", "alert"]
+    assert lines["agent_1"][1:4] == ["1", "no", "happy"]
+
+    env = social_search_v0.parallel_env(num_agents=2, render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    env.step({"agent_0": 3, "agent_1": 1})
+    second = env.render()
+    assert first.ndim == 3 and first.shape[2] == 3 and first.dtype == np.uint8
+    assert first.shape == second.shape and not np.array_equal(first, second)
+    env.close()
+
+
+def test_human_mode_prints_the_text_view(capsys):
+    env = social_search_v0.parallel_env(render_mode="human")
+    env.reset(seed=0)
+    capsys.readouterr()
+    assert env.render() is None
+    assert "agent_0" in capsys.readouterr().out
+
+
+def test_render_without_a_mode_warns_and_returns_none():
+    env = social_search_v0.parallel_env()
+    env.reset(seed=0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert env.render() is None
+    assert caught
+
+
+# --------------------------------------------------------------------------------------------
+# PettingZoo's own conformance tests
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
+def test_pettingzoo_parallel_api(name):
+    parallel_api_test(social_search_v0.parallel_env(**CONFORMANCE_CONFIGS[name]), num_cycles=300)
+
+
+@pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
+def test_pettingzoo_parallel_seed(name):
+    parallel_seed_test(
+        functools.partial(social_search_v0.parallel_env, **CONFORMANCE_CONFIGS[name])
+    )
+
+
+# PettingZoo advises Discrete/Box action spaces; with displays on the issue asks for
+# MultiDiscrete([N, K]) (move target, displayed label), so that advisory is expected.
+@pytest.mark.filterwarnings("ignore:Action space for each agent probably should be")
+@pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
+def test_pettingzoo_aec_api_and_seed(name):
+    config = CONFORMANCE_CONFIGS[name]
+    api_test(social_search_v0.env(**config), num_cycles=300)
+    seed_test(functools.partial(social_search_v0.env, **config))
+
+
+def test_pettingzoo_max_cycles():
+    max_cycles_test(social_search_v0)
+
+
+@pytest.mark.parametrize("name", ["paper_default", "three_radius_displays"])
+def test_pettingzoo_render(name):
+    render_test(functools.partial(social_search_v0.env, **CONFORMANCE_CONFIGS[name]))
+
+
+@pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
+def test_pettingzoo_state(name):
+    config = CONFORMANCE_CONFIGS[name]
+    state_test(social_search_v0.env(**config), social_search_v0.parallel_env(**config))
