@@ -27,6 +27,9 @@ LABEL_CENTRES_DEG: tuple[tuple[str, float], ...] = (
 )
 LABELS: tuple[str, ...] = tuple(name for name, _ in LABEL_CENTRES_DEG)
 SECTOR_WIDTH_DEG: float = 360.0 / len(LABELS)
+SECTOR_UPPER_EDGES_DEG: np.ndarray = np.array(
+    [centre + SECTOR_WIDTH_DEG / 2.0 for _, centre in LABEL_CENTRES_DEG]
+)  # 22.5, 67.5, ..., 337.5: sector i is [edge[i-1], edge[i]), happy wraps around 0
 
 
 def log_softmax(x: np.ndarray) -> np.ndarray:
@@ -87,13 +90,17 @@ def polar(valence: np.ndarray, arousal_value: np.ndarray) -> tuple[np.ndarray, n
     arousal_value = np.asarray(arousal_value, dtype=float)
     radius = np.hypot(valence, arousal_value)
     angle = np.mod(np.degrees(np.arctan2(arousal_value, valence)), 360.0)
+    # mod of a tiny negative angle rounds to exactly 360.0; keep the range half-open
+    angle = np.where(angle >= 360.0, 0.0, angle)
     return radius, angle
 
 
 def label_index(angle_deg: np.ndarray | float) -> np.ndarray:
     """Index into :data:`LABELS` of the half-open sector containing each angle."""
-    shifted = np.mod(np.asarray(angle_deg, dtype=float) + SECTOR_WIDTH_DEG / 2.0, 360.0)
-    return np.floor(shifted / SECTOR_WIDTH_DEG).astype(np.int64) % len(LABELS)
+    angle = np.mod(np.asarray(angle_deg, dtype=float), 360.0)
+    # compare against the exact sector edges: adding half a sector first would round
+    # angles one ulp below an edge onto it
+    return np.searchsorted(SECTOR_UPPER_EDGES_DEG, angle, side="right") % len(LABELS)
 
 
 def label_of(angle_deg: float) -> str:

@@ -36,11 +36,13 @@ def _check_distribution(array: np.ndarray, name: str, axis: int = 0) -> None:
     if (array < 0).any():
         raise ValueError(f"{name} has negative entries (min {array.min():.3g}); must be >= 0")
     sums = array.sum(axis=axis)
-    worst = float(np.abs(sums - 1.0).max()) if sums.size else 0.0
-    if worst > _TOLERANCE:
+    if sums.size == 0:
+        return
+    worst = float(sums.flat[int(np.argmax(np.abs(sums - 1.0)))])
+    if abs(worst - 1.0) > _TOLERANCE:
         raise ValueError(
-            f"{name} is not normalised over axis {axis}: a column sums to "
-            f"{1.0 + worst if (sums > 1).any() else 1.0 - worst:.6g} (must sum to 1)"
+            f"{name} is not normalised over axis {axis}: a column sums to {worst:.6g} "
+            "(must sum to 1)"
         )
 
 
@@ -163,7 +165,7 @@ class GenerativeModel:
     @cached_property
     def log_C(self) -> tuple[np.ndarray, ...]:
         """``log P(o | C) = log_softmax(C[m])`` for each modality, shape ``(O_m,)``."""
-        return tuple(log_softmax(c) for c in self.C)
+        return tuple(_frozen_array(log_softmax(c), "log C") for c in self.C)
 
     @cached_property
     def A_full(self) -> tuple[np.ndarray, ...]:

@@ -23,16 +23,19 @@ if TYPE_CHECKING:  # tables arrive as pandas DataFrames; pandas itself is import
 
 def _save(fig: plt.Figure, path: str | os.PathLike, dpi: int) -> Path:
     path = Path(path)
-    atomic_write_bytes(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
-    plt.close(fig)
+    try:
+        atomic_write_bytes(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+    finally:
+        plt.close(fig)
     return path
 
 
 def _one_run(run: pd.DataFrame) -> pd.DataFrame:
     if run.empty:
         raise ValueError("cannot plot an empty run")
-    if "run_id" in run and run["run_id"].nunique() > 1:
-        raise ValueError(f"expected one run, got {run['run_id'].nunique()}")
+    for column, what in (("run_id", "run"), ("agent", "agent")):
+        if column in run and run[column].nunique() > 1:
+            raise ValueError(f"expected one {what}, got {run[column].nunique()}; select one first")
     return run.sort_values("t")
 
 
@@ -77,6 +80,10 @@ def beliefs_figure(
     """
     run = _one_run(run)
     beliefs = np.stack(run["q_object"].to_numpy()).T  # (S_object, T)
+    if state_labels is None:
+        state_labels = [str(i) for i in range(beliefs.shape[0])]
+    if len(state_labels) != beliefs.shape[0]:
+        raise ValueError(f"{len(state_labels)} state labels for {beliefs.shape[0]} belief rows")
     t = run["t"].to_numpy()
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
     ax.imshow(
@@ -102,10 +109,6 @@ def beliefs_figure(
         )
     ax.set_xlabel("t")
     ax.set_ylabel("object location")
-    if state_labels is None:
-        state_labels = [str(i) for i in range(beliefs.shape[0])]
-    if len(state_labels) != beliefs.shape[0]:
-        raise ValueError(f"{len(state_labels)} state labels for {beliefs.shape[0]} belief rows")
     ax.set_yticks(range(beliefs.shape[0]))
     ax.set_yticklabels(list(state_labels), fontsize=7)
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)

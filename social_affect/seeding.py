@@ -28,8 +28,12 @@ def world_rng(seed: int) -> np.random.Generator:
 
 def agent_rng(seed: int, agent_index: int) -> np.random.Generator:
     """agent_i's generator for run seed ``seed`` (child ``1 + i``)."""
-    if agent_index < 0:
-        raise ValueError(f"agent_index must be >= 0, got {agent_index}")
+    if (
+        isinstance(agent_index, bool)
+        or not isinstance(agent_index, int | np.integer)
+        or agent_index < 0
+    ):
+        raise ValueError(f"agent_index must be a non-negative integer, got {agent_index!r}")
     return np.random.Generator(
         np.random.PCG64(
             np.random.SeedSequence(_check_seed(seed), spawn_key=(WORLD_STREAM + 1 + agent_index,))

@@ -86,6 +86,14 @@ def table_to_frame(table: pa.Table) -> pd.DataFrame:
     return frame
 
 
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray | np.generic):
+        return _plain(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
+
+
 def atomic_write_bytes(path: Path, write) -> None:
     """Call ``write(tmp_path)`` then rename the temporary file onto ``path``."""
     path = Path(path)
@@ -141,7 +149,7 @@ def read_traces(path: str | os.PathLike) -> pd.DataFrame:
 def write_json(data: Mapping[str, Any], path: str | os.PathLike) -> Path:
     """Write JSON atomically (indented, keys in insertion order)."""
     path = Path(path)
-    text = json.dumps(data, indent=2, default=_plain) + "\n"
+    text = json.dumps(data, indent=2, default=_json_default) + "\n"
     atomic_write_bytes(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return path
 

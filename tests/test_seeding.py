@@ -75,5 +75,5 @@ def test_bad_seeds_are_rejected(seed):
 
 
 def test_negative_agent_index_is_rejected():
-    with pytest.raises(ValueError, match=r"agent_index must be >= 0, got -1"):
+    with pytest.raises(ValueError, match=r"agent_index must be a non-negative integer, got -1"):
         agent_rng(0, -1)

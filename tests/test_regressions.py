@@ -1,0 +1,91 @@
+"""Regression tests for library bugs found while writing the unit tests.
+
+Each pins a documented contract that an earlier version broke.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from social_affect import emotion, plotting, seeding, traces
+from social_affect.model import GenerativeModel
+from social_affect.scenarios import get_scenario, search_model
+from social_affect.worlds import paper_world
+
+EDGES = [(22.5, "happy"), (67.5, "excited"), (112.5, "alert"), (157.5, "angry"),
+         (202.5, "sad"), (247.5, "depressed"), (292.5, "calm"), (337.5, "relaxed")]  # fmt: skip
+
+
+@pytest.mark.parametrize(("edge", "label_below"), EDGES)
+def test_emotion_label_just_below_an_edge_is_the_lower_sector(edge, label_below):
+    # [c - 22.5, c + 22.5) is half-open: the largest double below an edge is still inside
+    # the lower sector. label_index adds 22.5 first, and the sum rounds up onto the edge.
+    angle = math.nextafter(edge, 0.0)
+    assert angle < edge
+    assert emotion.label_of(angle) == label_below
+
+
+def test_emotion_polar_angle_is_below_360():
+    # V > 0, A a hair below 0: atan2 gives -5.7e-17 degrees, and mod 360 rounds to 360.0
+    _, angle = emotion.polar(0.1, -1e-18)
+    assert 0.0 <= angle < 360.0
+
+
+def test_model_error_reports_a_column_sum_that_exists():
+    # column sums 1.2 and 0.5: the worst is 0.5; the message must not invent 1.5
+    rng_a = np.array([[0.6, 0.25], [0.6, 0.25]])
+    with pytest.raises(ValueError, match=r"sums to 0\.5 "):
+        GenerativeModel(
+            A=[rng_a], B=[np.eye(2)[:, :, None]], C=[np.zeros(2)], D=[np.array([0.5, 0.5])]
+        )
+
+
+def test_model_log_c_is_read_only():
+    model = search_model(paper_world(), get_scenario("paper_s1"))
+    with pytest.raises(ValueError, match="read-only"):
+        model.log_C[1][0] = 0.0  # would silently change every later utility
+
+
+def test_seeding_non_integer_agent_index_gets_a_clear_error():
+    with pytest.raises(ValueError, match="agent_index"):
+        seeding.agent_rng(0, 1.5)
+    with pytest.raises(ValueError, match="agent_index"):
+        seeding.agent_rng(0, True)
+
+
+def test_traces_write_json_names_the_unserialisable_type(tmp_path):
+    with pytest.raises(TypeError, match="object"):
+        traces.write_json({"a": object()}, tmp_path / "p.json")
+
+
+def _frame(agents: int = 1, num_states: int = 14) -> pd.DataFrame:
+    rows = [
+        {"run_id": "r-seed0", "scenario": "r", "seed": 0, "agent": f"agent_{a}", "t": t,
+         "node": 0, "action": 0, "visible": False, "found": False, "utility": 0.0,
+         "expected_utility": 0.0, "valence": 0.1, "entropy": 1.0, "arousal": 0.2,
+         "radius": 0.3, "angle_deg": 60.0, "label": "excited",
+         "q_object": np.full(num_states, 1 / num_states)}
+        for a in range(agents) for t in range(3)
+    ]  # fmt: skip
+    return traces.traces_frame(rows)
+
+
+def test_plotting_bad_state_labels_do_not_leak_a_figure(tmp_path):
+    plt.close("all")
+    with pytest.raises(ValueError, match="state labels"):
+        plotting.beliefs_figure(_frame(), tmp_path / "b.png", object_node=5, state_labels=["a"])
+    leaked = plt.get_fignums()
+    plt.close("all")
+    assert leaked == []
+
+
+def test_plotting_rejects_two_agents_mixed(tmp_path):
+    # one run_id, two agents: the trajectory would zig-zag between agents at each t
+    with pytest.raises(ValueError, match="agent"):
+        plotting.circumplex_figure(_frame(agents=2), tmp_path / "c.png")
+    plt.close("all")
