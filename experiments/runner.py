@@ -62,7 +62,7 @@ class EnvWorld:
 
     def __init__(self, world: World, scenario: SearchScenario) -> None:
         self._env = social_search_v0.parallel_env(
-            graph=world.to_networkx(),
+            graph=world,
             num_agents=1,
             start_nodes=[scenario.start_node],
             object_nodes=[scenario.object_node],

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import networkx as nx
@@ -61,14 +62,24 @@ class World:
         """Number of locations N."""
         return self.adjacency.shape[0]
 
+    @cached_property
+    def _index_of_label(self) -> dict[Any, int]:
+        return {label: i for i, label in enumerate(self.node_labels)}
+
     def node_index(self, label: Any) -> int:
-        """Renumbered index of an original node label; ValueError if it is not in the graph."""
+        """Renumbered index of an original node label; ValueError if it is not in the graph.
+
+        Booleans are never node labels (``True == 1`` would otherwise match node 1).
+        """
         try:
-            return self.node_labels.index(label)
-        except ValueError:
+            index = None if isinstance(label, bool | np.bool_) else self._index_of_label.get(label)
+        except TypeError:  # unhashable, so certainly not a node label
+            index = None
+        if index is None:
             raise ValueError(
                 f"node {label!r} is not in the graph (nodes: {_preview(self.node_labels)})"
-            ) from None
+            )
+        return index
 
     def neighbours(self, node: int) -> np.ndarray:
         """Sorted indices of the nodes adjacent to ``node``."""
