@@ -25,9 +25,8 @@ import social_affect
 from experiments.runner import run_scenario
 from social_affect.narrative import narrative
 from social_affect.plotting import beliefs_figure, circumplex_figure
-from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario, search_model
+from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario, scenario_world, search_model
 from social_affect.traces import traces_frame, write_json, write_text, write_traces
-from social_affect.worlds import paper_world
 
 DEFAULT_OUT = Path("outputs/paper")
 REMEMBERED_WRONG_NODE = PAPER_SCENARIOS["paper_s3"].remembered_node
@@ -207,7 +206,6 @@ def _scenario_section(
 def write_figures(traces: pd.DataFrame, verdicts: pd.DataFrame, out: Path) -> list[Path]:
     """Circumplex figures for each scenario's representative seed, and S3's belief plot."""
     paths = []
-    world = paper_world()
     for name, scenario in PAPER_SCENARIOS.items():
         if not (traces["scenario"] == name).any():
             continue
@@ -221,7 +219,7 @@ def write_figures(traces: pd.DataFrame, verdicts: pd.DataFrame, out: Path) -> li
             )
         )
         if name == "paper_s3":
-            labels = search_model(world, scenario).state_labels[1]
+            labels = search_model(scenario_world(scenario), scenario).state_labels[1]
             paths.append(
                 beliefs_figure(
                     run,

@@ -15,10 +15,10 @@ import numpy as np
 
 from envs import social_search_v0
 from social_affect.agent import AgentSettings, agent_step, next_prior
-from social_affect.scenarios import SearchScenario, search_model
+from social_affect.scenarios import SearchScenario, scenario_world, search_model
 from social_affect.seeding import agent_rng
 from social_affect.traces import run_id
-from social_affect.worlds import World, move_targets, paper_world
+from social_affect.worlds import World, move_targets
 
 VISIBLE, NOT_VISIBLE = 0, 1  # outcome indices of the agent's visibility modality
 DRIVERS = ("env", "direct")
@@ -93,11 +93,10 @@ def settings_of(scenario: SearchScenario) -> AgentSettings:
     )
 
 
-def make_world(scenario: SearchScenario, driver: str = "env") -> SearchWorld:
+def make_world(scenario: SearchScenario, world: World, driver: str = "env") -> SearchWorld:
     """The world a scenario runs in, through the environment or directly."""
     if driver not in DRIVERS:
         raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
-    world = paper_world()
     if driver == "direct":
         return DirectWorld(world, scenario.start_node, scenario.object_node)
     return EnvWorld(world, scenario)
@@ -112,8 +111,9 @@ def run_scenario(scenario: SearchScenario, seed: int, driver: str = "env") -> li
         ``scenario.num_steps`` trace rows (DESIGN §6 columns), t = 0..T-1. Row t's ``action``
         is the move chosen at t; the last one is chosen but never taken.
     """
-    world = make_world(scenario, driver)
-    model = search_model(paper_world(), scenario)
+    graph = scenario_world(scenario)
+    model = search_model(graph, scenario)
+    world = make_world(scenario, graph, driver)
     settings = settings_of(scenario)
     rng = agent_rng(seed, 0)
     node, visible = world.reset(seed)

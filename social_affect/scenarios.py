@@ -149,8 +149,6 @@ def search_model(world: World, scenario: SearchScenario) -> GenerativeModel:
     )
 
 
-PAPER_WORLD_NAME = "paper"
-
 PAPER_SCENARIOS: dict[str, SearchScenario] = {
     s.name: s
     for s in (
@@ -211,6 +209,10 @@ def get_scenario(name: str) -> SearchScenario:
 
 
 def scenario_world(scenario: SearchScenario) -> World:
-    """The world a paper scenario runs on (all five use the paper's graph)."""
-    del scenario  # every paper scenario shares one graph; kept as a seam for later presets
-    return paper_world()
+    """The world a scenario runs on: the paper's graph for every paper scenario.
+
+    Raises ValueError when the scenario's start or object node is not in that graph.
+    """
+    world = paper_world()
+    search_model(world, scenario)  # validates start and object nodes against the graph
+    return world
