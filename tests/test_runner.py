@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from experiments.runner import run_scenario
 from social_affect.scenarios import PAPER_SCENARIOS
@@ -76,3 +78,18 @@ def test_beliefs_stay_normalised_and_readouts_finite(env_and_direct):
 def test_unknown_driver_is_rejected():
     with pytest.raises(ValueError, match="driver"):
         run_scenario(PAPER_SCENARIOS["paper_s1"], 0, driver="gym")
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    name=st.sampled_from(sorted(PAPER_SCENARIOS)),
+    seed=st.integers(0, 2**32 - 1),
+    horizon=st.integers(1, 5),
+)
+def test_same_seed_gives_identical_traces_on_either_driver(name, seed, horizon):
+    scenario = PAPER_SCENARIOS[name].with_horizon(horizon)
+    first = traces_frame(run_scenario(scenario, seed, driver="env"))
+    again = traces_frame(run_scenario(scenario, seed, driver="env"))
+    direct = traces_frame(run_scenario(scenario, seed, driver="direct"))
+    pd.testing.assert_frame_equal(first, again)
+    pd.testing.assert_frame_equal(first, direct)
