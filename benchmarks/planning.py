@@ -84,6 +84,10 @@ def main() -> None:
                 f"   horizon 4: {1e3 / fast:.3f} ms per agent-step {verdict} the "
                 f"{TARGET_MS} ms target"
             )
+    print(
+        "   for scale (quoted from the issue, not measured in this run): pymdp 1.0.4 (JAX,"
+        " jitted) ~116 ms per step, pymdp 0.0.7.1 ~100 s per step on this model at H = 4"
+    )
     print("\nrecursion batched over agents (planning only, horizon 4)")
     print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9}")
     for agents in (1, 10, 100, 1000):
