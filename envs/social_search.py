@@ -33,7 +33,6 @@ Conventions
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -44,6 +43,7 @@ import networkx as nx
 import numpy as np
 
 from social_affect.emotion import LABELS
+from social_affect.validation import preview, require_int, require_number
 from social_affect.worlds import BUILDERS, World, build_world, move_targets, world_from_networkx
 
 NUM_LABELS: int = len(LABELS)
@@ -143,18 +143,18 @@ class SocialSearchConfig:
 
     def __post_init__(self) -> None:
         # Cheap scalar checks first, then the graph, then everything naming its nodes.
-        _set(self, "num_agents", _check_int("num_agents", self.num_agents, 1))
+        _set(self, "num_agents", require_int("num_agents", self.num_agents, 1))
         if self.objects not in OBJECT_MODES:
             raise ValueError(f"objects must be one of {OBJECT_MODES}, got {self.objects!r}")
         if self.observe_others not in OBSERVE_MODES:
             raise ValueError(
                 f"observe_others must be one of {OBSERVE_MODES}, got {self.observe_others!r}"
             )
-        _set(self, "radius", _check_int("radius", self.radius, 0))
+        _set(self, "radius", require_int("radius", self.radius, 0))
         for name in ("displays", "observe_locations", "terminate_on_find"):
             _set(self, name, _check_bool(name, getattr(self, name)))
-        _set(self, "max_cycles", _check_int("max_cycles", self.max_cycles, 1))
-        _set(self, "find_reward", _check_finite("find_reward", self.find_reward))
+        _set(self, "max_cycles", require_int("max_cycles", self.max_cycles, 1))
+        _set(self, "find_reward", require_number("find_reward", self.find_reward))
         if self.graph_params is not None:
             if not isinstance(self.graph_params, Mapping):
                 kind = type(self.graph_params).__name__
@@ -227,7 +227,7 @@ class SocialSearchConfig:
         configuration's world and derived tables.
         """
         new = copy.copy(self)
-        _set(new, "max_cycles", _check_int("max_cycles", max_cycles, 1))
+        _set(new, "max_cycles", require_int("max_cycles", max_cycles, 1))
         return new
 
     # ---- provenance ------------------------------------------------------------------------
@@ -266,28 +266,10 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _check_bool(name: str, value: Any) -> bool:
     if not isinstance(value, bool | np.bool_):
         raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)
-
-
-def _check_finite(name: str, value: Any) -> float:
-    if isinstance(value, bool | np.bool_) or not isinstance(
-        value, int | float | np.integer | np.floating
-    ):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if not math.isfinite(float(value)):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
 
 
 def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
@@ -323,7 +305,7 @@ def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
                 "graph_params for the 'random' builder need an integer 'seed' "
                 "(e.g. {'n': 100, 'p': 0.05, 'seed': 0})"
             )
-        seed = _check_int("graph_params['seed']", kwargs.pop("seed"), 0)
+        seed = require_int("graph_params['seed']", kwargs.pop("seed"), 0)
         kwargs["rng"] = np.random.default_rng(seed)
     elif "seed" in kwargs:
         raise ValueError(
@@ -388,14 +370,9 @@ def _object_spec(world: World, spec: Any) -> int | str | None:
     if not _is_label(world, spec):
         raise ValueError(
             f"object_nodes: {spec!r} is neither a node of the graph, {RANDOM!r} nor None "
-            f"(absent); nodes: {_preview(world.node_labels)}"
+            f"(absent); nodes: {preview(world.node_labels)}"
         )
     return world.node_index(spec)
-
-
-def _preview(labels: tuple, limit: int = 8) -> str:
-    shown = ", ".join(repr(x) for x in labels[:limit])
-    return shown + (", ..." if len(labels) > limit else "")
 
 
 # --------------------------------------------------------------------------------------------

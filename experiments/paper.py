@@ -27,6 +27,7 @@ from social_affect.narrative import narrative
 from social_affect.plotting import beliefs_figure, circumplex_figure
 from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario, scenario_world, search_model
 from social_affect.traces import traces_frame, write_json, write_text, write_traces
+from social_affect.validation import require_int
 
 DEFAULT_OUT = Path("outputs/paper")
 REMEMBERED_WRONG_NODE = PAPER_SCENARIOS["paper_s3"].remembered_node
@@ -96,9 +97,8 @@ CRITERIA: dict[str, dict[str, Criterion]] = {
 
 def check_inputs(seeds: int, horizon: int) -> None:
     """Raise ValueError for a seed count or horizon below 1."""
-    for name, value in (("seeds", seeds), ("horizon", horizon)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    require_int("seeds", seeds, 1)
+    require_int("horizon", horizon, 1)
 
 
 def run_all(

@@ -16,6 +16,7 @@ from .inference import exact_posterior, marginals, predict
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, select_action
 from .scenarios import SELECTIONS
+from .validation import require_int, require_number
 
 
 @dataclass(frozen=True)
@@ -50,12 +51,11 @@ class AgentSettings:
     planner: str = "auto"
 
     def __post_init__(self) -> None:
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
-            raise ValueError(f"horizon must be an integer >= 1, got {self.horizon!r}")
+        require_int("horizon", self.horizon, 1)
         for name in ("gamma", "alpha"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"{name} must be a finite number > 0, got {value}")
+            require_number(name, getattr(self, name), positive=True)
+        require_int("readout_modality", self.readout_modality, 0)
+        require_int("readout_factor", self.readout_factor, 0)
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
         if self.planner not in PLANNERS:
@@ -146,6 +146,12 @@ def agent_step(
     rng : np.random.Generator
         Used by stochastic selection only.
     """
+    if settings.readout_modality >= len(model.A) or settings.readout_factor >= len(model.B):
+        raise ValueError(
+            f"readout_modality {settings.readout_modality} / readout_factor "
+            f"{settings.readout_factor} do not exist in a model with {len(model.A)} modalities "
+            f"and {len(model.B)} factors"
+        )
     joint, _ = exact_posterior(model, prior, obs)
     qs = marginals(joint)
     readout = read_affect(model, prior, qs, obs, settings)

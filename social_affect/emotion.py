@@ -49,7 +49,10 @@ def utility(outcome: np.ndarray | int, log_c: np.ndarray) -> np.ndarray:
     log_c : np.ndarray, shape (O,)
         Log preferences ``log_softmax(C)``.
     """
-    return np.asarray(log_c, dtype=float)[np.asarray(outcome)]
+    outcome = np.asarray(outcome)
+    if not np.issubdtype(outcome.dtype, np.integer):  # a bool would act as a mask
+        raise ValueError(f"outcome must be an integer index (or array of them), got {outcome!r}")
+    return np.asarray(log_c, dtype=float)[outcome]
 
 
 def expected_utility(p_outcome: np.ndarray, log_c: np.ndarray) -> np.ndarray:
@@ -97,7 +100,10 @@ def polar(valence: np.ndarray, arousal_value: np.ndarray) -> tuple[np.ndarray, n
 
 def label_index(angle_deg: np.ndarray | float) -> np.ndarray:
     """Index into :data:`LABELS` of the half-open sector containing each angle."""
-    angle = np.mod(np.asarray(angle_deg, dtype=float), 360.0)
+    angle = np.asarray(angle_deg, dtype=float)
+    if not np.all(np.isfinite(angle)):
+        raise ValueError(f"angles must be finite to have a label, got {angle_deg!r}")
+    angle = np.mod(angle, 360.0)
     # compare against the exact sector edges: adding half a sector first would round
     # angles one ulp below an edge onto it
     return np.searchsorted(SECTOR_UPPER_EDGES_DEG, angle, side="right") % len(LABELS)

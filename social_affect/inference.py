@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .model import GenerativeModel
+from .validation import require_int
 
 # log of the smallest positive double: stands in for log 0 so that 0 * log 0 terms stay 0.
 LOG_FLOOR = float(np.log(np.finfo(float).tiny))
@@ -23,13 +24,12 @@ def safe_log(x: np.ndarray) -> np.ndarray:
 
 
 def _check_obs(model: GenerativeModel, obs: Sequence[int]) -> tuple[int, ...]:
-    obs = tuple(int(o) for o in obs)
     if len(obs) != len(model.A):
         raise ValueError(f"expected {len(model.A)} outcomes (one per modality), got {len(obs)}")
-    for m, (o, size) in enumerate(zip(obs, model.num_obs, strict=True)):
-        if not 0 <= o < size:
-            raise ValueError(f"outcome of modality {m} must lie in 0..{size - 1}, got {o}")
-    return obs
+    return tuple(
+        require_int(f"outcome of modality {m}", o, 0, size - 1)
+        for m, (o, size) in enumerate(zip(obs, model.num_obs, strict=True))
+    )
 
 
 def _check_beliefs(model: GenerativeModel, qs: Sequence[np.ndarray], what: str) -> None:
@@ -183,7 +183,6 @@ def predict(
         raise ValueError(f"expected one action per factor ({len(model.B)}), got {len(actions)}")
     out = []
     for f, (b, q, u) in enumerate(zip(model.B, qs, actions, strict=True)):
-        if not 0 <= int(u) < b.shape[2]:
-            raise ValueError(f"action for factor {f} must lie in 0..{b.shape[2] - 1}, got {u}")
-        out.append(b[:, :, int(u)] @ q)
+        u = require_int(f"action for factor {f}", u, 0, b.shape[2] - 1)
+        out.append(b[:, :, u] @ q)
     return tuple(out)

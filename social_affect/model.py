@@ -20,6 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from .emotion import log_softmax
+from .validation import require_detection, require_int
 
 _TOLERANCE = 1e-8
 
@@ -86,6 +87,12 @@ class GenerativeModel:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        for name in ("A", "B", "C", "D"):
+            if isinstance(getattr(self, name), np.ndarray):
+                raise TypeError(
+                    f"{name} must be a sequence of arrays (one per "
+                    f"{'modality' if name in 'AC' else 'factor'}), got a single numpy array"
+                )
         A = tuple(_frozen_array(a, f"A[{m}]") for m, a in enumerate(self.A))
         B = tuple(_frozen_array(b, f"B[{f}]") for f, b in enumerate(self.B))
         C = tuple(_frozen_array(c, f"C[{m}]") for m, c in enumerate(self.C))
@@ -215,8 +222,8 @@ def visibility_likelihood(num_nodes: int, detection: float, absent_state: bool) 
     np.ndarray, shape (2, N, S_object)
         ``A[o, i, j]`` with o = 0 visible, 1 not visible; agent at i, object at j.
     """
-    if not 0.5 < float(detection) <= 1.0:
-        raise ValueError(f"detection probability must lie in (0.5, 1], got {detection}")
+    detection = require_detection(detection)
+    require_int("num_nodes", num_nodes, 1)
     num_object = num_nodes + int(absent_state)
     visible = np.full((num_nodes, num_object), 1.0 - detection)
     visible[np.arange(num_nodes), np.arange(num_nodes)] = detection

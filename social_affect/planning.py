@@ -26,6 +26,7 @@ import numpy as np
 from .emotion import entropy
 from .inference import joint_distribution
 from .model import GenerativeModel
+from .validation import require_int, require_number
 
 _ONE_HOT_TOLERANCE = 1e-12
 PLANNERS = ("auto", "enumerate", "recursion")
@@ -94,8 +95,7 @@ def enumerate_policies(num_controls: Sequence[int], horizon: int) -> np.ndarray:
         ``P = prod(num_controls) ** horizon`` policies in itertools.product order over
         ``(step 0: factor 0, factor 1, ..., step 1: factor 0, ...)`` — pymdp's order.
     """
-    if horizon < 1:
-        raise ValueError(f"horizon must be >= 1, got {horizon}")
+    horizon = require_int("horizon", horizon, 1)
     sizes = list(num_controls) * horizon
     grid = np.indices(sizes).reshape(len(sizes), -1).T
     return grid.reshape(-1, horizon, len(num_controls)).astype(np.int64)
@@ -400,11 +400,19 @@ def action_marginals(
     tuple of np.ndarray
         ``(U_f,)`` per factor.
     """
-    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
-        raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
+    horizon = require_int("horizon", horizon, 1)
+    gamma = require_number("gamma", gamma, positive=True)
     if method not in PLANNERS:
         raise ValueError(f"method must be 'auto', 'enumerate' or 'recursion', got {method!r}")
     qs = _check_qs(model, qs)
+    if E is not None:
+        num_policies = int(np.prod(model.num_controls)) ** horizon
+        E = np.asarray(E, dtype=float)
+        if E.shape != (num_policies,) or not np.all(np.isfinite(E)) or (E < 0).any():
+            raise ValueError(
+                f"E must be a non-negative vector of shape ({num_policies},) (one prior weight "
+                f"per policy), got shape {E.shape}"
+            )
     blocker = recursion_blocker(model, qs, E)
     if method == "recursion" and blocker is not None:
         raise ValueError(f"the exact recursion does not apply: {blocker}")
@@ -435,6 +443,16 @@ def select_action(
     from ``softmax(alpha * ln marginal)`` using one ``rng.random()`` (inverse CDF).
     """
     marginal = np.asarray(marginal, dtype=float)
+    if (
+        marginal.ndim != 1
+        or not np.all(np.isfinite(marginal))
+        or (marginal < 0).any()
+        or not (marginal.sum() > 0)
+    ):
+        raise ValueError(
+            "marginal must be a 1-D vector of finite, non-negative, not all zero "
+            f"probabilities, got {marginal!r}"
+        )
     if deterministic:
         return int(np.argmax(marginal))
     if not isinstance(rng, np.random.Generator):

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .model import GenerativeModel, visibility_likelihood
+from .validation import require_detection, require_int, require_number
 from .worlds import World, location_transitions, paper_world
 
 SELECTIONS = ("stochastic", "deterministic")
@@ -75,27 +76,33 @@ class SearchScenario:
     def __post_init__(self) -> None:
         if not self.name:
             raise ValueError("scenario name must be non-empty")
-        _positive_int("num_steps", self.num_steps)
-        _positive_int("horizon", self.horizon)
-        if not 0.5 < float(self.detection) <= 1.0:
-            raise ValueError(f"detection probability must lie in (0.5, 1], got {self.detection}")
-        for field_name in ("gamma", "alpha", "prior_precision", "preference"):
-            value = float(getattr(self, field_name))
-            if not np.isfinite(value) or (field_name in ("gamma", "alpha") and value <= 0):
-                raise ValueError(
-                    f"{field_name} must be a finite number (> 0 for precisions), got {value}"
-                )
+        require_int("num_steps", self.num_steps, 1)
+        require_int("horizon", self.horizon, 1)
+        require_int("start_node", self.start_node, 0)
+        for field_name in ("object_node", "remembered_node"):
+            if getattr(self, field_name) is not None:
+                require_int(field_name, getattr(self, field_name), 0)
+        if not isinstance(self.absent_state, bool | np.bool_):
+            raise ValueError(f"absent_state must be True or False, got {self.absent_state!r}")
+        detection = require_detection(self.detection)
+        for field_name in ("gamma", "alpha"):
+            require_number(field_name, getattr(self, field_name), positive=True)
+        for field_name in ("prior_precision", "preference"):
+            require_number(field_name, getattr(self, field_name))
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+        if detection == 1.0 and self.object_node is None and not self.absent_state:
+            # the agent would visit every node, miss everywhere, and meet an observation its
+            # model calls impossible
+            raise ValueError(
+                "an absent object needs detection < 1 or an 'absent' state in the agent's model "
+                "(absent_state=True): with detection 1 and no absent state, never seeing it is "
+                "impossible under the model"
+            )
 
     def with_horizon(self, horizon: int) -> SearchScenario:
         """The same scenario planned with another horizon."""
         return replace(self, horizon=horizon)
-
-
-def _positive_int(name: str, value: object) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
 
 
 def object_prior(

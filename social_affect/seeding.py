@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .validation import require_int
+
 WORLD_STREAM = 0
 
 
 def _check_seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return int(seed)
+    return require_int("seed", seed, 0)
 
 
 def world_rng(seed: int) -> np.random.Generator:
@@ -28,12 +28,7 @@ def world_rng(seed: int) -> np.random.Generator:
 
 def agent_rng(seed: int, agent_index: int) -> np.random.Generator:
     """agent_i's generator for run seed ``seed`` (child ``1 + i``)."""
-    if (
-        isinstance(agent_index, bool)
-        or not isinstance(agent_index, int | np.integer)
-        or agent_index < 0
-    ):
-        raise ValueError(f"agent_index must be a non-negative integer, got {agent_index!r}")
+    agent_index = require_int("agent_index", agent_index, 0)
     return np.random.Generator(
         np.random.PCG64(
             np.random.SeedSequence(_check_seed(seed), spawn_key=(WORLD_STREAM + 1 + agent_index,))

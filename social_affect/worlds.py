@@ -14,6 +14,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from .validation import preview, require_int
+
 PAPER_EDGES: tuple[tuple[int, int], ...] = (
     (0, 1), (0, 2), (0, 3), (3, 4), (3, 5), (3, 6),
     (6, 7), (6, 8), (6, 9), (9, 10), (9, 11), (9, 12),
@@ -77,7 +79,7 @@ class World:
             index = None
         if index is None:
             raise ValueError(
-                f"node {label!r} is not in the graph (nodes: {_preview(self.node_labels)})"
+                f"node {label!r} is not in the graph (nodes: {preview(self.node_labels)})"
             )
         return index
 
@@ -100,11 +102,6 @@ class World:
         rows, cols = np.nonzero(np.triu(self.adjacency))
         graph.add_edges_from(zip(rows.tolist(), cols.tolist(), strict=True))
         return graph
-
-
-def _preview(labels: tuple, limit: int = 8) -> str:
-    shown = ", ".join(repr(x) for x in labels[:limit])
-    return shown + (", ..." if len(labels) > limit else "")
 
 
 def _bfs_distances(adjacency: np.ndarray, source: int) -> np.ndarray:
@@ -137,6 +134,8 @@ def world_from_networkx(graph: nx.Graph, name: str = "graph") -> World:
         raise TypeError(f"expected a networkx.Graph, got {type(graph).__name__}")
     if graph.is_directed():
         raise ValueError("the graph must be undirected")
+    if graph.is_multigraph():
+        raise ValueError("the graph must be simple (a networkx.Graph, not a MultiGraph)")
     if graph.number_of_nodes() < 2:
         raise ValueError(f"a world needs at least two nodes, got {graph.number_of_nodes()}")
     if nx.number_of_selfloops(graph):
@@ -164,8 +163,8 @@ def paper_world() -> World:
 
 def grid_world(rows: int, cols: int) -> World:
     """A ``rows x cols`` 4-connected grid; node (r, c) becomes index ``r * cols + c``."""
-    _require_int("rows", rows, 1)
-    _require_int("cols", cols, 1)
+    require_int("rows", rows, 1)
+    require_int("cols", cols, 1)
     if rows * cols < 2:
         raise ValueError(f"a grid needs at least two nodes, got rows={rows}, cols={cols}")
     return world_from_networkx(nx.grid_2d_graph(rows, cols), name=f"grid({rows}x{cols})")
@@ -173,7 +172,7 @@ def grid_world(rows: int, cols: int) -> World:
 
 def ring_world(n: int) -> World:
     """A cycle of ``n`` nodes (n = 2 is a single edge)."""
-    _require_int("n", n, 2)
+    require_int("n", n, 2)
     graph = nx.path_graph(2) if n == 2 else nx.cycle_graph(n)
     return world_from_networkx(graph, name=f"ring({n})")
 
@@ -192,7 +191,7 @@ def random_world(n: int, p: float, rng: np.random.Generator, max_tries: int = 10
     max_tries : int
         Draws before giving up with a ValueError (p too small for n to be connected).
     """
-    _require_int("n", n, 2)
+    require_int("n", n, 2)
     if not 0.0 < float(p) <= 1.0:
         raise ValueError(f"p must lie in (0, 1], got {p}")
     if not isinstance(rng, np.random.Generator):
@@ -205,11 +204,6 @@ def random_world(n: int, p: float, rng: np.random.Generator, max_tries: int = 10
         if _is_connected(adjacency):
             return World(adjacency=adjacency, node_labels=tuple(range(n)), name=f"gnp({n},{p})")
     raise ValueError(f"no connected G({n}, {p}) graph in {max_tries} draws; raise p")
-
-
-def _require_int(name: str, value: Any, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
 
 
 BUILDERS = {"paper": paper_world, "grid": grid_world, "ring": ring_world, "random": random_world}

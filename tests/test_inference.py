@@ -189,9 +189,9 @@ def test_exact_posterior_rejects_an_impossible_observation(paper_s3_model):
     [
         ((0,), r"expected 2 outcomes \(one per modality\), got 1"),
         ((0, 1, 0), r"expected 2 outcomes"),
-        ((0, 2), r"outcome of modality 1 must lie in 0\.\.1, got 2"),
-        ((-1, 0), r"outcome of modality 0 must lie in 0\.\.12, got -1"),
-        ((13, 0), r"outcome of modality 0 must lie in 0\.\.12, got 13"),
+        ((0, 2), r"outcome of modality 1 must be an integer in 0\.\.1, got 2"),
+        ((-1, 0), r"outcome of modality 0 must be an integer in 0\.\.12, got -1"),
+        ((13, 0), r"outcome of modality 0 must be an integer in 0\.\.12, got 13"),
     ],
 )
 def test_observations_are_validated(paper_s3_model, obs, message):
@@ -363,9 +363,9 @@ def test_predict_moves_the_paper_agent_along_an_edge(paper_s3_model):
     ("actions", "message"),
     [
         ((0,), r"expected one action per factor \(2\), got 1"),
-        ((13, 0), r"action for factor 0 must lie in 0\.\.12, got 13"),
-        ((0, 1), r"action for factor 1 must lie in 0\.\.0, got 1"),
-        ((-1, 0), r"action for factor 0 must lie in 0\.\.12, got -1"),
+        ((13, 0), r"action for factor 0 must be an integer in 0\.\.12, got 13"),
+        ((0, 1), r"action for factor 1 must be an integer in 0\.\.0, got 1"),
+        ((-1, 0), r"action for factor 0 must be an integer in 0\.\.12, got -1"),
     ],
 )
 def test_predict_validates_actions(paper_s3_model, actions, message):

@@ -123,12 +123,22 @@ def test_with_horizon_validates():
         ({"detection": 0.3}, r"detection probability must lie in \(0\.5, 1\]"),
         ({"detection": 1.01}, r"detection probability must lie in \(0\.5, 1\], got 1\.01"),
         ({"detection": float("nan")}, r"detection probability must lie in \(0\.5, 1\]"),
-        ({"gamma": 0.0}, r"gamma must be a finite number \(> 0 for precisions\), got 0\.0"),
+        ({"gamma": 0.0}, r"gamma must be a finite number > 0, got 0\.0"),
         ({"gamma": float("inf")}, r"gamma must be a finite number"),
         ({"alpha": -1.0}, r"alpha must be a finite number"),
         ({"prior_precision": float("nan")}, r"prior_precision must be a finite number"),
         ({"preference": float("inf")}, r"preference must be a finite number"),
         ({"selection": "greedy"}, r"selection must be one of \('stochastic', 'deterministic'\)"),
+        ({"start_node": -1}, r"start_node must be an integer >= 0, got -1"),
+        ({"start_node": True}, r"start_node must be an integer >= 0, got True"),
+        ({"start_node": 2.0}, r"start_node must be an integer >= 0, got 2\.0"),
+        ({"remembered_node": 2.5}, r"remembered_node must be an integer >= 0, got 2\.5"),
+        ({"object_node": "5"}, r"object_node must be an integer >= 0, got '5'"),
+        ({"absent_state": 1}, r"absent_state must be True or False"),
+        (
+            {"detection": 1.0, "object_node": None, "absent_state": False},
+            r"an absent object needs detection < 1 or an 'absent' state",
+        ),
     ],
 )
 def test_scenario_validation(changes, message):
@@ -271,7 +281,6 @@ def test_search_model_uses_the_scenario_parameters():
     ("changes", "message"),
     [
         ({"start_node": 13}, r"start node 13 is not in the graph \(0\.\.12\)"),
-        ({"start_node": -1}, r"start node -1 is not in the graph"),
         ({"object_node": 20}, r"object node 20 is not in the graph \(0\.\.12\)"),
         ({"remembered_node": 13}, r"remembered_node must be a node in 0\.\.12"),
     ],

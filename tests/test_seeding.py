@@ -68,12 +68,12 @@ def test_streams_ignore_the_global_numpy_state():
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "3", True, None])
 def test_bad_seeds_are_rejected(seed):
-    with pytest.raises(ValueError, match=r"seed must be a non-negative integer"):
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0"):
         world_rng(seed)
-    with pytest.raises(ValueError, match=r"seed must be a non-negative integer"):
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0"):
         agent_rng(seed, 0)
 
 
 def test_negative_agent_index_is_rejected():
-    with pytest.raises(ValueError, match=r"agent_index must be a non-negative integer, got -1"):
+    with pytest.raises(ValueError, match=r"agent_index must be an integer >= 0, got -1"):
         agent_rng(0, -1)
