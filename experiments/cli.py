@@ -36,6 +36,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "paper":
         try:
             paper.check_inputs(args.seeds, args.horizon)
+            paper.prepare_out(args.out)
         except ValueError as error:
             print(f"social-affect paper: error: {error}", file=sys.stderr)
             return 2

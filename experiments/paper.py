@@ -11,6 +11,7 @@ Outputs (all written atomically into ``out``):
 
 from __future__ import annotations
 
+import os
 import platform
 import sys
 from collections.abc import Callable
@@ -28,6 +29,7 @@ from social_affect.plotting import beliefs_figure, circumplex_figure
 from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario, scenario_world, search_model
 from social_affect.traces import traces_frame, write_json, write_text, write_traces
 from social_affect.validation import require_int
+from social_affect.worlds import PAPER_EDGES
 
 DEFAULT_OUT = Path("outputs/paper")
 REMEMBERED_WRONG_NODE = PAPER_SCENARIOS["paper_s3"].remembered_node
@@ -93,6 +95,84 @@ CRITERIA: dict[str, dict[str, Criterion]] = {
         ),
     },
 }
+
+
+NEGATIVE_LABELS = ("angry", "sad", "depressed")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A claim comparing two scenarios by a per-run number, averaged over seeds.
+
+    Holds when ``mean(first) > mean(second)``.
+    """
+
+    claim: str
+    measure: str
+    first: str
+    second: str
+    per_run: Callable[[pd.DataFrame], float | None]
+
+
+def _arousal_at_find(run: pd.DataFrame) -> float | None:
+    t = first_visible_t(run)
+    return None if t is None else float(run.loc[run["t"] == t, "arousal"].iloc[0])
+
+
+def _negative_share(run: pd.DataFrame) -> float:
+    return float(run["label"].isin(NEGATIVE_LABELS).mean())
+
+
+COMPARISONS: tuple[Comparison, ...] = (
+    Comparison(
+        claim="at the find, scenario 1 is less relaxed (more aroused) than scenario 3",
+        measure="arousal at the first sighting",
+        first="paper_s1",
+        second="paper_s3",
+        per_run=_arousal_at_find,
+    ),
+    Comparison(
+        claim="scenario 5 spends more time in negative states than scenario 4",
+        measure="share of angry, sad or depressed points",
+        first="paper_s5",
+        second="paper_s4",
+        per_run=_negative_share,
+    ),
+    Comparison(
+        claim="scenario 5 ends more aroused than scenario 4",
+        measure="arousal at the last point",
+        first="paper_s5",
+        second="paper_s4",
+        per_run=lambda run: float(run["arousal"].iloc[-1]),
+    ),
+)
+
+
+def compare(traces: pd.DataFrame) -> pd.DataFrame:
+    """Every :data:`COMPARISONS` claim: its two means over seeds and whether it holds.
+
+    Runs where the measure is undefined (e.g. no find) are left out of the mean.
+    """
+    records = []
+    for comparison in COMPARISONS:
+        means = []
+        for scenario in (comparison.first, comparison.second):
+            runs = traces[traces["scenario"] == scenario]
+            values = [comparison.per_run(run.sort_values("t")) for _, run in runs.groupby("seed")]
+            values = [v for v in values if v is not None]
+            means.append(float(np.mean(values)) if values else float("nan"))
+        records.append(
+            {
+                "claim": comparison.claim,
+                "measure": comparison.measure,
+                "first": comparison.first,
+                "second": comparison.second,
+                "first_mean": means[0],
+                "second_mean": means[1],
+                "holds": bool(means[0] > means[1]),
+            }
+        )
+    return pd.DataFrame.from_records(records)
 
 
 def check_inputs(seeds: int, horizon: int) -> None:
@@ -163,6 +243,19 @@ def report_markdown(traces: pd.DataFrame, verdicts: pd.DataFrame, horizon: int) 
     ]
     for name, scenario in PAPER_SCENARIOS.items():
         lines += _scenario_section(traces, verdicts, name, scenario, len(seeds))
+    if set(PAPER_SCENARIOS) <= set(traces["scenario"]):
+        lines += [
+            "## Comparisons between scenarios (means over seeds)",
+            "",
+            "| claim (paper) | measure | first | second | holds |",
+            "|---|---|---:|---:|---|",
+        ]
+        for row in compare(traces).itertuples():
+            lines.append(
+                f"| {row.claim} | {row.measure} | {row.first}: {row.first_mean:.3f} | "
+                f"{row.second}: {row.second_mean:.3f} | {'yes' if row.holds else 'no'} |"
+            )
+        lines.append("")
     return "\n".join(lines) + "\n"
 
 
@@ -246,8 +339,24 @@ def provenance(seeds: int, horizon: int, driver: str) -> dict:
         "seed_scheme": "SeedSequence(seed).spawn: world first, then agent_0",
         "horizon": horizon,
         "driver": driver,
+        "world": {"name": "paper", "edges": [list(e) for e in PAPER_EDGES]},
+        "planner": "auto: exact backward recursion where it applies, else enumeration",
         "scenarios": {n: asdict(s.with_horizon(horizon)) for n, s in PAPER_SCENARIOS.items()},
     }
+
+
+def prepare_out(out: str | Path) -> Path:
+    """Create the output folder (and parents) and check it is writable, before any work."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {out} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"cannot create output folder {out}: {error.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise ValueError(f"output folder {out} is not writable")
+    return out
 
 
 def reproduce(
@@ -261,9 +370,7 @@ def reproduce(
         Output name → path.
     """
     check_inputs(seeds, horizon)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
+    out = prepare_out(out)
     traces = run_all(seeds, horizon, progress=progress)
     verdicts = evaluate(traces)
     outputs = {

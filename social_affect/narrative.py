@@ -3,7 +3,8 @@
 Rule: collapse consecutive equal labels into runs; a run whose arousal falls by more than
 ``threshold`` from its first to its last point reads "decreasingly <label>" ("calmer" for
 calm); flicker — three or more consecutive short runs (at most ``flicker_max`` points each)
-alternating between two labels — reads "a ⇔ b".
+alternating between two labels — reads "a ⇔ b", and absorbs a longer run of either label that
+ends it.
 Steps are joined with " ⇒ ".
 """
 
@@ -77,6 +78,9 @@ def narrative(
         ):
             j += 1
         if j - i >= 3:
+            pair = {runs[i].label, runs[i + 1].label}
+            while j < len(runs) and runs[j].label in pair:  # a longer stay ends the flicker
+                j += 1
             parts.append(runs[i].label.capitalize() + ALTERNATION + runs[i + 1].label.capitalize())
             i = j
         else:

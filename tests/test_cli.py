@@ -44,3 +44,25 @@ def test_console_script_is_installed():
     )
     assert result.returncode == 0
     assert "--seeds" in result.stdout
+
+
+def test_paper_defaults_are_those_the_issue_names():
+    from experiments.cli import _parser
+
+    args = _parser().parse_args(["paper"])
+    assert (args.seeds, args.horizon, args.out) == (10, 4, "outputs/paper")
+
+
+def test_bad_output_folders_fail_before_any_run(tmp_path, capsys, monkeypatch):
+    from experiments import paper
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("runs started before the output folder was checked")
+
+    monkeypatch.setattr(paper, "run_all", refuse)
+    clash = tmp_path / "file"
+    clash.write_text("x")
+    assert main(["paper", "--out", str(clash)]) == 2
+    assert "is not a directory" in capsys.readouterr().err
+    assert main(["paper", "--out", str(clash / "below")]) == 2
+    assert "cannot create output folder" in capsys.readouterr().err

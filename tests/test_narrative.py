@@ -229,3 +229,8 @@ def test_long_runs_read_as_their_labels_in_order(spec):
     arousal = [0.0] * len(labels)
     expected = ARROW.join(k.capitalize() for k, _ in itertools.groupby(labels))
     assert narrative(labels, arousal) == expected
+
+
+def test_a_long_run_ending_a_flicker_is_not_repeated():
+    labels = ["alert"] * 5 + ["angry", "alert", "angry"] + ["alert"] * 5 + ["calm"]
+    assert narrative(labels, [0.5] * len(labels)) == "Alert ⇒ Angry ⇔ Alert ⇒ Calm"

@@ -113,3 +113,43 @@ def test_out_must_be_a_folder(tmp_path):
     clash.write_text("x")
     with pytest.raises(ValueError, match="not a directory"):
         paper.reproduce(seeds=1, out=clash)
+
+
+def test_the_papers_comparisons_hold_on_average(horizon4):
+    traces, _ = horizon4
+    table = paper.compare(traces)
+    assert len(table) == len(paper.COMPARISONS)
+    failing = table[~table["holds"]]
+    assert failing.empty, f"comparisons that do not hold:\n{failing}"
+
+
+def test_compare_averages_the_measure_per_scenario():
+    def run(scenario, seed, labels, visible):
+        return pd.DataFrame(
+            {
+                "scenario": scenario,
+                "seed": seed,
+                "t": range(len(labels)),
+                "label": labels,
+                "visible": visible,
+                "arousal": [0.5, -0.5, 0.0][: len(labels)],
+            }
+        )
+
+    traces = pd.concat(
+        [
+            run("paper_s5", 0, ["angry", "sad", "calm"], [False] * 3),  # negative share 2/3
+            run("paper_s5", 1, ["angry", "calm", "calm"], [False] * 3),  # 1/3
+            run("paper_s4", 0, ["calm", "calm", "calm"], [False] * 3),  # 0
+            run("paper_s1", 0, ["alert", "happy", "calm"], [False, True, True]),  # -0.5 at t = 1
+            run("paper_s3", 0, ["calm", "calm", "relaxed"], [False, False, True]),  # 0.0 at t = 2
+        ]
+    )
+    table = paper.compare(traces).set_index("measure")
+    negative = table.loc["share of angry, sad or depressed points"]
+    assert negative["first_mean"] == pytest.approx(0.5)
+    assert negative["second_mean"] == pytest.approx(0.0)
+    assert bool(negative["holds"])
+    at_find = table.loc["arousal at the first sighting"]
+    assert (at_find["first_mean"], at_find["second_mean"]) == (-0.5, 0.0)
+    assert not bool(at_find["holds"])

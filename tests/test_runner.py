@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -93,3 +95,13 @@ def test_same_seed_gives_identical_traces_on_either_driver(name, seed, horizon):
     direct = traces_frame(run_scenario(scenario, seed, driver="direct"))
     pd.testing.assert_frame_equal(first, again)
     pd.testing.assert_frame_equal(first, direct)
+
+
+def test_a_one_row_run_takes_no_step():
+    scenario = dataclasses.replace(PAPER_SCENARIOS["paper_s2"], num_steps=1)
+    env_rows = run_scenario(scenario, 0, driver="env")
+    assert len(env_rows) == 1
+    assert env_rows[0]["node"] == 0
+    pd.testing.assert_frame_equal(
+        traces_frame(env_rows), traces_frame(run_scenario(scenario, 0, driver="direct"))
+    )
