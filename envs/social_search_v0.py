@@ -8,7 +8,8 @@ world); it holds no agent's beliefs.
 Module functions, as in PettingZoo's own environments:
 
 * :func:`parallel_env` ``(**config)`` → the :class:`SocialSearchParallelEnv`;
-* :func:`env` ``(**config)`` → its AEC form (``pettingzoo.utils.parallel_to_aec``);
+* :func:`env` ``(**config)`` → its AEC form (PettingZoo's parallel-to-AEC conversion, checking
+  each action as it is given);
 * :data:`raw_env` → the ``ParallelEnv`` class itself.
 
 Every keyword has a default, so ``parallel_env()`` is the paper's scenario 1: its 13-node graph,
@@ -66,7 +67,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from social_affect.emotion import LABELS
 from social_affect.seeding import world_rng
@@ -646,9 +648,28 @@ def parallel_env(**config: Any) -> SocialSearchParallelEnv:
     return SocialSearchParallelEnv(**config)
 
 
+class _CheckedParallelToAEC(parallel_to_aec_wrapper):
+    """PettingZoo's parallel-to-AEC conversion, checking each action when it is given.
+
+    The plain conversion buffers actions until the last agent of a cycle acts, so a bad action
+    from agent_0 would surface only on agent_1's turn (and again on every later step); here it
+    raises at once, naming the agent that gave it, and nothing is buffered.
+    """
+
+    def step(self, action: Any) -> None:
+        agent = self.agent_selection
+        if not (self.terminations[agent] or self.truncations[agent]):
+            self.env._parse_one(agent, action)
+        super().step(action)
+
+
 def env(**config: Any) -> AECEnv:
-    """The environment in PettingZoo's AEC form (``parallel_to_aec`` of :func:`parallel_env`)."""
-    return parallel_to_aec(parallel_env(**config))
+    """The environment in PettingZoo's AEC form.
+
+    PettingZoo's ``parallel_to_aec`` conversion of :func:`parallel_env` (with its order
+    enforcing wrapper), except that each action is checked when it is given.
+    """
+    return OrderEnforcingWrapper(_CheckedParallelToAEC(parallel_env(**config)))
 
 
 __all__ = ["RENDER_MODES", "SocialSearchParallelEnv", "env", "parallel_env", "raw_env"]

@@ -705,6 +705,18 @@ def test_bad_action_through_the_aec_form_is_a_value_error():
         aec.step(99)
 
 
+def test_the_aec_form_rejects_a_bad_action_when_it_is_given_and_stays_usable():
+    aec = social_search_v0.env(num_agents=2)
+    aec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"'agent_0'.*0\.\.12"):
+        aec.step(99)  # the plain conversion would only fail on agent_1's turn
+    assert aec.agent_selection == "agent_0"
+    aec.step(3)
+    aec.step(1)
+    assert aec.agent_selection == "agent_0"
+    assert int(aec.observe("agent_0")["location"]) == 3
+
+
 @pytest.mark.parametrize(
     ("config", "field"),
     [
