@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from social_affect.agent import AgentSettings, agent_step, next_prior, read_affect
+from social_affect.emotion import LABELS
 from social_affect.inference import exact_posterior, marginals
-from social_affect.scenarios import PAPER_SCENARIOS, search_model
-from social_affect.worlds import paper_world
+from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario, search_model
+from social_affect.worlds import move_targets, paper_world, random_world
 
 NOT_VISIBLE = 1
 
@@ -121,3 +124,57 @@ def test_impossible_observation_is_reported(s3_model):
     prior = (np.eye(13)[0], s3_model.D[1])
     with pytest.raises(ValueError, match="zero probability"):
         agent_step(s3_model, AgentSettings(), prior, (4, NOT_VISIBLE), np.random.default_rng(0))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    graph_seed=st.integers(0, 2**16),
+    num_nodes=st.integers(2, 8),
+    absent_state=st.booleans(),
+    object_present=st.booleans(),
+    horizon=st.integers(1, 4),
+    run_seed=st.integers(0, 2**16),
+)
+def test_agent_loop_invariants_on_random_graphs(
+    graph_seed, num_nodes, absent_state, object_present, horizon, run_seed
+):
+    rng = np.random.default_rng(graph_seed)
+    world = random_world(num_nodes, 0.5, rng)
+    object_node = int(rng.integers(num_nodes)) if object_present else None
+    scenario = SearchScenario(
+        name="random",
+        description="",
+        num_steps=12,
+        horizon=horizon,
+        start_node=int(rng.integers(num_nodes)),
+        object_node=object_node,
+        absent_state=absent_state,
+        remembered_node=int(rng.integers(num_nodes)) if run_seed % 2 else None,
+    )
+    model = search_model(world, scenario)
+    next_node = move_targets(world.adjacency)
+    agent_rng = np.random.default_rng(run_seed)
+    node, prior = scenario.start_node, model.D
+    num_object = model.num_states[1]
+    for _ in range(scenario.num_steps):
+        visible = node == object_node
+        step = agent_step(
+            model,
+            AgentSettings(horizon=horizon),
+            prior,
+            (node, 0 if visible else NOT_VISIBLE),
+            agent_rng,
+        )
+        for q in step.qs:
+            assert q.sum() == pytest.approx(1.0, abs=1e-12)
+            assert np.all(q >= 0) and np.all(np.isfinite(q))
+        r = step.readout
+        assert 0.0 <= r.entropy <= np.log(num_object) + 1e-12
+        assert -1.0 - 1e-12 <= r.arousal <= 1.0 + 1e-12
+        assert -1.0 - 1e-12 <= r.valence <= 1.0 + 1e-12
+        assert 0.0 <= r.angle_deg < 360.0 and np.isfinite(r.radius)
+        assert r.label in LABELS
+        assert step.marginal.sum() == pytest.approx(1.0, abs=1e-9)
+        assert 0 <= step.action < num_nodes
+        prior = next_prior(model, step.qs, step.action)
+        node = int(next_node[node, step.action])

@@ -17,6 +17,8 @@ NUMPY_CORE = {
     "scenarios",
     "seeding",
     "narrative",
+    "validation",
+    "__init__",
 }
 ALLOWED_THIRD_PARTY = {
     "worlds": {"numpy", "networkx"},
@@ -68,11 +70,11 @@ def _stdlib() -> set[str]:
 def test_library_modules_import_only_what_their_layer_allows(path):
     third_party = _runtime_imports(path) - _stdlib()
     assert not third_party & {"envs", "experiments"}, f"{path.name} imports upwards"
-    if path.stem in NUMPY_CORE:
-        assert third_party <= {"numpy"}, f"{path.name} imports {third_party - {'numpy'}}"
-    elif path.stem in ALLOWED_THIRD_PARTY:
-        extra = third_party - ALLOWED_THIRD_PARTY[path.stem]
-        assert not extra, f"{path.name} imports {extra}"
+    assert path.stem in NUMPY_CORE | set(ALLOWED_THIRD_PARTY), (
+        f"{path.name} is in no layer: add it to NUMPY_CORE or ALLOWED_THIRD_PARTY"
+    )
+    allowed = {"numpy"} if path.stem in NUMPY_CORE else ALLOWED_THIRD_PARTY[path.stem]
+    assert third_party <= allowed, f"{path.name} imports {third_party - allowed}"
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "envs").glob("*.py")), ids=lambda p: p.stem)

@@ -130,8 +130,14 @@ def test_enumerator_agrees_with_pymdp(case):
         policies, enumerate_policies(model.num_controls, case["policy_len"])
     )
     G = expected_free_energy(model, qs, policies)
-    # pymdp returns G as negative EFE, with exp(-16) and 1e-16 inside its logs (~1e-6 shift).
-    np.testing.assert_allclose(-G, case["G_pymdp"], rtol=0, atol=2e-5)
+    # pymdp returns G as negative EFE. Its exp(-16) inside log(p + exp(-16)) in spm_MDP_G adds
+    # about H * prod(O) * exp(-16) to every policy alike (plus 1e-16 terms elsewhere): remove
+    # that common shift, bound it, and ask for agreement to 1e-8 policy by policy.
+    difference = np.asarray(case["G_pymdp"]) - (-G)
+    shift = float(np.mean(difference))
+    bound = case["policy_len"] * np.prod(model.num_obs) * np.exp(-16)
+    assert 0.0 < shift < 1.05 * bound
+    np.testing.assert_allclose(difference, shift, rtol=0, atol=1e-8)
     q_pi = policy_posterior(G, case["gamma"])
     np.testing.assert_allclose(q_pi, case["q_pi"], rtol=0, atol=1e-8)
     for ours, theirs in zip(
