@@ -281,9 +281,13 @@ def node_tables(model: GenerativeModel) -> NodeTables:
         a for a, dep in zip(model.A_full, model.A_dependencies, strict=True) if dep != (c,)
     ]
     n = model.num_states[c]
-    to_front = [np.moveaxis(a, 1 + c, 1) for a in informative]
-    likelihood = _joint_outcome_likelihood([a.reshape(a.shape[0], -1) for a in to_front])
-    likelihood = likelihood.reshape(likelihood.shape[0], n, -1)
+    num_other_states = int(np.prod(model.num_states)) // n
+    if informative:
+        to_front = [np.moveaxis(a, 1 + c, 1) for a in informative]
+        likelihood = _joint_outcome_likelihood([a.reshape(a.shape[0], -1) for a in to_front])
+        likelihood = likelihood.reshape(likelihood.shape[0], n, num_other_states)
+    else:  # every outcome depends on the known state alone: one certain "outcome", no info
+        likelihood = np.ones((1, n, num_other_states))
     utility = np.moveaxis(_utility_per_state(model), c, 0).reshape(n, -1)
     next_state = np.argmax(model.B[c], axis=0)  # (N, U): deterministic, so the 1 is unique
     counts = np.zeros((n, n))

@@ -47,9 +47,11 @@ def require_number(name: str, value: Any, positive: bool = False) -> float:
 
 def require_detection(value: Any) -> float:
     """A detection probability ``P(visible | agent on the object)`` in (0.5, 1]."""
-    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    ) and 0.5 < float(value) <= 1.0:
+    if (
+        isinstance(value, int | float | np.integer | np.floating)
+        and not isinstance(value, bool | np.bool_)
+        and 0.5 < float(value) <= 1.0
+    ):
         return float(value)
     raise ValueError(f"detection probability must lie in (0.5, 1], got {value!r}")
 

@@ -314,3 +314,21 @@ def test_bad_arguments_are_rejected():
         action_marginals(paper, (paper.D[0],), 1, 16.0)
     with pytest.raises(ValueError, match="policies must"):
         expected_free_energy(paper, paper.D, np.zeros((3, 2), dtype=int))
+
+
+def test_recursion_with_a_single_factor_and_no_informative_modality():
+    # Only the controllable factor exists, so once it is known nothing is left to learn:
+    # the recursion must still run and agree with the enumerator (utility alone decides).
+    world = random_world(5, 0.6, np.random.default_rng(4))
+    rng = np.random.default_rng(5)
+    A = rng.dirichlet(np.ones(3), size=5).T
+    model = GenerativeModel(
+        A=[A],
+        B=[location_transitions(world.adjacency)],
+        C=[np.array([1.0, 0.0, -1.0])],
+        D=[np.eye(5)[0]],
+    )
+    for horizon in (1, 2, 3):
+        fast = action_marginals(model, model.D, horizon, 4.0, method="recursion")[0]
+        slow = action_marginals(model, model.D, horizon, 4.0, method="enumerate")[0]
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
