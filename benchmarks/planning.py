@@ -46,10 +46,8 @@ def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> f
     current = rng.integers(0, model.num_states[0], size=agents)
     calls, start = 0, time.perf_counter()
     while True:
-        g = np.broadcast_to(
-            tables.node_efe(beliefs)[:, None, :], (agents, horizon, tables.num_states)
-        )
-        recursive_log_marginals(g, current, tables, 16.0)
+        g = tables.node_efe(beliefs)[:, None, :]  # the object belief is static: one step
+        recursive_log_marginals(g, current, tables, 16.0, horizon)
         calls += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:

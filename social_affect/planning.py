@@ -331,6 +331,7 @@ def recursive_log_marginals(
     current: np.ndarray,
     tables: NodeTables,
     gamma: float,
+    horizon: int | None = None,
 ) -> np.ndarray:
     """Log marginal of the first action by the exact backward recursion (batched).
 
@@ -341,24 +342,29 @@ def recursive_log_marginals(
 
     Parameters
     ----------
-    node_efe : np.ndarray, shape (K, H, N)
-        ``g_k(j)`` for K agents.
+    node_efe : np.ndarray, shape (K, H, N) or (K, 1, N)
+        ``g_k(j)`` for K agents; a single step means the same ``g`` at every step.
     current : np.ndarray, shape (K,), int
         Each agent's current state of the controllable factor.
     tables : NodeTables
     gamma : float
         Policy precision.
+    horizon : int, optional
+        H; defaults to the length of the step axis of ``node_efe``.
 
     Returns
     -------
     np.ndarray, shape (K, U)
         Normalised log marginals of the first control.
     """
-    _, horizon, _ = node_efe.shape
+    steps = node_efe.shape[1]
+    horizon = steps if horizon is None else horizon
+    if steps not in (1, horizon):
+        raise ValueError(f"node_efe has {steps} steps; expected 1 or the horizon {horizon}")
     transpose_counts = tables.transition_counts.T
     log_z = np.zeros(node_efe.shape[::2])
     for k in range(horizon - 1, 0, -1):
-        a = -gamma * node_efe[:, k, :] + log_z
+        a = -gamma * node_efe[:, k if steps > 1 else 0, :] + log_z
         shift = a.max(axis=1, keepdims=True)
         z = np.exp(a - shift) @ transpose_counts
         if z.min() > 0.0:
@@ -427,11 +433,11 @@ def action_marginals(
     tables = node_tables(model)
     if tables.static_others:
         others = joint_distribution([q for f, q in enumerate(qs) if f != tables.factor]).ravel()
-        g = np.broadcast_to(tables.node_efe(others[None]), (1, horizon, tables.num_states))
+        g = tables.node_efe(others[None])[:, None, :]  # (1, 1, N): the same at every step
     else:
         g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
     current = np.array([int(np.argmax(qs[tables.factor]))])
-    marginal = np.exp(recursive_log_marginals(g, current, tables, gamma)[0])
+    marginal = np.exp(recursive_log_marginals(g, current, tables, gamma, horizon)[0])
     return tuple(marginal if f == tables.factor else np.ones(1) for f in range(len(model.B)))
 
 
@@ -447,12 +453,8 @@ def select_action(
     from ``softmax(alpha * ln marginal)`` using one ``rng.random()`` (inverse CDF).
     """
     marginal = np.asarray(marginal, dtype=float)
-    if (
-        marginal.ndim != 1
-        or not np.all(np.isfinite(marginal))
-        or (marginal < 0).any()
-        or not (marginal.sum() > 0)
-    ):
+    total = marginal.sum()  # NaN or inf anywhere makes the sum non-finite
+    if marginal.ndim != 1 or not (np.isfinite(total) and total > 0) or marginal.min() < 0:
         raise ValueError(
             "marginal must be a 1-D vector of finite, non-negative, not all zero "
             f"probabilities, got {marginal!r}"
