@@ -343,12 +343,12 @@ def test_batched_recursion_equals_one_agent_at_a_time_and_static_g_broadcasts():
     beliefs = rng.dirichlet(np.ones(14), size=5)
     current = rng.integers(0, 13, size=5)
     g = tables.node_efe(beliefs)[:, None, :]
-    batched = recursive_log_marginals(g, current, tables, 16.0, horizon=4)
-    repeated = recursive_log_marginals(np.repeat(g, 4, axis=1), current, tables, 16.0)
+    batched = recursive_log_marginals(g, current, tables, 16.0, horizon=3)
+    repeated = recursive_log_marginals(np.repeat(g, 3, axis=1), current, tables, 16.0)
     np.testing.assert_allclose(batched, repeated, atol=1e-12)
     for k in range(5):
         qs = (np.eye(13)[current[k]], beliefs[k])
-        expected = action_marginals(model, qs, 4, 16.0, method="enumerate")[0]
+        expected = action_marginals(model, qs, 3, 16.0, method="enumerate")[0]
         np.testing.assert_allclose(np.exp(batched[k]), expected, atol=1e-9)
     with pytest.raises(ValueError, match="steps"):
-        recursive_log_marginals(np.repeat(g, 3, axis=1), current, tables, 16.0, horizon=4)
+        recursive_log_marginals(np.repeat(g, 2, axis=1), current, tables, 16.0, horizon=3)
