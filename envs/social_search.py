@@ -36,7 +36,6 @@ import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from types import MappingProxyType
 from typing import Any
 
 import networkx as nx
@@ -44,7 +43,7 @@ import numpy as np
 
 from social_affect.emotion import LABELS
 from social_affect.validation import preview, require_int, require_number
-from social_affect.worlds import BUILDERS, World, build_world, move_targets, world_from_networkx
+from social_affect.worlds import BUILDERS, World, build_world, paper_world, world_from_networkx
 
 NUM_LABELS: int = len(LABELS)
 """K, the number of displayable emotion labels."""
@@ -56,6 +55,17 @@ hops, or only agents on its own node."""
 OBJECT_MODES: tuple[str, ...] = ("shared", "per_agent")
 """One object all agents search for, or one object per agent (agent i's is object i)."""
 RANDOM: str = "random"
+PAPER_OBJECT_NODE = 5  # scenario 1's object
+
+
+class _Default:
+    """Marks a configuration field left at its default (resolved once the graph is known)."""
+
+    def __repr__(self) -> str:
+        return "<default>"
+
+
+DEFAULT = _Default()
 """Object placement drawn uniformly over the nodes from the world's generator at each reset."""
 
 
@@ -89,12 +99,14 @@ class SocialSearchConfig:
         Original node label where every agent starts, or one label per agent. A value that is
         itself a node label of the graph (e.g. ``(0, 1)`` on a grid) counts as a single label;
         lists, arrays and tuples that are not node labels are read as one label per agent.
+        Default: the first node in sorted order (node 0 of the paper graph).
     objects : {"shared", "per_agent"}
         One object all agents look for, or one object per agent.
     object_nodes : node label, "random", None, or a sequence of these
         Where each object is: an original node label, ``"random"`` (uniform over the nodes,
         drawn from the environment's generator at each reset, in object order), or None
         (absent). A single value applies to every object; a sequence gives one per object.
+        Default: node 5 on the paper graph (scenario 1), ``"random"`` on any other graph.
     observe_others : {"none", "everyone", "radius", "colocated"}
         Which other agents each agent sees: nobody, everybody, agents within ``radius``
         graph hops, or only agents on the same node. Seeing governs the ``others_labels``
@@ -127,9 +139,9 @@ class SocialSearchConfig:
     graph: Any = "paper"
     graph_params: Mapping[str, Any] | None = None
     num_agents: int = 1
-    start_nodes: Any = 0
+    start_nodes: Any = DEFAULT
     objects: str = "shared"
-    object_nodes: Any = 5
+    object_nodes: Any = DEFAULT
     observe_others: str = "none"
     radius: int = 1
     displays: bool = False
@@ -159,10 +171,15 @@ class SocialSearchConfig:
             if not isinstance(self.graph_params, Mapping):
                 kind = type(self.graph_params).__name__
                 raise ValueError(f"graph_params must be a mapping or None, got {kind}")
-            _set(self, "graph_params", MappingProxyType(dict(self.graph_params)))
+            _set(self, "graph_params", dict(self.graph_params))  # a copy: later edits ignored
 
         world = _resolve_world(self.graph, self.graph_params)
         _set(self, "world", world)
+        if self.start_nodes is DEFAULT:
+            _set(self, "start_nodes", world.node_labels[0])
+        if self.object_nodes is DEFAULT:
+            is_paper = np.array_equal(world.adjacency, paper_world().adjacency)
+            _set(self, "object_nodes", PAPER_OBJECT_NODE if is_paper else RANDOM)
         starts = _per_item(world, self.start_nodes, self.num_agents, "start_nodes", "agent")
         _set(self, "start_index", tuple(_node("start_nodes", world, s) for s in starts))
         specs = _per_item(world, self.object_nodes, self.num_objects, "object_nodes", "object")
@@ -170,6 +187,8 @@ class SocialSearchConfig:
         # Lists and arrays are stored as tuples, so the frozen value holds nothing mutable.
         _set(self, "start_nodes", _freeze(self.start_nodes))
         _set(self, "object_nodes", _freeze(self.object_nodes))
+        if self.observe_others == "radius":
+            self.within_radius  # noqa: B018 -- pay for the table now, not in the first step
 
     # ---- sizes -----------------------------------------------------------------------------
 
@@ -191,17 +210,13 @@ class SocialSearchConfig:
     # ---- derived arrays (computed once, read-only) ---------------------------------------
 
     @cached_property
-    def next_node(self) -> np.ndarray:
-        """Move table, shape (N, N), int64: ``next_node[i, k]`` is k if adjacent to i, else i."""
-        return _readonly(move_targets(self.world.adjacency))
-
-    @cached_property
     def within_radius(self) -> np.ndarray:
         """Shape (N, N), bool: ``within_radius[i, j]`` when j is at most ``radius`` hops from i.
 
-        Computed (all-pairs breadth-first search) only when first needed.
+        Built when the configuration is (for ``observe_others="radius"``), by a
+        breadth-first search cut off at ``radius`` from every node.
         """
-        return _readonly(self.world.distances() <= self.radius)
+        return _readonly(self.world.within_hops(self.radius))
 
     @cached_property
     def object_of_agent(self) -> np.ndarray:
@@ -365,6 +380,11 @@ def _node(name: str, world: World, label: Any) -> int:
 
 
 def _object_spec(world: World, spec: Any) -> int | str | None:
+    if isinstance(spec, str) and spec == RANDOM and RANDOM in world.node_labels:
+        raise ValueError(
+            f"object_nodes: {RANDOM!r} is ambiguous here, since the graph has a node named "
+            f"{RANDOM!r}; rename that node"
+        )
     if spec is None or (isinstance(spec, str) and spec == RANDOM):
         return spec
     if not _is_label(world, spec):
@@ -489,7 +509,7 @@ def object_visible(
 
 
 def apply_moves(
-    next_node: np.ndarray, positions: np.ndarray, moves: np.ndarray, acting: np.ndarray
+    adjacency: np.ndarray, positions: np.ndarray, moves: np.ndarray, acting: np.ndarray
 ) -> np.ndarray:
     """New positions after "go to k" moves, for all agents at once.
 
@@ -498,13 +518,13 @@ def apply_moves(
 
     Parameters
     ----------
-    next_node : np.ndarray, shape (N, N), int
-        Move table from :func:`social_affect.worlds.move_targets`.
+    adjacency : np.ndarray, shape (N, N), bool
+        The world's adjacency (no self-loops).
     positions, moves : np.ndarray, shape (n,), int
         Current nodes and move targets (each in ``0..N-1``).
     acting : np.ndarray, shape (n,), bool
     """
-    return np.where(acting, next_node[positions, moves], positions)
+    return np.where(acting & adjacency[positions, moves], moves, positions)
 
 
 def initial_state(config: SocialSearchConfig, rng: np.random.Generator) -> WorldState:
@@ -573,7 +593,7 @@ def step_world(
 
     acting = state.active
     t = state.t + 1
-    positions = apply_moves(config.next_node, state.positions, moves, acting)
+    positions = apply_moves(config.world.adjacency, state.positions, moves, acting)
     visible = object_visible(positions, state.object_nodes, config.object_of_agent)
     newly_found = acting & visible & ~state.found
     found = state.found | newly_found

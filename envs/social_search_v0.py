@@ -663,13 +663,26 @@ class _CheckedParallelToAEC(parallel_to_aec_wrapper):
         super().step(action)
 
 
+class _OrderedAEC(OrderEnforcingWrapper):
+    """PettingZoo's order-enforcing wrapper, with ``max_cycles`` passed to the world."""
+
+    @property
+    def max_cycles(self) -> int:
+        """Steps before every live agent is truncated; assignable, checked by the env."""
+        return self.unwrapped.max_cycles
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        self.unwrapped.max_cycles = value
+
+
 def env(**config: Any) -> AECEnv:
     """The environment in PettingZoo's AEC form.
 
     PettingZoo's ``parallel_to_aec`` conversion of :func:`parallel_env` (with its order
     enforcing wrapper), except that each action is checked when it is given.
     """
-    return OrderEnforcingWrapper(_CheckedParallelToAEC(parallel_env(**config)))
+    return _OrderedAEC(_CheckedParallelToAEC(parallel_env(**config)))
 
 
 __all__ = ["RENDER_MODES", "SocialSearchParallelEnv", "env", "parallel_env", "raw_env"]

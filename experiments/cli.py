@@ -36,9 +36,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "paper":
         try:
             paper.check_inputs(args.seeds, args.horizon)
-            paper.prepare_out(args.out)
         except ValueError as error:
             print(f"social-affect paper: error: {error}", file=sys.stderr)
+            return 2
+        try:
+            paper.prepare_out(args.out)
+        except ValueError as error:
+            print(f"social-affect paper: error: --out: {error}", file=sys.stderr)
             return 2
         outputs = paper.reproduce(seeds=args.seeds, horizon=args.horizon, out=args.out)
         print(f"wrote {len(outputs)} files to {args.out}:")

@@ -88,7 +88,10 @@ class GenerativeModel:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("A", "B", "C", "D"):
-            if isinstance(getattr(self, name), np.ndarray):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray) and value.dtype == object and value.ndim == 1:
+                set_(self, name, list(value))  # pymdp-style object array of arrays
+            elif isinstance(value, np.ndarray):
                 raise TypeError(
                     f"{name} must be a sequence of arrays (one per "
                     f"{'modality' if name in 'AC' else 'factor'}), got a single numpy array"

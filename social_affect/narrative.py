@@ -3,8 +3,8 @@
 Rule: collapse consecutive equal labels into runs; a run whose arousal falls by more than
 ``threshold`` from its first to its last point reads "decreasingly <label>" ("calmer" for
 calm); flicker — three or more consecutive short runs (at most ``flicker_max`` points each)
-alternating between two labels — reads "a ⇔ b", and absorbs a longer run of either label that
-ends it.
+alternating between two labels — reads "a ⇔ b", and takes in a longer run of either label that
+ends it unless that run reads "decreasingly ...".
 Steps are joined with " ⇒ ".
 """
 
@@ -78,8 +78,13 @@ def narrative(
         ):
             j += 1
         if j - i >= 3:
-            pair = {runs[i].label, runs[i + 1].label}
-            while j < len(runs) and runs[j].label in pair:  # a longer stay ends the flicker
+            # a longer stay in one of the two labels ends the flicker; unless it says more
+            # ("decreasingly ..."), it is part of it
+            if (
+                j < len(runs)
+                and runs[j].label in (runs[i].label, runs[i + 1].label)
+                and _describe(runs[j], threshold) == runs[j].label
+            ):
                 j += 1
             parts.append(runs[i].label.capitalize() + ALTERNATION + runs[i + 1].label.capitalize())
             i = j

@@ -95,6 +95,26 @@ class World:
             dist[source] = _bfs_distances(self.adjacency, source)
         return dist
 
+    def within_hops(self, radius: int) -> np.ndarray:
+        """Which nodes lie at most ``radius`` hops from each node.
+
+        A breadth-first search from every node, cut off at ``radius``: cost about N times the
+        size of a ball, so small radii stay cheap on large graphs.
+
+        Returns
+        -------
+        np.ndarray, shape (N, N), bool
+            ``[i, j]`` is True when j is within ``radius`` hops of i (always on the diagonal).
+        """
+        radius = require_int("radius", radius, 0)
+        n = self.num_nodes
+        within = np.zeros((n, n), dtype=bool)
+        graph = self.to_networkx()
+        for source in range(n):
+            reached = nx.single_source_shortest_path_length(graph, source, cutoff=radius)
+            within[source, list(reached)] = True
+        return within
+
     def to_networkx(self) -> nx.Graph:
         """The graph with renumbered nodes 0..N-1."""
         graph = nx.Graph()

@@ -63,6 +63,6 @@ def test_bad_output_folders_fail_before_any_run(tmp_path, capsys, monkeypatch):
     clash = tmp_path / "file"
     clash.write_text("x")
     assert main(["paper", "--out", str(clash)]) == 2
-    assert "is not a directory" in capsys.readouterr().err
+    assert "--out: output folder" in capsys.readouterr().err
     assert main(["paper", "--out", str(clash / "below")]) == 2
     assert "cannot create output folder" in capsys.readouterr().err

@@ -292,3 +292,16 @@ def test_visibility_probability_has_the_closed_form_of_design_section_4(n, p, se
 def test_visibility_likelihood_rejects_detection_outside_half_one(detection):
     with pytest.raises(ValueError, match=r"detection probability must lie in \(0\.5, 1\]"):
         visibility_likelihood(4, detection, absent_state=True)
+
+
+def test_pymdp_style_object_arrays_are_accepted_and_single_arrays_are_not():
+    A = np.empty(1, dtype=object)
+    A[0] = np.array([[0.9, 0.2], [0.1, 0.8]])
+    B = np.empty(1, dtype=object)
+    B[0] = np.eye(2)[:, :, None]
+    model = GenerativeModel(A=A, B=B, C=[np.zeros(2)], D=[np.array([0.5, 0.5])])
+    np.testing.assert_array_equal(model.A[0], A[0])
+    with pytest.raises(TypeError, match="A must be a sequence of arrays"):
+        GenerativeModel(
+            A=np.eye(2), B=[np.eye(2)[:, :, None]], C=[np.zeros(2)], D=[np.array([0.5, 0.5])]
+        )

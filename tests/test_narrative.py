@@ -234,3 +234,12 @@ def test_long_runs_read_as_their_labels_in_order(spec):
 def test_a_long_run_ending_a_flicker_is_not_repeated():
     labels = ["alert"] * 5 + ["angry", "alert", "angry"] + ["alert"] * 5 + ["calm"]
     assert narrative(labels, [0.5] * len(labels)) == "Alert ⇒ Angry ⇔ Alert ⇒ Calm"
+
+
+def test_a_flicker_takes_in_at_most_one_plain_run():
+    labels = ["alert", "angry", "alert"] + ["angry"] * 10 + ["alert"] * 10 + ["calm"]
+    assert narrative(labels, [0.5] * len(labels)) == "Alert ⇔ Angry ⇒ Alert ⇒ Calm"
+    # a run that says more than its label is kept
+    falling = [0.9, 0.9, 0.9] + [0.8 - 0.05 * k for k in range(10)] + [0.0]
+    labels = ["alert", "angry", "alert"] + ["angry"] * 10 + ["calm"]
+    assert narrative(labels, falling) == "Alert ⇔ Angry ⇒ Decreasingly angry ⇒ Calm"

@@ -38,7 +38,7 @@ from envs.social_search import (
 )
 from social_affect.emotion import LABELS
 from social_affect.seeding import world_rng
-from social_affect.worlds import PAPER_EDGES, move_targets, paper_world, world_from_networkx
+from social_affect.worlds import PAPER_EDGES, paper_world, world_from_networkx
 
 matplotlib.use("Agg")  # nothing above imports pyplot, so this still takes effect
 
@@ -175,7 +175,7 @@ def test_vectorised_moves_match_a_per_agent_reference(data):
     positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
     moves = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
     acting = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
-    result = apply_moves(move_targets(world.adjacency), positions, moves, acting)
+    result = apply_moves(world.adjacency, positions, moves, acting)
     for i in range(n_agents):
         expected = (
             moves[i] if acting[i] and graph.has_edge(positions[i], moves[i]) else positions[i]
@@ -855,7 +855,7 @@ def test_render_without_a_mode_warns_and_returns_none():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         assert env.render() is None
-    assert caught
+    assert any("render_mode" in str(w.message) for w in caught)
 
 
 # --------------------------------------------------------------------------------------------
@@ -898,3 +898,59 @@ def test_pettingzoo_render(name):
 def test_pettingzoo_state(name):
     config = CONFORMANCE_CONFIGS[name]
     state_test(social_search_v0.env(**config), social_search_v0.parallel_env(**config))
+
+
+@pytest.mark.parametrize(
+    ("graph", "params"),
+    [
+        ("paper", None),
+        ("ring", {"n": 4}),
+        ("grid", {"rows": 2, "cols": 3}),
+        ("random", {"n": 8, "p": 0.5, "seed": 3}),
+    ],
+)
+def test_envs_pickle_and_deep_copy_for_every_builder(graph, params):
+    import copy
+    import pickle
+
+    original = social_search_v0.parallel_env(graph=graph, graph_params=params, num_agents=2)
+    original.reset(seed=4)
+    for clone in (copy.deepcopy(original), pickle.loads(pickle.dumps(original))):
+        actions = {a: 1 for a in original.agents}
+        assert clone.step(actions)[4] == copy.deepcopy(original).step(actions)[4]
+
+
+def test_defaults_fit_any_graph():
+    ring = social_search_v0.parallel_env(graph="ring", graph_params={"n": 5})
+    assert ring.config.start_nodes == 0 and ring.config.object_nodes == "random"
+    grid = social_search_v0.parallel_env(graph="grid", graph_params={"rows": 2, "cols": 2})
+    assert grid.config.start_nodes == (0, 0)
+    _, infos = grid.reset(seed=0)
+    assert 0 <= infos["agent_0"]["object_node"] < 4
+    paper = social_search_v0.parallel_env(graph=nx.Graph(list(PAPER_EDGES)))
+    assert (paper.config.start_nodes, paper.config.object_nodes) == (0, 5)
+
+
+def test_a_node_named_random_makes_random_placement_ambiguous():
+    graph = nx.Graph([("random", "x"), ("x", "y")])
+    with pytest.raises(ValueError, match="ambiguous"):
+        social_search_v0.parallel_env(graph=graph, start_nodes="x", object_nodes="random")
+
+
+def test_max_cycles_set_on_the_aec_form_reaches_the_world():
+    aec = social_search_v0.env()
+    aec.max_cycles = 3
+    assert aec.unwrapped.max_cycles == 3
+    aec.reset(seed=0)
+    for _ in range(3):
+        aec.step(0)
+    assert aec.truncations["agent_0"] is True
+
+
+def test_radius_table_is_built_with_the_configuration():
+    config = SocialSearchConfig(
+        graph="grid", graph_params={"rows": 4, "cols": 5}, observe_others="radius", radius=2
+    )
+    assert "within_radius" in vars(config)  # cached at construction, not in the first step
+    expected = config.world.distances() <= 2
+    np.testing.assert_array_equal(config.within_radius, expected)

@@ -375,3 +375,18 @@ def test_build_world_rejects_unknown_builders():
 def test_build_world_rejects_bad_parameters():
     with pytest.raises(ValueError, match=r"bad parameters for graph builder 'grid'"):
         build_world("grid", {"rows": 2, "width": 3})
+
+
+@pytest.mark.parametrize("radius", [0, 1, 2, 5])
+def test_within_hops_matches_networkx_distances(radius):
+    world = random_world(12, 0.25, np.random.default_rng(radius))
+    lengths = dict(nx.all_pairs_shortest_path_length(world.to_networkx()))
+    expected = np.array([[lengths[i][j] <= radius for j in range(12)] for i in range(12)])
+    np.testing.assert_array_equal(world.within_hops(radius), expected)
+    with pytest.raises(ValueError, match="radius"):
+        world.within_hops(-1)
+
+
+def test_multigraphs_are_rejected():
+    with pytest.raises(ValueError, match="MultiGraph"):
+        world_from_networkx(nx.MultiGraph([(0, 1), (0, 1)]))
