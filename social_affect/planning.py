@@ -361,22 +361,54 @@ def recursive_log_marginals(
     horizon = steps if horizon is None else horizon
     if steps not in (1, horizon):
         raise ValueError(f"node_efe has {steps} steps; expected 1 or the horizon {horizon}")
+    current = np.asarray(current)
+    linear = _linear_recursion(node_efe, current, tables, gamma, horizon)
+    return (
+        linear if linear is not None else _log_recursion(node_efe, current, tables, gamma, horizon)
+    )
+
+
+def _linear_recursion(
+    node_efe: np.ndarray, current: np.ndarray, tables: NodeTables, gamma: float, horizon: int
+) -> np.ndarray | None:
+    """The recursion in probability space; None where something underflowed to 0.
+
+    Each step's weights are scaled by a per-agent constant (their best node gets weight 1)
+    and Z is rescaled to a maximum of 1 after every step: constants common to every policy
+    cancel when the first-action marginal is normalised.
+    """
+    steps = node_efe.shape[1]
+    weights = np.exp(-gamma * (node_efe - node_efe.min(axis=2, keepdims=True)))
     transpose_counts = tables.transition_counts.T
+    z = np.ones((node_efe.shape[0], node_efe.shape[2]))
+    for k in range(horizon - 1, 0, -1):
+        z = (weights[:, k if steps > 1 else 0, :] * z) @ transpose_counts
+        z /= z.max(axis=1, keepdims=True)
+        if not z.min() > 0.0:
+            return None
+    first = weights[:, 0, :] * z
+    paths = first[np.arange(first.shape[0])[:, None], tables.next_state[current]]  # (K, U)
+    if not paths.min() > 0.0:
+        return None
+    return np.log(paths / paths.sum(axis=1, keepdims=True))
+
+
+def _log_recursion(
+    node_efe: np.ndarray, current: np.ndarray, tables: NodeTables, gamma: float, horizon: int
+) -> np.ndarray:
+    """The recursion by exact log-sum-exp over reachable nodes: safe at any precision."""
+    steps = node_efe.shape[1]
+    counts = tables.transition_counts
+    log_t = np.log(np.where(counts > 0, counts, 1.0))
+    log_t[counts == 0] = -np.inf
     log_z = np.zeros(node_efe.shape[::2])
     for k in range(horizon - 1, 0, -1):
         a = -gamma * node_efe[:, k if steps > 1 else 0, :] + log_z
-        shift = a.max(axis=1, keepdims=True)
-        z = np.exp(a - shift) @ transpose_counts
-        if z.min() > 0.0:
-            log_z = np.log(z) + shift
-        else:  # underflow at extreme precisions: exact log-sum-exp over reachable nodes
-            log_t = np.log(np.where(tables.transition_counts > 0, tables.transition_counts, 1.0))
-            log_t[tables.transition_counts == 0] = -np.inf
-            terms = log_t[None, :, :] + a[:, None, :]
-            top = terms.max(axis=2, keepdims=True)
-            log_z = np.log(np.exp(terms - top).sum(axis=2)) + top[..., 0]
+        terms = log_t[None, :, :] + a[:, None, :]
+        top = terms.max(axis=2, keepdims=True)
+        log_z = np.log(np.exp(terms - top).sum(axis=2)) + top[..., 0]
     a0 = -gamma * node_efe[:, 0, :] + log_z
-    logits = np.take_along_axis(a0, tables.next_state[np.asarray(current)], axis=1)
+    logits = np.take_along_axis(a0, tables.next_state[current], axis=1)
     top = logits.max(axis=1, keepdims=True)
     return logits - (top + np.log(np.exp(logits - top).sum(axis=1, keepdims=True)))
 

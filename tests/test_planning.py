@@ -352,3 +352,22 @@ def test_batched_recursion_equals_one_agent_at_a_time_and_static_g_broadcasts():
         np.testing.assert_allclose(np.exp(batched[k]), expected, atol=1e-9)
     with pytest.raises(ValueError, match="steps"):
         recursive_log_marginals(np.repeat(g, 2, axis=1), current, tables, 16.0, horizon=3)
+
+
+def test_probability_space_and_log_space_recursions_agree():
+    from social_affect.planning import _linear_recursion, _log_recursion, node_tables
+
+    rng = np.random.default_rng(21)
+    world = random_world(7, 0.4, rng)
+    drift = rng.dirichlet(np.ones(8) * 2, size=8).T[:, :, None]
+    model = search_on(world, rng, object_B=drift)
+    tables = node_tables(model)
+    beliefs = rng.dirichlet(np.ones(8), size=4)
+    g = np.stack([tables.node_efe(np.stack([b] * 3)) for b in beliefs])  # (4, 3, N)
+    current = rng.integers(0, 7, size=4)
+    linear = _linear_recursion(g, current, tables, 16.0, 3)
+    assert linear is not None
+    np.testing.assert_allclose(linear, _log_recursion(g, current, tables, 16.0, 3), atol=1e-10)
+    # at an extreme precision the probability-space weights underflow: the log path takes over
+    assert _linear_recursion(g, current, tables, 1e5, 3) is None
+    assert np.isfinite(_log_recursion(g, current, tables, 1e5, 3)).all()
