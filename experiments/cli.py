@@ -1,55 +1,137 @@
-"""The ``social-affect`` command line."""
+"""The ``social-affect`` command line.
+
+This module stays light to import (argparse and the standard library only): every heavy
+import (numpy, pandas, matplotlib, the commands themselves) happens inside :func:`main`'s
+interrupt guard, so Ctrl-C at any moment prints one line and exits 130 instead of a traceback
+from deep inside a library.
+
+Each subcommand lives in its own module and exposes ``command(args) -> int``. A command
+signals bad input by raising :class:`experiments.UsageError`; it is printed as one line and
+the process exits 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 
-from experiments import paper
+from experiments import UsageError
+
+PROG = "social-affect"
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+COMMAND_MODULES: dict[str, str] = {
+    "paper": "experiments.paper",
+    "run": "experiments.social",
+    "analyse": "experiments.analyse",
+    "sweep": "experiments.sweep",
+}
+"""Subcommand → module holding its ``command(args)``."""
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("social-affect")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        return "unknown (not installed)"
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="social-affect",
+        prog=PROG,
         description="Active-inference search agents with a circumplex emotion readout.",
     )
+    parser.add_argument("--version", action="version", version=f"{PROG} {_version()}")
     commands = parser.add_subparsers(dest="command", required=True)
-    reproduce = commands.add_parser(
+
+    paper = commands.add_parser(
         "paper", help="reproduce the paper's five scenarios (traces, report, figures)"
     )
-    reproduce.add_argument(
+    paper.add_argument(
         "--seeds", type=int, default=10, help="number of seeds, run as 0..N-1 (default 10)"
     )
-    reproduce.add_argument(
-        "--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)"
+    paper.add_argument("--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)")
+    paper.add_argument(
+        "--out", default="outputs/paper", help="output folder (default outputs/paper)"
     )
-    reproduce.add_argument(
-        "--out", default=str(paper.DEFAULT_OUT), help="output folder (default outputs/paper)"
+    paper.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty folder that no earlier run of this command made",
     )
+
+    run = commands.add_parser(
+        "run", help="run a multi-agent experiment (a preset name or a TOML file)"
+    )
+    run.add_argument("experiment", metavar="PRESET_OR_FILE", help="preset name or TOML file")
+    run.add_argument("--agents", type=int, default=None, help="override agents.count")
+    run.add_argument(
+        "--seeds", type=int, default=None, help="number of seeds, run as 0..N-1 (default 10)"
+    )
+    run.add_argument(
+        "--conditions", default=None, help="comma-separated conditions to run (default: all)"
+    )
+    run.add_argument("--out", default=None, help="output folder (default outputs/<name>)")
+    run.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty folder that no earlier run of this command made",
+    )
+
+    analyse = commands.add_parser(
+        "analyse", help="collective-emotion metrics, figures and an HTML report from traces"
+    )
+    analyse.add_argument(
+        "paths", nargs="+", metavar="PATH", help="a traces file, a run folder or a sweep folder"
+    )
+    analyse.add_argument("--out", default=None, help="output folder (default PATH/analysis)")
+    analyse.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty folder that no earlier run of this command made",
+    )
+
+    sweep = commands.add_parser(
+        "sweep", help="run a grid of experiments on a local pool or a Dask cluster"
+    )
+    sweep.add_argument(
+        "sweep", metavar="SWEEP_FILE_OR_PRESET", help="sweep preset name or TOML file"
+    )
+    sweep.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a dask.distributed scheduler (tcp://HOST:PORT); default: a local process pool",
+    )
+    sweep.add_argument(
+        "--workers", type=int, default=None, help="local pool size (default: the CPU count)"
+    )
+    sweep.add_argument("--out", default=None, help="output folder (default outputs/<sweep name>)")
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
-    args = _parser().parse_args(argv)
-    if args.command == "paper":
-        try:
-            paper.check_inputs(args.seeds, args.horizon)
-        except ValueError as error:
-            print(f"social-affect paper: error: {error}", file=sys.stderr)
-            return 2
-        try:
-            paper.prepare_out(args.out)
-        except ValueError as error:
-            print(f"social-affect paper: error: --out: {error}", file=sys.stderr)
-            return 2
-        outputs = paper.reproduce(seeds=args.seeds, horizon=args.horizon, out=args.out)
-        print(f"wrote {len(outputs)} files to {args.out}:")
-        for path in outputs.values():
-            print(f"  {path}")
-        print(f"see {outputs['report']} for the reproduction report")
-    return 0
+    try:
+        args = _parser().parse_args(argv)
+        module = importlib.import_module(COMMAND_MODULES[args.command])
+        return int(module.command(args))
+    except UsageError as error:
+        print(f"{PROG} {_command_of(argv)}: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _command_of(argv: Sequence[str] | None) -> str:
+    words = list(sys.argv[1:] if argv is None else argv)
+    return next((w for w in words if w in COMMAND_MODULES), "")
 
 
 if __name__ == "__main__":

@@ -381,3 +381,23 @@ def reproduce(
     for path in write_figures(traces, verdicts, out):
         outputs[path.stem] = path
     return outputs
+
+
+def command(args) -> int:
+    """``social-affect paper``: check the inputs and the folder, then reproduce."""
+    from experiments import UsageError
+
+    try:
+        check_inputs(args.seeds, args.horizon)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    try:
+        prepare_out(args.out)
+    except ValueError as error:
+        raise UsageError(f"--out: {error}") from None
+    outputs = reproduce(seeds=args.seeds, horizon=args.horizon, out=args.out)
+    print(f"wrote {len(outputs)} files to {args.out}:")
+    for path in outputs.values():
+        print(f"  {path}")
+    print(f"see {outputs['report']} for the reproduction report")
+    return 0

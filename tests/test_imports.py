@@ -18,6 +18,8 @@ NUMPY_CORE = {
     "seeding",
     "narrative",
     "validation",
+    "social",
+    "population",
     "__init__",
 }
 ALLOWED_THIRD_PARTY = {
