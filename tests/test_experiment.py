@@ -1,0 +1,301 @@
+"""Tests for experiments.experiment: TOML experiments, conditions, overrides and validation."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+
+import numpy as np
+import pytest
+
+from experiments.experiment import (
+    AGENT_FIELDS,
+    DEFAULT_CONDITION,
+    Experiment,
+    experiment_from_dict,
+    load_experiment,
+    preset_names,
+)
+
+BASE = {
+    "world": {"graph": "paper", "object": 5, "steps": 10},
+    "agents": {"count": 3},
+}
+
+
+def _experiment(**sections) -> Experiment:
+    data = copy.deepcopy(BASE)
+    for key, value in sections.items():
+        if isinstance(value, dict) and key in data:
+            data[key].update(value)
+        else:
+            data[key] = value
+    return experiment_from_dict(data, "test")
+
+
+# ---- presets ---------------------------------------------------------------------------------
+
+
+def test_presets_are_listed_without_sweeps():
+    names = preset_names()
+    assert {"empathy", "empathy_grid", "crowd"} <= set(names)
+    assert not any(n.endswith("_sweep") for n in names)
+
+
+def test_empathy_preset_is_the_issue_setting():
+    experiment = load_experiment("empathy")
+    assert experiment.condition_names == ("baseline", "tom", "contagion", "tom_contagion")
+    expected = {
+        "baseline": (False, 0.0),
+        "tom": (True, 0.0),
+        "contagion": (False, 0.5),
+        "tom_contagion": (True, 0.5),
+    }
+    for condition, (tom, contagion) in expected.items():
+        r = experiment.resolve(condition)
+        assert r.num_nodes == 13 and r.num_agents == 4
+        assert r.start_nodes == (0, 0, 0, 0)
+        assert r.world.object == 5 and r.world.steps == 30
+        assert (r.world.observe_others, r.world.radius) == ("radius", 1)
+        assert r.world.observe_locations and r.displays
+        for agent in r.agent_configs:
+            assert agent.display == "honest" and agent.prior.kind == "uniform"
+            assert agent.prior.absent_state
+            assert (agent.tom, agent.contagion) == (tom, contagion)
+            assert (agent.tom_noise, agent.tom_standin) == (0.1, "self")
+            assert (agent.detection, agent.preference, agent.horizon) == (0.95, 1.0, 4)
+            assert (agent.gamma, agent.alpha, agent.selection) == (16.0, 16.0, "stochastic")
+        config = r.env_config
+        assert config.displays and config.observe_locations and config.max_cycles == 29
+
+
+def test_empathy_grid_and_crowd_presets():
+    grid = load_experiment("empathy_grid")
+    assert grid.condition_names == ("baseline", "tom", "contagion", "tom_contagion")
+    r = grid.resolve("tom")
+    assert r.num_nodes == 100 and r.world.object == "random"
+    assert r.world.radius == 2 and r.world.steps == 60
+    assert r.env_config.object_spec == ("random",)
+    crowd = load_experiment("crowd").resolve(DEFAULT_CONDITION)
+    assert crowd.num_agents == 1000 and crowd.num_nodes == 100 and crowd.world.steps == 30
+    assert crowd.start_nodes == tuple(i % 100 for i in range(1000))
+    assert crowd.world.radius == 1
+    # renumbered indices are translated into the grid's (row, col) labels for the env
+    assert crowd.env_config.start_index == crowd.start_nodes
+
+
+def test_load_from_a_file_uses_its_stem_as_name(tmp_path):
+    path = tmp_path / "my_run.toml"
+    path.write_text('[world]\ngraph = "ring"\ngraph_params = { n = 5 }\n[agents]\ncount = 2\n')
+    experiment = load_experiment(path)
+    assert experiment.name == "my_run"
+    assert experiment.condition_names == (DEFAULT_CONDITION,)
+    assert experiment.resolve(DEFAULT_CONDITION).num_nodes == 5
+    path.write_text('name = "other"\n' + path.read_text())
+    assert load_experiment(str(path)).name == "other"
+
+
+# ---- conditions and overrides ------------------------------------------------------------------
+
+
+def test_precedence_base_condition_overrides():
+    experiment = _experiment(
+        agents={"contagion": 0.1, "horizon": 3},
+        conditions={"a": {"agents.contagion": 0.4}, "b": {}},
+    )
+    assert experiment.resolve("b").agents.contagion == 0.1
+    assert experiment.resolve("a").agents.contagion == 0.4
+    assert experiment.resolve("a").agents.horizon == 3
+    r = experiment.resolve("a", {"agents.contagion": 0.9, "world.radius": 2})
+    assert (r.agents.contagion, r.world.radius, r.agents.horizon) == (0.9, 2, 3)
+    # resolving never changes the experiment itself
+    assert experiment.resolve("a").agents.contagion == 0.4
+
+
+def test_nested_and_quoted_dotted_keys_agree():
+    quoted = _experiment(conditions={"c": {"agents.tom": True, "world.radius": 2}})
+    nested = _experiment(conditions={"c": {"agents": {"tom": True}, "world": {"radius": 2}}})
+    assert quoted.resolve("c").as_dict() == nested.resolve("c").as_dict()
+
+
+def test_graph_params_subkey_override_merges():
+    experiment = _experiment(world={"graph": "grid", "graph_params": {"rows": 3, "cols": 4}})
+    r = experiment.resolve(DEFAULT_CONDITION, {"world.graph_params.rows": 5})
+    assert dict(r.world.graph_params) == {"rows": 5, "cols": 4}
+    assert r.num_nodes == 20
+
+
+def test_each_overrides_single_agents():
+    experiment = _experiment(
+        agents={"horizon": 2, "each": [{"index": 1, "horizon": 3, "display": "random"}]}
+    )
+    agents = experiment.resolve(DEFAULT_CONDITION).agent_configs
+    assert [a.horizon for a in agents] == [2, 3, 2]
+    assert [a.display for a in agents] == ["honest", "random", "honest"]
+
+
+def test_remembered_prior_and_start_per_agent():
+    experiment = _experiment(
+        world={"start": [0, 3, 6]},
+        agents={"prior": {"remembered": 6, "precision": 5}},
+    )
+    r = experiment.resolve(DEFAULT_CONDITION)
+    assert r.start_nodes == (0, 3, 6)
+    prior = r.agents.prior
+    d = prior.vector(13)
+    assert d.shape == (14,) and np.isclose(d.sum(), 1.0) and d.argmax() == 6
+    assert d[6] / d[0] == pytest.approx(np.exp(5.0))
+    assert prior.as_value() == {"remembered": 6, "precision": 5.0, "absent_state": True}
+
+
+def test_as_dict_round_trips_with_numbers_never_booleans():
+    experiment = _experiment(
+        agents={"detection": 1, "preference": 2, "contagion": 1, "tom_noise": 1, "tom": True},
+        conditions={"x": {"agents.count": 2}},
+    )
+    r = experiment.resolve("x")
+    data = r.as_dict()
+    for name in ("detection", "preference", "tom_noise", "contagion", "gamma", "alpha"):
+        assert type(data["agents"][name]) is float
+    assert data["agents"]["count"] == 2 and data["agents"]["tom"] is True
+    again = experiment_from_dict(data, "ignored").resolve(DEFAULT_CONDITION)
+    assert again.as_dict() == data
+    assert again.agent_configs == r.agent_configs
+
+
+def test_resolved_experiment_pickles():
+    r = load_experiment("empathy").resolve("tom")
+    r.env_config  # noqa: B018 -- cached values travel too
+    again = pickle.loads(pickle.dumps(r))
+    assert again.as_dict() == r.as_dict()
+    assert again.env_config.start_index == r.env_config.start_index
+
+
+def test_display_none_turns_env_displays_off():
+    r = _experiment(agents={"display": "none"}).resolve(DEFAULT_CONDITION)
+    assert not r.displays and not r.env_config.displays
+
+
+# ---- bad input ---------------------------------------------------------------------------------
+
+BAD = [
+    # (sections, substrings the message must contain)
+    ({"agents": {"tomm": True}}, ["agents: unknown key 'tomm'", "allowed keys: count, prior"]),
+    ({"world": {"radus": 1}}, ["world: unknown key 'radus'", "observe_others"]),
+    ({"seeds": 3}, ["unknown key 'seeds'", "allowed keys: name, description, world"]),
+    (
+        {"agents": {"each": [{"index": 0, "count": 2}]}},
+        ["agents.each[0]: unknown key 'count'", "allowed keys: index, prior"],
+    ),
+    (
+        {"conditions": {"c": {"agents.tomm": True}}},
+        ["conditions.c: unknown key 'agents.tomm'", "agents.tom"],
+    ),
+    ({"agents": {"horizon": "4"}}, ['agents.horizon = "4"', "an integer >= 1"]),
+    ({"agents": {"horizon": 2.0}}, ["agents.horizon = 2.0", "an integer >= 1"]),
+    ({"agents": {"detection": True}}, ["agents.detection = true", "(0.5, 1]"]),
+    ({"agents": {"tom": 1}}, ["agents.tom = 1", "true or false"]),
+    ({"world": {"observe_locations": "yes"}}, ['world.observe_locations = "yes"', "true or false"]),
+    (
+        {"agents": {"tom": True}, "world": {"observe_locations": False}},
+        ["agents.tom = true needs world.observe_locations = true"],
+    ),
+    (
+        {"world": {"observe_locations": False}, "conditions": {"t": {"agents.tom": True}}},
+        ["conditions.t: agents.tom = true needs world.observe_locations = true"],
+    ),
+    ({"agents": {"contagion": 1.5}}, ["agents.contagion = 1.5", "[0, 1]"]),
+    ({"agents": {"contagion": -0.1}}, ["agents.contagion = -0.1", "[0, 1]"]),
+    ({"agents": {"tom_noise": 0}}, ["agents.tom_noise = 0", "(0, 1]"]),
+    ({"agents": {"tom_noise": 0.0}}, ["agents.tom_noise = 0.0", "(0, 1]"]),
+    (
+        {"conditions": {"e": {"agents.tom_noise": 0}}},
+        ["conditions.e: agents.tom_noise = 0", "(0, 1]"],
+    ),
+    (
+        {"agents": {"each": [{"index": 2, "display": "none"}]}},
+        ['agents.each[0].display = "none"', 'beside display = "none"'],
+    ),
+    (
+        {"agents": {"display": "none", "each": [{"index": 1, "display": "random"}]}},
+        ['agents.each[0].display = "random"', 'beside display = "none"'],
+    ),
+    ({"agents": {"display": "shy"}}, ['agents.display = "shy"', '"honest", "random", "none"']),
+    ({"agents": {"tom_standin": "other"}}, ['agents.tom_standin = "other"', '"self", "prior"']),
+    ({"agents": {"prior": "flat"}}, ['agents.prior = "flat"', '"uniform", "uniform_no_absent"']),
+    (
+        {"agents": {"prior": {"remembered": 13}}},
+        ["agents.prior.remembered = 13", "an integer in 0..12"],
+    ),
+    ({"agents": {"prior": {"node": 3}}}, ["agents.prior: unknown key 'node'", "remembered"]),
+    ({"agents": {"count": 0}}, ["agents.count = 0", "an integer >= 1"]),
+    (
+        {"agents": {"each": [{"index": 3, "tom": False}]}},
+        ["agents.each[0].index = 3", "an integer in 0..2"],
+    ),
+    (
+        {"agents": {"each": [{"index": 1}, {"index": 1}]}},
+        ["agents.each[1].index = 1", "already has an entry"],
+    ),
+    ({"agents": {"each": [{"tom": False}]}}, ["agents.each[0]: missing 'index"]),
+    ({"world": {"start": [0, 1]}}, ["world.start = [0, 1] has 2 entries for 3 agents"]),
+    ({"world": {"start": 13}}, ["world.start = 13", "an integer in 0..12"]),
+    ({"world": {"start": "centre"}}, ['world.start = "centre"', 'a list of nodes or "spread"']),
+    ({"world": {"object": 20}}, ["world.object = 20", '"random" or "absent"']),
+    ({"world": {"object": "gone"}}, ['world.object = "gone"', '"random", "absent"']),
+    ({"world": {"graph": "torus"}}, ['world.graph = "torus"', '"grid"']),
+    (
+        {"world": {"graph": "grid", "graph_params": {"rows": 3}}},
+        ["world.graph_params = { rows = 3 }", "does not build a 'grid' graph"],
+    ),
+    ({"world": {"observe_others": "all"}}, ['world.observe_others = "all"', '"everyone"']),
+    ({"world": {"steps": 0}}, ["world.steps = 0", "an integer >= 1"]),
+    ({"world": {"radius": -1}}, ["world.radius = -1", "an integer >= 0"]),
+    ({"agents": {"selection": "greedy"}}, ['agents.selection = "greedy"', '"deterministic"']),
+    ({"agents": {"gamma": 0}}, ["agents.gamma = 0", "> 0"]),
+    ({"conditions": {}}, ["conditions = {}", "a non-empty table"]),
+    ({"conditions": {"a b": {}}}, ["conditions.a b: condition names"]),
+    ({"name": "bad name"}, ['name = "bad name"']),
+    (
+        {"world": {"object": "absent"}, "agents": {"detection": 1.0, "prior": "uniform_no_absent"}},
+        ["agents.detection = 1.0", "impossible"],
+    ),
+]
+
+
+@pytest.mark.parametrize(("sections", "expected"), BAD)
+def test_bad_experiments_name_path_value_and_allowed(sections, expected):
+    with pytest.raises(ValueError) as caught:
+        _experiment(**sections)
+    message = str(caught.value)
+    assert "\n" not in message
+    for part in expected:
+        assert part in message, message
+
+
+def test_bad_overrides_name_their_origin():
+    experiment = _experiment()
+    with pytest.raises(ValueError, match=r"overrides: agents.count = -2 is not allowed"):
+        experiment.resolve(DEFAULT_CONDITION, {"agents.count": -2})
+    with pytest.raises(ValueError, match=r"overrides: unknown key 'agents.speed'"):
+        experiment.resolve(DEFAULT_CONDITION, {"agents.speed": 2})
+    with pytest.raises(ValueError, match=r"unknown condition 'nope'.*conditions: default"):
+        experiment.resolve("nope")
+
+
+def test_every_agent_field_is_a_key():
+    # each [agents] field can be set from a file and comes back under its own name
+    experiment = _experiment()
+    data = experiment.resolve(DEFAULT_CONDITION).as_dict()["agents"]
+    assert set(AGENT_FIELDS) | {"count", "each"} == set(data)
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown experiment preset 'nope'; presets: .*empathy"):
+        load_experiment("nope")
+    with pytest.raises(ValueError, match="no experiment file at"):
+        load_experiment(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[world\n")
+    with pytest.raises(ValueError, match="is not valid TOML"):
+        load_experiment(bad)
