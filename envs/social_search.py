@@ -427,6 +427,10 @@ class WorldState:
     displayed : np.ndarray, shape (n,), int64
         Label displayed by each agent in the last step, ``K`` when nothing was displayed
         (at reset, with displays off, or by agents that did not act).
+    display_nodes : np.ndarray, shape (n,), int64
+        Node where each displayed label was felt: the agent's node at the start of the last
+        step, before its move (``N`` exactly where ``displayed`` is ``K``). A label is read
+        against this node, not against where its sender stands now.
     """
 
     t: int
@@ -438,6 +442,7 @@ class WorldState:
     active: np.ndarray
     present: np.ndarray
     displayed: np.ndarray
+    display_nodes: np.ndarray
 
     def __post_init__(self) -> None:
         for name in (
@@ -449,6 +454,7 @@ class WorldState:
             "active",
             "present",
             "displayed",
+            "display_nodes",
         ):
             getattr(self, name).setflags(write=False)
 
@@ -547,6 +553,7 @@ def initial_state(config: SocialSearchConfig, rng: np.random.Generator) -> World
         active=np.ones(n, dtype=bool),
         present=np.ones(n, dtype=bool),
         displayed=np.full(n, NOT_SEEN, dtype=np.int64),
+        display_nodes=np.full(n, config.num_nodes, dtype=np.int64),
     )
 
 
@@ -606,9 +613,12 @@ def step_world(
         terminated = np.zeros(n, dtype=bool)
     truncated = acting & ~terminated if t >= config.max_cycles else np.zeros(n, dtype=bool)
     if config.displays:
+        # The label goes out with the move but was felt where the agent stood before it.
         displayed = np.where(acting, labels, NOT_SEEN)
+        display_nodes = np.where(acting, state.positions, num_nodes)
     else:
         displayed = np.full(n, NOT_SEEN, dtype=np.int64)
+        display_nodes = np.full(n, num_nodes, dtype=np.int64)
     new_state = WorldState(
         t=t,
         positions=positions,
@@ -619,6 +629,7 @@ def step_world(
         active=acting & ~terminated & ~truncated,
         present=acting,
         displayed=displayed,
+        display_nodes=display_nodes,
     )
     return new_state, StepOutcome(
         acted=acting, rewards=rewards, terminated=terminated, truncated=truncated
@@ -698,6 +709,9 @@ def seen_others(
 def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarray]:
     """Every agent's observation of ``state``, stacked over agents.
 
+    Rows of agents that are not ``state.present`` are computed too but never delivered (the
+    PettingZoo shell returns observations only to the agents that took part in the step).
+
     Returns
     -------
     dict of np.ndarray (int64)
@@ -705,7 +719,9 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
         on its object, else 0. ``"others_labels"`` shape (n, n - 1), only when displays are on:
         the label each seen other displayed in the last step, ``K`` if not seen (or nothing
         was displayed). ``"others_locations"`` shape (n, n - 1), only when
-        ``observe_locations``: each seen other's node, ``N`` if not seen.
+        ``observe_locations``: each seen other's node now, ``N`` if not seen.
+        ``"others_label_nodes"`` shape (n, n - 1), only when both are on: the node where each
+        seen label was felt (its sender's node before the move), ``N`` if no label is seen.
     """
     visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
     result = {"location": state.positions, "visible": visible.astype(np.int64)}
@@ -717,7 +733,138 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
         if config.observe_locations:
             locations = np.where(seen, state.positions, config.num_nodes)
             result["others_locations"] = off_diagonal(locations)
+        if config.displays and config.observe_locations:
+            label_nodes = np.where(seen, state.display_nodes, config.num_nodes)
+            result["others_label_nodes"] = off_diagonal(label_nodes)
     return result
+
+
+# --------------------------------------------------------------------------------------------
+# The sparse view of who sees whom
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SeenView:
+    """The (observer, sender) pairs seen in one observation, as parallel arrays (COO form).
+
+    Every array has shape (m,), dtype int64, read-only; pairs are sorted by observer, then
+    sender. Pair p says: agent ``observer[p]`` sees agent ``sender[p]`` in this observation.
+
+    Attributes
+    ----------
+    observer, sender : np.ndarray
+        Agent indices; never equal.
+    label : np.ndarray
+        The label the sender displayed in the last step (``others_labels``), ``K`` when it
+        displayed nothing (at reset, or with displays off).
+    label_node : np.ndarray
+        Where that label was felt, the sender's node before its move
+        (``others_label_nodes``), ``N`` when there is no label.
+    sender_node : np.ndarray
+        Where the sender is now (``others_locations``).
+
+    Notes
+    -----
+    The view is the world's account; which of its columns an agent actually observes depends
+    on the configuration (labels need ``displays``, nodes need ``observe_locations``).
+    """
+
+    observer: np.ndarray
+    sender: np.ndarray
+    label: np.ndarray
+    label_node: np.ndarray
+    sender_node: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("observer", "sender", "label", "label_node", "sender_node"):
+            getattr(self, name).setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self.observer.shape[0])
+
+    @classmethod
+    def empty(cls) -> SeenView:
+        """No pair seen."""
+        return cls(*(np.empty(0, dtype=np.int64) for _ in range(5)))
+
+    def labelled(self) -> SeenView:
+        """Only the pairs whose sender displayed a label (``label < K``), order kept."""
+        keep = self.label != NOT_SEEN
+        if keep.all():
+            return self
+        return SeenView(
+            self.observer[keep],
+            self.sender[keep],
+            self.label[keep],
+            self.label_node[keep],
+            self.sender_node[keep],
+        )
+
+
+def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
+    """Who sees whom in the observation of ``state``, sparse: only the pairs actually seen.
+
+    Observers and senders are the agents that receive this observation (``state.present``:
+    everyone at reset, afterwards the agents that acted in the last step), so the view holds
+    exactly what the PettingZoo observation dicts show in their ``others_*`` slots. Nobody is
+    seen when ``observe_others`` is ``"none"`` or when neither displays nor locations are
+    observed.
+
+    Agents are grouped by node: for each occupied node u, one row of the node-level "sees"
+    relation (within ``radius`` hops, the same node, or every node) picks the agents an
+    observer at u sees, in index order; each observer then takes its node's list without
+    itself. Cost O(U·n + m) for U occupied nodes and m pairs, with no (n, n) table and no
+    Python loop over agents.
+
+    Parameters
+    ----------
+    config : SocialSearchConfig
+    state : WorldState
+
+    Returns
+    -------
+    SeenView
+        Pairs sorted by observer, then sender.
+    """
+    mode = config.observe_others
+    if mode == "none" or not (config.displays or config.observe_locations):
+        return SeenView.empty()
+    positions, present = state.positions, state.present
+    observers = np.flatnonzero(present)
+    if observers.size == 0:
+        return SeenView.empty()
+    if mode == "everyone":
+        group = np.zeros(observers.size, dtype=np.int64)
+        members = present[None, :]  # (1, n): one group that sees every present agent
+    else:
+        occupied = np.zeros(config.num_nodes, dtype=bool)
+        occupied[positions[observers]] = True
+        nodes = np.flatnonzero(occupied)  # (U,)
+        group = (np.cumsum(occupied) - 1)[positions[observers]]
+        if mode == "colocated":
+            members = positions[None, :] == nodes[:, None]
+        else:
+            members = config.within_radius[nodes][:, positions]  # (U, n)
+        members = members & present
+    # Sorted by group, then agent index; a flat search is cheaper than a 2-D np.nonzero.
+    member_group, member = np.divmod(np.flatnonzero(members), members.shape[1])
+    group_size = np.bincount(member_group, minlength=members.shape[0])
+    group_start = np.cumsum(group_size) - group_size
+    sizes = group_size[group]  # (b,) each observer's list, itself included
+    total = int(sizes.sum())
+    offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    observer = np.repeat(observers, sizes)
+    sender = member[np.repeat(group_start[group], sizes) + offsets]
+    keep = sender != observer  # exactly one self-pair per observer
+    observer, sender = observer[keep], sender[keep].astype(np.int64, copy=False)
+    return SeenView(
+        observer=observer,
+        sender=sender,
+        label=state.displayed[sender],
+        label_node=state.display_nodes[sender],
+        sender_node=state.positions[sender],
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -729,8 +876,8 @@ def state_layout(config: SocialSearchConfig) -> tuple[tuple[str, int, int], ...]
     """Blocks of the global state vector: ``(name, length, maximum value)``, in order.
 
     ``positions`` (n, up to N-1), ``found`` (n, 0/1), ``active`` (n, 0/1), ``object_nodes``
-    (num_objects, ``N`` = absent) and, when displays are on, ``displayed`` (n, ``K`` = none).
-    Every block's minimum is 0.
+    (num_objects, ``N`` = absent) and, when displays are on, ``displayed`` (n, ``K`` = none)
+    and ``display_nodes`` (n, ``N`` = none). Every block's minimum is 0.
     """
     n, num_nodes = config.num_agents, config.num_nodes
     blocks = [
@@ -741,6 +888,7 @@ def state_layout(config: SocialSearchConfig) -> tuple[tuple[str, int, int], ...]
     ]
     if config.displays:
         blocks.append(("displayed", n, NOT_SEEN))
+        blocks.append(("display_nodes", n, num_nodes))
     return tuple(blocks)
 
 
@@ -756,7 +904,7 @@ def global_state(config: SocialSearchConfig, state: WorldState) -> np.ndarray:
     """The whole world as one int64 vector, laid out as in :func:`state_layout`."""
     parts = [state.positions, state.found, state.active, state.object_nodes]
     if config.displays:
-        parts.append(state.displayed)
+        parts.extend((state.displayed, state.display_nodes))
     return np.concatenate([np.asarray(p, dtype=np.int64) for p in parts])
 
 
@@ -786,6 +934,7 @@ __all__ = [
     "OBJECT_MODES",
     "OBSERVE_MODES",
     "RANDOM",
+    "SeenView",
     "SocialSearchConfig",
     "StepOutcome",
     "WorldState",
@@ -799,6 +948,7 @@ __all__ = [
     "place_objects",
     "seen_by",
     "seen_others",
+    "seen_pairs",
     "state_bounds",
     "state_layout",
     "step_world",

@@ -28,6 +28,9 @@ Observation, a ``Dict`` (keys in this order):
   reset, out of view, or finished);
 * ``"others_locations"`` ``MultiDiscrete([N + 1] * (n - 1))``, only when
   ``observe_locations``: each other agent's node, ``N`` when not seen.
+* ``"others_label_nodes"`` ``MultiDiscrete([N + 1] * (n - 1))``, only when ``displays`` and
+  ``observe_locations`` are both on: the node where each seen label was felt (its sender's
+  node at the start of the step, before the move), ``N`` when no label is seen.
 
 The slots list the other agents in index order (agent_1's slots are agent_0, agent_2, ...).
 With one agent there are no others: the slot spaces are ``MultiDiscrete([])`` of shape
@@ -209,6 +212,10 @@ class SocialSearchParallelEnv(ParallelEnv):
             items.append(("others_labels", spaces.MultiDiscrete(np.full(n - 1, NUM_LABELS + 1))))
         if config.observe_locations:
             items.append(("others_locations", spaces.MultiDiscrete(np.full(n - 1, num_nodes + 1))))
+        if config.displays and config.observe_locations:
+            items.append(
+                ("others_label_nodes", spaces.MultiDiscrete(np.full(n - 1, num_nodes + 1)))
+            )
         return spaces.Dict(items)
 
     def _action_space(self) -> spaces.Space:

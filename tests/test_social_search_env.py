@@ -1,4 +1,4 @@
-"""Tests for the shared search world: the engine (envs.social_search) and its PettingZoo shell."""
+"""Tests for the PettingZoo shell of the shared search world (``envs.social_search_v0``)."""
 
 from __future__ import annotations
 
@@ -29,16 +29,11 @@ from envs import social_search_v0
 from envs.social_search import (
     NOT_SEEN,
     SocialSearchConfig,
-    apply_moves,
-    initial_state,
-    off_diagonal,
-    others_index,
-    seen_others,
-    step_world,
+    seen_pairs,
 )
 from social_affect.emotion import LABELS
 from social_affect.seeding import world_rng
-from social_affect.worlds import PAPER_EDGES, paper_world, world_from_networkx
+from social_affect.worlds import PAPER_EDGES, paper_world
 
 matplotlib.use("Agg")  # nothing above imports pyplot, so this still takes effect
 
@@ -70,6 +65,19 @@ CONFORMANCE_CONFIGS = {
         "observe_others": "colocated",
     },
 }
+
+
+@st.composite
+def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
+    """A random connected graph: a random tree plus a few extra edges."""
+    n = draw(st.integers(2, max_nodes))
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for node in range(1, n):
+        graph.add_edge(node, draw(st.integers(0, node - 1)))
+    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
+    graph.add_edges_from((u, v) for u, v in extra if u != v)
+    return graph
 
 
 # --------------------------------------------------------------------------------------------
@@ -151,76 +159,6 @@ def test_move_to_a_non_adjacent_node_leaves_the_agent_in_place():
         assert int(obs["agent_0"]["location"]) == expected == infos["agent_0"]["node"]
 
 
-@st.composite
-def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
-    """A random connected graph: a random tree plus a few extra edges."""
-    n = draw(st.integers(2, max_nodes))
-    graph = nx.Graph()
-    graph.add_nodes_from(range(n))
-    for node in range(1, n):
-        graph.add_edge(node, draw(st.integers(0, node - 1)))
-    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
-    graph.add_edges_from((u, v) for u, v in extra if u != v)
-    return graph
-
-
-@settings(max_examples=60, deadline=None)
-@given(data=st.data())
-def test_vectorised_moves_match_a_per_agent_reference(data):
-    graph = data.draw(connected_graphs())
-    world = world_from_networkx(graph)
-    n_nodes = world.num_nodes
-    n_agents = data.draw(st.integers(1, 6))
-    nodes = st.integers(0, n_nodes - 1)
-    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    moves = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    acting = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
-    result = apply_moves(world.adjacency, positions, moves, acting)
-    for i in range(n_agents):
-        expected = (
-            moves[i] if acting[i] and graph.has_edge(positions[i], moves[i]) else positions[i]
-        )
-        assert result[i] == expected
-
-
-@settings(max_examples=60, deadline=None)
-@given(data=st.data())
-def test_seen_others_matches_a_networkx_reference(data):
-    graph = data.draw(connected_graphs())
-    n_nodes = graph.number_of_nodes()
-    n_agents = data.draw(st.integers(1, 5))
-    mode = data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"]))
-    radius = data.draw(st.integers(0, 3))
-    config = SocialSearchConfig(
-        graph=graph,
-        num_agents=n_agents,
-        object_nodes=None,
-        observe_others=mode,
-        radius=radius,
-        displays=True,
-    )
-    nodes = st.integers(0, n_nodes - 1)
-    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    present = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
-    seen = seen_others(config, positions, present)
-    hops = dict(nx.all_pairs_shortest_path_length(graph))
-    assert seen.shape == (n_agents, n_agents - 1)
-    for i in range(n_agents):
-        others = [j for j in range(n_agents) if j != i]
-        for slot, j in enumerate(others):
-            distance = hops[int(positions[i])][int(positions[j])]
-            expected = (
-                present[j]
-                and {
-                    "none": False,
-                    "everyone": True,
-                    "radius": distance <= radius,
-                    "colocated": distance == 0,
-                }[mode]
-            )
-            assert seen[i, slot] == expected, (mode, i, j, distance)
-
-
 @settings(max_examples=30, deadline=None)
 @given(data=st.data())
 def test_random_configurations_keep_the_api_invariants(data):
@@ -269,21 +207,6 @@ def test_random_configurations_keep_the_api_invariants(data):
         assert env.agents == [a for a in before if not (term[a] or trunc[a])]
         assert all(not (term[a] and trunc[a]) for a in before)
     assert steps <= env.max_cycles
-
-
-def test_others_index_lists_the_other_agents_in_order():
-    assert others_index(3).tolist() == [[1, 2], [0, 2], [0, 1]]
-    assert others_index(1).shape == (1, 0)
-
-
-@pytest.mark.parametrize("n", [1, 2, 3, 7])
-def test_off_diagonal_is_the_others_index_gather(n):
-    full = np.arange(n * n * 2).reshape(n, n, 2)
-    expected = np.take_along_axis(full, others_index(n)[:, :, None], axis=1)
-    assert off_diagonal(full).shape == (n, n - 1, 2)
-    assert np.array_equal(off_diagonal(full), expected)
-    broadcast = np.broadcast_to(np.arange(n), (n, n))  # a row vector seen by everyone
-    assert np.array_equal(off_diagonal(broadcast), others_index(n))
 
 
 def test_visibility_is_exact_and_per_agent_objects_are_private():
@@ -359,19 +282,6 @@ def test_absent_object_is_never_visible_nor_rewarded():
         assert all(info["found"] is False and info["object_node"] == -1 for info in infos.values())
         total += sum(rew.values())
     assert total == 0.0
-
-
-def test_step_world_does_not_modify_its_input_state():
-    config = SocialSearchConfig(num_agents=2, displays=True)
-    state = initial_state(config, world_rng(0))
-    before = {k: np.array(getattr(state, k)) for k in ("positions", "found", "active")}
-    new, _ = step_world(config, state, np.array([3, 1]), np.array([0, 1]))
-    assert new.t == 1 and state.t == 0
-    assert new.positions.tolist() == [3, 1]
-    for key, value in before.items():
-        assert np.array_equal(getattr(state, key), value)
-    with pytest.raises(ValueError):
-        state.positions[0] = 4  # the snapshot's arrays are read-only
 
 
 # --------------------------------------------------------------------------------------------
@@ -604,8 +514,8 @@ def test_state_is_a_global_int_vector_inside_its_space():
     state = env.state()
     assert state.dtype == np.int64
     assert env.state_space.contains(state)
-    # positions | found | active | object (N = absent) | displayed
-    assert state.tolist() == [1, 5, 0, 0, 1, 1, N_PAPER, 4, 6]
+    # positions | found | active | object (N = absent) | displayed | where it was felt
+    assert state.tolist() == [1, 5, 0, 0, 1, 1, N_PAPER, 4, 6, 0, 3]
 
 
 def test_max_cycles_is_assignable_and_validated():
@@ -778,16 +688,6 @@ def test_configuration_names_original_labels_and_the_env_uses_numbers():
     assert int(obs["agent_0"]["location"]) == 1
 
 
-def test_random_builder_takes_a_seed_and_is_reproducible():
-    params = {"n": 30, "p": 0.15, "seed": 5}
-    a = social_search_v0.parallel_env(graph="random", graph_params=params)
-    b = social_search_v0.parallel_env(graph="random", graph_params=dict(params))
-    c = social_search_v0.parallel_env(graph="random", graph_params={**params, "seed": 6})
-    assert np.array_equal(a.world.adjacency, b.world.adjacency)
-    assert not np.array_equal(a.world.adjacency, c.world.adjacency)
-    assert a.action_space("agent_0") == spaces.Discrete(30)
-
-
 def test_config_is_frozen_and_describes_itself_as_json():
     config = SocialSearchConfig(num_agents=2, start_nodes=[0, 3], object_nodes="random")
     with pytest.raises(AttributeError):
@@ -803,16 +703,14 @@ def test_config_is_frozen_and_describes_itself_as_json():
         social_search_v0.raw_env(config, num_agents=2)
 
 
-def test_paper_edges_are_what_the_env_moves_along():
-    env = social_search_v0.parallel_env()
-    graph = nx.Graph(PAPER_EDGES)
-    for node in range(N_PAPER):
-        for target in range(N_PAPER):
-            state = initial_state(env.config, world_rng(0))
-            state = type(state)(**{**state.__dict__, "positions": np.array([node])})
-            new, _ = step_world(env.config, state, np.array([target]))
-            moved = int(new.positions[0])
-            assert moved == (target if graph.has_edge(node, target) else node)
+def test_random_builder_takes_a_seed_and_is_reproducible():
+    params = {"n": 30, "p": 0.15, "seed": 5}
+    a = social_search_v0.parallel_env(graph="random", graph_params=params)
+    b = social_search_v0.parallel_env(graph="random", graph_params=dict(params))
+    c = social_search_v0.parallel_env(graph="random", graph_params={**params, "seed": 6})
+    assert np.array_equal(a.world.adjacency, b.world.adjacency)
+    assert not np.array_equal(a.world.adjacency, c.world.adjacency)
+    assert a.action_space("agent_0") == spaces.Discrete(30)
 
 
 # --------------------------------------------------------------------------------------------
@@ -947,10 +845,104 @@ def test_max_cycles_set_on_the_aec_form_reaches_the_world():
     assert aec.truncations["agent_0"] is True
 
 
-def test_radius_table_is_built_with_the_configuration():
-    config = SocialSearchConfig(
-        graph="grid", graph_params={"rows": 4, "cols": 5}, observe_others="radius", radius=2
+# --------------------------------------------------------------------------------------------
+# Where a label was felt, and the engine's sparse view against the dicts
+# --------------------------------------------------------------------------------------------
+
+
+def test_others_label_nodes_give_where_each_seen_label_was_felt():
+    env = social_search_v0.parallel_env(
+        num_agents=3,
+        start_nodes=[0, 3, 12],
+        displays=True,
+        observe_locations=True,
+        observe_others="radius",
+        radius=1,
     )
-    assert "within_radius" in vars(config)  # cached at construction, not in the first step
-    expected = config.world.distances() <= 2
-    np.testing.assert_array_equal(config.within_radius, expected)
+    space = env.observation_space("agent_0")
+    assert list(space) == [
+        "location",
+        "visible",
+        "others_labels",
+        "others_locations",
+        "others_label_nodes",
+    ]
+    assert space["others_label_nodes"] == spaces.MultiDiscrete([N_PAPER + 1] * 2)
+    obs, _ = env.reset(seed=0)
+    assert obs["agent_0"]["others_label_nodes"].tolist() == [N_PAPER, N_PAPER]
+    # agent_0 goes 0 -> 1 (label 1), agent_1 goes 3 -> 0 (label 2), agent_2 stays at 12.
+    obs, *_ = env.step(
+        {"agent_0": np.array([1, 1]), "agent_1": np.array([0, 2]), "agent_2": np.array([12, 3])}
+    )
+    assert obs["agent_0"]["others_labels"].tolist() == [2, NOT_SEEN]
+    assert obs["agent_0"]["others_locations"].tolist() == [0, N_PAPER]
+    assert obs["agent_0"]["others_label_nodes"].tolist() == [3, N_PAPER]  # felt at 3, now at 0
+    assert obs["agent_1"]["others_label_nodes"].tolist() == [0, N_PAPER]
+    assert obs["agent_2"]["others_label_nodes"].tolist() == [N_PAPER, N_PAPER]
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_seen_pairs_equal_the_pettingzoo_observations(data):
+    graph = data.draw(connected_graphs(max_nodes=7))
+    n_nodes = graph.number_of_nodes()
+    n_agents = data.draw(st.integers(1, 5))
+    nodes = st.integers(0, n_nodes - 1)
+    env = social_search_v0.parallel_env(
+        graph=graph,
+        num_agents=n_agents,
+        start_nodes=data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)),
+        objects="per_agent",
+        object_nodes=data.draw(
+            st.lists(st.one_of(nodes, st.none()), min_size=n_agents, max_size=n_agents)
+        ),
+        observe_others=data.draw(st.sampled_from(["everyone", "radius", "colocated"])),
+        radius=data.draw(st.integers(0, 2)),
+        displays=True,
+        observe_locations=True,
+        terminate_on_find=data.draw(st.booleans()),
+        max_cycles=data.draw(st.integers(1, 8)),
+    )
+    seed = data.draw(st.integers(0, 2**16))
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(seed + i)
+    obs, _ = env.reset(seed=seed)
+    while True:
+        expected = []  # (observer, sender, label, label node, sender node) read off the dicts
+        for agent, ob in obs.items():
+            i = int(agent.split("_")[1])
+            others = [j for j in range(n_agents) if j != i]
+            for slot, j in enumerate(others):
+                if ob["others_locations"][slot] != n_nodes:
+                    expected.append(
+                        (
+                            i,
+                            j,
+                            int(ob["others_labels"][slot]),
+                            int(ob["others_label_nodes"][slot]),
+                            int(ob["others_locations"][slot]),
+                        )
+                    )
+                else:  # not seen: no label either
+                    assert ob["others_labels"][slot] == NOT_SEEN
+                    assert ob["others_label_nodes"][slot] == n_nodes
+        view = seen_pairs(env.config, env.world_state)
+        got = list(
+            zip(
+                *(
+                    a.tolist()
+                    for a in (
+                        view.observer,
+                        view.sender,
+                        view.label,
+                        view.label_node,
+                        view.sender_node,
+                    )
+                ),
+                strict=True,
+            )
+        )
+        assert got == sorted(expected)
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})

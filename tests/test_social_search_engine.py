@@ -1,0 +1,357 @@
+"""Tests for the engine of the shared search world (``envs.social_search``): pure functions."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from envs.social_search import (
+    NOT_SEEN,
+    SeenView,
+    SocialSearchConfig,
+    apply_moves,
+    initial_state,
+    observe,
+    off_diagonal,
+    others_index,
+    seen_by,
+    seen_others,
+    seen_pairs,
+    step_world,
+)
+from social_affect.seeding import world_rng
+from social_affect.worlds import PAPER_EDGES, world_from_networkx
+
+N_PAPER = 13
+K = 8
+
+
+@st.composite
+def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
+    """A random connected graph: a random tree plus a few extra edges."""
+    n = draw(st.integers(2, max_nodes))
+    graph = nx.Graph()
+    graph.add_nodes_from(range(n))
+    for node in range(1, n):
+        graph.add_edge(node, draw(st.integers(0, node - 1)))
+    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
+    graph.add_edges_from((u, v) for u, v in extra if u != v)
+    return graph
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_vectorised_moves_match_a_per_agent_reference(data):
+    graph = data.draw(connected_graphs())
+    world = world_from_networkx(graph)
+    n_nodes = world.num_nodes
+    n_agents = data.draw(st.integers(1, 6))
+    nodes = st.integers(0, n_nodes - 1)
+    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    moves = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    acting = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    result = apply_moves(world.adjacency, positions, moves, acting)
+    for i in range(n_agents):
+        expected = (
+            moves[i] if acting[i] and graph.has_edge(positions[i], moves[i]) else positions[i]
+        )
+        assert result[i] == expected
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_seen_others_matches_a_networkx_reference(data):
+    graph = data.draw(connected_graphs())
+    n_nodes = graph.number_of_nodes()
+    n_agents = data.draw(st.integers(1, 5))
+    mode = data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"]))
+    radius = data.draw(st.integers(0, 3))
+    config = SocialSearchConfig(
+        graph=graph,
+        num_agents=n_agents,
+        object_nodes=None,
+        observe_others=mode,
+        radius=radius,
+        displays=True,
+    )
+    nodes = st.integers(0, n_nodes - 1)
+    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
+    present = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    seen = seen_others(config, positions, present)
+    hops = dict(nx.all_pairs_shortest_path_length(graph))
+    assert seen.shape == (n_agents, n_agents - 1)
+    for i in range(n_agents):
+        others = [j for j in range(n_agents) if j != i]
+        for slot, j in enumerate(others):
+            distance = hops[int(positions[i])][int(positions[j])]
+            expected = (
+                present[j]
+                and {
+                    "none": False,
+                    "everyone": True,
+                    "radius": distance <= radius,
+                    "colocated": distance == 0,
+                }[mode]
+            )
+            assert seen[i, slot] == expected, (mode, i, j, distance)
+
+
+def test_others_index_lists_the_other_agents_in_order():
+    assert others_index(3).tolist() == [[1, 2], [0, 2], [0, 1]]
+    assert others_index(1).shape == (1, 0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_off_diagonal_is_the_others_index_gather(n):
+    full = np.arange(n * n * 2).reshape(n, n, 2)
+    expected = np.take_along_axis(full, others_index(n)[:, :, None], axis=1)
+    assert off_diagonal(full).shape == (n, n - 1, 2)
+    assert np.array_equal(off_diagonal(full), expected)
+    broadcast = np.broadcast_to(np.arange(n), (n, n))  # a row vector seen by everyone
+    assert np.array_equal(off_diagonal(broadcast), others_index(n))
+
+
+def test_step_world_does_not_modify_its_input_state():
+    config = SocialSearchConfig(num_agents=2, displays=True)
+    state = initial_state(config, world_rng(0))
+    before = {k: np.array(getattr(state, k)) for k in ("positions", "found", "active")}
+    new, _ = step_world(config, state, np.array([3, 1]), np.array([0, 1]))
+    assert new.t == 1 and state.t == 0
+    assert new.positions.tolist() == [3, 1]
+    for key, value in before.items():
+        assert np.array_equal(getattr(state, key), value)
+    with pytest.raises(ValueError):
+        state.positions[0] = 4  # the snapshot's arrays are read-only
+
+
+def test_paper_edges_are_what_the_env_moves_along():
+    config = SocialSearchConfig()
+    graph = nx.Graph(PAPER_EDGES)
+    for node in range(N_PAPER):
+        for target in range(N_PAPER):
+            state = initial_state(config, world_rng(0))
+            state = type(state)(**{**state.__dict__, "positions": np.array([node])})
+            new, _ = step_world(config, state, np.array([target]))
+            moved = int(new.positions[0])
+            assert moved == (target if graph.has_edge(node, target) else node)
+
+
+def test_radius_table_is_built_with_the_configuration():
+    config = SocialSearchConfig(
+        graph="grid", graph_params={"rows": 4, "cols": 5}, observe_others="radius", radius=2
+    )
+    assert "within_radius" in vars(config)  # cached at construction, not in the first step
+    expected = config.world.distances() <= 2
+    np.testing.assert_array_equal(config.within_radius, expected)
+
+
+# --------------------------------------------------------------------------------------------
+# Where a label was felt
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_label_is_read_against_the_node_where_it_was_felt():
+    # Paper graph: 0-3 and 0-1 are edges. agent_0 moves 0 -> 1 showing label 2, agent_1
+    # moves 3 -> 4 showing label 5: each label was felt before the move, at 0 and at 3.
+    config = SocialSearchConfig(
+        num_agents=2,
+        start_nodes=[0, 3],
+        displays=True,
+        observe_locations=True,
+        observe_others="everyone",
+    )
+    state = initial_state(config, world_rng(0))
+    obs = observe(config, state)
+    assert obs["others_labels"].tolist() == [[NOT_SEEN], [NOT_SEEN]]
+    assert obs["others_label_nodes"].tolist() == [[N_PAPER], [N_PAPER]]  # nothing felt yet
+    assert obs["others_locations"].tolist() == [[3], [0]]
+    state, _ = step_world(config, state, np.array([1, 4]), np.array([2, 5]))
+    obs = observe(config, state)
+    assert obs["others_labels"].tolist() == [[5], [2]]
+    assert obs["others_label_nodes"].tolist() == [[3], [0]]
+    assert obs["others_locations"].tolist() == [[4], [1]]
+    assert state.display_nodes.tolist() == [0, 3]
+    state, _ = step_world(config, state, np.array([1, 4]), np.array([0, 0]))  # stay put
+    assert observe(config, state)["others_label_nodes"].tolist() == [[4], [1]]
+
+
+def test_label_nodes_need_both_displays_and_locations():
+    for displays, locations in [(True, False), (False, True), (False, False)]:
+        config = SocialSearchConfig(
+            num_agents=2, displays=displays, observe_locations=locations, observe_others="everyone"
+        )
+        assert "others_label_nodes" not in observe(config, initial_state(config, world_rng(0)))
+
+
+def test_display_nodes_are_none_for_agents_that_did_not_act():
+    config = SocialSearchConfig(
+        num_agents=2,
+        objects="per_agent",
+        object_nodes=[0, None],  # agent_0 starts on its object and leaves in the first step
+        terminate_on_find=True,
+        displays=True,
+    )
+    state = initial_state(config, world_rng(0))
+    state, outcome = step_world(config, state, np.array([3, 1]), np.array([4, 6]))
+    assert outcome.terminated.tolist() == [True, False]
+    assert state.display_nodes.tolist() == [0, 0]  # agent_0 acted in this step
+    state, _ = step_world(config, state, np.array([0, 0]), np.array([4, 6]))
+    assert state.displayed.tolist() == [NOT_SEEN, 6]
+    assert state.display_nodes.tolist() == [N_PAPER, 1]
+
+
+# --------------------------------------------------------------------------------------------
+# The sparse view of who sees whom
+# --------------------------------------------------------------------------------------------
+
+
+def _view_rows(view: SeenView) -> list[tuple[int, ...]]:
+    columns = (view.observer, view.sender, view.label, view.label_node, view.sender_node)
+    return list(zip(*(c.tolist() for c in columns), strict=True))
+
+
+def _reference_pairs(config, state, hops) -> list[tuple[int, int]]:
+    """Who sees whom, by hand: present observers, present senders, the rule of the mode."""
+    if config.observe_others == "none" or not (config.displays or config.observe_locations):
+        return []
+    present = [i for i in range(config.num_agents) if state.present[i]]
+    rule = {
+        "everyone": lambda d: True,
+        "radius": lambda d: d <= config.radius,
+        "colocated": lambda d: d == 0,
+    }[config.observe_others]
+    positions = state.positions.tolist()
+    return [
+        (i, j)
+        for i in present
+        for j in present
+        if j != i and rule(hops[positions[i]][positions[j]])
+    ]
+
+
+@settings(max_examples=80, deadline=None)
+@given(data=st.data())
+def test_seen_pairs_equal_observe_on_random_worlds(data):
+    graph = data.draw(connected_graphs())
+    n_nodes = graph.number_of_nodes()
+    n_agents = data.draw(st.integers(1, 6))
+    nodes = st.integers(0, n_nodes - 1)
+    config = SocialSearchConfig(
+        graph=graph,
+        num_agents=n_agents,
+        start_nodes=data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)),
+        objects="per_agent",  # objects under some agents: finished agents drop out
+        object_nodes=data.draw(
+            st.lists(st.one_of(nodes, st.none()), min_size=n_agents, max_size=n_agents)
+        ),
+        observe_others=data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"])),
+        radius=data.draw(st.integers(0, 3)),
+        displays=data.draw(st.booleans()),
+        observe_locations=data.draw(st.booleans()),
+        terminate_on_find=data.draw(st.booleans()),
+        max_cycles=data.draw(st.integers(1, 6)),
+    )
+    hops = dict(nx.all_pairs_shortest_path_length(graph))
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    state = initial_state(config, rng)
+    while True:
+        view = seen_pairs(config, state)
+        rows = _view_rows(view)
+        assert [(o, s) for o, s, *_ in rows] == _reference_pairs(config, state, hops)
+        for array in (view.observer, view.sender, view.label, view.label_node, view.sender_node):
+            assert array.dtype == np.int64 and array.shape == (len(view),)
+        # Every slot of every observation that is delivered agrees with the view.
+        obs = observe(config, state)
+        others = others_index(n_agents)
+        by_pair = {(o, s): rest for o, s, *rest in rows}
+        for i in np.flatnonzero(state.present).tolist():
+            for slot, j in enumerate(others[i].tolist()):
+                label, label_node, sender_node = by_pair.get((i, j), (K, n_nodes, n_nodes))
+                if config.displays:
+                    assert obs["others_labels"][i, slot] == label
+                if config.observe_locations:
+                    assert obs["others_locations"][i, slot] == sender_node
+                if config.displays and config.observe_locations:
+                    assert obs["others_label_nodes"][i, slot] == label_node
+        if not state.active.any():
+            break
+        moves = rng.integers(n_nodes, size=n_agents)
+        labels = rng.integers(K, size=n_agents) if config.displays else None
+        state, _ = step_world(config, state, moves, labels)
+
+
+def test_seen_pairs_on_a_hand_made_world():
+    # Agents at nodes 0, 1, 6, 0 of the paper graph (1 is next to 0; 6 is two hops from 0).
+    config = SocialSearchConfig(
+        num_agents=4,
+        start_nodes=[0, 1, 6, 0],
+        displays=True,
+        observe_locations=True,
+        observe_others="radius",
+        radius=1,
+    )
+    state = initial_state(config, world_rng(0))
+    state, _ = step_world(config, state, np.array([0, 1, 6, 0]), np.array([1, 2, 3, 4]))
+    rows = _view_rows(seen_pairs(config, state))
+    assert rows == [
+        (0, 1, 2, 1, 1),
+        (0, 3, 4, 0, 0),
+        (1, 0, 1, 0, 0),
+        (1, 3, 4, 0, 0),
+        (3, 0, 1, 0, 0),
+        (3, 1, 2, 1, 1),
+    ]  # agent_2 at node 6 sees nobody and nobody sees it
+
+
+def test_labelled_keeps_only_pairs_with_a_label():
+    config = SocialSearchConfig(
+        num_agents=3, displays=True, observe_locations=True, observe_others="everyone"
+    )
+    state = initial_state(config, world_rng(0))
+    view = seen_pairs(config, state)
+    assert len(view) == 6  # locations are seen at reset...
+    assert len(view.labelled()) == 0  # ...but no label has been shown yet
+    state, _ = step_world(config, state, np.array([0, 0, 0]), np.array([1, 2, 3]))
+    view = seen_pairs(config, state)
+    assert view.labelled() is view
+    assert view.label.tolist() == [2, 3, 1, 3, 1, 2]
+    with pytest.raises(ValueError):
+        view.observer[0] = 1  # read-only
+
+
+def test_nobody_is_seen_without_displays_or_locations():
+    for mode in ("none", "everyone"):
+        config = SocialSearchConfig(
+            num_agents=3,
+            observe_others=mode,
+            displays=mode == "none",
+            observe_locations=mode == "none",
+        )
+        assert len(seen_pairs(config, initial_state(config, world_rng(0)))) == 0
+    assert len(SeenView.empty()) == 0
+
+
+def test_seen_pairs_scale_to_a_thousand_agents_like_the_dense_table():
+    config = SocialSearchConfig(
+        graph="grid",
+        graph_params={"rows": 10, "cols": 10},
+        num_agents=1000,
+        start_nodes=[(i % 100 // 10, i % 10) for i in range(1000)],
+        object_nodes=None,
+        observe_others="radius",
+        radius=1,
+        displays=True,
+        observe_locations=True,
+    )
+    rng = np.random.default_rng(3)
+    state = initial_state(config, rng)
+    state, _ = step_world(config, state, rng.integers(100, size=1000), rng.integers(K, size=1000))
+    view = seen_pairs(config, state)
+    dense = seen_by(config, state.positions, state.present)
+    np.fill_diagonal(dense, False)
+    observer, sender = np.nonzero(dense)
+    assert np.array_equal(view.observer, observer) and np.array_equal(view.sender, sender)
+    assert np.array_equal(view.label_node, state.display_nodes[sender])
