@@ -46,27 +46,45 @@ def _describe(run: LabelRun, threshold: float) -> str:
     return run.label
 
 
-def narrative(
+@dataclass(frozen=True)
+class Stage:
+    """One step of a narrative: a label run, or a flicker between two labels.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        One label, or the two labels of an alternation (in the order they first appear).
+    start, stop : int
+        Time indices covered, ``stop`` exclusive.
+    decreasing : bool
+        A single-label stage whose arousal falls by more than the threshold.
+    """
+
+    labels: tuple[str, ...]
+    start: int
+    stop: int
+    decreasing: bool = False
+
+    @property
+    def text(self) -> str:
+        """The stage in words: ``"Angry"``, ``"Decreasingly alert"``, ``"Calmer"``, ``"A ⇔ B"``."""
+        if len(self.labels) == 2:
+            return ALTERNATION.join(label.capitalize() for label in self.labels)
+        (label,) = self.labels
+        if self.decreasing:
+            return "Calmer" if label == "calm" else f"Decreasingly {label}"
+        return label.capitalize()
+
+
+def stages(
     labels: Sequence[str],
     arousal: Sequence[float],
     threshold: float = 0.1,
     flicker_max: int = 3,
-) -> str:
-    """The trajectory in words, e.g. ``"Calm ⇒ Angry ⇒ Decreasingly alert ⇒ Relaxed ⇒ Calm"``.
-
-    Parameters
-    ----------
-    labels : sequence of str
-        Circumplex label at each t.
-    arousal : sequence of float
-        Arousal at each t.
-    threshold : float
-        Arousal fall within one run above which the run is "decreasingly" that label.
-    flicker_max : int
-        Longest run (in points) that can take part in an "a ⇔ b" alternation.
-    """
+) -> list[Stage]:
+    """The steps of :func:`narrative`, with the time span each covers."""
     runs = label_runs(labels, arousal)
-    parts: list[str] = []
+    out: list[Stage] = []
     i = 0
     while i < len(runs):
         # extend runs[i:j] while it keeps flickering between runs[i] and runs[i + 1]
@@ -86,9 +104,33 @@ def narrative(
                 and _describe(runs[j], threshold) == runs[j].label
             ):
                 j += 1
-            parts.append(runs[i].label.capitalize() + ALTERNATION + runs[i + 1].label.capitalize())
+            out.append(Stage((runs[i].label, runs[i + 1].label), runs[i].start, runs[j - 1].stop))
             i = j
         else:
-            parts.append(_describe(runs[i], threshold).capitalize())
+            run = runs[i]
+            decreasing = run.arousal_drop > threshold
+            out.append(Stage((run.label,), run.start, run.stop, decreasing))
             i += 1
-    return ARROW.join(parts)
+    return out
+
+
+def narrative(
+    labels: Sequence[str],
+    arousal: Sequence[float],
+    threshold: float = 0.1,
+    flicker_max: int = 3,
+) -> str:
+    """The trajectory in words, e.g. ``"Calm ⇒ Angry ⇒ Decreasingly alert ⇒ Relaxed ⇒ Calm"``.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Circumplex label at each t.
+    arousal : sequence of float
+        Arousal at each t.
+    threshold : float
+        Arousal fall within one run above which the run is "decreasingly" that label.
+    flicker_max : int
+        Longest run (in points) that can take part in an "a ⇔ b" alternation.
+    """
+    return ARROW.join(stage.text for stage in stages(labels, arousal, threshold, flicker_max))

@@ -247,3 +247,22 @@ def test_git_commit_ignores_a_repository_the_package_merely_sits_in(tmp_path):
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     (tmp_path / "pkg").mkdir()
     assert outputs.git_commit(tmp_path / "pkg") is None
+
+
+def test_provenance_leaves_first_and_arrives_last(tmp_path, monkeypatch):
+    # a swap cut short by a hard kill then leaves a folder without provenance.json
+    out = tmp_path / "paper"
+    _paper_run(out, "old")
+    real_rename = os.rename
+    order: list[tuple[str, str]] = []
+
+    def recording(src, dst):
+        order.append((Path(src).parent.name, Path(src).name))
+        real_rename(src, dst)
+
+    monkeypatch.setattr(outputs.os, "rename", recording)
+    _paper_run(out, "new")
+    leaving = [name for parent, name in order if parent == "paper"]
+    arriving = [name for parent, name in order if parent != "paper"]
+    assert leaving[0] == "provenance.json" and arriving[-1] == "provenance.json"
+    assert len(arriving) == 4
