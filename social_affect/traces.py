@@ -1,8 +1,10 @@
-"""The trace schema (DESIGN §6) and its Parquet / JSON input and output.
+"""The trace schema and its Parquet / JSON input and output.
 
-One tidy row per (run, agent, t). Files are written to a temporary sibling and renamed into
-place, so a reader never sees a half-written file and an existing file is only replaced
-whole.
+One tidy row per (run, agent, t). :data:`CORE_COLUMNS` are every trace's; multi-agent runs
+add :data:`MULTI_AGENT_COLUMNS` (the condition, what the agent showed, its own readout before
+contagion, and what it saw of others as sparse parallel lists, empty — never null — when it
+saw nobody). Files are written to a temporary sibling and renamed into place, so a reader
+never sees a half-written file and an existing file is only replaced whole.
 """
 
 from __future__ import annotations
@@ -41,16 +43,34 @@ CORE_COLUMNS: dict[str, pa.DataType] = {
 }
 SCHEMA = pa.schema(list(CORE_COLUMNS.items()))
 
+MULTI_AGENT_COLUMNS: dict[str, pa.DataType] = {
+    "condition": pa.string(),
+    "display": pa.int64(),  # label index shown with this step's move, -1 for none
+    "own_valence": pa.float64(),  # own readout, before contagion
+    "own_arousal": pa.float64(),
+    "seen_agents": pa.list_(pa.int64()),  # sender agent numbers j, in order
+    "seen_labels": pa.list_(pa.int64()),  # the label each sender showed with its last move
+    "seen_nodes": pa.list_(pa.int64()),  # the node each label was felt at (sender's, at t-1)
+    "seen_label_prob": pa.list_(pa.float64()),  # predicted probability of each; NaN without ToM
+}
+"""Columns a multi-agent run adds after the core ones, in this order."""
+MULTI_AGENT_SCHEMA = pa.schema([*CORE_COLUMNS.items(), *MULTI_AGENT_COLUMNS.items()])
+COLUMN_TYPES: dict[str, pa.DataType] = {**CORE_COLUMNS, **MULTI_AGENT_COLUMNS}
+"""Every column with a fixed type; others are kept with types inferred by Arrow."""
 
-def run_id(scenario: str, seed: int) -> str:
-    """``<scenario>-seed<seed>``."""
-    return f"{scenario}-seed{int(seed)}"
+
+def run_id(scenario: str, seed: int, condition: str | None = None) -> str:
+    """``<scenario>-seed<seed>``, or ``<scenario>-<condition>-seed<seed>`` for a condition."""
+    if condition is None:
+        return f"{scenario}-seed{int(seed)}"
+    return f"{scenario}-{condition}-seed{int(seed)}"
 
 
 def traces_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
-    """Rows (dicts with at least the core columns) as an Arrow table with the core schema.
+    """Rows (dicts with at least the core columns) as an Arrow table with the trace schema.
 
-    Extra columns are kept after the core ones, with types inferred by Arrow.
+    The core columns come first, then the other columns in the first row's order; columns of
+    :data:`COLUMN_TYPES` get their fixed type, others a type inferred by Arrow.
     """
     rows = list(rows)
     if not rows:
@@ -58,10 +78,62 @@ def traces_table(rows: Iterable[Mapping[str, Any]]) -> pa.Table:
     missing = [c for c in CORE_COLUMNS if c not in rows[0]]
     if missing:
         raise ValueError(f"trace rows lack the core columns {missing}")
-    extra = [c for c in rows[0] if c not in CORE_COLUMNS]
-    arrays = [pa.array([_plain(row[c]) for row in rows], type=t) for c, t in CORE_COLUMNS.items()]
-    arrays += [pa.array([_plain(row[c]) for row in rows]) for c in extra]
-    return pa.Table.from_arrays(arrays, names=[*CORE_COLUMNS, *extra])
+    names = [*CORE_COLUMNS, *(c for c in rows[0] if c not in CORE_COLUMNS)]
+    return columns_table({c: [row[c] for row in rows] for c in names})
+
+
+def columns_table(columns: Mapping[str, Any]) -> pa.Table:
+    """Columns (name → sequence of equal length) as an Arrow table, in the mapping's order.
+
+    Columns of :data:`COLUMN_TYPES` get their fixed type; a list column takes a sequence of
+    sequences (numpy arrays or lists) and may not hold a missing entry, so "nothing seen" is an
+    empty list, never null. NaN stays NaN (it is not read as missing).
+
+    Raises
+    ------
+    ValueError
+        For columns of unequal length or a missing list entry.
+    """
+    lengths = {name: len(values) for name, values in columns.items()}
+    if len(set(lengths.values())) > 1:
+        raise ValueError(f"trace columns have unequal lengths: {lengths}")
+    arrays = [
+        _typed_array(name, values, COLUMN_TYPES.get(name)) for name, values in columns.items()
+    ]
+    return pa.Table.from_arrays(arrays, names=list(columns))
+
+
+def _typed_array(name: str, values: Any, dtype: pa.DataType | None) -> pa.Array:
+    if dtype is None:
+        return pa.array([_plain(v) for v in values])
+    if pa.types.is_list(dtype):
+        return _list_array(name, values, dtype)
+    if pa.types.is_string(dtype):
+        return pa.array([_plain(v) for v in values], type=dtype)
+    array = np.asarray(values)
+    if array.dtype == object:  # mixed Python values: let Arrow check each
+        return pa.array([_plain(v) for v in values], type=dtype)
+    return pa.array(array, type=dtype)
+
+
+def _list_array(name: str, values: Any, dtype: pa.ListType) -> pa.Array:
+    """A list column from per-row sequences, built from one flat array and its offsets."""
+    inner = np.dtype(dtype.value_type.to_pandas_dtype())
+    pieces = []
+    for row, value in enumerate(values):
+        if value is None:
+            raise ValueError(
+                f"trace column {name!r} has a missing list at row {row}; "
+                "use an empty list for nothing"
+            )
+        pieces.append(np.asarray(value, dtype=inner).reshape(-1))
+    lengths = np.fromiter((p.size for p in pieces), dtype=np.int64, count=len(pieces))
+    if lengths.sum() > np.iinfo(np.int32).max:
+        raise ValueError(f"trace column {name!r} holds too many values for one table")
+    offsets = np.zeros(len(pieces) + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    flat = np.concatenate(pieces) if pieces else np.empty(0, dtype=inner)
+    return pa.ListArray.from_arrays(pa.array(offsets), pa.array(flat, type=dtype.value_type))
 
 
 def _plain(value: Any) -> Any:
@@ -121,7 +193,8 @@ def write_traces(frame: pd.DataFrame, path: str | os.PathLike) -> Path:
     missing = [c for c in CORE_COLUMNS if c not in frame.columns]
     if missing:
         raise ValueError(f"traces lack the core columns {missing}")
-    table = traces_table(frame.to_dict("records"))
+    names = [*CORE_COLUMNS, *(c for c in frame.columns if c not in CORE_COLUMNS)]
+    table = columns_table({c: frame[c].to_numpy() for c in names})
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
     return path
 
@@ -135,9 +208,11 @@ def read_traces(path: str | os.PathLike) -> pd.DataFrame:
         table = pq.read_table(path)
     except (pa.ArrowInvalid, OSError) as error:
         raise ValueError(f"{path} is not a readable Parquet file: {error}") from None
-    for column, dtype in CORE_COLUMNS.items():
+    for column, dtype in COLUMN_TYPES.items():
         if column not in table.schema.names:
-            raise ValueError(f"{path} lacks the trace column {column!r}")
+            if column in CORE_COLUMNS:
+                raise ValueError(f"{path} lacks the trace column {column!r}")
+            continue
         if table.schema.field(column).type != dtype:
             raise ValueError(
                 f"{path}: column {column!r} has type {table.schema.field(column).type}, "

@@ -99,12 +99,87 @@ def test_traces_table_has_the_core_schema():
 def test_traces_table_keeps_extra_columns_after_the_core_ones():
     rows = _rows(2)
     for i, row in enumerate(rows):
-        row["display"] = ["calm", "alert"][i]
+        row["note"] = ["calm", "alert"][i]
         row["observed"] = [i, i + 1]
     table = traces.traces_table(rows)
-    assert table.schema.names == [*DESIGN_TYPES, "display", "observed"]
-    assert table.column("display").to_pylist() == ["calm", "alert"]
+    assert table.schema.names == [*DESIGN_TYPES, "note", "observed"]
+    assert table.column("note").to_pylist() == ["calm", "alert"]
     assert table.column("observed").to_pylist() == [[0, 1], [1, 2]]
+
+
+# --- multi-agent columns ------------------------------------------------------------------------
+
+# The multi-agent columns, typed out independently of the library's schema.
+MULTI_TYPES = {
+    "condition": pa.string(),
+    "display": pa.int64(),
+    "own_valence": pa.float64(),
+    "own_arousal": pa.float64(),
+    "seen_agents": pa.list_(pa.int64()),
+    "seen_labels": pa.list_(pa.int64()),
+    "seen_nodes": pa.list_(pa.int64()),
+    "seen_label_prob": pa.list_(pa.float64()),
+}
+
+
+def _multi_rows() -> list[dict]:
+    rows = _rows(num_steps=3, agents=2)
+    seen = [([], [], [], []), ([1], [3], [4], [np.nan]), ([0], [7], [0], [0.25])]
+    for k, row in enumerate(rows):
+        agents, labels, nodes, probs = seen[k % 3]
+        row.update(
+            condition="tom",
+            display=np.int64(k % 8) if k != 2 else -1,
+            own_valence=row["valence"],
+            own_arousal=row["arousal"],
+            seen_agents=np.array(agents, dtype=np.int64),
+            seen_labels=labels,  # plain lists are accepted too
+            seen_nodes=np.array(nodes, dtype=np.int64),
+            seen_label_prob=np.array(probs, dtype=float),
+        )
+    return rows
+
+
+def test_multi_agent_schema():
+    assert dict(traces.MULTI_AGENT_COLUMNS) == MULTI_TYPES
+    assert traces.MULTI_AGENT_SCHEMA.names == [*DESIGN_TYPES, *MULTI_TYPES]
+
+
+def test_multi_agent_columns_are_typed_and_lists_never_null(tmp_path):
+    frame = traces.traces_frame(_multi_rows())
+    path = traces.write_traces(frame, tmp_path / "social.parquet")
+    table = pq.read_table(path)
+    for name, dtype in MULTI_TYPES.items():
+        assert table.schema.field(name).type == dtype, name
+        assert table.column(name).null_count == 0, name
+    assert table.column("seen_agents").to_pylist()[:3] == [[], [1], [0]]
+    probs = table.column("seen_label_prob").combine_chunks()
+    assert probs.values.null_count == 0  # NaN is a value here, not a missing entry
+    back = traces.read_traces(path)
+    assert back["display"].dtype == np.int64 and back["display"].tolist()[:3] == [0, 1, -1]
+    assert np.isnan(back["seen_label_prob"].iloc[1][0])
+    assert back["seen_label_prob"].iloc[2].tolist() == [0.25]
+    assert back["seen_nodes"].iloc[0].size == 0
+
+
+def test_missing_list_entries_are_rejected():
+    rows = _multi_rows()
+    rows[1]["seen_labels"] = None
+    with pytest.raises(ValueError, match="'seen_labels' has a missing list at row 1"):
+        traces.traces_table(rows)
+
+
+def test_read_rejects_a_wrong_multi_agent_type(tmp_path):
+    table = traces.traces_table(_multi_rows())
+    index = table.schema.get_field_index("display")
+    table = table.set_column(index, "display", pa.array(["calm"] * table.num_rows))
+    pq.write_table(table, tmp_path / "bad.parquet")
+    with pytest.raises(ValueError, match=r"column 'display' has type string.*expected int64"):
+        traces.read_traces(tmp_path / "bad.parquet")
+
+
+def test_run_id_with_a_condition():
+    assert traces.run_id("empathy", 3, "tom") == "empathy-tom-seed3"
 
 
 def test_empty_rows_give_an_empty_table_with_the_schema():
