@@ -44,10 +44,12 @@ def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> f
     rng = np.random.default_rng(1)
     beliefs = rng.dirichlet(np.ones(model.num_states[1]), size=agents)
     current = rng.integers(0, model.num_states[0], size=agents)
+    gammas = np.full(agents, 16.0)  # one precision and one horizon per agent, as a population has
+    horizons = np.full(agents, horizon)
     calls, start = 0, time.perf_counter()
     while True:
         g = tables.node_efe(beliefs)[:, None, :]  # the object belief is static: one step
-        recursive_log_marginals(g, current, tables, 16.0, horizon)
+        recursive_log_marginals(g, current, tables, gammas, horizons)
         calls += 1
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:
@@ -82,10 +84,6 @@ def main() -> None:
                 f"   horizon 4: {1e3 / fast:.3f} ms per agent-step {verdict} the "
                 f"{TARGET_MS} ms target"
             )
-    print(
-        "   for scale (quoted from the issue, not measured in this run): pymdp 1.0.4 (JAX,"
-        " jitted) ~116 ms per step, pymdp 0.0.7.1 ~100 s per step on this model at H = 4"
-    )
     print("\nrecursion batched over agents (planning only, horizon 4)")
     print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9}")
     for agents in (1, 10, 100, 1000):

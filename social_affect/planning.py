@@ -10,7 +10,7 @@ without updating on imagined outcomes.
 Two evaluators give the same action distribution:
 
 * :func:`expected_free_energy` enumerates every policy (the reference);
-* :func:`recursive_log_marginals` is the exact backward recursion of DESIGN §4 for models
+* :func:`recursive_log_marginals` is the exact backward recursion (docs/design.md) for models
   whose one controllable factor is deterministic and known; :func:`recursion_blocker` says
   when it applies, and :func:`action_marginals` picks it automatically.
 """
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -188,7 +188,7 @@ def controllable_factor(model: GenerativeModel) -> int | None:
 def recursion_blocker(
     model: GenerativeModel, qs: Sequence[np.ndarray], E: np.ndarray | None = None
 ) -> str | None:
-    """Why the exact recursion cannot be used here, or None when it can (DESIGN §4).
+    """Why the exact recursion cannot be used here, or None when it can.
 
     The recursion needs exactly one controllable factor, with deterministic transitions and
     a one-hot current belief; every other factor uncontrolled; and a uniform policy prior
@@ -254,6 +254,35 @@ class NodeTables:
         """N, the number of states of the controllable factor."""
         return self.next_state.shape[0]
 
+    @cached_property
+    def transition_counts_t(self) -> np.ndarray:
+        """``T.T``, contiguous, for ``values @ T.T``."""
+        out = np.ascontiguousarray(self.transition_counts.T)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def successors(self) -> np.ndarray:
+        """Shape (N, D): the distinct successors j of each i (``T[i, j] > 0``), padded with i.
+
+        D is the largest number of distinct successors (degree + 1 for "go to k" moves).
+        """
+        return _successor_tables(self.transition_counts)[0]
+
+    @cached_property
+    def successor_counts(self) -> np.ndarray:
+        """Shape (N, D): ``T[i, successors[i, d]]``, 0 in the padding."""
+        return _successor_tables(self.transition_counts)[1]
+
+    @cached_property
+    def log_successor_counts(self) -> np.ndarray:
+        """Shape (N, D): ``ln successor_counts``, ``-inf`` in the padding."""
+        counts = self.successor_counts
+        out = np.full(counts.shape, -np.inf)
+        np.log(counts, out=out, where=counts > 0)
+        out.setflags(write=False)
+        return out
+
     def node_efe(self, q_other: np.ndarray) -> np.ndarray:
         """One-step EFE of standing at each j, for a batch of beliefs over the other factors.
 
@@ -269,6 +298,20 @@ class NodeTables:
         qo = np.einsum("ojx,kx->kjo", self.likelihood, q_other)
         information_gain = entropy(qo) - q_other @ self.outcome_entropy.T
         return -information_gain - q_other @ self.utility.T
+
+
+def _successor_tables(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = counts.shape[0]
+    width = int((counts > 0).sum(axis=1).max())
+    successors = np.repeat(np.arange(n)[:, None], width, axis=1)
+    weights = np.zeros((n, width))
+    for i in range(n):  # once per table, at construction
+        (js,) = np.nonzero(counts[i])
+        successors[i, : js.size] = js
+        weights[i, : js.size] = counts[i, js]
+    successors.setflags(write=False)
+    weights.setflags(write=False)
+    return successors, weights
 
 
 @lru_cache(maxsize=64)
@@ -330,8 +373,8 @@ def recursive_log_marginals(
     node_efe: np.ndarray,
     current: np.ndarray,
     tables: NodeTables,
-    gamma: float,
-    horizon: int | None = None,
+    gamma: float | np.ndarray,
+    horizon: int | np.ndarray | None = None,
 ) -> np.ndarray:
     """Log marginal of the first action by the exact backward recursion (batched).
 
@@ -340,77 +383,157 @@ def recursive_log_marginals(
     Backward: ``Z_H = 1``, ``Z_k(i) = sum_j T[i, j] exp(-gamma g_k(j)) Z_{k+1}(j)``; then
     ``P(u_0 = u) ∝ exp(-gamma g_0(j_u)) Z_1(j_u)`` with ``j_u = next_state[current, u]``.
 
+    Each agent (row) has its own precision and horizon. The recursion runs in probability
+    space; a row whose weights underflow there is recomputed in log space, alone.
+
     Parameters
     ----------
-    node_efe : np.ndarray, shape (K, H, N) or (K, 1, N)
+    node_efe : np.ndarray, shape (K, H_max, N) or (K, 1, N)
         ``g_k(j)`` for K agents; a single step means the same ``g`` at every step.
     current : np.ndarray, shape (K,), int
         Each agent's current state of the controllable factor.
     tables : NodeTables
-    gamma : float
-        Policy precision.
-    horizon : int, optional
-        H; defaults to the length of the step axis of ``node_efe``.
+    gamma : float or np.ndarray, shape (K,)
+        Policy precision (> 0), one for all agents or one per agent.
+    horizon : int or np.ndarray, shape (K,), optional
+        H >= 1, one for all or one per agent; defaults to the length of the step axis of
+        ``node_efe``, which must be 1 or the largest horizon.
 
     Returns
     -------
     np.ndarray, shape (K, U)
         Normalised log marginals of the first control.
     """
-    steps = node_efe.shape[1]
-    horizon = steps if horizon is None else horizon
-    if steps not in (1, horizon):
-        raise ValueError(f"node_efe has {steps} steps; expected 1 or the horizon {horizon}")
+    node_efe = np.asarray(node_efe, dtype=float)
+    if node_efe.ndim != 3 or node_efe.shape[2] != tables.num_states:
+        raise ValueError(
+            f"node_efe must have shape (K, steps, {tables.num_states}), got {node_efe.shape}"
+        )
+    num_agents, steps, _ = node_efe.shape
+    gamma = _per_agent("gamma", gamma, num_agents)
+    if gamma.dtype.kind not in "iuf" or not (gamma > 0).all() or not np.isfinite(gamma).all():
+        raise ValueError(f"gamma must be a finite number > 0 for every agent, got {gamma}")
+    horizon = _per_agent("horizon", steps if horizon is None else horizon, num_agents)
+    if horizon.dtype.kind not in "iu" or not (horizon >= 1).all():
+        raise ValueError(f"horizon must be an integer >= 1 for every agent, got {horizon}")
+    longest = int(horizon.max()) if num_agents else 1
+    if steps not in (1, longest):
+        raise ValueError(f"node_efe has {steps} steps; expected 1 or the horizon {longest}")
     current = np.asarray(current)
-    linear = _linear_recursion(node_efe, current, tables, gamma, horizon)
-    return (
-        linear if linear is not None else _log_recursion(node_efe, current, tables, gamma, horizon)
-    )
+    if current.shape != (num_agents,):
+        raise ValueError(f"current must have shape ({num_agents},), got {current.shape}")
+    gamma = gamma.astype(float, copy=False)
+    log_marginal, failed = _linear_recursion(node_efe, current, tables, gamma, horizon)
+    if failed.any():
+        log_marginal[failed] = _log_recursion(
+            node_efe[failed], current[failed], tables, gamma[failed], horizon[failed]
+        )
+    return log_marginal
+
+
+def _per_agent(name: str, value, num_agents: int) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype == bool:
+        raise ValueError(f"{name} must be numbers, not booleans, got {value!r}")
+    if array.ndim == 0:
+        return np.full(num_agents, array[()])
+    if array.shape != (num_agents,):
+        raise ValueError(
+            f"{name} must be a scalar or have shape ({num_agents},), got {array.shape}"
+        )
+    return array
+
+
+def _shifted_log_weights(node_efe: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """``-gamma (g_k - min_j g_k)``: each step's best node gets log weight 0.
+
+    Subtracting before scaling keeps the numbers that matter (near 0) exact: a constant
+    common to every node of a step is common to every policy and cancels in the marginal.
+    """
+    return -gamma[:, None, None] * (node_efe - node_efe.min(axis=2, keepdims=True))
+
+
+def _successor_sum(values: np.ndarray, tables: NodeTables) -> np.ndarray:
+    """``sum_j T[i, j] values[:, j]`` for every i: shape (K, N) → (K, N), one BLAS product."""
+    return values @ tables.transition_counts_t
 
 
 def _linear_recursion(
-    node_efe: np.ndarray, current: np.ndarray, tables: NodeTables, gamma: float, horizon: int
-) -> np.ndarray | None:
-    """The recursion in probability space; None where something underflowed to 0.
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: np.ndarray,
+    horizon: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The recursion in probability space, and which rows underflowed (to redo in log space).
 
     Each step's weights are scaled by a per-agent constant (their best node gets weight 1)
     and Z is rescaled to a maximum of 1 after every step: constants common to every policy
-    cancel when the first-action marginal is normalised.
+    cancel when the first-action marginal is normalised. A row runs only the steps below its
+    own horizon; above it, its Z stays 1.
     """
-    steps = node_efe.shape[1]
-    weights = np.exp(-gamma * (node_efe - node_efe.min(axis=2, keepdims=True)))
-    transpose_counts = tables.transition_counts.T
-    z = np.ones((node_efe.shape[0], node_efe.shape[2]))
-    for k in range(horizon - 1, 0, -1):
-        z = (weights[:, k if steps > 1 else 0, :] * z) @ transpose_counts
-        z /= z.max(axis=1, keepdims=True)
-        if not z.min() > 0.0:
-            return None
+    with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+        return _linear_recursion_core(node_efe, current, tables, gamma, horizon)
+
+
+def _linear_recursion_core(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: np.ndarray,
+    horizon: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    num_agents, steps, _ = node_efe.shape
+    weights = np.exp(_shifted_log_weights(node_efe, gamma))
+    z = np.ones((num_agents, node_efe.shape[2]))
+    lowest = np.ones(num_agents)
+    longest = int(horizon.max()) if num_agents else 1
+    shortest = int(horizon.min()) if num_agents else 1
+    for k in range(longest - 1, 0, -1):
+        stepped = _successor_sum(weights[:, k if steps > 1 else 0, :] * z, tables)
+        stepped /= stepped.max(axis=1, keepdims=True)
+        # an underflow in a row that does not need step k only sends that row to log space
+        np.minimum(lowest, stepped.min(axis=1), out=lowest)
+        z = stepped if k < shortest else np.where((horizon > k)[:, None], stepped, z)
     first = weights[:, 0, :] * z
-    paths = first[np.arange(first.shape[0])[:, None], tables.next_state[current]]  # (K, U)
-    if not paths.min() > 0.0:
-        return None
-    return np.log(paths / paths.sum(axis=1, keepdims=True))
+    paths = first[np.arange(num_agents)[:, None], tables.next_state[current]]  # (K, U)
+    np.minimum(lowest, paths.min(axis=1), out=lowest)
+    log_marginal = np.log(paths / paths.sum(axis=1, keepdims=True))
+    return log_marginal, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
 
 
 def _log_recursion(
-    node_efe: np.ndarray, current: np.ndarray, tables: NodeTables, gamma: float, horizon: int
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: np.ndarray,
+    horizon: np.ndarray,
 ) -> np.ndarray:
-    """The recursion by exact log-sum-exp over reachable nodes: safe at any precision."""
+    """The recursion by exact log-sum-exp over each node's successors: safe at any precision.
+
+    ``ln Z`` is shifted to a maximum of 0 per row after every step and the step weights are
+    shifted as in :func:`_shifted_log_weights`, so every number stays near the scale of the
+    differences that decide the marginal, however large ``gamma * |G|`` is.
+    """
     steps = node_efe.shape[1]
-    counts = tables.transition_counts
-    log_t = np.log(np.where(counts > 0, counts, 1.0))
-    log_t[counts == 0] = -np.inf
+    log_weights = _shifted_log_weights(node_efe, gamma)
+    log_counts = tables.log_successor_counts
     log_z = np.zeros(node_efe.shape[::2])
-    for k in range(horizon - 1, 0, -1):
-        a = -gamma * node_efe[:, k if steps > 1 else 0, :] + log_z
-        terms = log_t[None, :, :] + a[:, None, :]
+    longest = int(horizon.max()) if horizon.size else 1
+    for k in range(longest - 1, 0, -1):
+        a = log_weights[:, k if steps > 1 else 0, :] + log_z
+        terms = a[:, tables.successors] + log_counts  # (K, N, D); padding is -inf
         top = terms.max(axis=2, keepdims=True)
-        log_z = np.log(np.exp(terms - top).sum(axis=2)) + top[..., 0]
-    a0 = -gamma * node_efe[:, 0, :] + log_z
+        # shift the large part before adding the small one: (top - max) + ln(sum) keeps the
+        # bits that (ln(sum) + top) - max would round away when |top| is huge
+        stepped = (top[..., 0] - top[..., 0].max(axis=1, keepdims=True)) + np.log(
+            np.exp(terms - top).sum(axis=2)
+        )
+        log_z = np.where((horizon > k)[:, None], stepped, log_z)
+    a0 = log_weights[:, 0, :] + log_z
     logits = np.take_along_axis(a0, tables.next_state[current], axis=1)
-    top = logits.max(axis=1, keepdims=True)
-    return logits - (top + np.log(np.exp(logits - top).sum(axis=1, keepdims=True)))
+    shifted = logits - logits.max(axis=1, keepdims=True)
+    return shifted - np.log(np.exp(shifted).sum(axis=1, keepdims=True))
 
 
 def action_marginals(

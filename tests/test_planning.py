@@ -23,7 +23,7 @@ from social_affect.planning import (
     select_action,
 )
 from social_affect.scenarios import PAPER_SCENARIOS, search_model
-from social_affect.worlds import location_transitions, paper_world, random_world
+from social_affect.worlds import location_transitions, move_targets, paper_world, random_world
 
 FIXTURES = Path(__file__).parent / "fixtures" / "pymdp_efe.json"
 
@@ -365,9 +365,142 @@ def test_probability_space_and_log_space_recursions_agree():
     beliefs = rng.dirichlet(np.ones(8), size=4)
     g = np.stack([tables.node_efe(np.stack([b] * 3)) for b in beliefs])  # (4, 3, N)
     current = rng.integers(0, 7, size=4)
-    linear = _linear_recursion(g, current, tables, 16.0, 3)
-    assert linear is not None
-    np.testing.assert_allclose(linear, _log_recursion(g, current, tables, 16.0, 3), atol=1e-10)
+    gamma, horizon = np.full(4, 16.0), np.array([3, 2, 3, 1])
+    linear, failed = _linear_recursion(g, current, tables, gamma, horizon)
+    assert not failed.any()
+    np.testing.assert_allclose(
+        linear, _log_recursion(g, current, tables, gamma, horizon), atol=1e-10
+    )
     # at an extreme precision the probability-space weights underflow: the log path takes over
-    assert _linear_recursion(g, current, tables, 1e5, 3) is None
-    assert np.isfinite(_log_recursion(g, current, tables, 1e5, 3)).all()
+    _, failed = _linear_recursion(g, current, tables, np.full(4, 1e5), np.full(4, 3))
+    assert failed.all()
+    assert np.isfinite(_log_recursion(g, current, tables, np.full(4, 1e5), np.full(4, 3))).all()
+
+
+def test_per_agent_gamma_and_horizon_equal_one_call_per_agent_and_the_enumerator():
+    from social_affect.planning import node_tables, recursive_log_marginals
+
+    rng = np.random.default_rng(31)
+    world = random_world(6, 0.5, rng)
+    model = search_on(world, rng)
+    tables = node_tables(model)
+    k = 6
+    beliefs = rng.dirichlet(np.ones(7), size=k)
+    current = rng.integers(0, 6, size=k)
+    gamma = np.array([1.0, 16.0, 4.0, 16.0, 2.5, 8.0])
+    horizon = np.array([1, 3, 2, 4, 3, 2])
+    g = tables.node_efe(beliefs)[:, None, :]
+    batched = recursive_log_marginals(g, current, tables, gamma, horizon)
+    for i in range(k):
+        alone = recursive_log_marginals(
+            g[i : i + 1], current[i : i + 1], tables, gamma[i], int(horizon[i])
+        )
+        np.testing.assert_allclose(batched[i], alone[0], rtol=0, atol=1e-14)
+        qs = (np.eye(6)[current[i]], beliefs[i])
+        slow = action_marginals(model, qs, int(horizon[i]), float(gamma[i]), method="enumerate")[0]
+        np.testing.assert_allclose(np.exp(batched[i]), slow, rtol=0, atol=1e-9)
+    # a time-varying g has one step per step of the longest horizon
+    drifting = np.repeat(g, 4, axis=1)
+    np.testing.assert_allclose(
+        recursive_log_marginals(drifting, current, tables, gamma, horizon), batched, atol=1e-14
+    )
+    with pytest.raises(ValueError, match="gamma"):
+        recursive_log_marginals(g, current, tables, gamma[:3], horizon)
+    with pytest.raises(ValueError, match="gamma"):
+        recursive_log_marginals(g, current, tables, np.where(gamma > 2, gamma, -1.0), horizon)
+    with pytest.raises(ValueError, match="horizon"):
+        recursive_log_marginals(g, current, tables, gamma, horizon - 1)
+    with pytest.raises(ValueError, match="horizon"):
+        recursive_log_marginals(g, current, tables, gamma, horizon + 0.5)
+
+
+def test_only_the_rows_that_underflow_fall_back_to_log_space(monkeypatch):
+    from social_affect.planning import node_tables, recursive_log_marginals
+
+    model = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    tables = node_tables(model)
+    rng = np.random.default_rng(41)
+    beliefs = rng.dirichlet(np.ones(14), size=5)
+    current = rng.integers(0, 13, size=5)
+    gamma = np.array([16.0, 1e5, 16.0, 4.0, 3e4])
+    g = tables.node_efe(beliefs)[:, None, :]
+    seen_rows = []
+    original = planning._log_recursion
+
+    def spy(node_efe, current, tables, gamma, horizon):
+        seen_rows.append(gamma.copy())
+        return original(node_efe, current, tables, gamma, horizon)
+
+    monkeypatch.setattr(planning, "_log_recursion", spy)
+    batched = recursive_log_marginals(g, current, tables, gamma, 3)
+    assert len(seen_rows) == 1
+    np.testing.assert_array_equal(seen_rows[0], [1e5, 3e4])
+    for i in range(5):
+        qs = (np.eye(13)[current[i]], beliefs[i])
+        slow = action_marginals(model, qs, 3, float(gamma[i]), method="enumerate")[0]
+        np.testing.assert_allclose(np.exp(batched[i]), slow, rtol=0, atol=1e-9)
+
+
+def _high_precision_marginal(world, q, detection, preference, gamma, start, horizon):
+    """The first-action marginal by enumerating paths in 60-digit decimal arithmetic.
+
+    g(j) = -(H[P(o | j)] - E_q H[P(o | j, x)]) - E[ln P(o | C)] for the paper's visibility
+    modality (the location modality adds the same constant everywhere and is left out).
+    """
+    import decimal
+    from decimal import Decimal
+
+    context = decimal.Context(prec=60, Emin=decimal.MIN_EMIN, Emax=decimal.MAX_EMAX)
+    with decimal.localcontext(context):
+        one, p = Decimal(1), Decimal(detection)
+        q = [Decimal(float(x)) for x in q]
+        absent = q[-1] if len(q) > world.num_nodes else Decimal(0)
+        e = Decimal(preference).exp()
+        log_c = ((e / (e + 1)).ln(), (one / (e + 1)).ln())
+
+        def h(x):
+            return -sum((y * y.ln() for y in (x, one - x) if y > 0), Decimal(0))
+
+        g = []
+        for j in range(world.num_nodes):
+            visible = (one - p) * (one - absent) + (2 * p - one) * q[j]
+            information_gain = h(visible) - h(p) * (one - absent)
+            g.append(-information_gain - (visible * log_c[0] + (one - visible) * log_c[1]))
+        low = min(g)
+        nxt = move_targets(world.adjacency)
+        totals = [Decimal(0)] * world.num_nodes
+        for policy in itertools.product(range(world.num_nodes), repeat=horizon):
+            node, total = start, Decimal(0)
+            for u in policy:
+                node = int(nxt[node, u])
+                total += g[node] - low
+            totals[policy[0]] += (-Decimal(gamma) * total).exp()
+        z = sum(totals)
+        return np.array([float(t / z) for t in totals])
+
+
+@pytest.mark.parametrize("name", ["paper_s1", "paper_s5"])
+@pytest.mark.parametrize("horizon", [2, 3])
+def test_log_path_keeps_its_precision_at_huge_gamma_times_G(name, horizon):
+    # C = (1e6, 0), gamma = 1e4: gamma * |G| ~ 1e10, far past where exp underflows. Every row
+    # falls back to log space; it must agree with a 60-digit evaluation of the same marginal,
+    # and with the enumerator wherever no two actions tie exactly (at exact ties the
+    # enumerator's own rounding of G ~ 1e6, times gamma, splits them by ~1e-7).
+    from dataclasses import replace
+
+    scenario = replace(PAPER_SCENARIOS[name], preference=1e6)
+    world = paper_world()
+    model = search_model(world, scenario)
+    rng = np.random.default_rng(horizon)
+    cases = [model.D] + [
+        (np.eye(13)[rng.integers(13)], rng.dirichlet(np.ones(model.num_states[1])))
+        for _ in range(8)
+    ]
+    for case, qs in enumerate(cases):
+        fast = action_marginals(model, qs, horizon, 1e4, method="recursion")[0]
+        start = int(np.argmax(qs[0]))
+        exact = _high_precision_marginal(world, qs[1], 0.95, 1e6, 1e4, start, horizon)
+        np.testing.assert_allclose(fast, exact, rtol=0, atol=1e-12)
+        if case > 0:  # random beliefs: no exact ties
+            slow = action_marginals(model, qs, horizon, 1e4, method="enumerate")[0]
+            np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
