@@ -40,6 +40,40 @@ def _check_beliefs(model: GenerativeModel, qs: Sequence[np.ndarray], what: str) 
             raise ValueError(f"{what}[{f}] must have shape ({size},), got {np.shape(q)}")
 
 
+PRIOR_TOLERANCE = 1e-9
+
+
+def check_prior(model: GenerativeModel, prior: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """The prior as float arrays, if it is one probability vector per factor.
+
+    Each ``prior[f]`` must have shape ``(S_f,)``, be finite and non-negative and sum to 1
+    within :data:`PRIOR_TOLERANCE`.
+
+    Raises
+    ------
+    ValueError
+        Naming the factor (index and name), what is wrong and what is allowed.
+    """
+    _check_beliefs(model, prior, "prior")
+    checked = []
+    for f, q in enumerate(prior):
+        q = np.asarray(q, dtype=float)
+        where = f"prior over factor {f} ({model.factor_names[f]!r})"
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"{where} contains NaN or inf: {q!r}; it must be a distribution")
+        if (q < 0).any():
+            raise ValueError(
+                f"{where} has negative entries (min {q.min():.6g}); probabilities must be >= 0"
+            )
+        total = float(q.sum())
+        if abs(total - 1.0) > PRIOR_TOLERANCE:
+            raise ValueError(
+                f"{where} sums to {total:.12g}; it must sum to 1 (within {PRIOR_TOLERANCE:g})"
+            )
+        checked.append(q)
+    return tuple(checked)
+
+
 def joint_likelihood(model: GenerativeModel, obs: Sequence[int]) -> np.ndarray:
     """``P(o | s)`` over the joint state, shape ``(S_0, ..., S_{F-1})``."""
     obs = _check_obs(model, obs)
@@ -86,9 +120,10 @@ def exact_posterior(
     Raises
     ------
     ValueError
-        If the observation has zero probability under the prior.
+        If the prior is not one distribution per factor (:func:`check_prior`), or the
+        observation has zero probability under it.
     """
-    _check_beliefs(model, prior, "prior")
+    prior = check_prior(model, prior)
     unnormalised = joint_distribution(prior) * joint_likelihood(model, obs)
     evidence = unnormalised.sum()
     if not evidence > 0:
@@ -108,7 +143,7 @@ def free_energy(
     marginals; ``F >= -ln P(o)`` with equality at the exact posterior when it factorises.
     """
     _check_beliefs(model, qs, "qs")
-    _check_beliefs(model, prior, "prior")
+    prior = check_prior(model, prior)
     complexity = sum(
         float(np.sum(q * (safe_log(q) - safe_log(p)))) for q, p in zip(qs, prior, strict=True)
     )
@@ -147,7 +182,7 @@ def fixed_point_posterior(
     """
     if num_iter < 1:
         raise ValueError(f"num_iter must be >= 1, got {num_iter}")
-    _check_beliefs(model, prior, "prior")
+    prior = check_prior(model, prior)
     log_likelihood = safe_log(joint_likelihood(model, obs))
     log_prior = [safe_log(p) for p in prior]
     qs = [np.asarray(p, dtype=float).copy() for p in prior]

@@ -178,3 +178,15 @@ def test_agent_loop_invariants_on_random_graphs(
         assert 0 <= step.action < num_nodes
         prior = next_prior(model, step.qs, step.action)
         node = int(next_node[node, step.action])
+
+
+@pytest.mark.parametrize(
+    ("scale", "message"),
+    [(2.0, "sums to 2"), (0.0, "sums to 0"), (np.nan, "NaN or inf"), (-1.0, "negative")],
+)
+def test_agent_step_refuses_a_bad_prior_before_any_work(s3_model, scale, message):
+    # a prior summing to 2 once gave valence +1.09 instead of -0.11; NaN and all-zero priors
+    # blamed the observation
+    prior = (s3_model.D[0], s3_model.D[1] * scale)
+    with pytest.raises(ValueError, match=rf"prior over factor 1 \('object'\) .*{message}"):
+        agent_step(s3_model, AgentSettings(), prior, (0, NOT_VISIBLE), np.random.default_rng(0))

@@ -211,6 +211,44 @@ def test_priors_are_validated(paper_s3_model, prior, message):
         exact_posterior(paper_s3_model, prior, (0, 1))
 
 
+def _uniform_with(entries):
+    q = np.full(14, 1 / 14)
+    for index, value in entries.items():
+        q[index] = value
+    return q
+
+
+@pytest.mark.parametrize(
+    ("object_prior", "message"),
+    [
+        (np.full(14, 2 / 14), r"factor 1 \('object'\) sums to 2; it must sum to 1"),
+        (np.full(14, 1 / 14) + 1e-9, r"factor 1 \('object'\) sums to 1\.000000014"),
+        (_uniform_with({0: -0.5, 1: 1 / 14 + 0.5}), r"factor 1 \('object'\) has negative entries"),
+        (_uniform_with({3: np.nan}), r"factor 1 \('object'\) contains NaN or inf"),
+        (_uniform_with({3: np.inf}), r"factor 1 \('object'\) contains NaN or inf"),
+        (np.zeros(14), r"factor 1 \('object'\) sums to 0"),
+    ],
+)
+def test_bad_priors_are_refused_naming_the_factor(paper_s3_model, object_prior, message):
+    prior = (np.eye(13)[0], object_prior)
+    for call in (
+        lambda: exact_posterior(paper_s3_model, prior, (0, 1)),
+        lambda: fixed_point_posterior(paper_s3_model, prior, (0, 1)),
+        lambda: free_energy(paper_s3_model, paper_s3_model.D, prior, (0, 1)),
+    ):
+        with pytest.raises(ValueError, match=message) as error:
+            call()
+        assert "observation" not in str(error.value)  # the prior is to blame, not the outcome
+
+
+def test_a_prior_within_the_tolerance_is_accepted(paper_s3_model):
+    nearly = np.full(14, 1 / 14) * (1 + 5e-10)
+    posterior, _ = exact_posterior(paper_s3_model, (np.eye(13)[0], nearly), (0, 1))
+    assert np.isfinite(posterior).all()
+    with pytest.raises(ValueError, match=r"factor 0 \('location'\) sums to 0\.5"):
+        exact_posterior(paper_s3_model, (np.eye(13)[0] / 2, nearly), (0, 1))
+
+
 # --- free energy --------------------------------------------------------------------------------
 
 
