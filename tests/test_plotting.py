@@ -57,24 +57,24 @@ def test_backend_is_agg():
 def test_circumplex_figure_is_a_png(tmp_path):
     path = plotting.circumplex_figure(_run(), tmp_path / "circ.png", title="scenario 1")
     assert path == tmp_path / "circ.png"
-    _assert_png(path, width=520, height=520)  # 5.2 x 5.2 in at 100 dpi
+    _assert_png(path, width=560, height=520)  # 5.6 x 5.2 in at 100 dpi
 
 
 def test_circumplex_figure_respects_dpi(tmp_path):
     path = plotting.circumplex_figure(_run(), tmp_path / "circ.png", dpi=50)
-    _assert_png(path, width=260, height=260)
+    _assert_png(path, width=280, height=260)
 
 
 def test_beliefs_figure_is_a_png(tmp_path):
     labels = [str(i) for i in range(13)] + ["absent"]
     path = plotting.beliefs_figure(_run(), tmp_path / "b.png", object_node=5, state_labels=labels)
     assert path == tmp_path / "b.png"
-    _assert_png(path, width=700, height=360)  # 7.0 x 3.6 in at 100 dpi
+    _assert_png(path, width=760, height=390)  # 7.6 x 3.9 in at 100 dpi
 
 
 def test_beliefs_figure_without_an_object(tmp_path):
     path = plotting.beliefs_figure(_run(num_states=13), tmp_path / "b.png", object_node=None)
-    _assert_png(path, width=700, height=360)
+    _assert_png(path, width=760, height=390)
 
 
 def test_figures_are_closed_after_saving(tmp_path):
@@ -138,3 +138,385 @@ def test_state_labels_must_match_the_belief_rows(tmp_path):
             _run(), tmp_path / "b.png", object_node=5, state_labels=["a", "b", "c"]
         )
     assert not (tmp_path / "b.png").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# the paper's circumplex: sectors, axes, colourbar, legible numbers, others behind
+
+
+def _trajectory(points, labels=None, run_id="paper_s3-seed0", visible_at=None) -> pd.DataFrame:
+    """A one-agent run through the given (valence, arousal) points."""
+    rows = []
+    for t, (valence, arousal) in enumerate(points):
+        angle = float(np.degrees(np.arctan2(arousal, valence)) % 360)
+        rows.append(
+            {
+                "run_id": run_id, "scenario": run_id.split("-")[0], "seed": 0,
+                "agent": "agent_0", "t": t, "node": 0, "action": 0,
+                "visible": t == visible_at, "found": visible_at is not None and t >= visible_at,
+                "utility": 0.0, "expected_utility": 0.0, "valence": float(valence),
+                "entropy": 1.0, "arousal": float(arousal),
+                "radius": float(np.hypot(valence, arousal)), "angle_deg": angle,
+                "label": labels[t] if labels else plotting_label(angle),
+                "q_object": np.full(3, 1 / 3),
+            }
+        )  # fmt: skip
+    return traces_frame(rows)
+
+
+def plotting_label(angle_deg: float) -> str:
+    from social_affect.emotion import label_of
+
+    return label_of(angle_deg)
+
+
+def _dense_run() -> pd.DataFrame:
+    """A crowded path: a tight spiral, a long stay at one point, a jump and back."""
+    spiral = [(0.05 * np.cos(k), 0.9 - 0.02 * k) for k in range(25)]
+    stay = [(0.02, -0.95)] * 10
+    return _trajectory([*spiral, (-0.9, 0.6), *stay, (0.8, -0.6), (0.02, -0.95)])
+
+
+def _drawn(run, others=None):
+    fig = plt.figure(figsize=(5.6, 5.2), layout="constrained")
+    ax = fig.add_subplot()
+    points = plotting.draw_circumplex(ax, run, others)
+    fig.colorbar(points, ax=ax, label="t")
+    ax.set_title("title")
+    notes_before = len(ax.texts)
+    plotting.number_trajectories(fig)
+    return fig, ax, ax.texts[notes_before:]
+
+
+def test_the_eight_sector_boundaries_are_drawn_at_22_5_plus_k_45():
+    _, ax, _ = _drawn(_dense_run())
+    angles = []
+    for line in ax.lines:
+        x, y = line.get_data()
+        if line.get_gid() == "sector boundary":
+            assert (x[0], y[0]) == (0, 0)
+            angles.append(round(float(np.degrees(np.arctan2(y[1], x[1])) % 360), 6))
+    assert sorted(angles) == [22.5 + 45 * k for k in range(8)]
+
+
+def test_every_sector_is_named_at_its_centre_and_the_axes_are_labelled():
+    from social_affect.emotion import LABEL_CENTRES_DEG
+
+    fig, ax, _ = _drawn(_dense_run())
+    names = {text.get_text(): text.get_position() for text in ax.texts}
+    for name, centre in LABEL_CENTRES_DEG:
+        x, y = names[name]
+        assert np.degrees(np.arctan2(y, x)) % 360 == pytest.approx(centre, abs=1e-9)
+    assert ax.get_xlabel().startswith("valence")
+    assert ax.get_ylabel().startswith("arousal")
+    assert any(other.get_ylabel() == "t" for other in fig.axes if other is not ax)  # colourbar
+
+
+def test_printed_t_numbers_never_overlap_and_stay_inside_the_axes():
+    fig, ax, notes = _drawn(_dense_run())
+    renderer = fig.canvas.get_renderer()
+    # the text alone: an annotation's own extent includes its leader line
+    for note in notes:
+        note.update_positions(renderer)
+    boxes = [matplotlib.text.Text.get_window_extent(note, renderer) for note in notes]
+    assert len(boxes) >= 8
+    frame = ax.get_window_extent(renderer)
+    for i, box in enumerate(boxes):
+        assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0
+        assert box.y1 <= frame.y1
+        for other in boxes[i + 1 :]:
+            assert not box.overlaps(other), (box, other)
+    sector_names = [t.get_window_extent(renderer) for t in ax.texts if t not in notes]
+    assert not any(box.overlaps(name) for box in boxes for name in sector_names)
+
+
+def test_start_end_jump_and_the_long_stay_are_all_numbered():
+    _, _, notes = _drawn(_dense_run())
+    printed = {note.get_text() for note in notes}
+    # t = 0 starts, 25 is the jump to angry (a label change), the stay 26–35 is one range
+    # number, 36 jumps away and 37 is the end
+    assert {"0", "25", "26–35", "36", "37"} <= printed
+
+
+def test_t_labels_group_repeated_points_and_rank_label_changes_first():
+    xy = np.array([[0, 0.9], [0, 0.9], [0, 0.9], [0.5, 0.5], [0.6, 0.4], [0.0, -0.9]])
+    labels = ["alert", "alert", "alert", "excited", "excited", "calm"]
+    chosen = plotting.t_labels(np.arange(6), xy, labels, found_t=None)
+    assert [(c.text, c.priority) for c in chosen] == [
+        ("0–2", 0),  # the first group
+        ("3", 0),  # alert -> excited
+        ("4", 1),  # a sharp turn from heading right-down to heading down-left
+        ("5", 0),  # excited -> calm, and the last step
+    ]
+
+
+def test_the_find_is_numbered_first_even_without_a_label_change():
+    xy = np.array([[0.0, 0.9], [0.0, 0.8], [0.0, 0.7], [0.0, 0.6]])
+    chosen = plotting.t_labels(np.arange(4), xy, ["alert"] * 4, found_t=2)
+    assert {c.text: c.priority for c in chosen} == {"0": 0, "1": 2, "2": 0, "3": 0}
+
+
+def test_other_seeds_are_drawn_faintly_behind_the_representative_run():
+    run = _dense_run()
+    others = pd.concat(
+        [_trajectory([(0.1 * k, -0.5)] * 3, run_id=f"paper_s3-seed{k}") for k in (1, 2, 3)]
+    )
+    _, ax, _ = _drawn(run)
+    alone = len(ax.lines)
+    _, ax, _ = _drawn(run, others)
+    faint = [line for line in ax.lines if line.get_alpha() is not None and line.get_alpha() < 0.3]
+    assert len(ax.lines) - alone == 3 == len(faint)
+    main = max(ax.lines, key=lambda line: len(line.get_xdata()))
+    assert all(line.get_zorder() < main.get_zorder() for line in faint)
+
+
+def test_a_long_title_wraps_inside_the_figure(tmp_path):
+    title = "paper_s4 (seed 0): object absent, model with an absent state — 'maybe here' " * 2
+    fig = plt.figure(figsize=(5.6, 5.2), layout="constrained")
+    ax = fig.add_subplot()
+    plotting.draw_circumplex(ax, _dense_run())
+    ax.set_title(plotting._wrapped(title, 4.6, 10), fontsize=10)
+    plotting.number_trajectories(fig)
+    renderer = fig.canvas.get_renderer()
+    box = ax.title.get_window_extent(renderer)
+    assert "\n" in ax.title.get_text()
+    assert 0 <= box.x0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+
+
+def test_panels_share_one_t_scale(tmp_path):
+    short, long = _dense_run().iloc[:10], _dense_run()
+    path = plotting.circumplex_panels_figure(
+        [(short, None, "Scenario 1"), (long, None, "Scenario 3")], tmp_path / "fig4.png", "Fig 4"
+    )
+    _assert_png(path, width=1040, height=500)
+
+
+# ---------------------------------------------------------------------------------------------
+# the belief plot
+
+
+def _belief_run(num_steps=8, find_at=4, object_node=1) -> pd.DataFrame:
+    rows = []
+    for t in range(num_steps):
+        node = object_node if t >= find_at else 2
+        q = np.array([0.07, 0.3, 0.63]) if t < find_at else np.array([0.0, 1.0, 0.0])
+        rows.append(
+            {
+                "run_id": "paper_s3-seed0", "scenario": "paper_s3", "seed": 0,
+                "agent": "agent_0", "t": t, "node": node, "action": node,
+                "visible": t >= find_at, "found": t >= find_at, "utility": 0.0,
+                "expected_utility": 0.0, "valence": 0.0, "entropy": 1.0, "arousal": 0.0,
+                "radius": 0.0, "angle_deg": 0.0, "label": "happy", "q_object": q,
+            }
+        )  # fmt: skip
+    return traces_frame(rows)
+
+
+def test_small_beliefs_are_shaded_not_white():
+    _, ax = plt.subplots()
+    image = plotting.draw_beliefs(ax, _belief_run(), object_node=1)
+    for belief in (0.07, 0.3):
+        r, g, b, _ = image.cmap(image.norm(belief))
+        assert 0.2126 * r + 0.7152 * g + 0.0722 * b < 0.8, belief  # visibly grey
+    assert image.norm(0.0) == 0.0 and image.norm(1.0) == 1.0  # white 0, black 1 as the paper
+
+
+def test_the_agent_stays_visible_on_the_object_after_the_find():
+    fig, ax = plt.subplots(figsize=(6, 3), dpi=100)
+    plotting.draw_beliefs(ax, _belief_run(), object_node=1)
+    fig.canvas.draw()
+    pixels = np.asarray(fig.canvas.buffer_rgba())[..., :3] / 255.0
+    blue = np.array(matplotlib.colors.to_rgb("tab:blue"))
+    height = pixels.shape[0]
+    for t in (5, 6, 7):  # agent and object share node 1 after the find at t = 4
+        x, y = ax.transData.transform((t, 1))
+        pixel = pixels[round(height - y), round(x)]
+        np.testing.assert_allclose(pixel, blue, atol=0.08)
+
+
+# ---------------------------------------------------------------------------------------------
+# graphs
+
+
+def test_a_grid_is_laid_out_as_a_grid():
+    from social_affect.worlds import grid_world
+
+    world = grid_world(3, 4)
+    rows, cols = np.nonzero(np.triu(world.adjacency))
+    positions = plotting.graph_layout(np.stack([rows, cols], axis=1), world.num_nodes)
+    index = np.arange(12)
+    np.testing.assert_array_equal(positions[:, 0], index % 4)
+    np.testing.assert_array_equal(positions[:, 1], -(index // 4))
+
+
+def test_a_tree_is_laid_out_in_layers_with_parents_over_children():
+    from social_affect.worlds import PAPER_EDGES
+
+    positions = plotting.graph_layout(PAPER_EDGES, 13)
+    depth = {0: 0, 1: 1, 2: 1, 3: 1, 4: 2, 5: 2, 6: 2, 7: 3, 8: 3, 9: 3, 10: 4, 11: 4, 12: 4}
+    assert all(positions[node, 1] == -d for node, d in depth.items())
+    for parent, children in {3: (4, 5, 6), 6: (7, 8, 9), 9: (10, 11, 12)}.items():
+        assert positions[parent, 0] == pytest.approx(np.mean(positions[list(children), 0]))
+    assert len({tuple(p) for p in positions.tolist()}) == 13  # no two nodes on one spot
+
+
+def test_a_ring_is_laid_out_as_a_circle():
+    n = 10
+    edges = [(i, (i + 1) % n) for i in range(n)]
+    positions = plotting.graph_layout(edges, n)
+    radii = np.hypot(*(positions - positions.mean(axis=0)).T)
+    np.testing.assert_allclose(radii, radii.mean(), rtol=1e-6)
+    np.testing.assert_array_equal(positions, plotting.graph_layout(edges[::-1], n))
+
+
+def test_graph_edges_outside_the_nodes_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match=r"edges name nodes outside 0..3"):
+        plotting.graph_figure([(0, 1), (1, 4)], 4, tmp_path / "g.png")
+    assert not (tmp_path / "g.png").exists()
+
+
+def test_graph_figure_is_a_png(tmp_path):
+    from social_affect.worlds import PAPER_EDGES
+
+    path = plotting.graph_figure(PAPER_EDGES, 13, tmp_path / "g.png", start_node=0, object_node=5)
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE and len(data) > 5_000
+
+
+# ---------------------------------------------------------------------------------------------
+# collective figures on a small synthetic multi-agent table
+
+
+def _population(num_agents=5, num_steps=12, conditions=("baseline", "tom"), seeds=(0, 1)):
+    rng = np.random.default_rng(3)
+    rows = []
+    for condition in conditions:
+        for seed in seeds:
+            for t in range(num_steps):
+                for i in range(num_agents):
+                    valence, arousal = rng.uniform(-1, 1, size=2)
+                    angle = float(np.degrees(np.arctan2(arousal, valence)) % 360)
+                    rows.append(
+                        {
+                            "run_id": f"demo-{condition}-seed{seed}", "scenario": "demo",
+                            "seed": seed, "agent": f"agent_{i}", "t": t,
+                            "node": int(rng.integers(0, 6)), "action": 0, "visible": False,
+                            "found": False, "utility": 0.0, "expected_utility": 0.0,
+                            "valence": valence, "entropy": 1.0, "arousal": arousal,
+                            "radius": float(np.hypot(valence, arousal)), "angle_deg": angle,
+                            "label": plotting_label(angle), "q_object": [0.5, 0.5],
+                            "condition": condition,
+                        }
+                    )  # fmt: skip
+    return traces_frame(rows)
+
+
+def test_label_occupancy_counts_each_label_share():
+    traces = _population()
+    shares = plotting.label_occupancy(traces)
+    np.testing.assert_allclose(shares.sum(axis=1), 1.0)
+    part = traces[(traces["condition"] == "tom") & (traces["t"] == 3)]
+    for label in ("happy", "sad", "calm"):
+        assert shares.loc[("tom", 3), label] == pytest.approx((part["label"] == label).mean())
+    assert list(shares.columns) == list(plotting.LABELS)
+
+
+def test_a_trace_without_condition_takes_its_scenario():
+    traces = _population(conditions=("x",)).drop(columns="condition")
+    shares = plotting.label_occupancy(traces)
+    assert set(shares.index.get_level_values("condition")) == {"demo"}
+
+
+def test_mean_band_is_the_student_t_interval():
+    table = pd.DataFrame(
+        {"condition": "a", "run_id": ["r0", "r1", "r2"], "t": 0, "x": [1.0, 2.0, 6.0]}
+    )
+    band = plotting.mean_band(table, "x").iloc[0]
+    half = 4.303 * np.std([1.0, 2.0, 6.0], ddof=1) / np.sqrt(3)
+    assert band["mean"] == pytest.approx(3.0)
+    assert band["high"] - band["mean"] == pytest.approx(half)
+    assert band["mean"] - band["low"] == pytest.approx(half)
+
+
+@pytest.mark.parametrize(
+    ("dof", "quantile"), [(1, 12.706), (10, 2.228), (30, 2.042), (60, 2.000), (120, 1.980)]
+)
+def test_t_quantile_matches_the_tables(dof, quantile):
+    assert float(plotting.t_quantile_975(dof)) == pytest.approx(quantile, abs=1.5e-3)
+
+
+def test_snapshot_colours_agents_by_label_and_spreads_shared_nodes():
+    traces = _population(conditions=("tom",), seeds=(0,))
+    step = traces[traces["t"] == 5]
+    edges = [(i, i + 1) for i in range(5)]
+    _, ax = plt.subplots()
+    plotting.draw_graph_snapshot(ax, step, edges, 6)
+    agents = ax.collections[-1]
+    expected = [
+        matplotlib.colors.to_rgba(plotting.LABEL_COLOURS[x])
+        for x in step.sort_values("agent")["label"]
+    ]
+    np.testing.assert_allclose(agents.get_facecolors(), expected)
+    assert len({tuple(p) for p in agents.get_offsets().tolist()}) == len(step)
+
+
+def test_collective_trails_fade_with_age():
+    run = _population(conditions=("tom",), seeds=(0,))
+    segments, rgba = plotting._trail_segments(run, t_now=8, trail=4)
+    assert len(segments) == 5 * 4  # 5 agents, 4 segments each within t = 4..8
+    newest = rgba[3::4, 3]  # segment (7, 8) of each agent, sorted by agent then t
+    oldest = rgba[0::4, 3]  # segment (4, 5)
+    assert (newest > oldest).all()
+
+
+@pytest.mark.parametrize(
+    "draw",
+    ["collective", "occupancy", "synchrony", "bands", "intervals", "snapshot"],
+)
+def test_collective_figures_are_pngs(tmp_path, draw):
+    traces = _population()
+    run = traces[traces["run_id"] == "demo-tom-seed0"]
+    steps = (
+        traces.groupby(["condition", "run_id", "t"], as_index=False)
+        .agg(synchrony=("radius", "mean"), centroid_valence=("valence", "mean"))
+        .assign(synchrony_weighted=lambda f: f["synchrony"] / 2, centroid_arousal=0.1)
+    )
+    target = tmp_path / f"{draw}.png"
+    if draw == "collective":
+        plotting.collective_circumplex_figure(run, target, t=6)
+    elif draw == "occupancy":
+        plotting.label_occupancy_figure(traces, target)
+    elif draw == "synchrony":
+        plotting.synchrony_figure(steps, target)
+    elif draw == "bands":
+        plotting.condition_bands_figure(steps, ["synchrony", "centroid_valence"], target)
+    elif draw == "intervals":
+        runs = steps.groupby(["condition", "run_id"], as_index=False)["synchrony"].mean()
+        plotting.condition_intervals_figure(runs, "synchrony", target)
+    else:
+        plotting.graph_snapshot_figure(run, [(i, i + 1) for i in range(5)], 6, target, t=3)
+    data = target.read_bytes()
+    assert data[:8] == PNG_SIGNATURE and len(data) > 5_000
+
+
+def test_run_animation_is_a_small_gif_with_one_frame_per_step(tmp_path):
+    from PIL import Image
+
+    run = _population(conditions=("tom",), seeds=(0,))
+    path = plotting.run_animation(
+        run, tmp_path / "run.gif", edges=[(i, i + 1) for i in range(5)], num_nodes=6
+    )
+    with Image.open(path) as gif:
+        assert gif.format == "GIF"
+        assert gif.n_frames == 12
+    assert path.stat().st_size < 400_000
+    assert [p.name for p in tmp_path.iterdir()] == ["run.gif"]  # nothing left behind
+
+
+def test_run_animation_subsamples_long_runs_and_keeps_the_last_step(tmp_path):
+    from PIL import Image
+
+    run = _population(num_agents=2, num_steps=25, conditions=("tom",), seeds=(0,))
+    path = plotting.run_animation(run, tmp_path / "run.gif", max_frames=10)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 9  # stride ceil(25 / 10) = 3: t = 0, 3, ..., 24, the last
