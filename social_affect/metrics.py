@@ -1165,7 +1165,7 @@ def agent_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     ever = first < ix.t_span
     names = np.asarray([f"agent_{n}" for n in range(int(ix.agent_num.max()) + 1)], dtype=object)
     frame = ix.run_frame(ix.agent_run)
-    return frame.assign(
+    frame = frame.assign(
         agent=names[ix.agent_num],
         steps=np.bincount(g, minlength=size),
         found=ever,
@@ -1174,6 +1174,7 @@ def agent_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
         final_valence=valence[final],
         final_arousal=arousal[final],
     )
+    return _undefined(frame, "time_to_find", "the agent never found the object (found False)")
 
 
 def run_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
@@ -1218,7 +1219,8 @@ def run_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     )
     for k, name in enumerate(LABELS):
         frame[f"final_{name}"] = fractions[:, k]
-    return frame
+    _undefined(frame, "group_time_to_find", "no agent of the run found the object")
+    return _undefined(frame, "time_to_find", "no agent of the run found the object (finders 0)")
 
 
 OUTCOME_MEASURES: tuple[str, ...] = (
