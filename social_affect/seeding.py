@@ -34,3 +34,19 @@ def agent_rng(seed: int, agent_index: int) -> np.random.Generator:
             np.random.SeedSequence(_check_seed(seed), spawn_key=(WORLD_STREAM + 1 + agent_index,))
         )
     )
+
+
+def display_rng(seed: int, agent_index: int) -> np.random.Generator:
+    """agent_i's stream for ``random`` label displays for run seed ``seed``.
+
+    The first child of agent_i's own seed sequence (spawn key ``(1 + i, 0)``): distinct from
+    :func:`world_rng` and :func:`agent_rng`, so drawing displays never shifts an agent's
+    action draws, and it too depends on neither the number of agents nor the display policy
+    of the others.
+    """
+    agent_index = require_int("agent_index", agent_index, 0)
+    return np.random.Generator(
+        np.random.PCG64(
+            np.random.SeedSequence(_check_seed(seed), spawn_key=(WORLD_STREAM + 1 + agent_index, 0))
+        )
+    )

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
-from social_affect.seeding import agent_rng, world_rng
+from social_affect.seeding import agent_rng, display_rng, world_rng
 
 
 def _spawned(seed: int, k: int) -> list[np.random.Generator]:
@@ -77,3 +77,23 @@ def test_bad_seeds_are_rejected(seed):
 def test_negative_agent_index_is_rejected():
     with pytest.raises(ValueError, match=r"agent_index must be an integer >= 0, got -1"):
         agent_rng(0, -1)
+
+
+def test_display_stream_is_the_first_child_of_the_agents_own_sequence():
+    for seed, i in ((0, 0), (7, 3), (2**40, 11)):
+        agent_sequence = np.random.SeedSequence(seed).spawn(1 + i + 1)[1 + i]
+        expected = np.random.default_rng(agent_sequence.spawn(1)[0])
+        assert _same_stream(display_rng(seed, i), expected)
+
+
+def test_display_streams_are_distinct_from_world_and_agent_streams():
+    draws = [world_rng(7).random(4)]
+    for i in range(5):
+        draws += [agent_rng(7, i).random(4), display_rng(7, i).random(4)]
+    draws.append(display_rng(8, 0).random(4))
+    assert len({d.tobytes() for d in draws}) == len(draws)
+    assert_array_equal(display_rng(7, 2).random(6), display_rng(7, 2).random(6))
+    with pytest.raises(ValueError, match=r"agent_index must be an integer >= 0"):
+        display_rng(0, -1)
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0"):
+        display_rng(-1, 0)
