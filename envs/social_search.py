@@ -1,20 +1,26 @@
 """The shared search world as pure, vectorised functions: the engine behind ``social_search_v0``.
 
 This module is the generative *process*: where every agent is, where the objects really are,
-what each agent sees. It holds no agent's beliefs and imports no PettingZoo; the
-:mod:`envs.social_search_v0` shell wraps it in the PettingZoo ``ParallelEnv`` API.
+what each agent sees. It holds no agent's beliefs and imports neither PettingZoo nor
+matplotlib; :mod:`envs.social_search_env` wraps it in the PettingZoo ``ParallelEnv`` API and
+:mod:`envs.rendering` draws it.
 
 Two values carry everything:
 
-* :class:`SocialSearchConfig`, the frozen, validated configuration (the graph, the agents,
-  the objects, what agents see of each other, run length, rewards), with the arrays derived
-  from it (move table, distance-within-radius table, the "other agents" index);
+* :class:`~envs.config.SocialSearchConfig`, the frozen, validated configuration, with the
+  read-only tables derived from it (adjacency, within-radius table, move mask);
 * :class:`WorldState`, one immutable snapshot of the world at step ``t``.
 
-The functions below map a state to the next one (:func:`step_world`) and to what agents
-observe (:func:`observe`). Every update is vectorised over agents: positions are an int64
-array of shape ``(n,)``, visibility is a numpy comparison, "who sees whom" is a gather from a
-precomputed ``(N, N)`` table.
+The functions below map a state to the next one (:func:`step_world`), to what agents observe
+(:func:`observe`, stacked over agents) and to who sees whom (:func:`seen_pairs`, sparse). Every
+update is vectorised over agents: positions are an int64 array of shape ``(n,)``, visibility
+is a numpy comparison, "who sees whom" a gather from a precomputed ``(N, N)`` table. A runner
+that keeps its agents in arrays can drive these functions directly and skip the per-agent
+dicts; the shell adds nothing to the dynamics.
+
+Timing of a label: the label an agent displays with its step-t move was felt at its node at
+t, before the move (``WorldState.display_nodes``); the observation that carries it (t + 1)
+shows where the sender is after the move.
 
 Conventions
 -----------
@@ -32,368 +38,19 @@ Conventions
 
 from __future__ import annotations
 
-import copy
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from functools import cached_property
+from dataclasses import dataclass
 from typing import Any
 
-import networkx as nx
 import numpy as np
 
-from social_affect.emotion import LABELS
-from social_affect.validation import preview, require_int, require_number
-from social_affect.worlds import BUILDERS, World, build_world, paper_world, world_from_networkx
-
-NUM_LABELS: int = len(LABELS)
-"""K, the number of displayable emotion labels."""
-NOT_SEEN: int = NUM_LABELS
-"""Label category meaning "not seen" (observations) or "nothing displayed" (state)."""
-OBSERVE_MODES: tuple[str, ...] = ("none", "everyone", "radius", "colocated")
-"""What an agent sees of the others: nothing, everyone, graph neighbours within ``radius``
-hops, or only agents on its own node."""
-OBJECT_MODES: tuple[str, ...] = ("shared", "per_agent")
-"""One object all agents search for, or one object per agent (agent i's is object i)."""
-RANDOM: str = "random"
-PAPER_OBJECT_NODE = 5  # scenario 1's object
-
-
-class _Default:
-    """Marks a configuration field left at its default (resolved once the graph is known)."""
-
-    def __repr__(self) -> str:
-        return "<default>"
-
-
-DEFAULT = _Default()
-"""Object placement drawn uniformly over the nodes from the world's generator at each reset."""
-
-
-# --------------------------------------------------------------------------------------------
-# Configuration
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class SocialSearchConfig:
-    """The shared world's configuration: validated on construction, immutable afterwards.
-
-    Every field has a default, so ``SocialSearchConfig()`` is the paper's setting: its
-    13-node graph, one agent at node 0, the object at node 5 (scenario 1), 29 moves (30
-    observations), no displays, and an agent that searches on after finding.
-
-    Parameters
-    ----------
-    graph : networkx.Graph, World or str
-        A connected undirected networkx graph with at least two nodes, an already built
-        :class:`~social_affect.worlds.World`, or a builder name from
-        :data:`social_affect.worlds.BUILDERS` (``"paper"``, ``"grid"``, ``"ring"``,
-        ``"random"``). A networkx graph is read once, here; later changes to it are ignored.
-    graph_params : mapping or None
-        Keyword parameters of the builder (``grid``: rows, cols; ``ring``: n; ``random``: n, p,
-        seed). The ``random`` builder needs an integer ``seed`` (not an ``rng``), so the same
-        configuration always gives the same graph. Only allowed with a builder name.
-    num_agents : int
-        Number of agents n >= 1, named ``agent_0 .. agent_{n-1}``.
-    start_nodes : node label or sequence of labels
-        Original node label where every agent starts, or one label per agent. A value that is
-        itself a node label of the graph (e.g. ``(0, 1)`` on a grid) counts as a single label;
-        lists, arrays and tuples that are not node labels are read as one label per agent.
-        Default: the first node in sorted order (node 0 of the paper graph).
-    objects : {"shared", "per_agent"}
-        One object all agents look for, or one object per agent.
-    object_nodes : node label, "random", None, or a sequence of these
-        Where each object is: an original node label, ``"random"`` (uniform over the nodes,
-        drawn from the environment's generator at each reset, in object order), or None
-        (absent). A single value applies to every object; a sequence gives one per object.
-        Default: node 5 on the paper graph (scenario 1), ``"random"`` on any other graph.
-    observe_others : {"none", "everyone", "radius", "colocated"}
-        Which other agents each agent sees: nobody, everybody, agents within ``radius``
-        graph hops, or only agents on the same node. Seeing governs the ``others_labels``
-        and ``others_locations`` observations.
-    radius : int
-        Hops for ``observe_others="radius"``, >= 0 (0 is the same as ``"colocated"``).
-    displays : bool
-        Whether agents display an emotion label as part of their action (and observe
-        others' labels).
-    observe_locations : bool
-        Whether agents also observe where the others they see are.
-    max_cycles : int
-        Steps after which every live agent is truncated, >= 1.
-    terminate_on_find : bool
-        Whether an agent terminates in the step it has found its object (the paper's runs
-        continue: False).
-    find_reward : float
-        Reward in the step an agent first sees its object (finite).
-
-    Attributes
-    ----------
-    world : World
-        The graph as arrays, renumbered ``0..N-1``.
-    start_index : tuple of int
-        Start node of each agent (renumbered), length ``num_agents``.
-    object_spec : tuple
-        Per object: a renumbered node index, ``"random"`` or None (absent).
-    """
-
-    graph: Any = "paper"
-    graph_params: Mapping[str, Any] | None = None
-    num_agents: int = 1
-    start_nodes: Any = DEFAULT
-    objects: str = "shared"
-    object_nodes: Any = DEFAULT
-    observe_others: str = "none"
-    radius: int = 1
-    displays: bool = False
-    observe_locations: bool = False
-    max_cycles: int = 29
-    terminate_on_find: bool = False
-    find_reward: float = 1.0
-    world: World = field(init=False, repr=False)
-    start_index: tuple[int, ...] = field(init=False, repr=False)
-    object_spec: tuple[int | str | None, ...] = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        # Cheap scalar checks first, then the graph, then everything naming its nodes.
-        _set(self, "num_agents", require_int("num_agents", self.num_agents, 1))
-        if self.objects not in OBJECT_MODES:
-            raise ValueError(f"objects must be one of {OBJECT_MODES}, got {self.objects!r}")
-        if self.observe_others not in OBSERVE_MODES:
-            raise ValueError(
-                f"observe_others must be one of {OBSERVE_MODES}, got {self.observe_others!r}"
-            )
-        _set(self, "radius", require_int("radius", self.radius, 0))
-        for name in ("displays", "observe_locations", "terminate_on_find"):
-            _set(self, name, _check_bool(name, getattr(self, name)))
-        _set(self, "max_cycles", require_int("max_cycles", self.max_cycles, 1))
-        _set(self, "find_reward", require_number("find_reward", self.find_reward))
-        if self.graph_params is not None:
-            if not isinstance(self.graph_params, Mapping):
-                kind = type(self.graph_params).__name__
-                raise ValueError(f"graph_params must be a mapping or None, got {kind}")
-            _set(self, "graph_params", dict(self.graph_params))  # a copy: later edits ignored
-
-        world = _resolve_world(self.graph, self.graph_params)
-        _set(self, "world", world)
-        if self.start_nodes is DEFAULT:
-            _set(self, "start_nodes", world.node_labels[0])
-        if self.object_nodes is DEFAULT:
-            is_paper = np.array_equal(world.adjacency, paper_world().adjacency)
-            _set(self, "object_nodes", PAPER_OBJECT_NODE if is_paper else RANDOM)
-        starts = _per_item(world, self.start_nodes, self.num_agents, "start_nodes", "agent")
-        _set(self, "start_index", tuple(_node("start_nodes", world, s) for s in starts))
-        specs = _per_item(world, self.object_nodes, self.num_objects, "object_nodes", "object")
-        _set(self, "object_spec", tuple(_object_spec(world, s) for s in specs))
-        # Lists and arrays are stored as tuples, so the frozen value holds nothing mutable.
-        _set(self, "start_nodes", _freeze(self.start_nodes))
-        _set(self, "object_nodes", _freeze(self.object_nodes))
-        if self.observe_others == "radius":
-            self.within_radius  # noqa: B018 -- pay for the table now, not in the first step
-
-    # ---- sizes -----------------------------------------------------------------------------
-
-    @property
-    def num_nodes(self) -> int:
-        """Number of locations N."""
-        return self.world.num_nodes
-
-    @property
-    def num_objects(self) -> int:
-        """1 for a shared object, ``num_agents`` for one object per agent."""
-        return 1 if self.objects == "shared" else self.num_agents
-
-    @property
-    def agent_names(self) -> tuple[str, ...]:
-        """``("agent_0", "agent_1", ...)``, fixed for the configuration."""
-        return tuple(f"agent_{i}" for i in range(self.num_agents))
-
-    # ---- derived arrays (computed once, read-only) ---------------------------------------
-
-    @cached_property
-    def within_radius(self) -> np.ndarray:
-        """Shape (N, N), bool: ``within_radius[i, j]`` when j is at most ``radius`` hops from i.
-
-        Built when the configuration is (for ``observe_others="radius"``), by a
-        breadth-first search cut off at ``radius`` from every node.
-        """
-        return _readonly(self.world.within_hops(self.radius))
-
-    @cached_property
-    def object_of_agent(self) -> np.ndarray:
-        """Index of the object each agent searches for, shape (n,), int64."""
-        if self.objects == "shared":
-            return _readonly(np.zeros(self.num_agents, dtype=np.int64))
-        return _readonly(np.arange(self.num_agents, dtype=np.int64))
-
-    @cached_property
-    def fixed_objects(self) -> np.ndarray:
-        """Object nodes before random placement, shape (num_objects,), int64.
-
-        A node index, ``N`` for absent, ``-1`` for a node still to be drawn.
-        """
-        n = self.num_nodes
-        codes = [n if s is None else -1 if s == RANDOM else s for s in self.object_spec]
-        return _readonly(np.array(codes, dtype=np.int64))
-
-    def with_max_cycles(self, max_cycles: int) -> SocialSearchConfig:
-        """The same configuration with another run length (validated).
-
-        Unlike ``dataclasses.replace``, the graph is not read again: the copy shares this
-        configuration's world and derived tables.
-        """
-        new = copy.copy(self)
-        _set(new, "max_cycles", require_int("max_cycles", max_cycles, 1))
-        return new
-
-    # ---- provenance ------------------------------------------------------------------------
-
-    def as_dict(self) -> dict[str, Any]:
-        """The resolved configuration as plain, JSON-friendly values (for provenance files).
-
-        Nodes are given as renumbered indices, so the result is unambiguous whatever the
-        original labels were.
-        """
-        params = {k: v for k, v in (self.graph_params or {}).items()}
-        return {
-            "graph": self.graph if isinstance(self.graph, str) else self.world.name,
-            "graph_params": params,
-            "num_nodes": self.num_nodes,
-            "num_agents": self.num_agents,
-            "start_nodes": list(self.start_index),
-            "objects": self.objects,
-            "object_nodes": list(self.object_spec),
-            "observe_others": self.observe_others,
-            "radius": self.radius,
-            "displays": self.displays,
-            "observe_locations": self.observe_locations,
-            "max_cycles": self.max_cycles,
-            "terminate_on_find": self.terminate_on_find,
-            "find_reward": self.find_reward,
-        }
-
-
-def _set(obj: object, name: str, value: Any) -> None:
-    object.__setattr__(obj, name, value)
-
-
-def _readonly(array: np.ndarray) -> np.ndarray:
-    array.setflags(write=False)
-    return array
-
-
-def _check_bool(name: str, value: Any) -> bool:
-    if not isinstance(value, bool | np.bool_):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
-
-
-def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
-    """The :class:`World` named by the ``graph`` and ``graph_params`` fields."""
-    if isinstance(graph, World | nx.Graph):
-        if params:
-            raise ValueError(
-                "graph_params only apply to a builder name "
-                f"({', '.join(sorted(BUILDERS))}), not to a given graph"
-            )
-        if isinstance(graph, World):
-            return graph
-        try:
-            return world_from_networkx(graph)
-        except (ValueError, TypeError) as error:
-            raise ValueError(f"graph: {error}") from None
-    if not isinstance(graph, str):
-        raise ValueError(
-            "graph must be a networkx.Graph, a World or a builder name "
-            f"({', '.join(sorted(BUILDERS))}), got {type(graph).__name__}"
-        )
-    if graph not in BUILDERS:
-        raise ValueError(f"graph: unknown builder {graph!r}; choose one of {sorted(BUILDERS)}")
-    kwargs = dict(params or {})
-    if graph == "random":
-        if "rng" in kwargs:
-            raise ValueError(
-                "graph_params for the 'random' builder take an integer 'seed', not an 'rng' "
-                "(so the same configuration always gives the same graph)"
-            )
-        if "seed" not in kwargs:
-            raise ValueError(
-                "graph_params for the 'random' builder need an integer 'seed' "
-                "(e.g. {'n': 100, 'p': 0.05, 'seed': 0})"
-            )
-        seed = require_int("graph_params['seed']", kwargs.pop("seed"), 0)
-        kwargs["rng"] = np.random.default_rng(seed)
-    elif "seed" in kwargs:
-        raise ValueError(
-            f"graph_params['seed'] only applies to the 'random' builder, not {graph!r}"
-        )
-    try:
-        return build_world(graph, kwargs)
-    except (ValueError, TypeError) as error:
-        raise ValueError(f"graph: {error}") from None
-
-
-def _is_label(world: World, value: Any) -> bool:
-    if isinstance(value, bool | np.bool_ | list | np.ndarray):
-        return False
-    try:
-        world.node_index(value)
-    except (ValueError, TypeError):
-        return False
-    return True
-
-
-def _freeze(value: Any) -> Any:
-    """Lists and arrays as tuples (inner lists too, e.g. grid labels read from JSON)."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist() if value.ndim else value.item()
-    if isinstance(value, list):
-        return tuple(tuple(x) if isinstance(x, list) else x for x in value)
-    return value
-
-
-def _per_item(world: World, value: Any, count: int, name: str, what: str) -> list[Any]:
-    """``value`` repeated ``count`` times, or checked to be a sequence of ``count`` items."""
-    is_sequence = isinstance(value, list | tuple | range | np.ndarray) and not (
-        isinstance(value, tuple) and _is_label(world, value)
-    )
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        is_sequence = False
-        value = value.item()
-    if not is_sequence:
-        return [value] * count
-    items = list(_freeze(value))
-    if len(items) != count:
-        raise ValueError(
-            f"{name} has {len(items)} entries, but there are {count} {what}s "
-            f"(give one per {what}, or a single value for all)"
-        )
-    return items
-
-
-def _node(name: str, world: World, label: Any) -> int:
-    if isinstance(label, bool | np.bool_):
-        raise ValueError(f"{name}: {label!r} is not a node label")
-    try:
-        return world.node_index(label)
-    except (ValueError, TypeError) as error:
-        raise ValueError(f"{name}: {error}") from None
-
-
-def _object_spec(world: World, spec: Any) -> int | str | None:
-    if isinstance(spec, str) and spec == RANDOM and RANDOM in world.node_labels:
-        raise ValueError(
-            f"object_nodes: {RANDOM!r} is ambiguous here, since the graph has a node named "
-            f"{RANDOM!r}; rename that node"
-        )
-    if spec is None or (isinstance(spec, str) and spec == RANDOM):
-        return spec
-    if not _is_label(world, spec):
-        raise ValueError(
-            f"object_nodes: {spec!r} is neither a node of the graph, {RANDOM!r} nor None "
-            f"(absent); nodes: {preview(world.node_labels)}"
-        )
-    return world.node_index(spec)
-
+from .config import (
+    NOT_SEEN,
+    NUM_LABELS,
+    OBJECT_MODES,
+    OBSERVE_MODES,
+    RANDOM,
+    SocialSearchConfig,
+)
 
 # --------------------------------------------------------------------------------------------
 # State and dynamics
@@ -722,6 +379,8 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
         ``observe_locations``: each seen other's node now, ``N`` if not seen.
         ``"others_label_nodes"`` shape (n, n - 1), only when both are on: the node where each
         seen label was felt (its sender's node before the move), ``N`` if no label is seen.
+        ``"action_mask"`` shape (n, N), int8, only with ``config.action_mask``: 1 for the move
+        targets that change the node and for staying (rows of ``config.move_mask``).
     """
     visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
     result = {"location": state.positions, "visible": visible.astype(np.int64)}
@@ -736,6 +395,8 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
         if config.displays and config.observe_locations:
             label_nodes = np.where(seen, state.display_nodes, config.num_nodes)
             result["others_label_nodes"] = off_diagonal(label_nodes)
+    if config.action_mask:
+        result["action_mask"] = config.move_mask[state.positions]
     return result
 
 
@@ -868,8 +529,53 @@ def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
 
 
 # --------------------------------------------------------------------------------------------
-# Global state and text view
+# Flat observations and the global state
 # --------------------------------------------------------------------------------------------
+
+
+def observation_layout(config: SocialSearchConfig) -> tuple[tuple[str, int, int], ...]:
+    """Blocks of one agent's flat observation: ``(key, length, maximum value)``, in order.
+
+    The keys of :func:`observe` other than ``action_mask``, each as many entries as it has
+    values: ``location`` (1, N-1), ``visible`` (1, 1), ``others_labels`` (n-1, ``K``),
+    ``others_locations`` (n-1, ``N``), ``others_label_nodes`` (n-1, ``N``), the last three
+    only when configured. Every block's minimum is 0.
+    """
+    others, num_nodes = config.num_agents - 1, config.num_nodes
+    blocks = [("location", 1, num_nodes - 1), ("visible", 1, 1)]
+    if config.displays:
+        blocks.append(("others_labels", others, NOT_SEEN))
+    if config.observe_locations:
+        blocks.append(("others_locations", others, num_nodes))
+    if config.displays and config.observe_locations:
+        blocks.append(("others_label_nodes", others, num_nodes))
+    return tuple(blocks)
+
+
+def observation_bounds(config: SocialSearchConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds (int64) of one flat observation, per :func:`observation_layout`."""
+    return _bounds(observation_layout(config))
+
+
+def flatten_observations(
+    config: SocialSearchConfig, observations: dict[str, np.ndarray]
+) -> np.ndarray:
+    """Stacked observations (:func:`observe`) as one flat int64 row per agent, shape (n, D).
+
+    Row i is agent i's blocks laid end to end, as in :func:`observation_layout`
+    (``action_mask`` is not part of it).
+    """
+    n = config.num_agents
+    columns = [
+        np.asarray(observations[key], dtype=np.int64).reshape(n, size)
+        for key, size, _ in observation_layout(config)
+    ]
+    return np.concatenate(columns, axis=1)
+
+
+def _bounds(layout: tuple[tuple[str, int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+    high = np.concatenate([np.full(size, top, dtype=np.int64) for _, size, top in layout])
+    return np.zeros_like(high), high
 
 
 def state_layout(config: SocialSearchConfig) -> tuple[tuple[str, int, int], ...]:
@@ -894,10 +600,7 @@ def state_layout(config: SocialSearchConfig) -> tuple[tuple[str, int, int], ...]
 
 def state_bounds(config: SocialSearchConfig) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds (int64) of :func:`global_state`, per :func:`state_layout`."""
-    high = np.concatenate(
-        [np.full(size, top, dtype=np.int64) for _, size, top in state_layout(config)]
-    )
-    return np.zeros_like(high), high
+    return _bounds(state_layout(config))
 
 
 def global_state(config: SocialSearchConfig, state: WorldState) -> np.ndarray:
@@ -906,26 +609,6 @@ def global_state(config: SocialSearchConfig, state: WorldState) -> np.ndarray:
     if config.displays:
         parts.extend((state.displayed, state.display_nodes))
     return np.concatenate([np.asarray(p, dtype=np.int64) for p in parts])
-
-
-def text_view(config: SocialSearchConfig, state: WorldState) -> str:
-    """A plain-text picture of the world: time, objects and one line per agent."""
-    num_nodes = config.num_nodes
-    objects = ", ".join(
-        "absent" if node == num_nodes else str(int(node)) for node in state.object_nodes
-    )
-    lines = [
-        f"social_search_v0  t={state.t}/{config.max_cycles}  world={config.world.name} "
-        f"({num_nodes} nodes)  {config.objects} object{'s' if config.num_objects > 1 else ''}"
-        f" at: {objects}",
-        f"{'agent':<12}{'node':>5}  {'found':<8}{'display':<10}status",
-    ]
-    for i, name in enumerate(config.agent_names):
-        found = f"t={int(state.found_at[i])}" if state.found[i] else "no"
-        display = "-" if state.displayed[i] == NOT_SEEN else LABELS[int(state.displayed[i])]
-        status = "live" if state.active[i] else "done"
-        lines.append(f"{name:<12}{int(state.positions[i]):>5}  {found:<8}{display:<10}{status}")
-    return "\n".join(lines)
 
 
 __all__ = [
@@ -939,9 +622,12 @@ __all__ = [
     "StepOutcome",
     "WorldState",
     "apply_moves",
+    "flatten_observations",
     "global_state",
     "initial_state",
     "object_visible",
+    "observation_bounds",
+    "observation_layout",
     "observe",
     "off_diagonal",
     "others_index",
@@ -952,5 +638,4 @@ __all__ = [
     "state_bounds",
     "state_layout",
     "step_world",
-    "text_view",
 ]

@@ -64,6 +64,29 @@ CONFORMANCE_CONFIGS = {
         "observe_locations": True,
         "observe_others": "colocated",
     },
+    "masked": {"num_agents": 2, "action_mask": True, "info_object_node": True},
+    "masked_displays": {
+        "num_agents": 3,
+        "displays": True,
+        "observe_others": "radius",
+        "observe_locations": True,
+        "action_mask": True,
+    },
+    "flat_masked_displays": {
+        "num_agents": 3,
+        "displays": True,
+        "observe_others": "everyone",
+        "observe_locations": True,
+        "action_mask": True,
+        "flat_observation": True,
+    },
+    "flat_grid": {
+        "graph": "grid",
+        "graph_params": {"rows": 3, "cols": 3},
+        "num_agents": 2,
+        "flat_observation": True,
+        "terminate_on_find": True,
+    },
 }
 
 
@@ -94,7 +117,7 @@ def test_module_functions_return_the_three_forms():
 
 
 def test_defaults_are_the_paper_scenario_one_with_one_agent():
-    env = social_search_v0.parallel_env()
+    env = social_search_v0.parallel_env(info_object_node=True)
     assert env.possible_agents == ["agent_0"]
     assert env.max_cycles == 29
     assert np.array_equal(env.world.adjacency, paper_world().adjacency)
@@ -128,7 +151,9 @@ def test_runner_contract_walk_to_the_object_and_truncate_after_29_steps():
 
 
 def test_parallel_env_returns_python_types_and_obs_in_space():
-    env = social_search_v0.parallel_env(**CONFORMANCE_CONFIGS["three_radius_displays"])
+    env = social_search_v0.parallel_env(
+        **CONFORMANCE_CONFIGS["three_radius_displays"], info_object_node=True
+    )
     rng = np.random.default_rng(0)
     obs, infos = env.reset(seed=2)
     for _ in range(10):
@@ -182,6 +207,8 @@ def test_random_configurations_keep_the_api_invariants(data):
         observe_locations=data.draw(st.booleans()),
         terminate_on_find=data.draw(st.booleans()),
         max_cycles=data.draw(st.integers(1, 12)),
+        action_mask=data.draw(st.booleans()),
+        info_object_node=data.draw(st.booleans()),
     )
     seed = data.draw(st.integers(0, 2**16))
     for i, agent in enumerate(env.possible_agents):
@@ -195,7 +222,10 @@ def test_random_configurations_keep_the_api_invariants(data):
             info = infos[agent]
             assert info["node"] == int(ob["location"])
             assert info["t"] == steps
-            assert int(ob["visible"]) == int(info["node"] == info["object_node"])
+            assert ("object_node" in info) == env.config.info_object_node
+            if env.config.info_object_node:
+                assert int(ob["visible"]) == int(info["node"] == info["object_node"])
+            assert ("action_mask" in ob) == env.config.action_mask
             assert info["found"] == (info["found_at"] >= 0)
         if not env.agents:
             break
@@ -271,7 +301,9 @@ def test_termination_in_the_last_step_is_not_also_a_truncation():
 
 
 def test_absent_object_is_never_visible_nor_rewarded():
-    env = social_search_v0.parallel_env(num_agents=3, object_nodes=None, max_cycles=60)
+    env = social_search_v0.parallel_env(
+        num_agents=3, object_nodes=None, max_cycles=60, info_object_node=True
+    )
     obs, infos = env.reset(seed=4)
     assert all(info["object_node"] == -1 for info in infos.values())
     rng = np.random.default_rng(1)
@@ -403,7 +435,9 @@ def test_single_agent_has_empty_other_slots_and_a_display_action():
 
 
 def test_reset_seed_uses_the_world_stream_of_the_run_seed():
-    env = social_search_v0.parallel_env(num_agents=3, objects="per_agent", object_nodes="random")
+    env = social_search_v0.parallel_env(
+        num_agents=3, objects="per_agent", object_nodes="random", info_object_node=True
+    )
     _, infos = env.reset(seed=123)
     _, infos_next = env.reset()  # seed=None continues the stream
     reference = world_rng(123)
@@ -418,7 +452,7 @@ def test_reset_seed_uses_the_world_stream_of_the_run_seed():
 def test_first_unseeded_reset_draws_fresh_entropy():
     def placement() -> list[int]:
         env = social_search_v0.parallel_env(
-            num_agents=20, objects="per_agent", object_nodes="random"
+            num_agents=20, objects="per_agent", object_nodes="random", info_object_node=True
         )
         _, infos = env.reset()
         return [info["object_node"] for info in infos.values()]
@@ -669,7 +703,7 @@ def test_bad_configuration_raises_before_anything_runs(config, field):
 def test_configuration_names_original_labels_and_the_env_uses_numbers():
     grid = {"graph": "grid", "graph_params": {"rows": 2, "cols": 3}}
     env = social_search_v0.parallel_env(
-        **grid, num_agents=2, start_nodes=(0, 1), object_nodes=(1, 2)
+        **grid, num_agents=2, start_nodes=(0, 1), object_nodes=(1, 2), info_object_node=True
     )
     obs, infos = env.reset(seed=0)
     assert [int(o["location"]) for o in obs.values()] == [1, 1]  # (0, 1) is one label for all
@@ -681,7 +715,9 @@ def test_configuration_names_original_labels_and_the_env_uses_numbers():
     assert [int(o["location"]) for o in obs.values()] == [0, 5]  # JSON-style lists work too
 
     words = nx.Graph([("c", "b"), ("b", "a")])  # a path a - b - c, given out of order
-    env = social_search_v0.parallel_env(graph=words, start_nodes="c", object_nodes="a")
+    env = social_search_v0.parallel_env(
+        graph=words, start_nodes="c", object_nodes="a", info_object_node=True
+    )
     obs, infos = env.reset(seed=0)
     assert int(obs["agent_0"]["location"]) == 2 and infos["agent_0"]["object_node"] == 0
     obs, *_ = env.step({"agent_0": 1})
@@ -776,6 +812,11 @@ def test_pettingzoo_parallel_seed(name):
 # PettingZoo advises Discrete/Box action spaces; with displays on the issue asks for
 # MultiDiscrete([N, K]) (move target, displayed label), so that advisory is expected.
 @pytest.mark.filterwarnings("ignore:Action space for each agent probably should be")
+# With displays the mask is Gymnasium's MultiDiscrete form, a tuple of arrays, which
+# PettingZoo's advisory check expects to be one array; an agent on node 0 of a grid that sees
+# nothing has the flat observation [0, 0], which it flags as "all zeros".
+@pytest.mark.filterwarnings("ignore:Action mask is not a NumPy array")
+@pytest.mark.filterwarnings("ignore:Observation numpy array is all zeros")
 @pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
 def test_pettingzoo_aec_api_and_seed(name):
     config = CONFORMANCE_CONFIGS[name]
@@ -787,9 +828,16 @@ def test_pettingzoo_max_cycles():
     max_cycles_test(social_search_v0)
 
 
-@pytest.mark.parametrize("name", ["paper_default", "three_radius_displays"])
-def test_pettingzoo_render(name):
-    render_test(functools.partial(social_search_v0.env, **CONFORMANCE_CONFIGS[name]))
+@pytest.mark.parametrize(
+    ("name", "options"),
+    [
+        ("paper_default", {}),
+        ("three_radius_displays", {}),
+        ("flat_grid", {"render_agents": "names", "render_layout": "grid"}),
+    ],
+)
+def test_pettingzoo_render(name, options):
+    render_test(functools.partial(social_search_v0.env, **CONFORMANCE_CONFIGS[name], **options))
 
 
 @pytest.mark.parametrize("name", list(CONFORMANCE_CONFIGS))
@@ -821,7 +869,9 @@ def test_envs_pickle_and_deep_copy_for_every_builder(graph, params):
 def test_defaults_fit_any_graph():
     ring = social_search_v0.parallel_env(graph="ring", graph_params={"n": 5})
     assert ring.config.start_nodes == 0 and ring.config.object_nodes == "random"
-    grid = social_search_v0.parallel_env(graph="grid", graph_params={"rows": 2, "cols": 2})
+    grid = social_search_v0.parallel_env(
+        graph="grid", graph_params={"rows": 2, "cols": 2}, info_object_node=True
+    )
     assert grid.config.start_nodes == (0, 0)
     _, infos = grid.reset(seed=0)
     assert 0 <= infos["agent_0"]["object_node"] < 4
@@ -946,3 +996,186 @@ def test_seen_pairs_equal_the_pettingzoo_observations(data):
         if not env.agents:
             break
         obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+# --------------------------------------------------------------------------------------------
+# Options for RL users: action mask, flat observations, ground truth in infos
+# --------------------------------------------------------------------------------------------
+
+
+def test_object_node_is_in_infos_only_when_asked_for():
+    _, infos = social_search_v0.parallel_env().reset(seed=0)
+    assert "object_node" not in infos["agent_0"]
+    _, infos = social_search_v0.parallel_env(info_object_node=True).reset(seed=0)
+    assert infos["agent_0"]["object_node"] == 5
+
+
+def test_action_mask_marks_the_neighbours_and_staying():
+    env = social_search_v0.parallel_env(num_agents=2, start_nodes=[0, 6], action_mask=True)
+    space = env.observation_space("agent_0")["action_mask"]
+    assert space == spaces.Box(0, 1, (N_PAPER,), np.int8)
+    obs, _ = env.reset(seed=0)
+    graph = nx.Graph(PAPER_EDGES)
+    for _ in range(6):
+        for agent, ob in obs.items():
+            node = int(ob["location"])
+            expected = [int(k == node or graph.has_edge(node, k)) for k in range(N_PAPER)]
+            assert ob["action_mask"].dtype == np.int8
+            assert ob["action_mask"].tolist() == expected, (agent, node)
+        obs, *_ = env.step({a: int(np.flatnonzero(o["action_mask"])[-1]) for a, o in obs.items()})
+    assert [int(o["location"]) for o in obs.values()] != [0, 6]  # the agents did move
+
+
+def test_masked_samples_always_move_or_stay_on_purpose():
+    env = social_search_v0.parallel_env(
+        num_agents=3, displays=True, observe_others="everyone", action_mask=True, max_cycles=40
+    )
+    space = env.observation_space("agent_0")["action_mask"]
+    assert isinstance(space, spaces.Tuple)
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(i)
+    obs, _ = env.reset(seed=0)
+    graph = nx.Graph(PAPER_EDGES)
+    moved = 0
+    for _ in range(40):
+        actions = {}
+        for agent, ob in obs.items():
+            _, labels = ob["action_mask"]
+            assert labels.tolist() == [1] * K and space.contains(ob["action_mask"])
+            action = env.action_space(agent).sample(mask=ob["action_mask"])
+            node, target = int(ob["location"]), int(action[0])
+            assert target == node or graph.has_edge(node, target)
+            actions[agent] = action
+        before = {a: int(o["location"]) for a, o in obs.items()}
+        obs, *_ = env.step(actions)
+        moved += sum(int(obs[a]["location"]) != before[a] for a in obs)
+    assert moved > 60  # of 120 agent-steps; unmasked, most random targets are no-ops
+
+
+@pytest.mark.parametrize("name", ["flat_masked_displays", "flat_grid"])
+def test_flat_observations_are_the_dict_laid_end_to_end(name):
+    config = CONFORMANCE_CONFIGS[name]
+    flat = social_search_v0.parallel_env(**config)
+    plain = social_search_v0.parallel_env(**{**config, "flat_observation": False})
+    space = flat.observation_space("agent_0")
+    assert isinstance(space, spaces.Box) and space.dtype == np.int64
+    keys = [k for k in plain.observation_space("agent_0") if k != "action_mask"]
+    sizes = [int(np.prod(plain.observation_space("agent_0")[k].shape)) for k in keys]
+    assert space.shape == (sum(sizes),)
+    highs = [
+        plain.observation_space("agent_0")[k].n - 1
+        if isinstance(plain.observation_space("agent_0")[k], spaces.Discrete)
+        else plain.observation_space("agent_0")[k].nvec - 1
+        for k in keys
+    ]
+    assert space.high.tolist() == np.concatenate([np.ravel(h) for h in highs]).tolist()
+    assert space.low.tolist() == [0] * sum(sizes)
+    rng = np.random.default_rng(5)
+    (obs_f, info_f), (obs_p, _) = flat.reset(seed=3), plain.reset(seed=3)
+    while True:
+        for agent in obs_p:
+            assert space.contains(obs_f[agent])
+            expected = np.concatenate([np.ravel(obs_p[agent][k]) for k in keys])
+            assert obs_f[agent].tolist() == expected.tolist()
+            if "action_mask" in obs_p[agent]:
+                # Not in the Box: where PettingZoo looks for it with non-dict observations.
+                got, want = info_f[agent]["action_mask"], obs_p[agent]["action_mask"]
+                assert len(got) == len(want) == 2
+                assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+            else:
+                assert "action_mask" not in info_f[agent]
+        if not plain.agents:
+            break
+        actions = {}
+        for agent in plain.agents:
+            move = int(rng.integers(plain.world.num_nodes))
+            actions[agent] = np.array([move, rng.integers(K)]) if "displays" in config else move
+        obs_f, *_, info_f = flat.step(actions)
+        obs_p, *_ = plain.step(actions)
+    assert flat.agents == []
+
+
+def test_flat_observation_of_a_single_agent():
+    env = social_search_v0.parallel_env(flat_observation=True, displays=True)
+    assert env.observation_space("agent_0") == spaces.Box(
+        np.array([0, 0]), np.array([N_PAPER - 1, 1]), dtype=np.int64
+    )
+    obs, _ = env.reset(seed=0)
+    assert obs["agent_0"].tolist() == [0, 0]
+    obs, *_ = env.step({"agent_0": np.array([3, 1])})
+    obs, *_ = env.step({"agent_0": np.array([5, 1])})
+    assert obs["agent_0"].tolist() == [5, 1]
+
+
+def test_parse_action_is_the_check_both_forms_use():
+    from envs.social_search_env import parse_action
+
+    config = SocialSearchConfig(displays=True)
+    assert parse_action(config, "agent_0", [3, 2]) == (3, 2)
+    assert parse_action(config, "agent_0", np.array([12, 7])) == (12, 7)
+    with pytest.raises(ValueError, match=r"'agent_4'.*0\.\.12.*0\.\.7"):
+        parse_action(config, "agent_4", [13, 0])
+    assert parse_action(SocialSearchConfig(), "agent_0", np.int8(4)) == 4
+    with pytest.raises(ValueError, match="agent_0"):
+        parse_action(SocialSearchConfig(), "agent_0", True)
+
+
+# --------------------------------------------------------------------------------------------
+# Rendering options
+# --------------------------------------------------------------------------------------------
+
+
+def test_agents_get_distinct_colours_at_any_count():
+    from envs.rendering import agent_colours
+
+    for n in (1, 7, 15, 60):
+        colours = agent_colours(n)
+        assert colours.shape == (n, 4)
+        assert len({tuple(np.round(c, 6)) for c in colours.tolist()}) == n
+
+
+def test_grid_layout_places_nodes_on_their_rows_and_columns():
+    from envs.rendering import is_grid, node_positions
+
+    config = SocialSearchConfig(graph="grid", graph_params={"rows": 2, "cols": 3})
+    assert is_grid(config) and not is_grid(SocialSearchConfig())
+    xy = node_positions(config, "grid")
+    # Nodes are the labels (r, c) in sorted order: x is the column, y runs down the rows.
+    assert xy.tolist() == [[0, 0], [1, 0], [2, 0], [0, -1], [1, -1], [2, -1]]
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"render_layout": "grid"}, "grid"),
+        ({"render_layout": "hex"}, "render_layout"),
+        ({"render_agents": "faces"}, "render_agents"),
+    ],
+)
+def test_bad_render_options_are_rejected_up_front(options, match):
+    with pytest.raises(ValueError, match=match):
+        social_search_v0.parallel_env(render_mode="rgb_array", **options)
+
+
+def test_names_style_and_grid_layout_draw_a_different_picture():
+    grid = {"graph": "grid", "graph_params": {"rows": 3, "cols": 3}, "num_agents": 3}
+    actions = {"agent_0": np.array([1, 2]), "agent_1": np.array([3, 4]), "agent_2": [0, 6]}
+    images = {}
+    for style, layout in [("labels", "spring"), ("names", "spring"), ("names", "grid")]:
+        env = social_search_v0.parallel_env(
+            **grid,
+            displays=True,
+            render_mode="rgb_array",
+            render_agents=style,
+            render_layout=layout,
+        )
+        env.reset(seed=0)
+        env.step(actions)
+        images[style, layout] = env.render()
+        env.close()
+    shapes = {image.shape for image in images.values()}
+    assert len(shapes) == 1 and next(iter(shapes))[2] == 3
+    pictures = list(images.values())
+    for i in range(3):
+        for j in range(i):
+            assert not np.array_equal(pictures[i], pictures[j])
