@@ -809,7 +809,11 @@ class _Round:
 
     executor: Executor
     stop_now: Callable[[], None]
-    dispatch: int  # how many submitted tasks can be running at once (for crash accounting)
+    dispatch: int  # how many submitted tasks can be running or queued in workers at once
+
+
+RoundFactory = Callable[[int | None], _Round]
+"""``make(size)``: a fresh executor; ``size = 1`` asks for a single worker (local pool only)."""
 
 
 def _ignore_sigint() -> None:
@@ -817,15 +821,22 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def local_pool(workers: int) -> Callable[[], _Round]:
-    """Rounds on a fresh local process pool of ``workers`` processes."""
+def local_pool(workers: int) -> RoundFactory:
+    """Rounds on a fresh local process pool of ``workers`` processes.
+
+    Workers start from a fork server that has already imported the sweep and the runner, so
+    a new pool is ready in milliseconds; each ignores SIGINT (the parent stops them).
+    """
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
     if context.get_start_method() == "forkserver":
-        context.set_forkserver_preload(["experiments.sweep"])
+        context.set_forkserver_preload(
+            ["experiments.sweep", "experiments.social", "social_affect.traces", "threadpoolctl"]
+        )
 
-    def make() -> _Round:
-        pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_sigint)
+    def make(size: int | None = None) -> _Round:
+        size = size or workers
+        pool = ProcessPoolExecutor(size, mp_context=context, initializer=_ignore_sigint)
 
         def stop_now() -> None:
             for process in list(getattr(pool, "_processes", {}).values()):
@@ -833,19 +844,20 @@ def local_pool(workers: int) -> Callable[[], _Round]:
                     process.kill()
             pool.shutdown(wait=False, cancel_futures=True)
 
-        return _Round(pool, stop_now, workers + 1)
+        # a pool hands each worker one task plus one queued call (EXTRA_QUEUED_CALLS)
+        return _Round(pool, stop_now, size + 1)
 
     return make
 
 
-def dask_executor(client: Any) -> Callable[[], _Round]:
+def dask_executor(client: Any) -> RoundFactory:
     """Rounds on a ``dask.distributed`` client's concurrent.futures executor.
 
     The scheduler itself reruns the tasks of a worker that dies (up to its
-    ``allowed-failures``), so a Dask round never breaks.
+    ``distributed.scheduler.allowed-failures``), so a Dask round never breaks.
     """
 
-    def make() -> _Round:
+    def make(size: int | None = None) -> _Round:
         executor = client.get_executor(pure=False)
         return _Round(executor, lambda: executor.shutdown(wait=False), sys.maxsize)
 
@@ -853,7 +865,7 @@ def dask_executor(client: Any) -> Callable[[], _Round]:
 
 
 def map_tasks(
-    make_round: Callable[[], _Round],
+    make_round: RoundFactory,
     tasks: Sequence[Task],
     parts_dir: str,
     on_result: Callable[[Task, dict[str, Any]], None],
@@ -861,55 +873,68 @@ def map_tasks(
 ) -> None:
     """Run every task through :func:`run_task` on the executor, reporting each result.
 
-    A local worker process that dies breaks its pool; the tasks not finished then are run
-    again on a fresh pool, and a task that was running in ``MAX_ATTEMPTS`` broken pools is
-    reported as failed. On KeyboardInterrupt every pending task is cancelled and the workers
-    are stopped at once before it propagates.
+    A local worker process that dies (killed, out of memory, a crash in native code) breaks
+    its pool, and every task not finished then comes back unfinished. The few that can have
+    been in a worker at that moment (the pool hands out tasks in submission order) are run
+    again one at a time, each alone in a one-worker pool, so a death is pinned on its own
+    task: one that kills its worker ``MAX_ATTEMPTS`` times alone is reported as failed. The
+    others go back to a fresh pool. On KeyboardInterrupt every pending task is cancelled and
+    the workers are stopped at once before it propagates.
     """
     attempts = {task.name: 0 for task in tasks}
-    pending = list(tasks)
-    while pending:
-        current = make_round()
-        futures: dict[Future, Task] = {}
-        unfinished: dict[str, Task] = {}
-        retry: list[Task] = []
-        try:
-            for k, task in enumerate(pending):
-                try:
-                    future = current.executor.submit(run_task, task, parts_dir, run)
-                except BrokenProcessPool:  # broke while submitting: the rest wait a round
-                    retry.extend(pending[k:])
+    queue = list(tasks)
+    while queue:
+        current = make_round(None)
+        broken = _run_round(current, queue, parts_dir, on_result, run)
+        suspects, queue = broken[: current.dispatch], broken[current.dispatch :]
+        for task in suspects:
+            while _run_round(make_round(1), [task], parts_dir, on_result, run):
+                attempts[task.name] += 1
+                if attempts[task.name] >= MAX_ATTEMPTS:
+                    died = f"its worker process died each of the {MAX_ATTEMPTS} times it ran"
+                    on_result(task, _failure(task, died, attempts))
                     break
-                futures[future] = task
-                unfinished[task.name] = task
-            broken_running: set[str] | None = None
-            for future in as_completed(futures):
-                task = futures[future]
-                try:
-                    result = future.result()
-                except BrokenProcessPool:
-                    if broken_running is None:  # the pool runs tasks in submission order
-                        broken_running = set(list(unfinished)[: current.dispatch])
-                    if task.name in broken_running:
-                        attempts[task.name] += 1
-                    if attempts[task.name] >= MAX_ATTEMPTS:
-                        unfinished.pop(task.name)
-                        on_result(task, _failure(task, "its worker process died", attempts))
-                    else:
-                        retry.append(task)
-                    continue
-                except Exception as error:  # the executor's own failure (e.g. KilledWorker)
-                    result = _failure(task, f"{type(error).__name__}: {error}", attempts)
-                    result["traceback"] = "".join(traceback.format_exception(error))
-                unfinished.pop(task.name)
-                on_result(task, result)
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            current.stop_now()
-            raise
-        current.executor.shutdown(wait=True)
-        pending = retry
+
+
+def _run_round(
+    current: _Round,
+    tasks: Sequence[Task],
+    parts_dir: str,
+    on_result: Callable[[Task, dict[str, Any]], None],
+    run: RunFunction | None,
+) -> list[Task]:
+    """Submit ``tasks`` to one executor; report results; return those a broken pool lost.
+
+    The lost tasks come back in submission order.
+    """
+    futures: dict[Future, Task] = {}
+    lost: list[Task] = []
+    try:
+        for k, task in enumerate(tasks):
+            try:
+                futures[current.executor.submit(run_task, task, parts_dir, run)] = task
+            except BrokenProcessPool:  # broke while submitting: the rest were never sent
+                lost.extend(tasks[k:])
+                break
+        for future in as_completed(futures):
+            task = futures[future]
+            try:
+                result = future.result()
+            except BrokenProcessPool:
+                lost.append(task)
+                continue
+            except Exception as error:  # the executor's own failure (e.g. Dask's KilledWorker)
+                result = _failure(task, f"{type(error).__name__}: {error}", {})
+                result["traceback"] = "".join(traceback.format_exception(error))
+            on_result(task, result)
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        current.stop_now()
+        raise
+    current.executor.shutdown(wait=True)
+    order = {task.name: k for k, task in enumerate(tasks)}
+    return sorted(lost, key=lambda task: order[task.name])
 
 
 def _failure(task: Task, error: str, attempts: Mapping[str, int]) -> dict[str, Any]:

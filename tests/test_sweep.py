@@ -1,0 +1,429 @@
+"""Sweeps on the local process pool: sweep files, validation, cell ids, parts, resume, failures."""
+
+from __future__ import annotations
+
+import json
+import os
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from experiments import UsageError
+from experiments.cli import main
+from experiments.sweep import (
+    MAX_ATTEMPTS,
+    _cell_id,
+    _short_names,
+    load_sweep,
+    run_sweep,
+)
+from social_affect.traces import COLUMN_TYPES
+
+TINY_EXPERIMENT = """
+name = "tiny"
+[world]
+graph = "paper"
+start = 0
+object = 5
+steps = 4
+[agents]
+count = 2
+horizon = 2
+[conditions.plain]
+[conditions.tom]
+"agents.tom" = true
+[conditions.lam]
+"agents.contagion" = 0.5
+"""
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(textwrap.dedent(text), encoding="utf-8")
+    return path
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    """A tiny experiment file (2 agents, 4 steps, horizon 2) beside the sweep files."""
+    return write(tmp_path / "tiny.toml", TINY_EXPERIMENT)
+
+
+def sweep_file(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
+    return write(tmp_path / name, 'experiment = "tiny.toml"\n' + textwrap.dedent(body))
+
+
+# --- stand-in run functions (module level, so pool workers can import them) -----------------
+
+
+def stand_in_run(resolved, seed):
+    """Trace rows shaped like run_one's, cheap and seed-determined (machinery tests only)."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    steps, count = resolved.world.steps, resolved.agents.count
+    n = steps * count
+    visible = rng.random(n) < 0.3
+    frame = pd.DataFrame(
+        {
+            "run_id": f"{resolved.name}-{resolved.condition}-seed{seed}",
+            "scenario": resolved.name,
+            "seed": seed,
+            "agent": np.repeat([f"agent_{i}" for i in range(count)], steps).astype(object),
+            "t": np.tile(np.arange(steps), count),
+            "node": 0,
+            "action": 0,
+            "visible": visible,
+            "found": False,
+            "utility": 0.0,
+            "expected_utility": 0.0,
+            "valence": rng.normal(size=n),
+            "entropy": 1.0,
+            "arousal": rng.normal(size=n),
+            "radius": 1.0,
+            "angle_deg": 0.0,
+            "label": np.array(["calm", "alert"], dtype=object)[rng.integers(0, 2, n)],
+            "q_object": [np.full(3, 1 / 3)] * n,
+            "condition": resolved.condition,
+            "seen_agents": [np.empty(0, np.int64)] * n,
+        }
+    )
+    frame["found"] = frame.groupby("agent")["visible"].cummax()
+    return frame
+
+
+def failing_on_seed_1(resolved, seed):
+    if seed == 1:
+        raise RuntimeError(f"boom in {resolved.condition}")
+    return stand_in_run(resolved, seed)
+
+
+def dies_once_on_seed_1(resolved, seed):
+    """Kills its worker process the first time it runs seed 1 of a 2-agent cell.
+
+    The marker file's path travels in the experiment's description (pool workers do not see
+    environment variables set after the pool's server process started).
+    """
+    marker = Path(resolved.description)
+    if seed == 1 and resolved.agents.count == 2 and not marker.exists():
+        marker.write_text("died")
+        os._exit(3)
+    return stand_in_run(resolved, seed)
+
+
+def always_dies_on_seed_1(resolved, seed):
+    if seed == 1:
+        os._exit(3)
+    return stand_in_run(resolved, seed)
+
+
+def read_parts(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((out / "parts").iterdir())}
+
+
+# --- the sweep file ------------------------------------------------------------------------
+
+
+def test_grid_is_the_product_and_cells_override_conditions(tmp_path, tiny):
+    path = sweep_file(
+        tmp_path,
+        """
+        conditions = ["plain", "lam"]
+        seeds = 2
+        [grid]
+        "agents.count" = [2, 3]
+        "agents.contagion" = [0, 0.25, 1]
+        "world.steps" = 3
+        """,
+    )
+    sweep = load_sweep(path)
+    assert sweep.name == "s"
+    assert sweep.fields == ("agents.count", "agents.contagion")
+    assert [c.id for c in sweep.cells] == [
+        f"count={n}_contagion={lam}" for n in (2, 3) for lam in ("0", "0.25", "1")
+    ]
+    assert len(sweep) == 6 * 2 * 2
+    for cell in sweep.cells:
+        for condition in ("plain", "lam"):
+            resolved = sweep.resolved[(cell.id, condition)]
+            # base < condition < cell: the cell's lambda wins over the condition's 0.5
+            assert resolved.agents.contagion == float(cell.overrides["agents.contagion"])
+            assert resolved.agents.count == cell.overrides["agents.count"]
+            assert resolved.world.steps == 3  # a scalar: every cell, not a swept field
+    columns = dict(sweep.columns("count=3_contagion=0.25", "lam"))
+    assert columns == {"agents.count": 3, "agents.contagion": 0.25}
+    assert isinstance(columns["agents.contagion"], float)
+
+
+def test_conditions_default_to_all_of_the_base(tmp_path, tiny):
+    sweep = load_sweep(sweep_file(tmp_path, 'seeds = [3, 7]\n[grid]\n"agents.count" = [2]\n'))
+    assert sweep.conditions == ("plain", "tom", "lam")
+    assert sweep.seeds == (3, 7)
+
+
+def test_seed_forms(tmp_path, tiny):
+    sweep = load_sweep(
+        sweep_file(tmp_path, 'seeds = { start = 10, count = 3 }\n[grid]\n"agents.count" = [2]\n')
+    )
+    assert sweep.seeds == (10, 11, 12)
+
+
+def test_nested_tables_read_as_dotted_keys(tmp_path, tiny):
+    nested = load_sweep(
+        sweep_file(tmp_path, "seeds = 1\n[grid.agents]\ncount = [2, 3]\n", name="a.toml")
+    )
+    dotted = load_sweep(sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.count" = [2, 3]\n'))
+    assert nested.identity()["cells"] == dotted.identity()["cells"]
+
+
+def test_explicit_cells_table(tmp_path, tiny):
+    path = sweep_file(
+        tmp_path,
+        """
+        conditions = ["plain", "lam"]
+        seeds = 1
+        [[cells]]
+        "agents.count" = 3
+        "agents.contagion" = 1.0
+        [[cells]]
+        "agents.count" = 2
+        """,
+    )
+    sweep = load_sweep(path)
+    assert [c.id for c in sweep.cells] == ["count=3_contagion=1", "count=2"]
+    # a field a row leaves out shows what the run used: the condition's value
+    assert dict(sweep.columns("count=2", "lam"))["agents.contagion"] == 0.5
+    assert dict(sweep.columns("count=2", "plain"))["agents.contagion"] == 0.0
+    assert dict(sweep.columns("count=3_contagion=1", "lam"))["agents.contagion"] == 1.0
+
+
+def test_list_valued_settings_are_written_inside_a_list(tmp_path, tiny):
+    sweep = load_sweep(
+        sweep_file(tmp_path, 'seeds = 1\n[grid]\n"world.start" = [[0, 1], [2, 3]]\n')
+    )
+    assert [c.id for c in sweep.cells] == ["start=0+1", "start=2+3"]
+    assert sweep.resolved[("start=2+3", "plain")].start_nodes == (2, 3)
+    # a list-valued column holds its exact value as JSON text, the same type in every part
+    assert sweep.kinds["world.start"] == "json"
+    assert dict(sweep.columns("start=0+1", "tom"))["world.start"] == "[0, 1]"
+
+
+def test_cell_ids_are_a_function_of_the_cells_values(tmp_path, tiny):
+    a = load_sweep(
+        sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.contagion" = [0, 0.5]\n', "a.toml")
+    )
+    b = load_sweep(
+        sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.contagion" = [1.0, 0.5, 0.0]\n')
+    )
+    assert {c.id for c in a.cells} < {c.id for c in b.cells}  # 0 and 0.0 are one value
+    assert _cell_id([("prior", {"remembered": 6})]) == "prior=remembered6"
+    odd = [_cell_id([("selection", v)]) for v in ("a b", "a/b", "a:b")]
+    assert len(set(odd)) == 3 and all("~" in i and "/" not in i for i in odd)
+    assert _short_names(["world.radius", "agents.radius", "agents.count"]) == {
+        "world.radius": "world_radius",
+        "agents.radius": "agents_radius",
+        "agents.count": "count",
+    }
+
+
+BAD_SWEEPS = [
+    ('seeds = 2\ncolour = "red"\n[grid]\n"agents.count" = [2]\n', "unknown key 'colour'"),
+    ('seeds = 2\n[grid]\n"agents.cuont" = [2, 3]\n', "unknown key 'agents.cuont'"),
+    ('seeds = 2\n[grid]\n"agents.count" = []\n', "grid.agents.count is an empty list"),
+    ("seeds = 2\n[grid]\n", "grid is empty"),
+    ('seeds = 2\n[grid]\n"agents.count" = 2\n', "grid has no list of values"),
+    ('seeds = "five"\n[grid]\n"agents.count" = [2]\n', 'seeds = "five" is not allowed'),
+    ('[grid]\n"agents.count" = [2]\n', "missing 'seeds'"),
+    ('seeds = 2\n[grid]\n"agents.count" = ["two"]\n', 'agents.count = "two" is not allowed'),
+    ('seeds = 2\n[grid]\n"agents.contagion" = [0, 1.5]\n', "agents.contagion = 1.5"),
+    ('seeds = 2\n[grid]\n"agents.tom_noise" = [0]\n', "agents.tom_noise = 0"),
+    ('seeds = 2\n[grid]\n"agents.count" = [2, 2.0]\n', "lists 2.0 twice"),
+    ('seeds = 2\nconditions = ["nope"]\n[grid]\n"agents.count" = [2]\n', "conditions[0]"),
+    ('seeds = 2\n[grid]\n"agents.count" = [2]\n[[cells]]\n"agents.count" = 3\n', "exactly one"),
+    ("seeds = 2\ncells = []\n", "cells is empty"),
+    ('seeds = 2\n[grid]\n"world.observe_locations" = [false]\n', "theory of mind reads each label"),
+]
+
+
+@pytest.mark.parametrize(("body", "message"), BAD_SWEEPS)
+def test_bad_sweep_files_fail_before_any_task_runs(tmp_path, tiny, capsys, body, message):
+    if "observe_locations" in body:  # ToM without locations: only the tom condition fails
+        body = 'conditions = ["tom"]\n' + body
+    path = sweep_file(tmp_path, body)
+    with pytest.raises(ValueError, match=None) as error:
+        load_sweep(path)
+    assert message in str(error.value)
+    assert str(path) in str(error.value)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect sweep: error: ") and message in err
+    assert not out.exists()
+
+
+def test_a_rejected_value_names_its_cell_and_condition(tmp_path, tiny):
+    path = sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.detection" = [0.9, 0.4]\n')
+    with pytest.raises(ValueError) as error:
+        load_sweep(path)
+    assert "cell detection=0.4, condition plain:" in str(error.value)
+    assert "(0.5, 1]" in str(error.value)
+
+
+def test_unknown_preset_and_missing_base(tmp_path):
+    with pytest.raises(ValueError, match="unknown sweep preset 'nope'; presets: contagion_sweep"):
+        load_sweep("nope")
+    path = write(tmp_path / "s.toml", 'experiment = "missing.toml"\nseeds = 1\n[grid]\na = [1]\n')
+    with pytest.raises(ValueError, match="no experiment file at"):
+        load_sweep(path)
+
+
+def test_contagion_sweep_preset():
+    sweep = load_sweep("contagion_sweep")
+    assert sweep.experiment.name == "empathy"
+    assert sweep.conditions == ("contagion", "tom_contagion")
+    assert sweep.seeds == (0, 1, 2, 3, 4)
+    assert sweep.fields == ("agents.count", "agents.contagion")
+    assert len(sweep.cells) == 6 and len(sweep) == 60
+    resolved = sweep.resolved[("count=4_contagion=1", "tom_contagion")]
+    assert (resolved.agents.count, resolved.agents.contagion, resolved.agents.tom) == (4, 1.0, True)
+    assert sweep.resolved[("count=2_contagion=0", "contagion")].agents.tom is False
+
+
+# --- running: parts, resume, identity ------------------------------------------------------
+
+
+@pytest.fixture
+def small(tmp_path, tiny):
+    return load_sweep(
+        sweep_file(
+            tmp_path,
+            """
+            conditions = ["plain", "lam"]
+            seeds = 2
+            [grid]
+            "agents.count" = [2, 3]
+            """,
+        )
+    )
+
+
+def test_parts_carry_the_sweep_columns_and_one_schema(tmp_path, small):
+    out = tmp_path / "out"
+    result = run_sweep(small, out, workers=2, run=stand_in_run, progress=False, echo=lambda s: None)
+    assert (result.total, result.ran, result.skipped, result.failures) == (8, 8, 0, ())
+    names = sorted(p.name for p in (out / "parts").iterdir())
+    assert names == sorted(
+        f"count={n}-{c}-seed{s}.parquet" for n in (2, 3) for c in ("plain", "lam") for s in (0, 1)
+    )
+    assert sorted(p.name for p in out.rglob("*.parquet")) == names  # no Parquet elsewhere
+    schemas = {str(pq.read_schema(out / "parts" / n)) for n in names}
+    assert len(schemas) == 1
+    part = pq.read_table(out / "parts" / "count=3-lam-seed1.parquet").to_pandas()
+    expected = stand_in_run(small.resolved[("count=3", "lam")], 1)
+    assert set(part["run_id"]) == {"tiny.count=3-lam-seed1"}
+    assert set(part["cell"]) == {"count=3"} and set(part["agents.count"]) == {3}
+    assert part["agents.count"].dtype == np.int64
+    pd.testing.assert_series_equal(part["valence"], expected["valence"])
+    schema = pq.read_schema(out / "parts" / names[0])
+    for column, dtype in COLUMN_TYPES.items():
+        if column in schema.names:
+            assert schema.field(column).type == dtype, column
+    assert not any(c in schema.names for c in ("host", "pid", "seconds", "started"))
+    identity = json.loads((out / "sweep.json").read_text())
+    assert identity == small.identity()
+    provenance = json.loads((out / "provenance.json").read_text())
+    assert provenance["command"] == "sweep" and provenance["status"] == "complete"
+    world = provenance["cells"]["count=2"]["world"]
+    assert world["num_nodes"] == 13 and [0, 1] in world["edges"]
+    log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    tasks = [r for r in log if r["event"] == "task"]
+    assert len(tasks) == 8 and all({"host", "pid", "seconds"} <= set(r) for r in tasks)
+    summary = pd.read_csv(out / "summary.csv")
+    assert len(summary.groupby(["cell", "condition"])) == 4
+    assert set(summary.loc[summary["measure"] == "success", "n"]) == {2}
+    assert "| count=3 | lam | 2 |" in (out / "summary.md").read_text()
+
+
+def test_rerun_skips_finished_parts_and_refuses_a_changed_sweep(tmp_path, tiny, small):
+    out = tmp_path / "out"
+    run_sweep(small, out, workers=1, run=stand_in_run, progress=False, echo=lambda s: None)
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()}
+    (out / "parts" / "count=2-lam-seed0.parquet").unlink()
+    again = run_sweep(small, out, workers=2, run=stand_in_run, progress=False, echo=print)
+    assert (again.ran, again.skipped) == (1, 7)  # --workers is not part of the identity
+    after = {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()}
+    assert {k for k in after if after[k] != before.get(k)} == {"count=2-lam-seed0.parquet"}
+    changed = load_sweep(
+        sweep_file(
+            tmp_path,
+            'conditions = ["plain", "lam"]\nseeds = 3\n[grid]\n"agents.count" = [2, 3]\n',
+            name="s.toml",
+        )
+    )
+    with pytest.raises(UsageError, match=r"holds a different sweep .*seeds"):
+        run_sweep(changed, out, workers=1, run=stand_in_run, progress=False)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()} == after
+
+
+def test_a_folder_of_something_else_is_refused(tmp_path, small):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(UsageError, match="not empty"):
+        run_sweep(small, out, run=stand_in_run, progress=False)
+    assert sorted(os.listdir(out)) == ["notes.txt"]
+
+
+def test_a_failing_task_is_reported_and_the_sweep_carries_on(tmp_path, small, monkeypatch, capsys):
+    out = tmp_path / "out"
+    result = run_sweep(small, out, workers=2, run=failing_on_seed_1, progress=False)
+    assert len(result.failures) == 4
+    assert {(f["cell"], f["condition"], f["seed"]) for f in result.failures} == {
+        (c, k, 1) for c in ("count=2", "count=3") for k in ("plain", "lam")
+    }
+    failure = result.failures[0]
+    assert "RuntimeError: boom in" in failure["error"]
+    assert "failing_on_seed_1" in failure["traceback"]  # the worker's own traceback
+    assert len(list((out / "parts").iterdir())) == 4  # every other seed finished
+    assert "FAILED cell count=" in capsys.readouterr().out
+    # the command exits non-zero listing them; a rerun retries only the failed ones
+    import experiments.sweep as sweep_module
+
+    real = sweep_module.run_sweep
+    monkeypatch.setattr(
+        sweep_module, "run_sweep", lambda *a, **k: real(*a, **k, run=failing_on_seed_1)
+    )
+    sweep_path = tmp_path / "s.toml"
+    assert main(["sweep", str(sweep_path), "--out", str(out), "--workers", "2"]) == 1
+    err = capsys.readouterr().err
+    assert "4 of 8 runs FAILED" in err
+    assert "cell count=3, condition lam, seed 1: RuntimeError: boom in lam" in err
+
+
+def test_a_dead_worker_process_is_replaced_and_its_task_rerun(tmp_path, small):
+    text = TINY_EXPERIMENT.replace(
+        'name = "tiny"', f'name = "tiny"\ndescription = "{tmp_path}/marker"'
+    )
+    write(tmp_path / "tiny.toml", text)
+    marked = load_sweep(tmp_path / "s.toml")
+    out, reference = tmp_path / "out", tmp_path / "reference"
+    result = run_sweep(marked, out, workers=2, run=dies_once_on_seed_1, progress=False)
+    assert (tmp_path / "marker").exists()  # a worker did die
+    assert result.failures == ()
+    run_sweep(marked, reference, workers=1, run=stand_in_run, progress=False)
+    assert read_parts(out) == read_parts(reference)
+    assert not list((out / "parts").glob(".*"))
+
+
+def test_a_task_that_always_kills_its_worker_fails_alone(tmp_path, tiny):
+    sweep = load_sweep(
+        sweep_file(tmp_path, 'conditions = ["plain"]\nseeds = 4\n[grid]\n"agents.count" = [2]\n')
+    )
+    result = run_sweep(
+        sweep, tmp_path / "out", workers=2, run=always_dies_on_seed_1, progress=False
+    )
+    assert [(f["seed"], f["attempts"]) for f in result.failures] == [(1, MAX_ATTEMPTS)]
+    assert "died each of the 3 times" in result.failures[0]["error"]
+    names = sorted(p.name for p in (tmp_path / "out" / "parts").iterdir())
+    assert names == [f"count=2-plain-seed{s}.parquet" for s in (0, 2, 3)]
