@@ -20,6 +20,8 @@ from envs.social_search import (
     seen_by,
     seen_others,
     seen_pairs,
+    state_bounds,
+    state_layout,
     step_world,
 )
 from social_affect.seeding import world_rng
@@ -355,3 +357,66 @@ def test_seen_pairs_scale_to_a_thousand_agents_like_the_dense_table():
     observer, sender = np.nonzero(dense)
     assert np.array_equal(view.observer, observer) and np.array_equal(view.sender, sender)
     assert np.array_equal(view.label_node, state.display_nodes[sender])
+
+
+# --------------------------------------------------------------------------------------------
+# Bounds and bad input
+# --------------------------------------------------------------------------------------------
+
+
+def test_state_bounds_are_exact():
+    config = SocialSearchConfig(num_agents=2, objects="per_agent", object_nodes=[1, None])
+    low, high = state_bounds(config)
+    # positions (2) | found (2) | active (2) | objects (2, N = absent)
+    assert high.tolist() == [12, 12, 1, 1, 1, 1, 13, 13]
+    assert low.tolist() == [0] * 8 and low.dtype == high.dtype == np.int64
+    config = SocialSearchConfig(graph="ring", graph_params={"n": 5}, num_agents=3, displays=True)
+    low, high = state_bounds(config)
+    # positions (3) | found (3) | active (3) | object (1) | displayed (3, K) | felt at (3, N)
+    assert high.tolist() == [4] * 3 + [1] * 6 + [5] + [K] * 3 + [5] * 3
+    assert low.tolist() == [0] * 16
+    assert [name for name, *_ in state_layout(config)] == [
+        "positions",
+        "found",
+        "active",
+        "object_nodes",
+        "displayed",
+        "display_nodes",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("moves", "labels", "match"),
+    [
+        ([0, 13], [0, 0], r"moves must lie in 0\.\.12"),
+        ([-1, 0], [0, 0], r"moves must lie in 0\.\.12"),
+        ([0, 0], [0, 8], r"labels must lie in 0\.\.7"),
+        ([0, 0], [-1, 0], r"labels must lie in 0\.\.7"),
+        ([0, 0, 0], [0, 0], r"moves must be an integer array of shape \(2,\)"),
+        ([0.0, 1.0], [0, 0], r"moves must be an integer array"),
+        ([0, 0], [0], r"labels must be an integer array of shape \(2,\)"),
+        ([0, 0], None, "labels are required"),
+    ],
+)
+def test_step_world_rejects_bad_moves_and_labels(moves, labels, match):
+    config = SocialSearchConfig(num_agents=2, displays=True)
+    state = initial_state(config, world_rng(0))
+    with pytest.raises(ValueError, match=match):
+        step_world(config, state, np.array(moves), None if labels is None else np.array(labels))
+
+
+def test_step_world_rejects_labels_when_displays_are_off():
+    config = SocialSearchConfig(num_agents=2)
+    state = initial_state(config, world_rng(0))
+    with pytest.raises(ValueError, match="labels must be None"):
+        step_world(config, state, np.array([0, 0]), np.array([0, 0]))
+    with pytest.raises(ValueError, match=r"moves must lie in 0\.\.12"):
+        step_world(config, state, np.array([0, 13]))
+
+
+def test_action_mask_rows_are_the_neighbours_and_the_node_itself():
+    config = SocialSearchConfig(action_mask=True, num_agents=2, start_nodes=[3, 12])
+    obs = observe(config, initial_state(config, world_rng(0)))
+    assert obs["action_mask"].dtype == np.int8
+    assert np.flatnonzero(obs["action_mask"][0]).tolist() == [0, 3, 4, 5, 6]
+    assert np.flatnonzero(obs["action_mask"][1]).tolist() == [9, 12]

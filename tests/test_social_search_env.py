@@ -388,7 +388,10 @@ def test_locations_without_displays_have_no_label_slots():
     assert env.action_space("agent_0") == spaces.Discrete(N_PAPER)
 
 
-def test_finished_agents_are_not_seen_after_the_step_they_finish_in():
+@pytest.mark.parametrize(
+    ("mode", "radius"), [("everyone", 1), ("radius", 1), ("radius", 0), ("colocated", 1)]
+)
+def test_finished_agents_are_not_seen_after_the_step_they_finish_in(mode, radius):
     env = social_search_v0.parallel_env(
         num_agents=3,
         objects="per_agent",
@@ -396,22 +399,42 @@ def test_finished_agents_are_not_seen_after_the_step_they_finish_in():
         terminate_on_find=True,
         displays=True,
         observe_locations=True,
-        observe_others="everyone",
+        observe_others=mode,
+        radius=radius,
     )
-    env.reset(seed=0)
+    env.reset(seed=0)  # everyone at node 0, so every mode sees everyone while they are there
     obs, _, term, *_ = env.step({a: np.array([0, i + 1]) for i, a in enumerate(env.agents)})
     assert term["agent_1"] is True
     # agent_1 acted in this step, so its display and location are still seen...
     assert obs["agent_0"]["others_labels"].tolist() == [2, 3]
     assert obs["agent_0"]["others_locations"].tolist() == [0, 0]
+    assert obs["agent_0"]["others_label_nodes"].tolist() == [0, 0]
+    assert env.state()[-6:].tolist() == [1, 2, 3, 0, 0, 0]  # displayed | where it was felt
     obs, *_ = env.step({a: np.array([0, 5]) for a in env.agents})
-    # ...but not once it has left.
+    # ...but not once it has left, although it still stands on node 0.
+    assert env.world_state.positions[1] == 0
     assert obs["agent_0"]["others_labels"].tolist() == [NOT_SEEN, 5]
     assert obs["agent_0"]["others_locations"].tolist() == [N_PAPER, 0]
+    assert obs["agent_0"]["others_label_nodes"].tolist() == [N_PAPER, 0]
+    assert obs["agent_2"]["others_labels"].tolist() == [5, NOT_SEEN]
+    # The global state shows "none" for the finished agent's display and where it was felt.
+    assert env.state()[-6:].tolist() == [5, NOT_SEEN, 5, 0, N_PAPER, 0]
     with pytest.raises(ValueError, match=r"agent_1.*terminated"):
         env.step(
             {"agent_0": np.array([0, 0]), "agent_1": np.array([0, 0]), "agent_2": np.array([0, 0])}
         )
+
+
+def test_text_view_shows_none_for_a_finished_agents_display():
+    env = social_search_v0.parallel_env(
+        num_agents=2, terminate_on_find=True, start_nodes=[5, 0], displays=True, render_mode="ansi"
+    )
+    env.reset(seed=0)
+    env.step({"agent_0": np.array([5, 1]), "agent_1": np.array([3, 2])})
+    env.step({"agent_1": np.array([0, 6])})
+    rows = {line.split()[0]: line.split() for line in env.render().splitlines()[2:]}
+    assert rows["agent_0"][1:] == ["5", "t=0", "-", "done"]
+    assert rows["agent_1"][1:] == ["0", "no", "calm", "live"]
 
 
 def test_single_agent_has_empty_other_slots_and_a_display_action():
