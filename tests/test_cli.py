@@ -20,8 +20,8 @@ def test_paper_command_writes_its_outputs(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--seeds", "0"], "seeds must be an integer >= 1"),
-        (["--horizon", "0"], "horizon must be an integer >= 1"),
+        (["--seeds", "0"], "seeds must be an integer in 1..1000"),
+        (["--horizon", "0"], "horizon must be an integer in 1..100"),
     ],
 )
 def test_bad_arguments_exit_with_a_clear_message(tmp_path, capsys, args, message):
