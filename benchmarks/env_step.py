@@ -10,8 +10,11 @@ Usage::
     python benchmarks/env_step.py                      # 1, 10, 100, 1000 agents
     python benchmarks/env_step.py --agents 1 10 --steps 500 --locations
 
-Prints one row per (agents, displays) with steps/s and agent-steps/s. No assertions: this is
-a measurement, not a test.
+Prints one row per (agents, displays) with steps/s and agent-steps/s, then the cost of the
+engine's sparse view of who sees whom (``envs.social_search.seen_pairs``, the array fast
+path's input) at ``--sparse-agents`` agents (1,000) on a 10x10 grid, radius 1, displays and
+locations on, agent i starting at node i mod 100, beside the stacked ``observe()`` the
+PettingZoo dicts are built from. No assertions: this is a measurement, not a test.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from envs import social_search_v0
+from envs.social_search import SocialSearchConfig, initial_state, observe, seen_pairs, step_world
 from social_affect.emotion import LABELS
 
 
@@ -72,6 +76,55 @@ def measure(
     return best, best * num_agents
 
 
+def _best_seconds(function: Any, calls: int, repeats: int = 5) -> float:
+    """Best of ``repeats`` mean times of ``calls`` calls, in seconds per call."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(calls):
+            function()
+        best = min(best, (time.perf_counter() - start) / calls)
+    return best
+
+
+def measure_sparse_view(num_agents: int, seed: int, states: int = 20) -> None:
+    """Print the cost of ``seen_pairs`` (and of ``observe``) on the 10x10-grid setting."""
+    config = SocialSearchConfig(
+        graph="grid",
+        graph_params={"rows": 10, "cols": 10},
+        num_agents=num_agents,
+        start_nodes=[(i % 100 // 10, i % 10) for i in range(num_agents)],
+        object_nodes=None,
+        observe_others="radius",
+        radius=1,
+        displays=True,
+        observe_locations=True,
+        max_cycles=states + 1,
+    )
+    rng = np.random.default_rng(seed)
+    state = initial_state(config, rng)
+    snapshots = []
+    for _ in range(states):  # states after random moves, so agents spread over the grid
+        moves = rng.integers(config.num_nodes, size=num_agents)
+        state, _ = step_world(config, state, moves, rng.integers(len(LABELS), size=num_agents))
+        snapshots.append(state)
+    pairs = np.mean([len(seen_pairs(config, s)) for s in snapshots])
+    calls = max(1, 2000 // max(num_agents // 100, 1) // states)
+
+    def sweep(function: Any) -> Any:
+        return lambda: [function(config, s) for s in snapshots]
+
+    sparse = _best_seconds(sweep(seen_pairs), calls) / states
+    dense = _best_seconds(sweep(observe), max(1, calls // 4)) / states
+    print()
+    print(
+        f"sparse view at {num_agents:,} agents, 10x10 grid, radius 1, displays + locations "
+        f"({pairs:,.0f} pairs seen per step on average):"
+    )
+    print(f"  seen_pairs  {sparse * 1e6:>10,.0f} us per step")
+    print(f"  observe     {dense * 1e6:>10,.0f} us per step (the stacked dense observations)")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -89,6 +142,12 @@ def main(argv: list[str] | None = None) -> None:
         help="with displays on, also observe the others' locations",
     )
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--sparse-agents",
+        type=int,
+        default=1000,
+        help="agents for the sparse-view measurement (0 skips it)",
+    )
     args = parser.parse_args(argv)
 
     print(
@@ -107,6 +166,8 @@ def main(argv: list[str] | None = None) -> None:
             )
             label = "on" if displays else "off"
             print(f"{num_agents:>7} {label:>9} {rate:>12,.0f} {agent_rate:>15,.0f}")
+    if args.sparse_agents:
+        measure_sparse_view(args.sparse_agents, args.seed)
 
 
 if __name__ == "__main__":
