@@ -959,15 +959,16 @@ def label_occupancy_figure(
     )  # fmt: skip
     for ax, condition in zip(axes[:, 0], conditions, strict=True):
         part = shares.xs(condition, level="condition")
-        ax.stackplot(
-            part.index.to_numpy(),
-            part.to_numpy().T,
-            colors=[LABEL_COLOURS[x] for x in LABELS],
-            labels=list(LABELS),
-            linewidth=0,
-        )
+        # labels are per step: draw each step as a block [t, t + 1), not a ramp between steps
+        t = np.r_[part.index.to_numpy(), part.index.max() + 1]
+        tops = np.cumsum(part.to_numpy(), axis=1)
+        tops = np.vstack([tops, tops[-1]])
+        bottoms = np.hstack([np.zeros((len(t), 1)), tops[:, :-1]])
+        for k, name in enumerate(LABELS):
+            ax.fill_between(t, bottoms[:, k], tops[:, k], step="post", color=LABEL_COLOURS[name],
+                            label=name, linewidth=0)  # fmt: skip
         ax.set_ylim(0, 1)
-        ax.set_xlim(part.index.min(), part.index.max())
+        ax.set_xlim(t.min(), t.max())
         ax.set_ylabel("share of agents", fontsize=8)
         ax.set_title(condition, fontsize=9, loc="left")
         ax.tick_params(labelsize=7)
@@ -1169,7 +1170,7 @@ def run_animation(
     trail: int = 6,
     fps: int = 4,
     max_frames: int = 60,
-    dpi: int = 55,
+    dpi: int = 70,
     title: str = "",
 ) -> Path:
     """An animated GIF of one run: the collective circumplex (and the graph when given).
