@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -420,3 +422,21 @@ def test_action_mask_rows_are_the_neighbours_and_the_node_itself():
     assert obs["action_mask"].dtype == np.int8
     assert np.flatnonzero(obs["action_mask"][0]).tolist() == [0, 3, 4, 5, 6]
     assert np.flatnonzero(obs["action_mask"][1]).tolist() == [9, 12]
+
+
+def test_the_engine_and_the_shell_import_no_plotting_library():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "import envs.social_search\n"
+        "assert 'pettingzoo' not in sys.modules, 'engine imports pettingzoo'\n"
+        "from envs import social_search_v0\n"
+        "assert 'matplotlib' not in sys.modules, 'matplotlib imported before rendering'\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=root, check=False
+    )
+    assert result.returncode == 0, result.stderr
