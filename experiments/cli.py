@@ -12,16 +12,33 @@ the process exits 2.
 
 from __future__ import annotations
 
-import argparse
-import importlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
-
-from experiments import UsageError
 
 PROG = "social-affect"
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+INTERRUPTED = f"{PROG}: interrupted"
+
+
+def _exit_quietly(signum, frame) -> None:
+    """Ctrl-C before :func:`main`'s guard is up (or after it is down): one line, exit 130."""
+    os.write(2, (INTERRUPTED + "\n").encode())
+    os._exit(EXIT_INTERRUPTED)
+
+
+# Run as the program (the console script or ``python -m experiments.cli``), Ctrl-C must be
+# quiet from the first line on, imports included; imported by other code, leave SIGINT alone.
+_AS_PROGRAM = __name__ == "__main__" or os.path.basename(sys.argv[0] or "").startswith(PROG)
+if _AS_PROGRAM and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    signal.signal(signal.SIGINT, _exit_quietly)
+
+import argparse  # noqa: E402  (after the handler, so Ctrl-C during these is quiet too)
+import importlib  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from experiments import UsageError  # noqa: E402
 
 COMMAND_MODULES: dict[str, str] = {
     "paper": "experiments.paper",
@@ -116,8 +133,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the process exit status."""
+    """Entry point; returns the process exit status.
+
+    Inside the guard Ctrl-C raises KeyboardInterrupt, so commands clean up (staged outputs
+    are removed, the output folder is left as it was); it then prints one line and returns
+    130. Run as the program, Ctrl-C before and after the guard exits 130 at once.
+    """
     try:
+        if signal.getsignal(signal.SIGINT) is _exit_quietly:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
         args = _parser().parse_args(argv)
         module = importlib.import_module(COMMAND_MODULES[args.command])
         return int(module.command(args))
@@ -125,8 +149,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG} {_command_of(argv)}: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+        print(INTERRUPTED, file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if _AS_PROGRAM:
+            signal.signal(signal.SIGINT, _exit_quietly)
 
 
 def _command_of(argv: Sequence[str] | None) -> str:
