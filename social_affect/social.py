@@ -1,0 +1,393 @@
+r"""The social channel: reading another's emotion label as evidence, and catching it.
+
+This module is the plain, one-agent-at-a-time reference; :mod:`social_affect.population`
+computes the same over a whole population at once and is tested against it.
+
+Setting
+-------
+An observer searches N nodes for an object ``x`` in S states (``S = N + 1`` when the last
+state is "absent"). Its own visibility likelihood, standing at node k, is
+
+    P(o = seen | x, k) = p if x = k;  1 - p if x is another node;  0 if x is absent,
+
+with ``p`` its detection, and ``P(o = not seen | x, k) = 1 - P(seen | x, k)``. Its
+preferences give ``ln P(o | C) = log_softmax(C)`` with ``C = [preference, 0]``.
+
+Theory of mind (cognitive empathy)
+----------------------------------
+Another agent displays a label ℓ (one of the K = 8 circumplex labels) that it felt at node
+k. The observer explains ℓ by simulating the other's readout: *had* the other seen outcome o
+at k, with a belief b before it, its readout would have been
+
+    b'(x) = b(x) P(o | x, k) / P(o | k, b),     P(o | k, b) = sum_x b(x) P(o | x, k),
+    U = ln P(o | C),   EU = sum_o' P(o' | k, b) ln P(o' | C),   V = U - EU,
+    A = 2 H(b') / ln S - 1,
+
+and its label ℓ̂(o, k) the sector of ``atan2(A, V)``. The observer uses its *own* detection,
+C and S for the other, and a stand-in for the other's belief: ``b`` is the observer's own
+prior at this step (its previous posterior, D at t = 0) with ``tom_standin = "self"``, or D
+with ``"prior"``. The same b serves every label seen that step and is taken before any of
+this step's evidence. (When the stand-in gives an outcome probability 0, ``P(o | k, b) = 0``,
+the simulated other keeps ``b' = b``; only states with ``b(x) = 0`` then use that label, and
+the observer's own prior is 0 there too, so the convention never moves a posterior.)
+
+Displays are honest but imperfectly read: with probability ``1 - ε`` the other shows ℓ̂ and
+with probability ε a uniform label. Marginalising the outcome the other saw,
+
+    P(ℓ | x, k) = sum_o P(o | x, k) [(1 - ε) 1(ℓ = ℓ̂(o, k)) + ε / K].        (1)
+
+Since ``P(o | x, k)`` depends on x only through "x = k", "x another node" or "absent", so does
+(1): it takes three values per seen label. Before any evidence, the observer's predicted
+probability of the label it is shown (its empathic accuracy signal) is
+
+    P(ℓ | k) = sum_x b(x) P(ℓ | x, k).                                          (2)
+
+Treating labels as independent given x, Bayes' rule multiplies them in with the likelihood
+of the observer's own outcome ``o_t`` at its own node ``n_t``:
+
+    q(x) ∝ prior(x) P(o_t | x, n_t) prod_{seen (ℓ, k)} P(ℓ | x, k).             (3)
+
+This posterior is the one the observer carries on and plans with (``q_object``, entropy,
+arousal, planning). Utility, expected utility and so the observer's own valence are
+unchanged: they concern its own outcome under its own prior.
+
+Limits, as such: the labels are treated as independent given x, so a fact shared by several
+senders (or repeated by one over several steps) is counted each time it is shown; planning
+keeps to the observer's own modalities (it does not value the information others' labels
+will bring); the other's own contagion and display policy are not modelled (a ``random``
+displayer is read as an honest one, and averages out only through ε).
+
+Contagion (affective empathy)
+-----------------------------
+With weight λ in [0, 1] the felt point is ``(1 - λ) own + λ seen``, where ``own = (V, A)``
+and ``seen`` points along the mean direction of one unit vector per seen sender, at its
+label's sector centre, scaled to the agent's own intensity ``r = hypot(V, A)``:
+
+    m = (1 / n) sum_j (cos c_j, sin c_j),    seen = r m / |m|.
+
+If nobody is seen, or the mean resultant ``|m| < 1e-12`` (the directions cancel), there is no
+pull: the felt point is the own point. Beliefs are untouched; the felt label is what the
+agent shows. The sum is taken over label counts with the centres' exact unit vectors, so
+both implementations give the same bits; a mean direction that falls exactly on a sector
+edge (happy and excited seen once each: 22.5 degrees) is labelled as its rounding falls.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import emotion
+from .emotion import LABELS
+from .inference import check_prior
+from .model import GenerativeModel, visibility_likelihood
+from .planning import action_marginals, select_from_draw
+from .scenarios import SELECTIONS
+from .validation import require_detection, require_int, require_number
+from .worlds import World, location_transitions
+
+NUM_LABELS = len(LABELS)
+NO_PULL_RESULTANT = 1e-12
+STANDINS = ("self", "prior")
+_HALF = float(np.sqrt(0.5))
+# (cos c, sin c) of each label centre c = 0, 45, ..., 315 degrees, written exactly (cos 90
+# degrees is 0, not 6e-17): a mean of seen directions that cancels then cancels exactly
+LABEL_UNIT_VECTORS: np.ndarray = np.array(
+    [[1.0, 0.0], [_HALF, _HALF], [0.0, 1.0], [-_HALF, _HALF],
+     [-1.0, 0.0], [-_HALF, -_HALF], [0.0, -1.0], [_HALF, -_HALF]]
+)  # fmt: skip
+LABEL_UNIT_VECTORS.setflags(write=False)
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """One agent's generative model and settings (the object factor and the social channel).
+
+    Attributes
+    ----------
+    D : np.ndarray, shape (S,)
+        Prior over the object factor; ``S = N + absent_state``, "absent" last.
+    absent_state : bool
+        Whether the object factor has the extra last state "absent".
+    detection : float
+        ``p = P(visible | agent on the object)`` in (0.5, 1].
+    preference : float
+        ``C = [preference, 0]``: logits over (visible, not visible).
+    horizon : int
+        Planning horizon H >= 1.
+    gamma, alpha : float
+        Policy and action precision (> 0).
+    selection : str
+        ``"stochastic"`` or ``"deterministic"``.
+    tom : bool
+        Read others' labels as evidence about the object (theory of mind).
+    tom_noise : float
+        ε in (0, 1]: the chance that a shown label is uniform rather than the felt one.
+    tom_standin : str
+        ``"self"`` (the observer's prior this step) or ``"prior"`` (D) for the other's belief.
+    contagion : float
+        λ in [0, 1]: the pull of seen labels on the felt point.
+    """
+
+    D: np.ndarray
+    absent_state: bool
+    detection: float = 0.95
+    preference: float = 1.0
+    horizon: int = 4
+    gamma: float = 16.0
+    alpha: float = 16.0
+    selection: str = "stochastic"
+    tom: bool = False
+    tom_noise: float = 0.1
+    tom_standin: str = "self"
+    contagion: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("absent_state", "tom"):
+            if not isinstance(getattr(self, name), bool | np.bool_):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        D = np.array(self.D, dtype=float)
+        if D.ndim != 1 or D.size < 2:
+            raise ValueError(f"D must be a vector of at least 2 object states, got shape {D.shape}")
+        if not np.all(np.isfinite(D)) or (D < 0).any() or abs(float(D.sum()) - 1.0) > 1e-9:
+            raise ValueError(
+                f"D must be finite, non-negative and sum to 1 (within 1e-9), got {D!r}"
+            )
+        D.setflags(write=False)
+        object.__setattr__(self, "D", D)
+        object.__setattr__(self, "detection", require_detection(self.detection))
+        object.__setattr__(self, "preference", require_number("preference", self.preference))
+        require_int("horizon", self.horizon, 1)
+        for name in ("gamma", "alpha"):
+            object.__setattr__(self, name, require_number(name, getattr(self, name), True))
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+        noise = require_number("tom_noise", self.tom_noise)
+        if not 0.0 < noise <= 1.0:
+            raise ValueError(f"tom_noise must lie in (0, 1], got {self.tom_noise!r}")
+        object.__setattr__(self, "tom_noise", noise)
+        if self.tom_standin not in STANDINS:
+            raise ValueError(f"tom_standin must be one of {STANDINS}, got {self.tom_standin!r}")
+        weight = require_number("contagion", self.contagion)
+        if not 0.0 <= weight <= 1.0:
+            raise ValueError(f"contagion must lie in [0, 1], got {self.contagion!r}")
+        object.__setattr__(self, "contagion", weight)
+
+    @property
+    def num_states(self) -> int:
+        """S, the number of object states."""
+        return self.D.size
+
+    @property
+    def log_c(self) -> np.ndarray:
+        """``ln P(o | C)`` over (visible, not visible), shape (2,)."""
+        return emotion.log_softmax(np.array([self.preference, 0.0]))
+
+
+def _num_nodes(params: AgentParams) -> int:
+    return params.num_states - int(params.absent_state)
+
+
+def outcome_likelihood(params: AgentParams, node: int) -> np.ndarray:
+    """``P(o | x, k)`` for an agent at node k, shape (2, S) (row 0 seen, 1 not seen)."""
+    n = _num_nodes(params)
+    require_int("node", node, 0, n - 1)
+    return visibility_likelihood(n, params.detection, params.absent_state)[:, node, :]
+
+
+def predicted_label(params: AgentParams, standin: np.ndarray, node: int, outcome: int) -> int:
+    """ℓ̂(o, k): the label the observer predicts for another who saw ``outcome`` at ``node``.
+
+    Parameters
+    ----------
+    params : AgentParams
+        The observer's (its detection, C and S stand in for the other's).
+    standin : np.ndarray, shape (S,)
+        b, the stand-in for the other's belief before the outcome.
+    node : int
+        k, where the label was felt.
+    outcome : int
+        o: 0 seen, 1 not seen.
+
+    Returns
+    -------
+    int
+        Index into :data:`social_affect.emotion.LABELS`.
+    """
+    likelihood = outcome_likelihood(params, node)
+    p_outcome = standin @ likelihood.T  # P(o' | k, b), shape (2,)
+    evidence = p_outcome[outcome]
+    after = standin * likelihood[outcome] / evidence if evidence > 0 else standin
+    log_c = params.log_c
+    valence = log_c[outcome] - p_outcome @ log_c
+    arousal = emotion.arousal(emotion.entropy(after), params.num_states)
+    _, angle = emotion.polar(valence, arousal)
+    return int(emotion.label_index(angle))
+
+
+def tom_label_likelihood(
+    params: AgentParams, standin: np.ndarray, label: int, node: int
+) -> np.ndarray:
+    """``P(ℓ | x, k)`` of equation (1) for every object state x, shape (S,)."""
+    require_int("label", label, 0, NUM_LABELS - 1)
+    likelihood = outcome_likelihood(params, node)
+    eps = params.tom_noise
+    total = np.zeros(params.num_states)
+    for outcome in (0, 1):
+        shown = predicted_label(params, standin, node, outcome)
+        total += likelihood[outcome] * ((1.0 - eps) * (label == shown) + eps / NUM_LABELS)
+    return total
+
+
+def empathic_accuracy(standin: np.ndarray, label_likelihood: np.ndarray) -> float:
+    """``P(ℓ | k) = sum_x b(x) P(ℓ | x, k)``, equation (2)."""
+    return float(standin @ label_likelihood)
+
+
+def contagion_point(
+    valence: float, arousal: float, seen_labels: Sequence[int], weight: float
+) -> tuple[float, float]:
+    """The felt point ``(1 - λ) own + λ seen`` (no pull when nobody or no direction is seen).
+
+    Parameters
+    ----------
+    valence, arousal : float
+        The agent's own point.
+    seen_labels : sequence of int
+        One label index per seen sender.
+    weight : float
+        λ in [0, 1].
+    """
+    if len(seen_labels) == 0:
+        return float(valence), float(arousal)
+    counts = np.bincount(np.asarray(seen_labels, dtype=np.int64), minlength=NUM_LABELS)
+    mean_cos = float((counts * LABEL_UNIT_VECTORS[:, 0]).sum()) / counts.sum()
+    mean_sin = float((counts * LABEL_UNIT_VECTORS[:, 1]).sum()) / counts.sum()
+    resultant = float(np.hypot(mean_cos, mean_sin))
+    if resultant < NO_PULL_RESULTANT:
+        return float(valence), float(arousal)
+    scale = float(np.hypot(valence, arousal)) / resultant
+    return (
+        float((1.0 - weight) * valence + weight * (scale * mean_cos)),
+        float((1.0 - weight) * arousal + weight * (scale * mean_sin)),
+    )
+
+
+@dataclass(frozen=True)
+class SocialStep:
+    """What one agent's step produced (the reference for a row of a population step)."""
+
+    q_object: np.ndarray
+    utility: float
+    expected_utility: float
+    own_valence: float
+    own_arousal: float
+    entropy: float
+    valence: float
+    arousal: float
+    radius: float
+    angle_deg: float
+    label: int
+    marginal: np.ndarray
+    action: int
+    seen_label_prob: np.ndarray
+
+
+def search_model_of(world: World, params: AgentParams) -> GenerativeModel:
+    """The full two-factor generative model of an agent (dense B: for small references)."""
+    n = world.num_nodes
+    if params.num_states != n + int(params.absent_state):
+        raise ValueError(
+            f"D has {params.num_states} states; a {n}-node world needs {n + params.absent_state}"
+        )
+    return GenerativeModel(
+        A=(np.eye(n), visibility_likelihood(n, params.detection, params.absent_state)),
+        A_dependencies=((0,), (0, 1)),
+        B=(location_transitions(world.adjacency), np.eye(params.num_states)[:, :, None]),
+        C=(np.zeros(n), np.array([params.preference, 0.0])),
+        D=(np.eye(n)[0], params.D),
+        factor_names=("location", "object"),
+        modality_names=("location", "visibility"),
+    )
+
+
+def reference_step(
+    world: World,
+    params: AgentParams,
+    prior: np.ndarray,
+    node: int,
+    visible: bool,
+    seen_labels: Sequence[int],
+    seen_nodes: Sequence[int],
+    draw: float,
+    planner: str = "auto",
+) -> SocialStep:
+    """One agent's step with the social channel, plainly: equations (1)-(3), then contagion.
+
+    Parameters
+    ----------
+    world : World
+    params : AgentParams
+    prior : np.ndarray, shape (S,)
+        The belief over the object before this step (D at t = 0).
+    node : int
+        Where the agent is.
+    visible : bool
+        Whether it sees the object.
+    seen_labels, seen_nodes : sequence of int
+        The labels it sees from others and the node where each was felt (parallel).
+    draw : float
+        The uniform draw in [0, 1) for stochastic selection.
+    planner : str
+        Passed to :func:`social_affect.planning.action_marginals`.
+    """
+    model = search_model_of(world, params)
+    prior = check_prior(model, (np.eye(world.num_nodes)[node], prior))[1]
+    if len(seen_labels) != len(seen_nodes):
+        raise ValueError("seen_labels and seen_nodes must be parallel (the same length)")
+    outcome = 0 if visible else 1
+    standin = prior if params.tom_standin == "self" else params.D
+    posterior = prior * outcome_likelihood(params, node)[outcome]
+    probabilities = np.full(len(seen_labels), np.nan)
+    if params.tom:
+        for j, (label, k) in enumerate(zip(seen_labels, seen_nodes, strict=True)):
+            likelihood = tom_label_likelihood(params, standin, int(label), int(k))
+            probabilities[j] = empathic_accuracy(standin, likelihood)
+            posterior = posterior * likelihood
+    evidence = posterior.sum()
+    if not evidence > 0:
+        raise ValueError(f"observation at node {node} has zero probability under the prior")
+    posterior = posterior / evidence
+    log_c = params.log_c
+    utility = float(log_c[outcome])
+    p_visible = prior @ outcome_likelihood(params, node)[0]
+    expected_utility = float(p_visible * log_c[0] + (1.0 - p_visible) * log_c[1])
+    own_valence = utility - expected_utility
+    h = float(emotion.entropy(posterior))
+    own_arousal = float(emotion.arousal(h, params.num_states))
+    valence, arousal = contagion_point(own_valence, own_arousal, seen_labels, params.contagion)
+    radius, angle = emotion.polar(valence, arousal)
+    qs = (np.eye(world.num_nodes)[node], posterior)
+    marginal = action_marginals(model, qs, params.horizon, params.gamma, method=planner)[0]
+    if params.selection == "deterministic":
+        action = int(np.argmax(marginal))
+    else:
+        action = select_from_draw(marginal, params.alpha, draw)
+    return SocialStep(
+        q_object=posterior,
+        utility=utility,
+        expected_utility=expected_utility,
+        own_valence=own_valence,
+        own_arousal=own_arousal,
+        entropy=h,
+        valence=valence,
+        arousal=arousal,
+        radius=float(radius),
+        angle_deg=float(angle),
+        label=int(emotion.label_index(angle)),
+        marginal=marginal,
+        action=action,
+        seen_label_prob=probabilities,
+    )

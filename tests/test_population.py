@@ -1,0 +1,330 @@
+"""The batched population step against agent_step and the per-agent social reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from social_affect.agent import AgentSettings, agent_step
+from social_affect.emotion import LABELS
+from social_affect.planning import select_from_draw
+from social_affect.population import (
+    AgentParams,
+    Seen,
+    build_population,
+    initial_beliefs,
+    population_step,
+    select_actions,
+)
+from social_affect.social import predicted_label, reference_step, search_model_of
+from social_affect.worlds import move_targets, paper_world, random_world
+
+FIELDS = (
+    "utility",
+    "expected_utility",
+    "own_valence",
+    "own_arousal",
+    "entropy",
+    "valence",
+    "arousal",
+    "radius",
+    "angle_deg",
+)
+
+
+def mixed_agents(rng, world, count, social=False):
+    """Agents differing in prior, model group, horizon, gamma, alpha and selection."""
+    n = world.num_nodes
+    agents = []
+    for i in range(count):
+        absent = bool(i % 2)
+        D = rng.dirichlet(np.full(n + absent, rng.choice([0.3, 1.0, 10.0])))
+        agents.append(
+            AgentParams(
+                D=D,
+                absent_state=absent,
+                detection=float(rng.choice([0.95, 0.8])),
+                preference=float(rng.choice([1.0, 2.0])),
+                horizon=int(rng.integers(1, 5)),
+                gamma=float(rng.choice([2.0, 16.0, 40.0])),
+                alpha=float(rng.choice([1.0, 2.0, 16.0])),
+                selection="deterministic" if i % 4 == 3 else "stochastic",
+                tom=social and i % 3 != 0,
+                tom_noise=float(rng.choice([0.1, 0.4, 1.0])),
+                tom_standin="prior" if i % 5 == 4 else "self",
+                contagion=float(rng.choice([0.0, 0.5, 1.0])) if social else 0.0,
+            )
+        )
+    return agents
+
+
+def random_seen(rng, count, n, density=0.5):
+    pairs = [(o, s) for o in range(count) for s in range(count) if o != s]
+    chosen = [p for p in pairs if rng.random() < density]
+    if not chosen:
+        return Seen.empty()
+    observer, sender = np.array(chosen).T
+    m = observer.size
+    return Seen(observer, sender, rng.integers(0, 8, size=m), rng.integers(0, n, size=m))
+
+
+def worlds():
+    return [paper_world(), random_world(9, 0.35, np.random.default_rng(5))]
+
+
+@pytest.mark.parametrize("world_index", [0, 1])
+def test_batched_equals_agent_step_agent_by_agent(world_index):
+    # ToM off and lambda 0: labels are seen but unused, so each row must be agent_step's
+    world = worlds()[world_index]
+    n, count, steps = world.num_nodes, 10, 6
+    rng = np.random.default_rng(10 + world_index)
+    agents = mixed_agents(rng, world, count)
+    pop = build_population(world, agents)
+    assert len(pop.groups) > 1
+    models = [search_model_of(world, a) for a in agents]
+    settings_ = [
+        AgentSettings(horizon=a.horizon, gamma=a.gamma, alpha=a.alpha, selection=a.selection)
+        for a in agents
+    ]
+    generators = [np.random.default_rng(100 + i) for i in range(count)]
+    draws = np.stack([np.random.default_rng(100 + i).random(steps) for i in range(count)])
+    object_node = 4
+    nodes = rng.integers(0, n, size=count)
+    beliefs = initial_beliefs(pop)
+    priors = [a.D for a in agents]
+    targets = move_targets(world.adjacency)
+    for t in range(steps):
+        visible = (nodes == object_node) & (rng.random(count) < 0.9)
+        batched = population_step(
+            pop, beliefs, nodes, visible, random_seen(rng, count, n), draws[:, t]
+        )
+        for i in range(count):
+            one = agent_step(
+                models[i],
+                settings_[i],
+                (np.eye(n)[nodes[i]], priors[i]),
+                (int(nodes[i]), 0 if visible[i] else 1),
+                generators[i],
+            )
+            np.testing.assert_allclose(batched.q_object(i), one.qs[1], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batched.marginal[i], one.marginal, rtol=0, atol=1e-12)
+            r = one.readout
+            expected = (
+                r.utility,
+                r.expected_utility,
+                r.valence,
+                r.arousal,
+                r.entropy,
+                r.valence,
+                r.arousal,
+                r.radius,
+                r.angle_deg,
+            )
+            got = [getattr(batched, name)[i] for name in FIELDS]
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+            assert LABELS[batched.label[i]] == r.label
+            assert batched.action[i] == one.action
+            priors[i] = one.qs[1]
+        beliefs = batched.beliefs
+        nodes = targets[nodes, batched.action]
+
+
+@pytest.mark.parametrize("world_index", [0, 1])
+def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index):
+    world = worlds()[world_index]
+    n, count, steps = world.num_nodes, 9, 5
+    rng = np.random.default_rng(20 + world_index)
+    agents = mixed_agents(rng, world, count, social=True)
+    assert any(a.tom for a in agents) and any(a.contagion > 0 for a in agents)
+    pop = build_population(world, agents)
+    beliefs = initial_beliefs(pop)
+    priors = [a.D for a in agents]
+    nodes = rng.integers(0, n, size=count)
+    targets = move_targets(world.adjacency)
+    checked_labels = 0
+    for _ in range(steps):
+        visible = (nodes == 2) & (rng.random(count) < 0.9)
+        seen = random_seen(rng, count, n, density=0.6)
+        draws = rng.random(count)
+        batched = population_step(pop, beliefs, nodes, visible, seen, draws)
+        for i, agent in enumerate(agents):
+            mine = seen.observer == i
+            ref = reference_step(
+                world,
+                agent,
+                priors[i],
+                int(nodes[i]),
+                bool(visible[i]),
+                seen.label[mine],
+                seen.node[mine],
+                float(draws[i]),
+            )
+            np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
+            got = [getattr(batched, name)[i] for name in FIELDS]
+            expected = [getattr(ref, name) for name in FIELDS]
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+            assert batched.label[i] == ref.label and batched.action[i] == ref.action
+            np.testing.assert_allclose(
+                batched.seen_label_prob[mine], ref.seen_label_prob, rtol=0, atol=1e-12
+            )
+            if mine.any():
+                assert np.isnan(batched.seen_label_prob[mine]).all() == (not agent.tom)
+            checked_labels += int(mine.sum()) if agent.tom else 0
+            priors[i] = ref.q_object
+        beliefs = batched.beliefs
+        nodes = targets[nodes, batched.action]
+    assert checked_labels > 20
+
+
+def test_a_label_is_read_against_its_own_node_in_the_batch():
+    world = paper_world()
+    uniform = np.full(14, 1 / 14)
+    agents = [AgentParams(D=uniform, absent_state=True, tom=True) for _ in range(3)]
+    pop = build_population(world, agents)
+    found = predicted_label(agents[0], uniform, 4, 0)
+    missed = predicted_label(agents[0], uniform, 9, 1)
+    nodes, visible, draws = np.array([0, 0, 0]), np.zeros(3, dtype=bool), np.full(3, 0.5)
+
+    def posterior(observer, label, node, sender=(1, 2, 0, 2)):
+        seen = Seen(*(np.asarray(v) for v in (observer, sender, label, node)))
+        step = population_step(pop, initial_beliefs(pop), nodes, visible, seen, draws)
+        return [step.q_object(i) for i in range(3)]
+
+    base = posterior([0, 0, 1, 1], [found, missed, found, missed], [4, 9, 4, 9])
+    swapped = posterior([0, 0, 1, 1], [found, missed, found, missed], [9, 4, 9, 4])
+    assert base[0][4] > base[0][9] and swapped[0][9] > swapped[0][4]
+    assert not np.allclose(base[0], swapped[0])
+    # agent 1 sees the same as agent 0; agent 2 sees nothing
+    np.testing.assert_allclose(base[1], base[0], atol=1e-15)
+    np.testing.assert_allclose(base[2], posterior([0], [0], [0], [1])[2], atol=1e-15)
+    # the same pairs listed in another order (each label keeping its node) change nothing
+    reordered = Seen(
+        np.array([1, 0, 1, 0]), np.array([2, 2, 0, 1]), np.array([missed, missed, found, found]),
+        np.array([9, 9, 4, 4]),
+    )  # fmt: skip
+    step = population_step(pop, initial_beliefs(pop), nodes, visible, reordered, draws)
+    np.testing.assert_allclose(step.q_object(0), base[0], atol=1e-15)
+    np.testing.assert_allclose(step.q_object(1), base[1], atol=1e-15)
+
+
+def test_select_actions_reproduces_select_from_draw_row_by_row():
+    rng = np.random.default_rng(6)
+    marginal = rng.dirichlet(np.full(13, 0.3), size=400)
+    marginal[::7, 3:] = 0.0  # zeros, and exact ties below
+    marginal[::7] /= marginal[::7].sum(axis=1, keepdims=True)
+    marginal[1::9] = 1 / 13
+    alpha = rng.choice([1.0, 2.0, 16.0, 0.5], size=400)
+    draws = rng.random(400)
+    draws[:5] = 0.0
+    deterministic = rng.random(400) < 0.2
+    got = select_actions(marginal, alpha, draws, deterministic)
+    for i in range(400):
+        expected = (
+            int(np.argmax(marginal[i]))
+            if deterministic[i]
+            else select_from_draw(marginal[i], alpha[i], draws[i])
+        )
+        assert got[i] == expected
+
+
+def test_tables_are_shared_per_group_and_never_cubic_in_N():
+    world = random_world(30, 0.2, np.random.default_rng(1))
+    n = world.num_nodes
+    uniform = np.full(n + 1, 1 / (n + 1))
+    agents = [AgentParams(D=uniform, absent_state=True, horizon=1 + i % 4) for i in range(50)]
+    agents += [AgentParams(D=uniform, absent_state=True, detection=0.9)]
+    pop = build_population(world, agents)
+    assert len(pop.groups) == 2
+    assert pop.groups[0].agents.tolist() == list(range(50))
+    for group in pop.groups:
+        tables = group.tables
+        for name in ("likelihood", "outcome_entropy", "utility", "next_state"):
+            assert getattr(tables, name).size <= 2 * n * (n + 1)
+        assert tables.transition_counts.shape == (n, n)
+
+
+def test_bad_inputs_are_refused_with_clear_errors():
+    world = paper_world()
+    uniform = np.full(14, 1 / 14)
+    pop = build_population(world, [AgentParams(D=uniform, absent_state=True)] * 2)
+    beliefs = initial_beliefs(pop)
+    nodes, visible, draws = np.array([0, 1]), np.zeros(2, dtype=bool), np.full(2, 0.5)
+    empty = Seen.empty()
+    with pytest.raises(ValueError, match="agent 1: D has 13 states"):
+        good, bad = uniform, np.full(13, 1 / 13)
+        build_population(
+            world, [AgentParams(D=good, absent_state=True), AgentParams(D=bad, absent_state=True)]
+        )
+    with pytest.raises(ValueError, match="at least one agent"):
+        build_population(world, [])
+    with pytest.raises(ValueError, match=r"nodes must lie in 0\.\.12"):
+        population_step(pop, beliefs, np.array([0, 13]), visible, empty, draws)
+    with pytest.raises(ValueError, match="visible must be a bool array"):
+        population_step(pop, beliefs, nodes, np.array([0, 1]), empty, draws)
+    with pytest.raises(ValueError, match=r"draws must be 2 uniform numbers in \[0, 1\)"):
+        population_step(pop, beliefs, nodes, visible, empty, np.array([0.5, 1.0]))
+    with pytest.raises(ValueError, match="Seen arrays must be parallel"):
+        Seen(np.array([0]), np.array([1]), np.array([2, 3]), np.array([4]))
+    with pytest.raises(ValueError, match=r"Seen.label must lie in 0\.\.7"):
+        Seen(np.array([0]), np.array([1]), np.array([8]), np.array([4]))
+    with pytest.raises(ValueError, match="observer == sender"):
+        Seen(np.array([0]), np.array([0]), np.array([1]), np.array([4]))
+    with pytest.raises(ValueError, match=r"Seen.node must lie in 0\.\.12"):
+        population_step(
+            pop, beliefs, nodes, visible, Seen(*(np.array([v]) for v in (0, 1, 2, 13))), draws
+        )
+    with pytest.raises(ValueError, match=r"Seen.observer must lie in 0\.\.1"):
+        population_step(
+            pop, beliefs, nodes, visible, Seen(*(np.array([v]) for v in (2, 1, 2, 3))), draws
+        )
+    no_absent = build_population(
+        world, [AgentParams(D=np.eye(13)[5], absent_state=False, detection=1.0)]
+    )
+    with pytest.raises(ValueError, match=r"agent 0: observation at node 0 \(visible=True\)"):
+        population_step(
+            no_absent, initial_beliefs(no_absent), np.array([0]), np.array([True]), empty,
+            np.array([0.5]),
+        )  # fmt: skip
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    count=st.integers(1, 6),
+    num_nodes=st.integers(2, 8),
+    steps=st.integers(1, 4),
+)
+def test_invariants_beliefs_normalised_entropy_in_bounds_no_nan(seed, count, num_nodes, steps):
+    rng = np.random.default_rng(seed)
+    world = random_world(num_nodes, 0.5, rng)
+    agents = mixed_agents(rng, world, count, social=True)
+    pop = build_population(world, agents)
+    beliefs = initial_beliefs(pop)
+    nodes = rng.integers(0, num_nodes, size=count)
+    targets = move_targets(world.adjacency)
+    for _ in range(steps):
+        visible = rng.random(count) < 0.3
+        seen = random_seen(rng, count, num_nodes)
+        step = population_step(pop, beliefs, nodes, visible, seen, rng.random(count))
+        for i, agent in enumerate(agents):
+            q = step.q_object(i)
+            assert q.shape == (agent.num_states,)
+            assert np.isfinite(q).all() and (q >= 0).all()
+            assert q.sum() == pytest.approx(1.0, abs=1e-12)
+        assert (step.entropy >= -1e-12).all()
+        assert (step.entropy <= np.log([a.num_states for a in agents]) + 1e-12).all()
+        assert (np.abs(step.own_arousal) <= 1 + 1e-12).all()
+        for name in FIELDS:
+            assert np.isfinite(getattr(step, name)).all(), name
+        np.testing.assert_allclose(step.marginal.sum(axis=1), 1.0, atol=1e-12)
+        assert ((0 <= step.action) & (step.action < num_nodes)).all()
+        assert ((0 <= step.label) & (step.label < 8)).all()
+        tom = np.array([agents[o].tom for o in seen.observer], dtype=bool)
+        probs = step.seen_label_prob
+        assert np.isnan(probs[~tom]).all()
+        assert ((probs[tom] > 0) & (probs[tom] <= 1 + 1e-12)).all()
+        beliefs = step.beliefs
+        nodes = targets[nodes, step.action]
