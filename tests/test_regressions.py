@@ -6,6 +6,7 @@ Each pins a documented contract that an earlier version broke.
 from __future__ import annotations
 
 import math
+import os
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -89,3 +90,11 @@ def test_plotting_rejects_two_agents_mixed(tmp_path):
     with pytest.raises(ValueError, match="agent"):
         plotting.circumplex_figure(_frame(agents=2), tmp_path / "c.png")
     plt.close("all")
+
+
+def test_hypothesis_runs_derandomised():
+    # a mutant must not survive a run by luck of the draw (tests/conftest.py)
+    from hypothesis import settings
+
+    if os.environ.get("HYPOTHESIS_PROFILE", "derandomized") == "derandomized":
+        assert settings.default.derandomize is True

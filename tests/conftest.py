@@ -1,0 +1,17 @@
+"""Suite-wide test configuration.
+
+Hypothesis runs derandomised everywhere (locally and under ``.ci/run``): each property test
+draws the same examples on every run, so a failure is reproducible and a mutant cannot
+survive by luck of the draw. ``HYPOTHESIS_PROFILE=explore`` draws fresh examples instead, for
+hunting new counterexamples by hand.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import settings
+
+settings.register_profile("derandomized", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "derandomized"))
