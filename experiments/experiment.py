@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.social_search import OBSERVE_MODES, SocialSearchConfig
+from envs.config import OBSERVE_MODES, SocialSearchConfig
 from social_affect.scenarios import SELECTIONS, object_prior
 from social_affect.worlds import BUILDERS, World
 

@@ -86,7 +86,8 @@ def columns_table(columns: Mapping[str, Any]) -> pa.Table:
     """Columns (name → sequence of equal length) as an Arrow table, in the mapping's order.
 
     Columns of :data:`COLUMN_TYPES` get their fixed type; a list column takes a sequence of
-    sequences (numpy arrays or lists) and may not hold a missing entry, so "nothing seen" is an
+    sequences (numpy arrays or lists) or a ready Arrow list array, and may not hold a missing
+    entry, so "nothing seen" is an
     empty list, never null. NaN stays NaN (it is not read as missing).
 
     Raises
@@ -104,12 +105,22 @@ def columns_table(columns: Mapping[str, Any]) -> pa.Table:
 
 
 def _typed_array(name: str, values: Any, dtype: pa.DataType | None) -> pa.Array:
+    if isinstance(values, pa.Array | pa.ChunkedArray):  # built already: check, do not rebuild
+        if dtype is not None and values.type != dtype:
+            raise ValueError(f"trace column {name!r} has type {values.type}, expected {dtype}")
+        if pa.types.is_list(values.type) and values.null_count:
+            raise ValueError(
+                f"trace column {name!r} has a missing list; use an empty list for nothing"
+            )
+        return values
     if dtype is None:
         return pa.array([_plain(v) for v in values])
     if pa.types.is_list(dtype):
         return _list_array(name, values, dtype)
     if pa.types.is_string(dtype):
-        return pa.array([_plain(v) for v in values], type=dtype)
+        if not isinstance(values, list | np.ndarray):
+            values = list(values)
+        return pa.array(values, type=dtype)
     array = np.asarray(values)
     if array.dtype == object:  # mixed Python values: let Arrow check each
         return pa.array([_plain(v) for v in values], type=dtype)

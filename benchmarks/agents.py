@@ -1,0 +1,231 @@
+"""Agent-steps per second and peak memory of whole multi-agent runs, 1 to 1,000 agents.
+
+The setting: a 10x10 grid (100 nodes), horizon 4, honest displays and observed locations,
+``observe_others = "radius"`` with radius 1, agent i starting at node i mod 100, the object
+at a random node, T = 30 rows per run; theory of mind off and on.
+
+What is timed is the whole step loop of :mod:`experiments.social`: the world's step and
+observation plus the batched agent step (inference, the social update, the readout, planning,
+selection) and the recording of the trace, on one BLAS thread. Set-up (tables, draws) and the
+final assembly of the trace table are outside the timed loop; the "run s" column gives the
+whole :func:`~experiments.social.run_table` call, set-up and assembly included. Two paths:
+
+* engine: the env's engine driven with arrays (``run_one(driver="engine")``);
+* PettingZoo API: ``social_search_v0``'s ``ParallelEnv`` with per-agent dicts, the agents as a
+  policy object (``driver="pettingzoo"``); both give identical traces (tests/test_social_runner).
+
+The baseline is the single-agent per-step loop (``social_affect.agent.agent_step`` on the
+same 100-node model, one agent, no social channel).
+
+Each configuration runs in a fresh subprocess, so its peak RSS (``getrusage`` ru_maxrss,
+which includes the interpreter and imported libraries) is its own.
+
+Run: ``python benchmarks/agents.py [--agents 1 10 100 1000] [--seconds 2]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+
+GRID = {"rows": 10, "cols": 10}
+STEPS = 30
+
+
+def experiment(count: int, tom: bool, steps: int = STEPS):
+    """The benchmark's experiment, resolved."""
+    from experiments.experiment import experiment_from_dict
+
+    data = {
+        "world": {
+            "graph": "grid",
+            "graph_params": dict(GRID),
+            "start": "spread",
+            "object": "random",
+            "observe_others": "radius",
+            "radius": 1,
+            "observe_locations": True,
+            "steps": steps,
+        },
+        "agents": {"count": count, "horizon": 4, "display": "honest", "tom": tom},
+    }
+    return experiment_from_dict(data, "bench").resolve("default")
+
+
+def _engine_loop(resolved, seed: int) -> tuple[float, int]:
+    from envs.social_search import initial_state, object_visible, step_world
+    from experiments.social import SocialPolicy, _engine_seen
+    from social_affect.seeding import world_rng
+
+    config = resolved.env_config
+    policy = SocialPolicy(resolved, seed)
+    state = initial_state(config, world_rng(seed))
+    steps = resolved.world.steps
+    start = time.perf_counter()
+    for t in range(steps):
+        visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
+        seen = _engine_seen(resolved, config, state)
+        moves, display = policy.step(state.positions, visible, seen, state.present)
+        if t + 1 < steps:
+            state, _ = step_world(config, state, moves, display)
+    return time.perf_counter() - start, steps * resolved.num_agents
+
+
+def _pettingzoo_loop(resolved, seed: int) -> tuple[float, int]:
+    from envs import social_search_v0
+    from experiments.social import SocialPolicy
+
+    env = social_search_v0.parallel_env(config=resolved.env_config)
+    policy = SocialPolicy(resolved, seed)
+    steps = resolved.world.steps
+    start = time.perf_counter()
+    observations, _ = env.reset(seed=seed)
+    for t in range(steps):
+        actions = policy.act(observations)
+        if t + 1 < steps:
+            observations, *_ = env.step({a: actions[a] for a in env.agents})
+    return time.perf_counter() - start, steps * resolved.num_agents
+
+
+def _baseline_loop(seed: int) -> tuple[float, int]:
+    from social_affect.agent import AgentSettings, agent_step, next_prior
+    from social_affect.scenarios import SearchScenario, search_model
+    from social_affect.seeding import agent_rng
+    from social_affect.worlds import grid_world, move_targets
+
+    world = grid_world(**GRID)
+    scenario = SearchScenario(name="bench", description="", num_steps=STEPS, object_node=55)
+    model = search_model(world, scenario)
+    settings = AgentSettings(horizon=4)
+    moves = move_targets(world.adjacency)
+    rng = agent_rng(seed, 0)
+    node, prior = 0, model.D
+    start = time.perf_counter()
+    for _ in range(STEPS):
+        visible = node == scenario.object_node
+        step = agent_step(model, settings, prior, (node, 0 if visible else 1), rng)
+        prior = next_prior(model, step.qs, step.action)
+        node = int(moves[node, step.action])
+    return time.perf_counter() - start, STEPS
+
+
+def worker(path: str, agents: int, tom: bool, seconds: float) -> dict:
+    """Measure one configuration in this process (a fresh subprocess per configuration)."""
+    from threadpoolctl import threadpool_limits
+
+    from experiments.social import run_table
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        if path == "baseline":
+            loop = _baseline_loop
+            _baseline_loop(0)  # warm-up run, not counted
+            resolved = None
+        else:
+            resolved = experiment(agents, tom)
+            loop = _engine_loop if path == "engine" else _pettingzoo_loop
+        elapsed = work = runs = 0
+        seed = 1
+        while runs == 0 or elapsed < seconds:
+            if resolved is None:
+                dt, done = loop(seed)
+            else:
+                dt, done = loop(resolved, seed)
+            elapsed += dt
+            work += done
+            runs += 1
+            seed += 1
+        run_seconds = None
+        if resolved is not None:
+            start = time.perf_counter()
+            run_table(resolved, 0, driver=path)
+            run_seconds = time.perf_counter() - start
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return {
+        "rate": work / elapsed,
+        "runs": runs,
+        "run_seconds": run_seconds,
+        "peak_mb": peak_kb / 1024.0,
+    }
+
+
+def measure(path: str, agents: int, tom: bool, seconds: float) -> dict:
+    """One configuration in a fresh Python process (so its peak RSS is its own)."""
+    command = [
+        sys.executable,
+        __file__,
+        "--worker",
+        path,
+        str(agents),
+        "1" if tom else "0",
+        str(seconds),
+    ]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed:\n{done.stderr}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _n(value: float) -> str:
+    return f"{value:,.0f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", type=int, nargs="+", default=[1, 10, 100, 1000])
+    parser.add_argument(
+        "--seconds", type=float, default=2.0, help="minimum timed loop time per configuration"
+    )
+    parser.add_argument(
+        "--skip-pettingzoo", action="store_true", help="measure the engine path only"
+    )
+    parser.add_argument("--worker", nargs=4, metavar=("PATH", "AGENTS", "TOM", "SECONDS"))
+    args = parser.parse_args()
+    if args.worker:
+        path, agents, tom, seconds = args.worker
+        print(json.dumps(worker(path, int(agents), tom == "1", float(seconds))))
+        return
+
+    print(
+        f"10x10 grid (100 nodes), H = 4, displays + locations on, radius 1, agent i at node "
+        f"i mod 100, T = {STEPS}; one BLAS thread; each configuration in its own process"
+    )
+    base = measure("baseline", 1, False, args.seconds)
+    print(
+        f"baseline, single-agent agent_step loop: {_n(base['rate'])} agent-steps/s "
+        f"(peak RSS {_n(base['peak_mb'])} MB)"
+    )
+    print()
+    header = (
+        f"{'agents':>6} {'tom':>4} {'engine steps/s':>15} {'run s':>7} {'RSS MB':>7} "
+        f"{'PettingZoo steps/s':>19} {'run s':>7} {'RSS MB':>7}"
+    )
+    print(header)
+    results: dict[tuple[int, bool], dict] = {}
+    for agents in args.agents:
+        for tom in (False, True):
+            engine = measure("engine", agents, tom, args.seconds)
+            results[agents, tom] = engine
+            line = (
+                f"{agents:>6,} {'on' if tom else 'off':>4} {_n(engine['rate']):>15} "
+                f"{engine['run_seconds']:>7.2f} {_n(engine['peak_mb']):>7}"
+            )
+            if not args.skip_pettingzoo:
+                pz = measure("pettingzoo", agents, tom, args.seconds)
+                line += f" {_n(pz['rate']):>19} {pz['run_seconds']:>7.2f} {_n(pz['peak_mb']):>7}"
+            print(line, flush=True)
+    biggest = max(args.agents)
+    off, on = results[biggest, False], results[biggest, True]
+    peak = max(off["peak_mb"], on["peak_mb"])
+    print()
+    print(
+        f"agent-steps/s at {biggest} agents: tom off {_n(off['rate'])}, tom on {_n(on['rate'])}; "
+        f"peak RSS {_n(peak)} MB"
+    )
+
+
+if __name__ == "__main__":
+    main()

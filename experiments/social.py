@@ -1,0 +1,861 @@
+"""Multi-agent runs: active-inference searchers in ``social_search_v0``, and ``social-affect run``.
+
+One run is one (experiment condition, seed): :func:`run_one` is a pure function of the
+resolved experiment and the seed, returning the run's trace as a DataFrame, so a sweep can
+map it over a process pool or a cluster.
+
+Seeds. The integer seed gives the world's stream ``seeding.world_rng(seed)`` (the object's
+random placement, through the environment's ``reset``), agent i's stream
+``seeding.agent_rng(seed, i)`` and, for ``random`` displays, agent i's own display stream
+``seeding.display_rng(seed, i)``. Each agent's draws are taken in one block at the start,
+``rng.random(size=T)`` (which equals T scalar draws), so row t of the block is the uniform its
+stochastic action selection uses at step t and no Python loop over agents enters the step.
+
+Two drivers give identical traces (tested):
+
+* ``"pettingzoo"`` steps the public ``ParallelEnv`` of ``social_search_v0``, with the agents as
+  a :class:`SocialPolicy`: given the env's observation dict it returns the env's action dict,
+  so a user may run their own loop and mix these agents with other policies (random,
+  scripted, learned) for other agents of the same env;
+* ``"engine"`` (the default, faster) drives the env's engine (:mod:`envs.social_search`) with
+  arrays: ``initial_state``, ``object_visible``, ``seen_pairs`` and ``step_world``.
+
+The whole population is stepped at once by ``social_affect.population.population_step``.
+
+Timing of what is seen. The label agent j shows with its step-t move was felt at j's node at
+t, before the move; the observation at t + 1 carries it. So row t + 1's ``seen_labels`` and
+``seen_nodes`` are the senders' row-t ``display`` and ``node``. Only labelled pairs are listed
+(nothing at t = 0, and nothing when displays are off); ``seen_nodes`` is -1 when the world's
+``observe_locations`` is off (the agent does not see where a label was felt).
+
+Displays. ``honest`` shows the felt label (after contagion), ``random`` a uniform label from
+the agent's display stream, ``none`` nothing (the env's displays are off for everyone).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from envs import social_search_v0
+from envs.social_search import (
+    NOT_SEEN,
+    NUM_LABELS,
+    initial_state,
+    object_visible,
+    others_index,
+    seen_pairs,
+    step_world,
+)
+from experiments.experiment import (
+    Experiment,
+    ResolvedExperiment,
+    load_experiment,
+)
+from social_affect.emotion import LABELS
+from social_affect.population import (
+    AgentParams,
+    Seen,
+    build_population,
+    initial_beliefs,
+    population_step,
+)
+from social_affect.seeding import agent_rng, display_rng, world_rng
+from social_affect.traces import (
+    CORE_COLUMNS,
+    MULTI_AGENT_COLUMNS,
+    columns_table,
+    run_id,
+    table_to_frame,
+)
+
+DRIVERS: tuple[str, ...] = ("engine", "pettingzoo")
+DEFAULT_SEEDS = 10
+HONEST, RANDOM, NONE = 0, 1, 2
+_DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
+_LABEL_NAMES = np.array(LABELS, dtype=object)
+
+
+# --------------------------------------------------------------------------------------------
+# The agents as a policy
+# --------------------------------------------------------------------------------------------
+
+
+def agent_params(experiment: ResolvedExperiment) -> tuple[AgentParams, ...]:
+    """Every agent's model and settings, in index order."""
+    n = experiment.num_nodes
+    return tuple(
+        AgentParams(
+            D=a.prior.vector(n),
+            absent_state=a.prior.absent_state,
+            detection=a.detection,
+            preference=a.preference,
+            horizon=a.horizon,
+            gamma=a.gamma,
+            alpha=a.alpha,
+            selection=a.selection,
+            tom=a.tom,
+            tom_noise=a.tom_noise,
+            tom_standin=a.tom_standin,
+            contagion=a.contagion,
+        )
+        for a in experiment.agent_configs
+    )
+
+
+class SocialPolicy:
+    """Active-inference agents of one run, stepped together, as a PettingZoo policy.
+
+    Parameters
+    ----------
+    experiment : ResolvedExperiment
+        The condition being run (its world is the env's configuration).
+    seed : int
+        The run's seed (the env must be reset with the same seed).
+    agents : sequence of int, optional
+        The agent numbers this policy controls (default: all); other agents of the env may be
+        driven by any other policy. Agent i uses ``agent_rng(seed, i)`` whatever the others.
+
+    Notes
+    -----
+    Call :meth:`act` once per observation, t = 0, 1, ...: with the observations of ``reset``
+    and then of every ``step``. It returns an action for each controlled agent present in the
+    observations; pass the env only those still live (``env.agents``). :meth:`traces` gives
+    the rows recorded so far.
+    """
+
+    def __init__(
+        self, experiment: ResolvedExperiment, seed: int, agents: Sequence[int] | None = None
+    ) -> None:
+        n = experiment.num_agents
+        indices = np.arange(n) if agents is None else np.asarray(list(agents), dtype=np.int64)
+        if indices.ndim != 1 or (indices.size and (indices.min() < 0 or indices.max() >= n)):
+            raise ValueError(f"agents must be agent numbers in 0..{n - 1}, got {agents!r}")
+        if np.unique(indices).size != indices.size or indices.size == 0:
+            raise ValueError(f"agents must be distinct and non-empty, got {agents!r}")
+        self.experiment = experiment
+        self.seed = int(seed)
+        self.indices = np.sort(indices)
+        self.names = [f"agent_{i}" for i in self.indices.tolist()]
+        self._row = {name: r for r, name in enumerate(self.names)}
+        self._num_agents = n
+        self._num_nodes = experiment.num_nodes
+        self._displays = experiment.displays
+        self._locations = experiment.world.observe_locations
+        steps = experiment.world.steps
+        params = agent_params(experiment)
+        models = [params[i] for i in self.indices]
+        # The population reads a sender only to pair it with its observer; when other
+        # policies drive some agents, their labels come from one inert stand-in row (last),
+        # whose own step is computed on a fixed observation and discarded.
+        self._shadow = self.indices.size < n
+        if self._shadow:
+            models.append(models[0])
+            self._sender_row = np.full(n, self.indices.size, dtype=np.int64)
+            self._sender_row[self.indices] = np.arange(self.indices.size)
+        self.population = build_population(experiment.graph, models)
+        self.beliefs = initial_beliefs(self.population)
+        # One block of uniforms per agent (row t is step t's draw); a loop at set-up only.
+        self.draws = np.stack(
+            [agent_rng(self.seed, i).random(size=steps) for i in self.indices.tolist()]
+        )
+        configs = experiment.agent_configs
+        self.display_mode = np.array(
+            [_DISPLAY_CODES[configs[i].display] for i in self.indices], dtype=np.int64
+        )
+        self.random_labels = np.zeros((self.indices.size, steps), dtype=np.int64)
+        for r, i in enumerate(self.indices.tolist()):
+            if self.display_mode[r] == RANDOM:
+                self.random_labels[r] = display_rng(self.seed, i).integers(NUM_LABELS, size=steps)
+        self._slots = others_index(n)[self.indices]  # (b, n - 1) sender of each obs slot
+        self._last_nodes = np.array(experiment.start_nodes, dtype=np.int64)[self.indices]
+        self._last_visible = np.zeros(self.indices.size, dtype=bool)
+        self.t = 0
+        self._log = _TraceLog(self)
+
+    # ---- the array interface (the engine driver uses it directly) --------------------------
+
+    def step(
+        self, nodes: np.ndarray, visible: np.ndarray, seen: Seen, present: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One step of every controlled agent.
+
+        Parameters
+        ----------
+        nodes : np.ndarray, shape (b,), int64
+            Own node of each controlled agent (in :attr:`indices` order).
+        visible : np.ndarray, shape (b,), bool
+            Whether each sees the object.
+        seen : Seen
+            The labels seen: ``observer`` a row 0..b-1 of the controlled agents (their agent
+            numbers when the policy controls everyone), ``sender`` an agent number.
+        present : np.ndarray, shape (b,), bool
+            Agents that received this observation (the others have finished: their rows are
+            not recorded).
+
+        Returns
+        -------
+        moves, displays : np.ndarray, shape (b,), int64
+            Move targets and shown labels (-1 where nothing is shown).
+        """
+        steps = self.experiment.world.steps
+        if self.t >= steps:
+            raise RuntimeError(f"the run has {steps} steps; no observation is left to act on")
+        # A finished agent gets no observation: it is fed its last one again (always
+        # consistent with its model), and its rows are not recorded.
+        present = np.asarray(present, dtype=bool)
+        nodes = np.where(present, nodes, self._last_nodes).astype(np.int64)
+        visible = np.where(present, visible, self._last_visible)
+        self._last_nodes, self._last_visible = nodes, visible
+        draws = self.draws[:, self.t]
+        model_seen = seen
+        if not self._locations and seen.size:
+            # Where a label was felt is not observed (-1); only ToM reads it, and ToM needs
+            # observe_locations, so any valid node will do for contagion.
+            model_seen = Seen(seen.observer, seen.sender, seen.label, np.zeros_like(seen.node))
+        inputs = (nodes, visible, model_seen, draws)
+        if self._shadow:
+            inputs = self._with_shadow(*inputs)
+        result = population_step(self.population, self.beliefs, *inputs)
+        self.beliefs = result.beliefs
+        if self._shadow:
+            result = _Rows(result, self.indices.size)
+        display = np.where(
+            self.display_mode == HONEST,
+            result.label,
+            np.where(self.display_mode == RANDOM, self.random_labels[:, self.t], -1),
+        ).astype(np.int64)
+        self._log.record(self.t, present, nodes, visible, seen, result, display)
+        self.t += 1
+        return np.asarray(result.action, dtype=np.int64), display
+
+    def _with_shadow(
+        self, nodes: np.ndarray, visible: np.ndarray, seen: Seen, draws: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, Seen, np.ndarray]:
+        shadow_node = np.array([self.experiment.start_nodes[int(self.indices[0])]])
+        return (
+            np.concatenate([nodes, shadow_node]),
+            np.concatenate([visible, [False]]),
+            Seen(seen.observer, self._sender_row[seen.sender], seen.label, seen.node),
+            np.concatenate([draws, [0.5]]),
+        )
+
+    # ---- the PettingZoo interface ----------------------------------------------------------
+
+    def act(self, observations: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+        """The env's action dict for the controlled agents in ``observations``.
+
+        Each action is ``int`` (move target) with displays off, else an int64 array
+        ``[move, label]``.
+        """
+        b = self.indices.size
+        present = np.zeros(b, dtype=bool)
+        nodes = self._last_nodes.copy()
+        visible = np.zeros(b, dtype=bool)
+        rows = []
+        for name, obs in observations.items():
+            r = self._row.get(name)
+            if r is None:
+                continue  # another policy's agent
+            present[r] = True
+            nodes[r] = int(obs["location"])
+            visible[r] = bool(obs["visible"])
+            rows.append(r)
+        seen = self._parse_seen(observations, rows)
+        moves, display = self.step(nodes, visible, seen, present)
+        if not self._displays:
+            return {self.names[r]: int(moves[r]) for r in rows}
+        return {self.names[r]: np.array([moves[r], display[r]], dtype=np.int64) for r in rows}
+
+    def _parse_seen(self, observations: Mapping[str, Mapping[str, Any]], rows: list[int]) -> Seen:
+        if not self._displays or not rows or self._num_agents < 2:
+            return Seen.empty()
+        rows = sorted(rows)
+        labels = np.stack([observations[self.names[r]]["others_labels"] for r in rows])
+        if self._locations:
+            where = np.stack([observations[self.names[r]]["others_label_nodes"] for r in rows])
+        k, slot = np.nonzero(labels != NOT_SEEN)  # row-major: by observer, then sender
+        observer = np.asarray(rows, dtype=np.int64)[k]
+        return Seen(
+            observer=observer,
+            sender=self._slots[observer, slot].astype(np.int64),
+            label=labels[k, slot].astype(np.int64),
+            node=where[k, slot].astype(np.int64) if self._locations else np.full(k.size, -1),
+        )
+
+    # ---- results ---------------------------------------------------------------------------
+
+    def trace_table(self) -> pa.Table:
+        """The rows recorded so far as an Arrow table (core then multi-agent columns)."""
+        return self._log.table()
+
+    def traces(self) -> pd.DataFrame:
+        """The rows recorded so far: one per (agent, t), agents in index order."""
+        return table_to_frame(self.trace_table())
+
+
+class _Rows:
+    """The first b agents' rows of a population step (the stand-in row dropped)."""
+
+    PER_AGENT = (
+        "utility",
+        "expected_utility",
+        "own_valence",
+        "own_arousal",
+        "entropy",
+        "valence",
+        "arousal",
+        "radius",
+        "angle_deg",
+        "label",
+        "action",
+    )
+
+    def __init__(self, step: Any, b: int) -> None:
+        for name in self.PER_AGENT:
+            setattr(self, name, getattr(step, name)[:b])
+        self.seen_label_prob = step.seen_label_prob
+        self.beliefs = step.beliefs
+        self.q_object = step.q_object
+        self.b = b
+
+
+class _TraceLog:
+    """Per-step arrays of one policy, assembled into the tidy trace at the end."""
+
+    FLOATS = (
+        "utility",
+        "expected_utility",
+        "valence",
+        "entropy",
+        "arousal",
+        "radius",
+        "angle_deg",
+        "own_valence",
+        "own_arousal",
+    )
+
+    def __init__(self, policy: SocialPolicy) -> None:
+        self.policy = policy
+        self.steps: list[dict[str, np.ndarray]] = []
+
+    def _beliefs(self, result: Any) -> np.ndarray | list[np.ndarray]:
+        """Every agent's posterior: one (b, S) array when all share S, else a list of rows."""
+        population = self.policy.population
+        b = self.policy.indices.size  # without the stand-in row, which comes last
+        if len(population.groups) == 1:
+            return result.beliefs.q[0][:b].copy()
+        sizes = {group.num_states for group in population.groups}
+        if len(sizes) == 1:
+            full = np.empty((population.num_agents, sizes.pop()))
+            for group, q in zip(population.groups, result.beliefs.q, strict=True):
+                full[group.agents] = q
+            return full[:b]
+        return [result.q_object(i) for i in range(b)]
+
+    def record(
+        self,
+        t: int,
+        present: np.ndarray,
+        nodes: np.ndarray,
+        visible: np.ndarray,
+        seen: Seen,
+        result: Any,
+        display: np.ndarray,
+    ) -> None:
+        entry = {
+            "present": np.asarray(present, dtype=bool).copy(),
+            "node": np.asarray(nodes, dtype=np.int64).copy(),
+            "visible": np.asarray(visible, dtype=bool).copy(),
+            "action": np.asarray(result.action, dtype=np.int64),
+            "label": np.asarray(result.label, dtype=np.int64),
+            "display": display,
+            "q_object": self._beliefs(result),
+            "seen_observer": seen.observer,
+            "seen_sender": seen.sender,
+            "seen_label": seen.label,
+            "seen_node": seen.node,
+            "seen_prob": np.asarray(result.seen_label_prob, dtype=np.float64),
+        }
+        for name in self.FLOATS:
+            entry[name] = np.asarray(getattr(result, name), dtype=np.float64)
+        self.steps.append(entry)
+
+    def table(self) -> pa.Table:
+        policy = self.policy
+        experiment = policy.experiment
+        b, steps = policy.indices.size, len(self.steps)
+        if steps == 0:
+            return pa.schema([*CORE_COLUMNS.items(), *MULTI_AGENT_COLUMNS.items()]).empty_table()
+
+        def stack(name: str) -> np.ndarray:  # (b, T): agent-major order when raveled
+            return np.stack([s[name] for s in self.steps], axis=1)
+
+        present = stack("present")
+        keep = present.ravel()
+        visible = stack("visible")
+        found = np.logical_or.accumulate(visible, axis=1)
+        agent_of = np.repeat(policy.indices, steps)
+        t_of = np.tile(np.arange(steps, dtype=np.int64), b)
+        name, condition = experiment.name, experiment.condition
+        rows = int(keep.sum())
+        columns: dict[str, Any] = {
+            "run_id": [run_id(name, policy.seed, condition)] * rows,
+            "scenario": [name] * rows,
+            "seed": np.full(rows, policy.seed, dtype=np.int64),
+            "agent": [f"agent_{i}" for i in agent_of[keep].tolist()],
+            "t": t_of[keep],
+            "node": stack("node").ravel()[keep],
+            "action": stack("action").ravel()[keep],
+            "visible": visible.ravel()[keep],
+            "found": found.ravel()[keep],
+        }
+        for column in ("utility", "expected_utility", "valence", "entropy", "arousal"):
+            columns[column] = stack(column).ravel()[keep]
+        columns["radius"] = stack("radius").ravel()[keep]
+        columns["angle_deg"] = stack("angle_deg").ravel()[keep]
+        columns["label"] = _LABEL_NAMES[stack("label").ravel()[keep]].tolist()
+        columns["q_object"] = self._q_column(b, steps, keep)
+        columns["condition"] = [condition] * rows
+        columns["display"] = stack("display").ravel()[keep]
+        columns["own_valence"] = stack("own_valence").ravel()[keep]
+        columns["own_arousal"] = stack("own_arousal").ravel()[keep]
+        columns.update(self._seen_lists(b, steps, keep))
+        return columns_table(columns)
+
+    def _q_column(self, b: int, steps: int, keep: np.ndarray) -> pa.Array | list[np.ndarray]:
+        beliefs = [s["q_object"] for s in self.steps]
+        if isinstance(beliefs[0], np.ndarray):  # one S for everyone: (b, T, S) in one block
+            block = np.stack(beliefs, axis=1).reshape(b * steps, -1)[keep]
+            size = block.shape[1]
+            offsets = np.arange(block.shape[0] + 1, dtype=np.int32) * size
+            return pa.ListArray.from_arrays(pa.array(offsets), pa.array(block.reshape(-1)))
+        rows = [beliefs[t][r] for r in range(b) for t in range(steps)]
+        return [rows[k] for k in np.flatnonzero(keep)]
+
+    def _seen_lists(self, b: int, steps: int, keep: np.ndarray) -> dict[str, pa.Array]:
+        """The COO pairs of every step as per-row lists, rows in (agent, t) order."""
+        observer = np.concatenate([s["seen_observer"] for s in self.steps])
+        t = np.concatenate(
+            [np.full(s["seen_observer"].size, k, dtype=np.int64) for k, s in enumerate(self.steps)]
+        )
+        row = observer * steps + t  # the (agent, t) row of each pair
+        order = np.argsort(row, kind="stable")  # keeps each row's sender order
+        counts = np.bincount(row, minlength=b * steps)[keep]
+        keep_pair = np.repeat(keep, np.bincount(row, minlength=b * steps))
+        offsets = np.zeros(counts.size + 1, dtype=np.int32)
+        np.cumsum(counts, out=offsets[1:])
+        result = {}
+        for column, key, dtype in (
+            ("seen_agents", "seen_sender", np.int64),
+            ("seen_labels", "seen_label", np.int64),
+            ("seen_nodes", "seen_node", np.int64),
+            ("seen_label_prob", "seen_prob", np.float64),
+        ):
+            values = np.concatenate([np.asarray(s[key], dtype=dtype) for s in self.steps])
+            values = values[order][keep_pair]
+            result[column] = pa.ListArray.from_arrays(
+                pa.array(offsets), pa.array(values, type=MULTI_AGENT_COLUMNS[column].value_type)
+            )
+        return result
+
+
+# --------------------------------------------------------------------------------------------
+# One run
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Check:
+    seed: int
+    driver: str
+
+
+def _check_run(seed: Any, driver: Any) -> _Check:
+    if isinstance(seed, bool | np.bool_) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if driver not in DRIVERS:
+        raise ValueError(f"driver must be one of {DRIVERS}, got {driver!r}")
+    return _Check(int(seed), driver)
+
+
+def _engine_seen(experiment: ResolvedExperiment, config: Any, state: Any) -> Seen:
+    if not config.displays:
+        return Seen.empty()
+    view = seen_pairs(config, state).labelled()
+    node = view.label_node if config.observe_locations else np.full(len(view), -1, np.int64)
+    return Seen(observer=view.observer, sender=view.sender, label=view.label, node=node)
+
+
+def _run_engine(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
+    config = experiment.env_config
+    policy = SocialPolicy(experiment, seed)
+    state = initial_state(config, world_rng(seed))
+    steps = experiment.world.steps
+    for t in range(steps):
+        visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
+        seen = _engine_seen(experiment, config, state)
+        moves, display = policy.step(state.positions, visible, seen, state.present)
+        if t + 1 < steps:
+            state, _ = step_world(config, state, moves, display if config.displays else None)
+    return policy
+
+
+def _run_pettingzoo(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
+    env = social_search_v0.parallel_env(config=experiment.env_config)
+    policy = SocialPolicy(experiment, seed)
+    observations, _ = env.reset(seed=seed)
+    steps = experiment.world.steps
+    for t in range(steps):
+        actions = policy.act(observations)
+        if t + 1 < steps:
+            observations, *_ = env.step({a: actions[a] for a in env.agents})
+    return policy
+
+
+def run_table(experiment: ResolvedExperiment, seed: int, *, driver: str = "engine") -> pa.Table:
+    """:func:`run_one` as an Arrow table (cheaper to gather and write for many runs)."""
+    from threadpoolctl import threadpool_limits
+
+    check = _check_run(seed, driver)
+    # Small products run faster on one BLAS thread, and the results do not depend on how
+    # many threads a machine has.
+    with threadpool_limits(limits=1, user_api="blas"):
+        if check.driver == "engine":
+            policy = _run_engine(experiment, check.seed)
+        else:
+            policy = _run_pettingzoo(experiment, check.seed)
+        return policy.trace_table()
+
+
+def run_one(experiment: ResolvedExperiment, seed: int, *, driver: str = "engine") -> pd.DataFrame:
+    """Run one (experiment condition, seed) and return its trace.
+
+    Parameters
+    ----------
+    experiment : ResolvedExperiment
+        One condition, with any overrides applied (:meth:`Experiment.resolve`).
+    seed : int
+        The run's seed (>= 0).
+    driver : {"engine", "pettingzoo"}
+        Drive the env's engine with arrays, or its public PettingZoo API; the traces are
+        identical.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (agent, t), agents in index order; the core trace columns with
+        ``scenario`` = the experiment's name and ``run_id`` = ``<name>-<condition>-seed<seed>``,
+        then ``condition``, ``display``, ``own_valence``, ``own_arousal``, ``seen_agents``,
+        ``seen_labels``, ``seen_nodes`` and ``seen_label_prob``.
+    """
+    return table_to_frame(run_table(experiment, seed, driver=driver))
+
+
+# --------------------------------------------------------------------------------------------
+# Summaries
+# --------------------------------------------------------------------------------------------
+
+RUN_MEASURES: tuple[tuple[str, str], ...] = (
+    ("time_to_find", "time to find, per agent (mean over agents; unfound = T)"),
+    ("group_time_to_find", "time to find, group (first find by any agent; unfound = T)"),
+    ("success_rate", "success rate, per agent (share of agents that found the object)"),
+    ("group_success", "success, group (any agent found the object)"),
+)
+
+
+def run_measures(frame: pd.DataFrame, steps: Mapping[str, int]) -> pd.DataFrame:
+    """One row per (condition, seed): the task measures and label shares of that run.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Trace columns ``condition``, ``seed``, ``agent``, ``t``, ``visible``, ``label``.
+    steps : mapping
+        Rows per run T of each condition (unfound agents are censored at T).
+    """
+    frame = frame[["condition", "seed", "agent", "t", "visible", "label"]]
+    keys = ["condition", "seed"]
+    agent_keys = [*keys, "agent"]
+    horizon = frame["condition"].map(steps).astype(np.int64)
+    first = frame["t"].where(frame["visible"], horizon)
+    per_agent = (
+        frame.assign(first=first)
+        .groupby(agent_keys, sort=False)
+        .agg(first=("first", "min"), horizon=("t", "size"))
+    )
+    per_agent["horizon"] = per_agent.index.get_level_values("condition").map(steps)
+    per_agent["found"] = per_agent["first"] < per_agent["horizon"]
+    runs = per_agent.groupby(keys, sort=False).agg(
+        time_to_find=("first", "mean"),
+        group_time_to_find=("first", "min"),
+        success_rate=("found", "mean"),
+        group_success=("found", "max"),
+    )
+    runs["group_success"] = runs["group_success"].astype(np.float64)
+    occupancy = pd.crosstab([frame["condition"], frame["seed"]], frame["label"], normalize="index")
+    last_rows = frame.loc[frame.groupby(agent_keys, sort=False)["t"].idxmax()]
+    last = pd.crosstab(
+        [last_rows["condition"], last_rows["seed"]], last_rows["label"], normalize="index"
+    )
+    occupancy = occupancy.reindex(columns=list(LABELS), fill_value=0.0)
+    last = last.reindex(columns=list(LABELS), fill_value=0.0)
+    occupancy.columns = [f"share_{label}" for label in LABELS]
+    last.columns = [f"last_{label}" for label in LABELS]
+    result = runs.join(occupancy).join(last).reset_index()
+    return result
+
+
+def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
+    """Each measure per condition: mean over seeds with a Student-t 95% interval.
+
+    Returns
+    -------
+    DataFrame with ``condition``, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``,
+    ``ci_high``; conditions in the given order.
+    """
+    from social_affect.metrics import summarise
+
+    measures = [m for m, _ in RUN_MEASURES]
+    measures += [f"share_{label}" for label in LABELS] + [f"last_{label}" for label in LABELS]
+    table = summarise(runs, measures, by=("condition",), level=0.95)
+    order = {c: k for k, c in enumerate(conditions)}
+    table = table.sort_values(
+        ["condition", "measure"],
+        key=lambda s: s.map(order) if s.name == "condition" else s.map(measures.index),
+    )
+    return table.reset_index(drop=True)
+
+
+def _interval(row: pd.Series, percent: bool = False) -> str:
+    scale = 100.0 if percent else 1.0
+    mean = row["mean"] * scale
+    if not np.isfinite(row["ci_low"]):
+        return f"{mean:.1f}" + ("%" if percent else "")
+    low, high = row["ci_low"] * scale, row["ci_high"] * scale
+    unit = "%" if percent else ""
+    return f"{mean:.1f}{unit} [{low:.1f}, {high:.1f}]"
+
+
+def summary_markdown(
+    summary: pd.DataFrame, experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds
+) -> str:
+    """summary.md: the task table and the label tables, one row per condition."""
+    seeds = list(seeds)
+    lookup = {(r.condition, r.measure): r for r in summary.itertuples(index=False)}
+
+    def cell(condition: str, measure: str, percent: bool = False) -> str:
+        row = lookup.get((condition, measure))
+        if row is None:
+            return "n/a"
+        return _interval(pd.Series(row._asdict()), percent)
+
+    first = resolved[0]
+    lines = [
+        f"# {experiment.name}",
+        "",
+        experiment.description or "",
+        "",
+        f"{first.num_agents} agents on {first.graph.name} ({first.num_nodes} nodes), "
+        f"T = {first.world.steps} steps per run, seeds {seeds[0]}..{seeds[-1]} "
+        f"({len(seeds)} per condition, the same for every condition).",
+        "",
+        "Each cell: the mean over seeds [Student-t 95% interval]. Times are steps t (rows) "
+        "of the first sighting, with unfound agents (or groups) censored at T.",
+        "",
+        "## Task",
+        "",
+        "| condition | time to find (agent) | time to find (group) | success (agent) "
+        "| success (group) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in resolved:
+        c = r.condition
+        lines.append(
+            f"| {c} | {cell(c, 'time_to_find')} | {cell(c, 'group_time_to_find')} "
+            f"| {cell(c, 'success_rate', True)} | {cell(c, 'group_success', True)} |"
+        )
+    for title, prefix, note in (
+        ("Share of time in each label", "share_", "share of all (agent, t) rows"),
+        ("Share of last labels", "last_", "share of agents whose last row has the label"),
+    ):
+        lines += [
+            "",
+            f"## {title}",
+            "",
+            f"Percent; {note}.",
+            "",
+            "| condition | " + " | ".join(LABELS) + " |",
+            "|---|" + "---|" * len(LABELS),
+        ]
+        for r in resolved:
+            cells = [cell(r.condition, f"{prefix}{label}", True) for label in LABELS]
+            lines.append(f"| {r.condition} | " + " | ".join(cells) + " |")
+    lines += ["", "Measures:", ""]
+    lines += [f"- `{m}`: {text}" for m, text in RUN_MEASURES]
+    lines += [
+        "- `share_<label>`: share of the run's (agent, t) rows with that felt label",
+        "- `last_<label>`: share of the run's agents whose last row has that felt label",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+# --------------------------------------------------------------------------------------------
+
+
+def world_block(experiment: ResolvedExperiment) -> dict[str, Any]:
+    """The graph as the paper run writes it: name and edges (renumbered nodes)."""
+    rows, cols = np.nonzero(np.triu(experiment.graph.adjacency))
+    return {
+        "name": experiment.graph.name,
+        "edges": [[int(u), int(v)] for u, v in zip(rows, cols, strict=True)],
+    }
+
+
+def provenance(
+    experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds: Sequence[int]
+) -> dict[str, Any]:
+    """provenance.json: what produced the outputs, every condition's resolved experiment."""
+    from experiments.outputs import provenance_header
+
+    first = resolved[0]
+    return {
+        **provenance_header("run"),
+        "experiment": experiment.name,
+        "seeds": [int(s) for s in seeds],
+        "seed_scheme": (
+            "SeedSequence(seed) children: world first, then agent_0, agent_1, ...; random "
+            "displays from seeding.display_rng(seed, i); each agent's uniforms drawn in one "
+            "block of T"
+        ),
+        "driver": "engine",
+        "num_nodes": first.num_nodes,
+        "world": world_block(first),
+        "conditions": {r.condition: r.as_dict() for r in resolved},
+    }
+
+
+def _usage(error: ValueError) -> Exception:
+    from experiments import UsageError
+
+    return UsageError(str(error))
+
+
+def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Path]:
+    """Check every input of ``social-affect run`` before any work; UsageError otherwise."""
+    from experiments import UsageError
+
+    try:
+        experiment = load_experiment(args.experiment)
+    except ValueError as error:
+        raise _usage(error) from None
+    seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise UsageError(f"--seeds must be an integer >= 1, got {seeds!r}")
+    if args.conditions is None:
+        names = list(experiment.condition_names)
+    else:
+        names = [c.strip() for c in str(args.conditions).split(",")]
+        unknown = [c for c in names if c not in experiment.condition_names]
+        if unknown or not all(names):
+            raise UsageError(
+                f"--conditions {args.conditions!r}: unknown condition(s) "
+                f"{', '.join(repr(c) for c in unknown) or repr('')}; "
+                f"{experiment.name} has: {', '.join(experiment.condition_names)}"
+            )
+        names = list(dict.fromkeys(names))
+    overrides: dict[str, Any] = {}
+    if args.agents is not None:
+        if isinstance(args.agents, bool) or not isinstance(args.agents, int) or args.agents < 1:
+            raise UsageError(f"--agents must be an integer >= 1, got {args.agents!r}")
+        overrides["agents.count"] = args.agents
+    try:
+        resolved = [experiment.resolve(name, overrides) for name in names]
+    except ValueError as error:
+        message = str(error).replace("overrides: agents.count", "--agents (agents.count)")
+        raise UsageError(message) from None
+    out = Path(args.out) if args.out is not None else Path("outputs") / experiment.name
+    return experiment, resolved, list(range(seeds)), out
+
+
+def command(args: Any) -> int:
+    """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
+    from tqdm import tqdm
+
+    from experiments.outputs import check_output_dir, staged_output
+    from social_affect.traces import write_json, write_text
+
+    experiment, resolved, seeds, out = plan(args)
+    check_output_dir(out, force=args.force, command="run")
+    tasks = [(r, s) for r in resolved for s in seeds]
+    tables = []
+    with tqdm(
+        total=len(tasks),
+        desc=f"{experiment.name} runs",
+        unit="run",
+        disable=not sys.stderr.isatty(),
+    ) as bar:
+        for r, seed in tasks:
+            tables.append(run_table(r, seed))
+            bar.update()
+    table = pa.concat_tables(tables)
+    del tables
+    steps = {r.condition: r.world.steps for r in resolved}
+    small = table.select(["condition", "seed", "agent", "t", "visible", "label"]).to_pandas()
+    summary = summary_table(run_measures(small, steps), [r.condition for r in resolved])
+    with staged_output(out, force=args.force, command="run") as stage:
+        import pyarrow.parquet as pq
+
+        from social_affect.traces import atomic_write_bytes
+
+        atomic_write_bytes(stage / "traces.parquet", lambda tmp: pq.write_table(table, tmp))
+        summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
+        write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
+        write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
+    print(
+        f"wrote {table.num_rows:,} trace rows ({len(resolved)} conditions x {len(seeds)} seeds) "
+        f"to {out}/: traces.parquet, summary.md, summary.csv, provenance.json"
+    )
+    print(_console_table(summary, resolved))
+    return 0
+
+
+def _console_table(summary: pd.DataFrame, resolved: Sequence[ResolvedExperiment]) -> str:
+    lookup = {(r.condition, r.measure): r for r in summary.itertuples(index=False)}
+    columns = (
+        ("time to find (agent)", "time_to_find", False),
+        ("time to find (group)", "group_time_to_find", False),
+        ("success (agent)", "success_rate", True),
+    )
+    width = max(len("condition"), *(len(r.condition) for r in resolved)) + 2
+    lines = [f"{'condition':<{width}}" + "".join(f"{title:>26}" for title, _, _ in columns)]
+    for r in resolved:
+        cells = []
+        for _, measure, percent in columns:
+            row = lookup.get((r.condition, measure))
+            cells.append("n/a" if row is None else _interval(pd.Series(row._asdict()), percent))
+        lines.append(f"{r.condition:<{width}}" + "".join(f"{c:>26}" for c in cells))
+    lines.append("(mean over seeds [Student-t 95% interval]; unfound censored at T)")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "DRIVERS",
+    "SocialPolicy",
+    "agent_params",
+    "command",
+    "run_measures",
+    "run_one",
+    "run_table",
+    "summary_table",
+]
