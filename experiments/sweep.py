@@ -666,6 +666,7 @@ def _short(value: Any) -> str:
 # --------------------------------------------------------------------------------------------
 
 RunFunction = Callable[[ResolvedExperiment, int], Any]
+"""``run(resolved, seed)`` → one run's traces, an Arrow table or a pandas DataFrame."""
 
 
 def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict[str, Any]:
@@ -677,14 +678,16 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
     parts_dir : str
         The sweep's ``parts`` folder, as an absolute path every worker sees.
     run : callable, optional
-        ``run(resolved, seed) -> DataFrame``; default ``experiments.social.run_one``.
+        ``run(resolved, seed)`` → the run's traces; default ``experiments.social.run_table``
+        (:func:`experiments.social.run_one`'s Arrow form: the same rows, no pandas round
+        trip).
 
     Returns
     -------
     dict
         A small summary: the part, ``status`` (``ok`` or ``failed``), rows written, the
-        run's outcome numbers (:func:`run_summary`), and where and how long it ran (host,
-        pid, start time, seconds). A failure carries the error and the worker's traceback.
+        run's measures (:func:`run_summary`), and where and how long it ran (host, pid,
+        start time, seconds). A failure carries the error and the worker's traceback.
     """
     started, clock = time.time(), time.perf_counter()
     head = {
@@ -706,11 +709,10 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
                 "must be on a filesystem every worker sees at the same path"
             )
         if run is None:
-            from experiments.social import run_one as run
+            from experiments.social import run_table as run
         with threadpool_limits(limits=1):  # small products: one BLAS thread per task
-            frame = run(task.experiment, task.seed)
-            summary = run_summary(frame, task.experiment.world.steps)
-            table = part_table(frame, task)
+            table = part_table(run(task.experiment, task.seed), task)
+            summary = run_summary(table, task.experiment.world.steps)
         write_part(table, folder / f"{task.name}.parquet")
     except Exception as error:
         return {
@@ -729,7 +731,7 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
     }
 
 
-def part_table(frame: Any, task: Task) -> Any:
+def part_table(traces: Any, task: Task) -> Any:
     """A run's traces as the part's Arrow table: sweep ``run_id``, ``cell``, swept fields.
 
     Column types are the trace schema's and each swept field's kind, never inferred from one
@@ -740,16 +742,17 @@ def part_table(frame: Any, task: Task) -> Any:
 
     from social_affect.traces import CORE_COLUMNS, columns_table
 
-    names = [*CORE_COLUMNS, *(c for c in frame.columns if c not in CORE_COLUMNS)]
-    columns = {c: frame[c].to_numpy() for c in names}
-    columns["run_id"] = np.full(len(frame), task.run_id, dtype=object)
-    table = columns_table(columns)
+    if not isinstance(traces, pa.Table):  # a DataFrame, as run_one returns
+        names = [*CORE_COLUMNS, *(c for c in traces.columns if c not in CORE_COLUMNS)]
+        traces = columns_table({c: traces[c].to_numpy() for c in names})
+    n = traces.num_rows
+    table = traces.set_column(
+        traces.schema.get_field_index("run_id"), "run_id", pa.array([task.run_id] * n, pa.string())
+    ).replace_schema_metadata(None)
     types = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
-    extra = [("cell", task.cell), *task.columns]
-    for name, value in extra:
-        table = table.append_column(
-            pa.field(name, types[type(value)]), pa.array([value] * len(frame), types[type(value)])
-        )
+    for name, value in [("cell", task.cell), *task.columns]:
+        dtype = types[type(value)]
+        table = table.append_column(pa.field(name, dtype), pa.array([value] * n, dtype))
     return table
 
 
@@ -763,39 +766,65 @@ def write_part(table: Any, path: Path) -> Path:
     return path
 
 
-def run_summary(frame: Any, steps: int) -> dict[str, float]:
-    """One run's outcome numbers (the per-cell table averages them over seeds).
+SUMMARY_COLUMNS = ("agent", "t", "visible", "label")
 
-    Times to find are the first t at which ``found`` holds, censored at T = ``steps`` when
-    never: per agent (averaged over agents) and for the group (the first find by anyone).
-    ``label_<name>`` is the share of agent-steps felt as each label.
+
+def run_summary(table: Any, steps: int) -> dict[str, float]:
+    """One run's measures, as the ``run`` command's summary defines them, in numpy.
+
+    The measures of :func:`experiments.social.run_measures` for one run (equal to it, by
+    test), without its pandas cost, which would exceed a small run's own: per agent, the
+    first step it saw the object (T = ``steps`` if never); ``time_to_find`` and
+    ``success_rate`` average over agents, ``group_time_to_find`` is the earliest and
+    ``group_success`` whether anyone found it; ``share_<label>`` is the share of the run's
+    rows felt as each label and ``last_<label>`` the share of agents whose last row is.
     """
     from social_affect.emotion import LABELS
 
-    agents = list(dict.fromkeys(frame["agent"]))
-    first = frame.loc[frame["found"].astype(bool)].groupby("agent")["t"].min()
-    times = [float(first.get(agent, steps)) for agent in agents]
-    labels = frame["label"].value_counts(normalize=True)
+    def column(name: str) -> np.ndarray:
+        return table.column(name).to_numpy(zero_copy_only=False)
+
+    names, agent = np.unique(column("agent"), return_inverse=True)
+    t, visible = column("t"), column("visible").astype(bool)
+    index = {label: k for k, label in enumerate(LABELS)}
+    label = np.fromiter((index[x] for x in column("label")), np.int64, count=len(t))
+    first = np.full(len(names), float(steps))
+    np.minimum.at(first, agent[visible], t[visible].astype(float))
+    found = first < steps
+    last_t = np.full(len(names), -1)
+    np.maximum.at(last_t, agent, t)
+    last = label[t == last_t[agent]]
+    shares = np.bincount(label, minlength=len(LABELS)) / len(label)
+    lasts = np.bincount(last, minlength=len(LABELS)) / len(names)
     return {
-        "agents": float(len(agents)),
-        "success": float(bool(len(first))),
-        "group_time_to_find": min(times),
-        "agent_time_to_find": float(np.mean(times)),
-        "found_share": float(len(first) / len(agents)),
-        "valence": float(frame["valence"].mean()),
-        "arousal": float(frame["arousal"].mean()),
-        **{f"label_{name}": float(labels.get(name, 0.0)) for name in LABELS},
+        "time_to_find": float(first.mean()),
+        "group_time_to_find": float(first.min()),
+        "success_rate": float(found.mean()),
+        "group_success": float(found.any()),
+        **{f"share_{name}": float(shares[k]) for k, name in enumerate(LABELS)},
+        **{f"last_{name}": float(lasts[k]) for k, name in enumerate(LABELS)},
     }
 
 
-SUMMARY_COLUMNS = ("agent", "t", "found", "label", "valence", "arousal")
+def summary_measures() -> list[str]:
+    """The run measures a sweep's summary averages, in table order."""
+    from social_affect.emotion import LABELS
+
+    return [
+        "time_to_find",
+        "group_time_to_find",
+        "success_rate",
+        "group_success",
+        *(f"share_{label}" for label in LABELS),
+        *(f"last_{label}" for label in LABELS),
+    ]
 
 
 def part_summary(path: Path, steps: int) -> dict[str, float]:
     """:func:`run_summary` of a part already on disk (a run finished earlier)."""
     import pyarrow.parquet as pq
 
-    return run_summary(pq.read_table(path, columns=list(SUMMARY_COLUMNS)).to_pandas(), steps)
+    return run_summary(pq.read_table(path, columns=list(SUMMARY_COLUMNS)), steps)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1271,10 +1300,10 @@ def _dask_workers(client: Any) -> int:
 
 
 def world_block(resolved: ResolvedExperiment) -> dict[str, Any]:
-    """``{"edges": [[i, j], ...], "num_nodes": N}`` in renumbered nodes (i < j)."""
-    adjacency = resolved.graph.adjacency
-    edges = np.argwhere(np.triu(adjacency))
-    return {"edges": edges.tolist(), "num_nodes": int(adjacency.shape[0])}
+    """The graph as the ``run`` command writes it (name, edges), plus ``num_nodes``."""
+    from experiments.social import world_block as run_world_block
+
+    return {**run_world_block(resolved), "num_nodes": resolved.num_nodes}
 
 
 def provenance(sweep: Sweep, backend: Mapping[str, Any], status: str) -> dict[str, Any]:
@@ -1315,15 +1344,6 @@ def _write_provenance(folder: Path, sweep: Sweep, backend: Mapping[str, Any], st
 # The per-cell summary
 # --------------------------------------------------------------------------------------------
 
-SUMMARY_MEASURES: tuple[str, ...] = (
-    "success",
-    "group_time_to_find",
-    "agent_time_to_find",
-    "found_share",
-    "valence",
-    "arousal",
-)
-"""Run measures (:func:`run_summary`) averaged per (cell, condition); then label shares."""
 SUMMARY_TABLE_COLUMNS = ("measure", "n", "mean", "sd", "ci_low", "ci_high")
 
 
@@ -1332,13 +1352,13 @@ def summarise(
 ) -> Any:
     """One row per (cell, condition, measure) over the seeds whose part exists.
 
-    Each run's numbers come from its task's result, or, for a part an earlier run wrote,
-    from the part itself. Columns: ``cell``, ``condition``, the swept fields, ``measure``,
-    ``n`` (seeds), ``mean``, ``sd``, ``ci_low``, ``ci_high`` (a Student-t 95% interval).
+    Each run's measures (:func:`run_summary`) come from its task's result, or, for a part an
+    earlier run wrote, from the part itself. Columns: ``cell``, ``condition``, the swept
+    fields, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``, ``ci_high`` (a
+    Student-t 95% interval over seeds).
     """
     import pandas as pd
 
-    from social_affect.emotion import LABELS
     from social_affect.metrics import summarise as mean_with_interval
 
     results = results or {}
@@ -1351,9 +1371,9 @@ def summarise(
         else:
             continue
         rows.append({"cell": task.cell, "condition": task.condition, **numbers})
-    measures = [*SUMMARY_MEASURES, *(f"label_{name}" for name in LABELS)]
     if not rows:
         return pd.DataFrame(columns=["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS])
+    measures = summary_measures()
     table = mean_with_interval(pd.DataFrame(rows), measures, by=("cell", "condition"))
     values = pd.DataFrame(
         [
@@ -1371,25 +1391,29 @@ def summarise(
     table = table.sort_values(
         ["cell", "condition", "measure"], key=lambda column: column.map(rank[column.name])
     ).reset_index(drop=True)
-    order = ["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS]
-    return table[order]
+    return table[["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS]]
 
 
 def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str, Any]] = ()) -> str:
-    """The per-cell table as Markdown: one row per (cell, condition)."""
+    """``summary.md``: the per-cell table, one row per (cell, condition)."""
     lines = [f"# Sweep {sweep.name}", ""]
     if sweep.description:
         lines += [sweep.description, ""]
     lines += [
         f"Base experiment `{sweep.experiment.name}`; {len(sweep.cells)} cells × "
         f"{len(sweep.conditions)} conditions × {len(sweep.seeds)} seeds "
-        f"({_seed_text(sweep.seeds)}). Each value is the mean over seeds with a Student-t "
-        "95% interval. Times to find are in steps, censored at T when nobody found the "
-        "object; *group* is the first find by any agent, *agent* the mean over agents. "
-        "Success: share of runs in which some agent found it.",
+        f"({_seed_text(sweep.seeds)}, the same in every cell and condition); swept: "
+        + ", ".join(f"`{f}`" for f in sweep.fields)
+        + ".",
+        "",
+        "Each value is the mean over seeds [Student-t 95% interval]. Times are the step t of "
+        "the first sighting, with unfound agents (or groups) censored at T; *agent* averages "
+        "over agents, *group* is the first find by anyone. `summary.csv` holds every "
+        "measure, including the share of time in each label and of last labels.",
+        "",
+        _markdown_table(summary_rows(summary)),
         "",
     ]
-    lines += [_markdown_table(summary_rows(summary)), ""]
     if failures:
         lines += [f"## {len(failures)} failed runs", ""]
         lines += [
@@ -1400,37 +1424,39 @@ def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str,
     return "\n".join(lines)
 
 
+SHOWN_MEASURES: tuple[tuple[str, str, bool], ...] = (
+    ("time_to_find", "time to find (agent)", False),
+    ("group_time_to_find", "time to find (group)", False),
+    ("success_rate", "success (agent)", True),
+    ("group_success", "success (group)", True),
+)
+
+
 def summary_rows(summary: Any) -> list[dict[str, str]]:
     """The summary's main measures as text, one dict per (cell, condition)."""
     from social_affect.emotion import LABELS
 
-    shown = {
-        "success": "success",
-        "group_time_to_find": "group time to find",
-        "agent_time_to_find": "agent time to find",
-        "valence": "mean valence",
-        "arousal": "mean arousal",
-    }
     out: list[dict[str, str]] = []
     if summary is None or not len(summary):
         return out
     for (cell, condition), group in summary.groupby(["cell", "condition"], sort=False):
         by = group.set_index("measure")
         row = {"cell": cell, "condition": condition, "seeds": str(int(by["n"].max()))}
-        for measure, title in shown.items():
-            row[title] = _interval_text(by.loc[measure])
-        shares = {name: float(by.loc[f"label_{name}", "mean"]) for name in LABELS}
+        for measure, title, percent in SHOWN_MEASURES:
+            row[title] = _interval_text(by.loc[measure], percent)
+        shares = {name: float(by.loc[f"share_{name}", "mean"]) for name in LABELS}
         top = max(shares, key=shares.get)
         row["most felt label"] = f"{top} ({shares[top]:.0%})"
         out.append(row)
     return out
 
 
-def _interval_text(row: Any) -> str:
-    mean, low, high = float(row["mean"]), float(row["ci_low"]), float(row["ci_high"])
+def _interval_text(row: Any, percent: bool = False) -> str:
+    scale, unit = (100.0, "%") if percent else (1.0, "")
+    mean, low, high = (float(row[k]) * scale for k in ("mean", "ci_low", "ci_high"))
     if math.isnan(low):
-        return f"{mean:.3g}"
-    return f"{mean:.3g} [{low:.3g}, {high:.3g}]"
+        return f"{mean:.1f}{unit}"
+    return f"{mean:.1f}{unit} [{low:.1f}, {high:.1f}]"
 
 
 def _markdown_table(rows: Sequence[Mapping[str, str]]) -> str:

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,14 +18,18 @@ import pytest
 
 from experiments import UsageError
 from experiments.cli import main
+from experiments.social import run_measures, run_one
 from experiments.sweep import (
     MAX_ATTEMPTS,
     _cell_id,
     _short_names,
     load_sweep,
+    run_summary,
     run_sweep,
+    run_task,
+    summary_measures,
 )
-from social_affect.traces import COLUMN_TYPES
+from social_affect.traces import COLUMN_TYPES, columns_table, read_traces
 
 TINY_EXPERIMENT = """
 name = "tiny"
@@ -308,49 +316,88 @@ def small(tmp_path, tiny):
     )
 
 
-def test_parts_carry_the_sweep_columns_and_one_schema(tmp_path, small):
+def test_parts_are_run_one_with_the_sweep_columns(tmp_path, small):
     out = tmp_path / "out"
-    result = run_sweep(small, out, workers=2, run=stand_in_run, progress=False, echo=lambda s: None)
+    result = run_sweep(small, out, workers=2, progress=False, echo=lambda s: None)
     assert (result.total, result.ran, result.skipped, result.failures) == (8, 8, 0, ())
     names = sorted(p.name for p in (out / "parts").iterdir())
     assert names == sorted(
         f"count={n}-{c}-seed{s}.parquet" for n in (2, 3) for c in ("plain", "lam") for s in (0, 1)
     )
     assert sorted(p.name for p in out.rglob("*.parquet")) == names  # no Parquet elsewhere
-    schemas = {str(pq.read_schema(out / "parts" / n)) for n in names}
-    assert len(schemas) == 1
-    part = pq.read_table(out / "parts" / "count=3-lam-seed1.parquet").to_pandas()
-    expected = stand_in_run(small.resolved[("count=3", "lam")], 1)
+    assert len({str(pq.read_schema(out / "parts" / n)) for n in names}) == 1
+    # a part is the real run, plus the sweep's run_id, cell and swept columns
+    part = read_traces(out / "parts" / "count=3-lam-seed1.parquet")
+    resolved = small.resolved[("count=3", "lam")]
+    expected = run_one(resolved, 1)
+    assert (resolved.agents.count, resolved.agents.contagion) == (3, 0.5)
     assert set(part["run_id"]) == {"tiny.count=3-lam-seed1"}
-    assert set(part["cell"]) == {"count=3"} and set(part["agents.count"]) == {3}
-    assert part["agents.count"].dtype == np.int64
-    pd.testing.assert_series_equal(part["valence"], expected["valence"])
+    assert set(part["cell"]) == {"count=3"} and part["agents.count"].dtype == np.int64
+    assert set(part["agents.count"]) == {3}
+    pd.testing.assert_frame_equal(
+        part.drop(columns=["run_id", "cell", "agents.count"]), expected.drop(columns=["run_id"])
+    )
     schema = pq.read_schema(out / "parts" / names[0])
     for column, dtype in COLUMN_TYPES.items():
-        if column in schema.names:
-            assert schema.field(column).type == dtype, column
+        assert schema.field(column).type == dtype, column
     assert not any(c in schema.names for c in ("host", "pid", "seconds", "started"))
-    identity = json.loads((out / "sweep.json").read_text())
-    assert identity == small.identity()
+    assert json.loads((out / "sweep.json").read_text()) == small.identity()
     provenance = json.loads((out / "provenance.json").read_text())
     assert provenance["command"] == "sweep" and provenance["status"] == "complete"
     world = provenance["cells"]["count=2"]["world"]
     assert world["num_nodes"] == 13 and [0, 1] in world["edges"]
+    assert provenance["cells"]["count=3"]["conditions"]["lam"] == resolved.as_dict()
     log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
     tasks = [r for r in log if r["event"] == "task"]
     assert len(tasks) == 8 and all({"host", "pid", "seconds"} <= set(r) for r in tasks)
+    assert {r["pid"] for r in tasks}.isdisjoint({os.getpid()})  # ran in pool workers
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {},
+        {"world.terminate_on_find": True, "agents.count": 3},  # traces end at each find
+        {"world.object": "absent"},  # nobody finds it: censored at T
+        {"agents.count": 1, "world.steps": 1},
+    ],
+)
+def test_run_summary_equals_the_run_commands_measures(tmp_path, tiny, overrides):
+    experiment = load_sweep(sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.count" = [2]\n'))
+    for condition in ("plain", "tom"):
+        resolved = experiment.experiment.resolve(condition, overrides)
+        for seed in range(3):
+            frame = run_one(resolved, seed)
+            reference = run_measures(frame, {condition: resolved.world.steps}).iloc[0]
+            table = columns_table({c: frame[c].to_numpy() for c in frame.columns})
+            fast = run_summary(table, resolved.world.steps)
+            assert list(fast) == summary_measures()
+            for measure, value in fast.items():
+                assert value == pytest.approx(reference[measure], abs=1e-12), measure
+
+
+def test_the_summary_averages_each_cells_runs(tmp_path, small):
+    out = tmp_path / "out"
+    run_sweep(small, out, workers=2, progress=False, echo=lambda s: None)
     summary = pd.read_csv(out / "summary.csv")
     assert len(summary.groupby(["cell", "condition"])) == 4
-    assert set(summary.loc[summary["measure"] == "success", "n"]) == {2}
+    # against the run command's own measures of the same runs
+    runs = pd.concat([run_one(small.resolved[("count=3", "plain")], seed) for seed in small.seeds])
+    measures = run_measures(runs, {"plain": small.resolved[("count=3", "plain")].world.steps})
+    row = summary[(summary["cell"] == "count=3") & (summary["condition"] == "plain")]
+    for measure in ("time_to_find", "group_time_to_find", "group_success", "share_calm"):
+        mean = row.loc[row["measure"] == measure, "mean"].item()
+        assert mean == pytest.approx(measures[measure].mean(), rel=1e-9), measure
+        assert row.loc[row["measure"] == measure, "n"].item() == 2
     assert "| count=3 | lam | 2 |" in (out / "summary.md").read_text()
 
 
 def test_rerun_skips_finished_parts_and_refuses_a_changed_sweep(tmp_path, tiny, small):
     out = tmp_path / "out"
-    run_sweep(small, out, workers=1, run=stand_in_run, progress=False, echo=lambda s: None)
+    run_sweep(small, out, workers=1, progress=False, echo=lambda s: None)
     before = {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()}
     (out / "parts" / "count=2-lam-seed0.parquet").unlink()
-    again = run_sweep(small, out, workers=2, run=stand_in_run, progress=False, echo=print)
+    again = run_sweep(small, out, workers=2, progress=False, echo=print)
     assert (again.ran, again.skipped) == (1, 7)  # --workers is not part of the identity
     after = {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()}
     assert {k for k in after if after[k] != before.get(k)} == {"count=2-lam-seed0.parquet"}
@@ -427,3 +474,48 @@ def test_a_task_that_always_kills_its_worker_fails_alone(tmp_path, tiny):
     assert "died each of the 3 times" in result.failures[0]["error"]
     names = sorted(p.name for p in (tmp_path / "out" / "parts").iterdir())
     assert names == [f"count=2-plain-seed{s}.parquet" for s in (0, 2, 3)]
+
+
+def test_ctrl_c_stops_cleanly_and_the_rerun_completes_identically(tmp_path):
+    """A real interrupt of the command, mid-sweep; then the same command again."""
+    sweep = write(
+        tmp_path / "grid_sweep.toml",
+        """
+        experiment = "empathy_grid"
+        conditions = ["tom_contagion"]
+        seeds = 6
+        [grid]
+        "agents.count" = [2, 4]
+        "world.steps" = 30
+        """,
+    )
+    out, reference = tmp_path / "out", tmp_path / "reference"
+    command = [sys.executable, "-m", "experiments.cli", "sweep", str(sweep), "--workers", "2"]
+    process = subprocess.Popen(
+        [*command, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.monotonic() + 60
+    while not (out / "parts").is_dir() or len(list((out / "parts").glob("*.parquet"))) < 2:
+        assert process.poll() is None and time.monotonic() < deadline, process.communicate()
+        time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr and "run the same command again" in stdout
+    kept = sorted((out / "parts").iterdir())
+    assert 2 <= len(kept) < 12, "the interrupt came after the sweep had finished"
+    assert all(p.suffix == ".parquet" for p in kept)  # no temporary file left behind
+    for path in kept:
+        pq.read_table(path)  # each one whole
+    log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    assert log[-1]["event"] == "end" and log[-1]["status"] == "interrupted"
+
+    rerun = subprocess.run(
+        [*command, "--out", str(out)], capture_output=True, text=True, timeout=120
+    )
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{len(kept)} done earlier, {12 - len(kept)} to run" in rerun.stdout
+    (reference / "parts").mkdir(parents=True)
+    for task in load_sweep(sweep).tasks():  # the same worker function, in this process
+        assert run_task(task, str(reference / "parts"))["status"] == "ok"
+    assert read_parts(out) == read_parts(reference)
