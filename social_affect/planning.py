@@ -404,6 +404,48 @@ def recursive_log_marginals(
     np.ndarray, shape (K, U)
         Normalised log marginals of the first control.
     """
+    node_efe, current, gamma, horizon = _recursion_inputs(node_efe, current, tables, gamma, horizon)
+    marginal, failed = _linear_recursion(node_efe, current, tables, gamma, horizon)
+    with np.errstate(divide="ignore"):
+        log_marginal = np.log(marginal)
+    if failed.any():
+        log_marginal[failed] = _log_recursion(
+            node_efe[failed], current[failed], tables, gamma[failed], horizon[failed]
+        )
+    return log_marginal
+
+
+def recursive_marginals(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: float | np.ndarray,
+    horizon: int | np.ndarray | None = None,
+) -> np.ndarray:
+    """The first-action marginals of :func:`recursive_log_marginals`, as probabilities.
+
+    The same recursion, without the log and exp round trip for the rows that stay in
+    probability space. Arguments as there; returns shape (K, U).
+    """
+    node_efe, current, gamma, horizon = _recursion_inputs(node_efe, current, tables, gamma, horizon)
+    marginal, failed = _linear_recursion(node_efe, current, tables, gamma, horizon)
+    if failed.any():
+        marginal[failed] = np.exp(
+            _log_recursion(
+                node_efe[failed], current[failed], tables, gamma[failed], horizon[failed]
+            )
+        )
+    return marginal
+
+
+def _recursion_inputs(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: float | np.ndarray,
+    horizon: int | np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validated ``(node_efe, current, gamma, horizon)`` with one gamma and H per row."""
     node_efe = np.asarray(node_efe, dtype=float)
     if node_efe.ndim != 3 or node_efe.shape[2] != tables.num_states:
         raise ValueError(
@@ -422,13 +464,7 @@ def recursive_log_marginals(
     current = np.asarray(current)
     if current.shape != (num_agents,):
         raise ValueError(f"current must have shape ({num_agents},), got {current.shape}")
-    gamma = gamma.astype(float, copy=False)
-    log_marginal, failed = _linear_recursion(node_efe, current, tables, gamma, horizon)
-    if failed.any():
-        log_marginal[failed] = _log_recursion(
-            node_efe[failed], current[failed], tables, gamma[failed], horizon[failed]
-        )
-    return log_marginal
+    return node_efe, current, gamma.astype(float, copy=False), horizon
 
 
 def _per_agent(name: str, value, num_agents: int) -> np.ndarray:
@@ -465,7 +501,7 @@ def _linear_recursion(
     gamma: np.ndarray,
     horizon: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The recursion in probability space, and which rows underflowed (to redo in log space).
+    """Marginals by the recursion in probability space, and which rows underflowed there.
 
     Each step's weights are scaled by a per-agent constant (their best node gets weight 1)
     and Z is rescaled to a maximum of 1 after every step: constants common to every policy
@@ -498,8 +534,8 @@ def _linear_recursion_core(
     first = weights[:, 0, :] * z
     paths = first[np.arange(num_agents)[:, None], tables.next_state[current]]  # (K, U)
     np.minimum(lowest, paths.min(axis=1), out=lowest)
-    log_marginal = np.log(paths / paths.sum(axis=1, keepdims=True))
-    return log_marginal, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
+    paths /= paths.sum(axis=1, keepdims=True)
+    return paths, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
 
 
 def _log_recursion(

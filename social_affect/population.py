@@ -18,7 +18,7 @@ The model's structure makes every per-agent cost O(N + S):
   values (x = k, x another node, absent), and the stand-in's reweighted entropy ``H(b')``
   follows in O(1) per label from per-observer sums (``sum b ln b`` over present states, the
   present mass, ``b_absent``) and ``b_k``: ToM costs O(m + b S) for m seen labels;
-* planning is :func:`social_affect.planning.recursive_log_marginals` with one gamma and one
+* planning is :func:`social_affect.planning.recursive_marginals` with one gamma and one
   horizon per agent, on one transition table per graph (O(N^2), never O(N^3)).
 
 Arrays: ``b`` agents, ``N`` nodes, ``S`` object states of a group (N or N + 1), ``m`` seen
@@ -34,7 +34,7 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from . import emotion
-from .planning import NodeTables, recursive_log_marginals
+from .planning import NodeTables, recursive_marginals
 from .social import LABEL_UNIT_VECTORS, NO_PULL_RESULTANT, NUM_LABELS, AgentParams
 from .worlds import World, move_targets
 
@@ -617,10 +617,9 @@ def _population_step(
         h_detection = -float(_xlogx(np.float64(p)) + _xlogx(np.float64(1.0 - p)))
         information_gain = outcome_entropy - h_detection * present[:, None]
         node_efe = -information_gain - (visible_at * log_c[0] + (1.0 - visible_at) * log_c[1])
-        log_marginal = recursive_log_marginals(
+        group_marginal = recursive_marginals(
             node_efe[:, None, :], at, group.tables, group.gamma, group.horizon
         )
-        group_marginal = np.exp(log_marginal)
         action[idx] = select_actions(group_marginal, group.alpha, draws[idx], group.deterministic)
         marginal[idx] = group_marginal
         for name, value in (

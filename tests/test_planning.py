@@ -369,7 +369,7 @@ def test_probability_space_and_log_space_recursions_agree():
     linear, failed = _linear_recursion(g, current, tables, gamma, horizon)
     assert not failed.any()
     np.testing.assert_allclose(
-        linear, _log_recursion(g, current, tables, gamma, horizon), atol=1e-10
+        np.log(linear), _log_recursion(g, current, tables, gamma, horizon), atol=1e-10
     )
     # at an extreme precision the probability-space weights underflow: the log path takes over
     _, failed = _linear_recursion(g, current, tables, np.full(4, 1e5), np.full(4, 3))
@@ -435,6 +435,9 @@ def test_only_the_rows_that_underflow_fall_back_to_log_space(monkeypatch):
     batched = recursive_log_marginals(g, current, tables, gamma, 3)
     assert len(seen_rows) == 1
     np.testing.assert_array_equal(seen_rows[0], [1e5, 3e4])
+    probabilities = planning.recursive_marginals(g, current, tables, gamma, 3)
+    np.testing.assert_allclose(probabilities, np.exp(batched), rtol=0, atol=1e-15)
+    assert len(seen_rows) == 2
     for i in range(5):
         qs = (np.eye(13)[current[i]], beliefs[i])
         slow = action_marginals(model, qs, 3, float(gamma[i]), method="enumerate")[0]
