@@ -286,7 +286,8 @@ def _tag(frame: pd.DataFrame, group: Group, keys: Sequence[str]) -> pd.DataFrame
     values = {"source": group.source, "cell": group.cell}
     tagged = frame.copy()
     for position, key in enumerate(keys):
-        tagged.insert(position, key, values[key])
+        column = tagged.pop(key) if key in tagged else values[key]  # a sweep's traces carry it
+        tagged.insert(position, key, column)
     tagged.attrs = dict(frame.attrs)
     return tagged
 
@@ -881,8 +882,8 @@ def command(args) -> int:
 
     paths = list(args.paths)
     out = Path(args.out) if args.out is not None else default_out(paths)
+    sources = [load_source(p) for p in paths]  # every input is read and checked first
     check_output_dir(out, force=args.force, command="analyse")
-    sources = [load_source(p) for p in paths]  # all bad input is found before any work
     inputs = {s.path.resolve() for s in sources}
     if out.resolve() in inputs:
         raise UsageError(f"--out: {out} is one of the PATHs being analysed")

@@ -1064,24 +1064,32 @@ def condition_bands_figure(
     _require_columns(table, ["t", *columns], "the metric table")
     if table.empty:
         raise ValueError("cannot plot an empty metric table")
-    colours = _condition_colours(list(dict.fromkeys(_conditions(table))))
+    conditions = list(dict.fromkeys(_conditions(table)))
+    colours = _condition_colours(conditions)
     ncols = min(3, len(columns))
     nrows = -(-len(columns) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols + 0.4, 2.7 * nrows + 0.7),
-                             squeeze=False, layout="constrained")  # fmt: skip
+    legend_rows = -(-len(conditions) // 4)
+    # fixed margins in inches (a layout engine costs seconds on a 3 x 3 grid)
+    top_in = 0.25 + 0.22 * legend_rows + (0.3 if title else 0.0)
+    width, height = 3.6 * ncols + 0.4, 2.5 * nrows + top_in + 0.2
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False)
+    fig.subplots_adjust(left=0.55 / width, right=1 - 0.15 / width, bottom=0.45 / height,
+                        top=1 - (top_in + 0.25) / height, hspace=0.55, wspace=0.25)  # fmt: skip
     for k, column in enumerate(columns):
         ax = axes.flat[k]
         _band_panel(ax, table, column, colours)
         ax.set_title(titles[k] if titles else column, fontsize=9)
-        ax.set_xlabel("t", fontsize=8)
+        ax.set_xlabel("t", fontsize=8, labelpad=1)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(columns) :]:
         ax.set_axis_off()
     handles, names = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside upper center", ncol=min(len(names), 5),
-               fontsize=8, frameon=False)  # fmt: skip
+    below_title = (0.1 + (0.3 if title else 0.0)) / height
+    fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, 1 - below_title),
+               ncol=min(len(names), 4), fontsize=8, frameon=False)  # fmt: skip
     if title:
-        fig.suptitle(_wrapped(title, 3.6 * ncols, 11), fontsize=11)
+        fig.suptitle(_wrapped(title, 3.6 * ncols, 11), fontsize=11, y=1 - 0.05 / height,
+                     va="top")  # fmt: skip
     return _save(fig, path, dpi)
 
 
