@@ -1,6 +1,7 @@
 """The circumplex emotion readout: valence, arousal, polar form and labels.
 
-Scalars or arrays in, the same out; numpy only. Formulas follow DESIGN §3:
+Scalars or arrays in, the same out; numpy only. The formulas (docs/design.md, "Emotion
+readout"):
 
 * utility ``U = log P(o_t | C)`` of the observed visibility outcome;
 * expected utility ``EU = sum_o P(o | location_t, prior predictive) log P(o | C)``;
@@ -65,6 +66,21 @@ def expected_utility(p_outcome: np.ndarray, log_c: np.ndarray) -> np.ndarray:
     log_c : np.ndarray, shape (O,)
     """
     return np.asarray(p_outcome, dtype=float) @ np.asarray(log_c, dtype=float)
+
+
+def valence(outcome: np.ndarray | int, p_outcome: np.ndarray, log_c: np.ndarray) -> np.ndarray:
+    """``V = U - EU``: how much better (> 0) or worse (< 0) than expected an outcome is.
+
+    Parameters
+    ----------
+    outcome : int or array of int, shape (...)
+        Observed outcome index.
+    p_outcome : np.ndarray, shape (..., O)
+        The outcome distribution predicted before observing it.
+    log_c : np.ndarray, shape (O,)
+        Log preferences ``log_softmax(C)``.
+    """
+    return utility(outcome, log_c) - expected_utility(p_outcome, log_c)
 
 
 def entropy(q: np.ndarray) -> np.ndarray:

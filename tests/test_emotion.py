@@ -126,11 +126,36 @@ def test_expected_utility_broadcasts_over_leading_axes():
 def test_valence_lies_in_minus_one_one_with_a_one_nat_gap(p_visible):
     # With C = [1, 0] the two log preferences differ by 1, so U - EU is in [-1, 1]:
     # seen: V = 1 - p_visible, unseen: V = -p_visible.
-    eu = emotion.expected_utility(np.array([p_visible, 1.0 - p_visible]), PAPER_LOG_C)
-    v_seen = emotion.utility(VISIBLE, PAPER_LOG_C) - eu
-    v_unseen = emotion.utility(NOT_VISIBLE, PAPER_LOG_C) - eu
-    assert v_seen == pytest.approx(1.0 - p_visible, abs=1e-12)
-    assert v_unseen == pytest.approx(-p_visible, abs=1e-12)
+    p = np.array([p_visible, 1.0 - p_visible])
+    assert emotion.valence(VISIBLE, p, PAPER_LOG_C) == pytest.approx(1.0 - p_visible, abs=1e-12)
+    assert emotion.valence(NOT_VISIBLE, p, PAPER_LOG_C) == pytest.approx(-p_visible, abs=1e-12)
+
+
+def test_valence_by_hand_with_another_preference_gap():
+    # C = [3, 0]: log C = [3 - ln(1 + e^3), -ln(1 + e^3)]; the gap is 3, so V = 3 (1 - p) seen
+    log_c = emotion.log_softmax(np.array([3.0, 0.0]))
+    assert emotion.valence(0, np.array([0.2, 0.8]), log_c) == pytest.approx(2.4, abs=1e-12)
+    assert emotion.valence(1, np.array([0.2, 0.8]), log_c) == pytest.approx(-0.6, abs=1e-12)
+
+
+def test_valence_broadcasts_over_outcomes_and_predictions():
+    p = np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]])
+    assert_allclose(emotion.valence(np.array([1, 0, 0]), p, PAPER_LOG_C), [-1.0, 0.5, 1.0])
+
+
+@pytest.mark.parametrize("outcome", [True, False, np.bool_(True), np.array([True, False])])
+def test_utility_rejects_booleans(outcome):
+    # a bool would index as a mask (or as 0/1 silently): an observation is an index
+    with pytest.raises(ValueError, match="integer index"):
+        emotion.utility(outcome, PAPER_LOG_C)
+    with pytest.raises(ValueError, match="integer index"):
+        emotion.valence(outcome, np.array([0.5, 0.5]), PAPER_LOG_C)
+
+
+@pytest.mark.parametrize("outcome", [0.0, 1.5, "0"])
+def test_utility_rejects_non_integers(outcome):
+    with pytest.raises(ValueError, match="integer index"):
+        emotion.utility(outcome, PAPER_LOG_C)
 
 
 # --- entropy and arousal ------------------------------------------------------------------------
@@ -299,6 +324,15 @@ def test_polar_round_trips_to_cartesian(valence, arousal):
 def test_label_sectors_are_half_open(angle, label):
     assert emotion.label_of(angle) == label
     assert _slow_label(angle) == label  # the reference agrees with the table
+
+
+@pytest.mark.parametrize("angle", [math.nan, math.inf, -math.inf])
+def test_label_of_rejects_non_finite_angles(angle):
+    # NaN would otherwise fall into the first sector and read "happy"
+    with pytest.raises(ValueError, match="finite"):
+        emotion.label_of(angle)
+    with pytest.raises(ValueError, match="finite"):
+        emotion.label_index(np.array([10.0, angle]))
 
 
 def test_label_index_on_arrays_matches_labels():

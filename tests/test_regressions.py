@@ -98,3 +98,91 @@ def test_hypothesis_runs_derandomised():
 
     if os.environ.get("HYPOTHESIS_PROFILE", "derandomized") == "derandomized":
         assert settings.default.derandomize is True
+
+
+# --- agent and planning contracts (social_affect/agent.py, social_affect/planning.py) ----------
+
+
+def test_agent_settings_defaults_are_the_papers():
+    from social_affect.agent import AgentSettings
+
+    defaults = AgentSettings()
+    # horizon 4, policy and action precision 16, sampled actions (docs/design.md, "Planning")
+    assert (defaults.horizon, defaults.gamma, defaults.alpha) == (4, 16.0, 16.0)
+    assert defaults.selection == "stochastic" and defaults.planner == "auto"
+    assert (defaults.readout_modality, defaults.readout_factor) == (1, 1)
+
+
+def test_agent_step_hands_the_planner_exactly_its_settings(monkeypatch):
+    from social_affect import agent
+    from social_affect.agent import AgentSettings, agent_step
+
+    seen = {}
+    real_marginals, real_select = agent.action_marginals, agent.select_action
+
+    def marginals(model, qs, horizon, gamma, *args, **kwargs):
+        seen["horizon"], seen["gamma"] = horizon, gamma
+        return real_marginals(model, qs, horizon, gamma, *args, **kwargs)
+
+    def select(marginal, alpha, *args, **kwargs):
+        seen["alpha"] = alpha
+        return real_select(marginal, alpha, *args, **kwargs)
+
+    monkeypatch.setattr(agent, "action_marginals", marginals)
+    monkeypatch.setattr(agent, "select_action", select)
+    model = search_model(paper_world(), get_scenario("paper_s1"))
+    settings = AgentSettings(horizon=3, gamma=7.5, alpha=2.25)
+    agent_step(model, settings, model.D, (0, 1), np.random.default_rng(0))
+    assert seen == {"horizon": 3, "gamma": 7.5, "alpha": 2.25}
+
+
+def test_read_affect_predicts_at_the_observed_location_not_the_location_prior():
+    # A location prior split between node 0 and node 5 (the remembered node of paper_s2);
+    # the agent observes itself at 0, so EU is that of node 0 (P(visible) = 0.05 + 0.85 / Z),
+    # not a mixture with node 5 where it would expect to see the object.
+    from social_affect.agent import AgentSettings, read_affect
+    from social_affect.inference import exact_posterior, marginals
+
+    model = search_model(paper_world(), get_scenario("paper_s2"))
+    location = np.zeros(13)
+    location[[0, 5]] = 0.5
+    prior = (location, model.D[1])
+    obs = (0, 1)
+    joint, _ = exact_posterior(model, prior, obs)
+    readout = read_affect(model, prior, marginals(joint), obs, AgentSettings())
+    z = math.exp(5.0) + 13.0
+    p_visible = 0.05 + 0.85 / z
+    log_c = model.log_C[1]
+    assert readout.expected_utility == pytest.approx(
+        p_visible * log_c[0] + (1 - p_visible) * log_c[1], abs=1e-12
+    )
+    assert readout.valence == pytest.approx(-p_visible, abs=1e-12)
+
+
+@pytest.mark.parametrize("largest", [0.9, 0.99, 1.0 - 1e-6])
+def test_recursion_blocker_refuses_a_location_belief_that_is_not_one_hot(largest):
+    from social_affect.planning import recursion_blocker
+
+    model = search_model(paper_world(), get_scenario("paper_s1"))
+    location = np.full(13, (1.0 - largest) / 12)
+    location[0] = largest
+    assert "not one-hot" in recursion_blocker(model, (location, model.D[1]))
+    assert recursion_blocker(model, (np.eye(13)[0], model.D[1])) is None
+
+
+@pytest.mark.parametrize(
+    "E",
+    [
+        np.full(13, -1.0 / 13),
+        np.array([np.nan] + [1.0 / 12] * 12),
+        np.array([np.inf] + [0.0] * 12),
+        np.full(12, 1.0 / 12),
+        np.full((13, 1), 1.0 / 13),
+    ],
+)
+def test_action_marginals_rejects_a_bad_policy_prior(E):
+    from social_affect.planning import action_marginals
+
+    model = search_model(paper_world(), get_scenario("paper_s1"))
+    with pytest.raises(ValueError, match="E must be"):
+        action_marginals(model, (np.eye(13)[0], model.D[1]), 1, 16.0, E=E)
