@@ -980,8 +980,12 @@ def _failure(task: Task, error: str, attempts: Mapping[str, int]) -> dict[str, A
 
 
 @contextlib.contextmanager
-def connect(address: str, *, workers: int | None = None, timeout: float = 30.0) -> Iterator[Any]:
+def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
     """A ``dask.distributed`` client of the scheduler at ``address``.
+
+    It waits for ``workers`` workers (default 1) to join before yielding. How long it tries
+    to reach the scheduler is Dask's ``distributed.comm.timeouts.connect`` (30 s unless
+    configured, e.g. ``DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s``).
 
     Raises
     ------
@@ -993,7 +997,7 @@ def connect(address: str, *, workers: int | None = None, timeout: float = 30.0) 
     except ImportError:
         raise UsageError("--scheduler needs dask.distributed: pip install -e '.[dist]'") from None
     try:
-        client = Client(address, timeout=timeout, set_as_default=False)
+        client = Client(address, set_as_default=False)
     except (OSError, TimeoutError) as error:
         raise UsageError(
             f"--scheduler: cannot reach a Dask scheduler at {address!r}: {error}"
@@ -1047,11 +1051,11 @@ def part_path(out: Path, task: Task) -> Path:
     return out / PARTS / f"{task.name}.parquet"
 
 
-def prepare_folder(sweep: Sweep, out: str | os.PathLike) -> Path:
+def prepare_folder(sweep: Sweep, out: str | os.PathLike, *, create: bool = True) -> Path:
     """Check ``out`` and make it this sweep's folder (``sweep.json``, ``parts/``).
 
     A folder holding this sweep already is resumed; one holding another sweep, or anything
-    but an earlier sweep's outputs, is refused.
+    but an earlier sweep's outputs, is refused. With ``create=False`` only the checks run.
 
     Raises
     ------
@@ -1081,9 +1085,10 @@ def prepare_folder(sweep: Sweep, out: str | os.PathLike) -> Path:
             f"--out: {out} holds parts but no {SWEEP_JSON}, so they cannot be matched to "
             "this sweep; give another --out"
         )
-    (folder / PARTS).mkdir(parents=True, exist_ok=True)
-    if not marker.is_file():
-        write_json(identity, marker)
+    if create:
+        (folder / PARTS).mkdir(parents=True, exist_ok=True)
+        if not marker.is_file():
+            write_json(identity, marker)
     return folder
 
 
@@ -1193,16 +1198,18 @@ def run_sweep(
         raise UsageError(f"--workers must be an integer >= 1, got {workers!r}")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise UsageError(f"--scheduler must be an address like tcp://HOST:8786, got {scheduler!r}")
-    folder = prepare_folder(sweep, out)
+    prepare_folder(sweep, out, create=False)  # a bad folder fails before connecting
     tasks = sweep.tasks()
     with contextlib.ExitStack() as stack:
+        if scheduler is not None:
+            client = stack.enter_context(connect(scheduler, workers=workers))
+        folder = prepare_folder(sweep, out)
         stack.enter_context(_exclusive(folder))
         parts = folder / PARTS
         _remove_stale_temporaries(parts)
         done = [t for t in tasks if part_path(folder, t).is_file()]
         todo = [t for t in tasks if not part_path(folder, t).is_file()]
         if scheduler is not None:
-            client = stack.enter_context(connect(scheduler, workers=workers))
             make_round = dask_executor(client)
             where = f"the Dask cluster at {scheduler}"
             backend = {"executor": "dask", "scheduler": scheduler, "workers": _dask_workers(client)}
