@@ -112,8 +112,9 @@ def run_scenario(scenario: SearchScenario, seed: int, driver: str = "env") -> li
     Returns
     -------
     list of dict
-        ``scenario.num_steps`` trace rows (DESIGN §6 columns), t = 0..T-1. Row t's ``action``
-        is the move chosen at t; the last one is chosen but never taken.
+        ``scenario.num_steps`` trace rows (the columns of docs/design.md, "Traces"),
+        t = 0..T-1. Row t's ``action`` is the move chosen at t; the last one is chosen but
+        never taken.
     """
     graph = scenario_world(scenario)
     model = search_model(graph, scenario)

@@ -2,7 +2,8 @@
 
 A :class:`SearchScenario` says everything a run needs: the world, where the agent starts,
 where the object really is, what the agent believes (prior D and whether its object factor
-has an "absent" state), the planner's settings and the run length. DESIGN §3 gives the values.
+has an "absent" state), the planner's settings and the run length. docs/design.md ("The
+search task and the agent's model") gives the values.
 """
 
 from __future__ import annotations

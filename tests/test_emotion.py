@@ -1,4 +1,4 @@
-"""Tests for social_affect.emotion: the circumplex readout (DESIGN §3)."""
+"""Tests for social_affect.emotion: the circumplex readout (docs/design.md)."""
 
 from __future__ import annotations
 

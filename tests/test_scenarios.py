@@ -19,7 +19,7 @@ from social_affect.scenarios import (
 )
 from social_affect.worlds import grid_world, paper_world
 
-# DESIGN §3: (rows T, object node, absent state in the model, remembered node)
+# docs/design.md, the scenario table: (rows T, object node, absent state, remembered node)
 DESIGN_SCENARIOS = {
     "paper_s1": (30, 5, True, None),
     "paper_s2": (30, 5, True, 5),
