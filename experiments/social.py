@@ -790,6 +790,7 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
 
 def command(args: Any) -> int:
     """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
+    import pyarrow.parquet as pq
     from tqdm import tqdm
 
     from experiments.outputs import check_output_dir, staged_output
@@ -798,33 +799,40 @@ def command(args: Any) -> int:
     experiment, resolved, seeds, out = plan(args)
     check_output_dir(out, force=args.force, command="run")
     tasks = [(r, s) for r in resolved for s in seeds]
-    tables = []
-    with tqdm(
-        total=len(tasks),
-        desc=f"{experiment.name} runs",
-        unit="run",
-        disable=not sys.stderr.isatty(),
-    ) as bar:
-        for r, seed in tasks:
-            tables.append(run_table(r, seed))
-            bar.update()
-    table = pa.concat_tables(tables)
-    del tables
-    steps = {r.condition: r.world.steps for r in resolved}
-    small = table.select(["condition", "seed", "agent", "t", "visible", "label"]).to_pandas()
-    summary = summary_table(run_measures(small, steps), [r.condition for r in resolved])
+    summary_columns = ["condition", "seed", "agent", "t", "visible", "label"]
+    small, rows = [], 0
     with staged_output(out, force=args.force, command="run") as stage:
-        import pyarrow.parquet as pq
-
-        from social_affect.traces import atomic_write_bytes
-
-        atomic_write_bytes(stage / "traces.parquet", lambda tmp: pq.write_table(table, tmp))
+        # Runs are appended to the staged Parquet file as they finish, so memory holds one
+        # run's trace at a time; the folder only changes when every file is complete.
+        writer = None
+        try:
+            with tqdm(
+                total=len(tasks),
+                desc=f"{experiment.name} runs",
+                unit="run",
+                disable=not sys.stderr.isatty(),
+            ) as bar:
+                for r, seed in tasks:
+                    table = run_table(r, seed)
+                    if writer is None:
+                        writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
+                    writer.write_table(table)
+                    small.append(table.select(summary_columns))
+                    rows += table.num_rows
+                    bar.update()
+        finally:
+            if writer is not None:
+                writer.close()
+        steps = {r.condition: r.world.steps for r in resolved}
+        frame = pa.concat_tables(small).to_pandas()
+        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
         summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
         write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
         write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
+    conditions = f"{len(resolved)} condition{'s' * (len(resolved) != 1)}"
     print(
-        f"wrote {table.num_rows:,} trace rows ({len(resolved)} conditions x {len(seeds)} seeds) "
-        f"to {out}/: traces.parquet, summary.md, summary.csv, provenance.json"
+        f"wrote {rows:,} trace rows ({conditions} x {len(seeds)} seeds) to {out}/: "
+        "traces.parquet, summary.md, summary.csv, provenance.json"
     )
     print(_console_table(summary, resolved))
     return 0

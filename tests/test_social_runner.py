@@ -9,6 +9,8 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from envs import social_search_v0
 from envs.social_search import NUM_LABELS
@@ -144,6 +146,62 @@ def test_engine_and_pettingzoo_drivers_give_identical_traces(data, condition):
         pettingzoo = run_table(resolved, seed, driver="pettingzoo")
         assert engine.num_rows > 0
         assert_same_tables(engine, pettingzoo)
+
+
+@st.composite
+def small_experiments(draw):
+    """Small random experiments: graphs, counts, observation modes, displays, ToM, contagion."""
+    graph = draw(st.sampled_from(["ring", "grid", "paper"]))
+    params = {"ring": {"n": draw(st.integers(3, 7))}, "grid": {"rows": 2, "cols": 3}}
+    count = draw(st.integers(1, 4))
+    display = draw(st.sampled_from(["honest", "random", "none"]))
+    locations = draw(st.booleans())
+    each = []
+    if display != "none" and count > 1 and draw(st.booleans()):
+        each = [{"index": count - 1, "display": "random" if display == "honest" else "honest"}]
+    return {
+        "world": {
+            "graph": graph,
+            "graph_params": params.get(graph, {}),
+            "start": draw(st.sampled_from([0, "spread"])),
+            "object": draw(st.sampled_from([1, "random", "absent"])),
+            "observe_others": draw(st.sampled_from(["everyone", "radius", "colocated", "none"])),
+            "radius": draw(st.integers(0, 2)),
+            "observe_locations": locations,
+            "steps": draw(st.integers(1, 6)),
+            "terminate_on_find": draw(st.booleans()),
+        },
+        "agents": {
+            "count": count,
+            "horizon": draw(st.integers(1, 3)),
+            "selection": draw(st.sampled_from(["stochastic", "deterministic"])),
+            "display": display,
+            "tom": locations and draw(st.booleans()),
+            "tom_standin": draw(st.sampled_from(["self", "prior"])),
+            "contagion": draw(st.sampled_from([0.0, 0.5, 1.0])),
+            "prior": draw(st.sampled_from(["uniform", "uniform_no_absent"])),
+            "detection": draw(st.sampled_from([0.8, 0.95])),
+            "each": each,
+        },
+    }
+
+
+@settings(max_examples=25, deadline=None)
+@given(data=small_experiments(), seed=st.integers(0, 2**31))
+def test_property_drivers_agree_and_seen_lists_follow_the_senders(data, seed):
+    resolved = _resolve(data)
+    engine = run_table(resolved, seed, driver="engine")
+    assert_same_tables(engine, run_table(resolved, seed, driver="pettingzoo"))
+    frame = run_one(resolved, seed)
+    assert frame["found"].tolist() == frame.groupby("agent")["visible"].cummax().tolist()
+    rows = frame.set_index(["agent", "t"])
+    for row in frame.itertuples(index=False):
+        for j, label, node in zip(row.seen_agents, row.seen_labels, row.seen_nodes, strict=True):
+            sender = rows.loc[(f"agent_{j}", row.t - 1)]
+            assert label == sender["display"]
+            assert node == (sender["node"] if resolved.world.observe_locations else -1)
+    q = np.concatenate(frame["q_object"].tolist())
+    assert np.isfinite(q).all() and (q >= 0).all()
 
 
 def test_terminated_agents_stop_at_their_find():
