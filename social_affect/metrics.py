@@ -82,6 +82,23 @@ def _require(traces: pd.DataFrame, metric: str, columns: Sequence[str]) -> None:
         raise ValueError(f"{metric} needs a non-empty trace table, got 0 rows")
 
 
+def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(key, return_inverse=True, return_counts=True)`` for non-negative keys.
+
+    Counting into a table replaces the sort when the key range is not much larger than the
+    number of keys (the usual case: keys are products of small codes).
+    """
+    top = int(key.max()) + 1 if len(key) else 0
+    if top <= 4 * len(key) + 1024:
+        counts = np.bincount(key, minlength=top)
+        present = np.flatnonzero(counts)
+        lookup = np.zeros(top, dtype=np.int64)
+        lookup[present] = np.arange(len(present))
+        return present, lookup[key], counts[present]
+    keys, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    return keys, inverse.astype(np.int64), counts
+
+
 class _Index:
     """Integer codes shared by every metric: runs, steps (run, t) and agents (run, agent).
 
@@ -132,8 +149,7 @@ class _Index:
         self.agent_number = numbers[agent_code]
         span = int(self.agent_number.max()) + 1
         key = self.run_code * span + self.agent_number
-        agent_keys, self.agent_code = np.unique(key, return_inverse=True)
-        self.agent_code = self.agent_code.astype(np.int64)
+        agent_keys, self.agent_code, _ = _compact(key)
         self.agent_run = agent_keys // span
         self.agent_num = agent_keys % span
         self._agent_span = span
@@ -142,15 +158,14 @@ class _Index:
         self.agents_per_run = np.bincount(self.agent_run, minlength=self.num_runs)
 
         step_key = self.run_code * self.t_span + self.t
-        step_keys, self.step_code = np.unique(step_key, return_inverse=True)
-        self.step_code = self.step_code.astype(np.int64)
+        step_keys, self.step_code, self.agents_per_step = _compact(step_key)
         self.step_run = step_keys // self.t_span
         self.step_t = step_keys % self.t_span
         self.num_steps = len(step_keys)
-        self.agents_per_step = np.bincount(self.step_code, minlength=self.num_steps)
 
         cell = self.agent_code * self.t_span + self.t
-        if not pd.Index(cell).is_unique:
+        cells, _, _ = _compact(cell)
+        if len(cells) < self.rows:
             dup = pd.Index(cell).duplicated()
             i = int(np.flatnonzero(dup)[0])
             raise ValueError(
@@ -174,7 +189,8 @@ class _Index:
     def label(self) -> np.ndarray:
         """(rows,) label index into LABELS of the felt label."""
         _require(self.traces, self.metric, ("label",))
-        codes = _LABEL_INDEX.get_indexer(self.traces["label"])
+        code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
+        codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error
         if (codes < 0).any():
             bad = self.traces["label"].to_numpy()[codes < 0][0]
             raise ValueError(
@@ -190,11 +206,38 @@ class _Index:
         return node.astype(np.int64, copy=False)
 
     def global_agent(self, run: np.ndarray, number: np.ndarray, column: str) -> np.ndarray:
-        """Agent codes of (run, agent number) pairs; a number not in the run is an error."""
-        key = run * self._agent_span + number
-        pos = np.searchsorted(self._agent_keys, key)
-        pos = np.minimum(pos, len(self._agent_keys) - 1)
-        ok = (number >= 0) & (number < self._agent_span) & (self._agent_keys[pos] == key)
+        """Agent codes of (run, agent number) pairs; a number not in the run is an error.
+
+        ``run`` is overwritten (it is a temporary of the caller's).
+        """
+        inside = (number >= 0) & (number < self._agent_span)
+        if not inside.all():
+            i = int(np.flatnonzero(~inside)[0])
+            raise ValueError(
+                f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
+                f"rows in run {self.run_ids[run[i]]!r}"
+            )
+        key = run
+        key *= self._agent_span
+        key += number
+        top = self.num_runs * self._agent_span
+        if top <= 4 * len(key) + 1024:
+            lookup = np.full(top, -1, dtype=np.int64)
+            lookup[self._agent_keys] = np.arange(len(self._agent_keys))
+            pos = lookup[key]
+            ok = pos >= 0
+            if not ok.all():
+                run = np.flatnonzero(~ok)  # recover the run for the message
+                i = int(run[0])
+                raise ValueError(
+                    f"{self.metric}: column {column!r} names agent {int(number[i])}, which has "
+                    f"no rows in run {self.run_ids[key[i] // self._agent_span]!r}"
+                )
+            return pos
+        else:
+            pos = np.searchsorted(self._agent_keys, key)
+            pos = np.minimum(pos, len(self._agent_keys) - 1)
+            ok = inside & (self._agent_keys[pos] == key)
         if not ok.all():
             i = int(np.flatnonzero(~ok)[0])
             raise ValueError(
@@ -239,9 +282,15 @@ class _Index:
 
 
 def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.ndarray, np.ndarray]:
-    """Flatten a list column: (row index of each element, the elements)."""
+    """Flatten a list column: (its length in every row, the elements one after another)."""
     _require(traces, metric, (column,))
-    cells = traces[column].to_numpy(dtype=object)
+    series = traces[column]
+    if isinstance(series.dtype, pd.ArrowDtype) and hasattr(series, "list"):
+        lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
+        if (lengths < 0).any():
+            raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
+        return lengths, series.list.flatten().to_numpy(dtype=dtype)
+    cells = series.to_numpy(dtype=object)
     try:
         lengths = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
     except TypeError:
@@ -251,15 +300,14 @@ def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.nd
             f"was seen), got {bad!r}"
         ) from None
     total = int(lengths.sum())
-    rows = np.repeat(np.arange(len(cells), dtype=np.int64), lengths)
     if total == 0:
-        return rows, np.empty(0, dtype=dtype)
+        return lengths, np.empty(0, dtype=dtype)
     nonempty = cells[lengths > 0]
     if isinstance(nonempty[0], np.ndarray):
         values = np.concatenate(list(nonempty)).astype(dtype, copy=False)
     else:
         values = np.fromiter(itertools.chain.from_iterable(nonempty), dtype=dtype, count=total)
-    return rows, values
+    return lengths, values
 
 
 def _undefined(frame: pd.DataFrame, column: str, rule: str) -> pd.DataFrame:
@@ -507,60 +555,55 @@ def _edge_arrays(edges: Any, num_nodes: int, metric: str) -> tuple[np.ndarray, n
     return indptr, dst, size
 
 
-def _neighbour_sums(
-    key_node: np.ndarray,
-    key_rest: np.ndarray,
-    count: np.ndarray,
-    indptr: np.ndarray,
-    dst: np.ndarray,
-    size: int,
-    cells: np.ndarray,
-) -> np.ndarray:
-    """For each occupied cell (rest, node), the sum of ``count`` over cells (rest, v~node).
-
-    ``cells`` = sorted keys ``rest * size + node`` of the occupied cells, ``count`` per cell.
-    Each occupied cell sends its count to its graph neighbours; only neighbours that are
-    themselves occupied are kept (nobody else asks).
-    """
-    degree = indptr[key_node + 1] - indptr[key_node]
-    source = np.repeat(np.arange(len(cells)), degree)
-    start = np.repeat(indptr[key_node] - np.cumsum(degree) + degree, degree)
-    target_node = dst[start + np.arange(len(source))]
-    target = key_rest[source] * size + target_node
-    pos = np.minimum(np.searchsorted(cells, target), len(cells) - 1)
-    hit = cells[pos] == target
-    return np.bincount(pos[hit], weights=count[source[hit]], minlength=len(cells))
+def _positions(sorted_keys: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Index of each query in ``sorted_keys`` (unique, ascending), -1 where absent."""
+    top = int(sorted_keys[-1]) + 1 if len(sorted_keys) else 0
+    if top <= 4 * (len(query) + len(sorted_keys)) + 1024:
+        lookup = np.full(top + 1, -1, dtype=np.int64)
+        lookup[sorted_keys] = np.arange(len(sorted_keys))
+        return lookup[np.minimum(query, top)]  # query >= top -> the -1 sentinel
+    pos = np.minimum(np.searchsorted(sorted_keys, query), len(sorted_keys) - 1)
+    return np.where(sorted_keys[pos] == query, pos, -1)
 
 
 def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     ix.need_agents(2)
     node = ix.node()
     indptr, dst, size = _edge_arrays(edges, int(node.max()) + 1, ix.metric)
-    label = ix.label
-    s = ix.step_code
-
-    # degree of each agent in the "same or neighbouring node" graph of its step
-    cell = s * size + node
-    cells, inv, occupancy = np.unique(cell, return_inverse=True, return_counts=True)
-    near = _neighbour_sums(
-        cells % size, cells // size, occupancy.astype(np.float64), indptr, dst, size, cells
-    )
-    degree = (occupancy - 1 + near)[inv]
-    # neighbours of the same label
-    lcell = (s * K + label) * size + node
-    lcells, linv, lcount = np.unique(lcell, return_inverse=True, return_counts=True)
-    lnear = _neighbour_sums(
-        lcells % size, lcells // size, lcount.astype(np.float64), indptr, dst, size, lcells
-    )
-    alike = (lcount - 1 + lnear)[linv]
-
     m = ix.num_steps
-    ends = _group_sum(s, degree, m)  # ordered pairs = 2 × unordered pairs
-    diagonal = _group_sum(s, alike, m)
-    row = np.bincount(s * K + label, weights=degree, minlength=m * K).reshape(m, K)
+
+    # occupied (step, node) cells with their label histograms, (C,) and (C, K)
+    cells, cell_of, occupancy = _compact(ix.step_code * size + node)
+    num_cells = len(cells)
+    hist = np.bincount(cell_of * K + ix.label, minlength=num_cells * K).reshape(num_cells, K)
+    by_label = np.ascontiguousarray(hist.T, dtype=np.float64)  # (K, C): contiguous gathers
+    cell_step, cell_node = cells // size, cells % size
+
+    # every occupied cell meets the occupied cells on adjacent nodes at the same step
+    degree = indptr[cell_node + 1] - indptr[cell_node]
+    source = np.repeat(np.arange(num_cells), degree)
+    offset = np.arange(len(source)) - np.repeat(np.cumsum(degree) - degree, degree)
+    neighbour = dst[np.repeat(indptr[cell_node], degree) + offset]
+    target = _positions(cells, cell_step[source] * size + neighbour)
+    hit = target >= 0
+    source, target = source[hit], target[hit]
+
+    # an agent's pairs: the others on its node plus everyone on adjacent nodes
+    near = np.bincount(source, weights=occupancy[target], minlength=num_cells)
+    agent_degree = occupancy - 1 + near
+    ends = np.bincount(cell_step, weights=occupancy * agent_degree, minlength=m)
+    same_label = np.zeros(len(source))
+    for a in range(K):  # Σ_a hist[c, a] · hist[c', a] over adjacent occupied cells
+        same_label += by_label[a][source] * by_label[a][target]
+    diagonal = np.bincount(
+        cell_step, weights=(hist * (hist - 1)).sum(axis=1), minlength=m
+    ) + np.bincount(cell_step[source], weights=same_label, minlength=m)
+    row = np.empty((m, K))
+    for a in range(K):  # a_a ∝ Σ over agents of label a of their degree
+        row[:, a] = np.bincount(cell_step, weights=by_label[a] * agent_degree, minlength=m)
     with np.errstate(invalid="ignore", divide="ignore"):
-        a = row / ends[:, None]
-        expected = (a * a).sum(axis=1)
+        share = row / ends[:, None]
+        expected = (share * share).sum(axis=1)
         r = (diagonal / ends - expected) / (1.0 - expected)
     # one label among the pairs' ends (expected = 1) or no pair: r is 0/0
     defined = (ends > 0) & (1.0 - expected > 1e-12)
@@ -773,14 +816,27 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pairs that saw each other, most sightings first, at most ``max_pairs`` per run."""
-    rows, sender = _lists(ix.traces, "seen_agents", ix.metric, np.int64)
-    run = ix.run_code[rows]
-    observer = ix.agent_code[rows]
-    other = ix.global_agent(run, sender, "seen_agents")
-    lo, hi = np.minimum(observer, other), np.maximum(observer, other)
-    keep = lo != hi
-    keys, sightings = np.unique(lo[keep] * ix.num_agents_total + hi[keep], return_counts=True)
-    a, b = keys // ix.num_agents_total, keys % ix.num_agents_total
+    lengths, sender = _lists(ix.traces, "seen_agents", ix.metric, np.int64)
+    # few large temporaries, reused in place: fresh pages cost more than the arithmetic
+    other = ix.global_agent(np.repeat(ix.run_code, lengths), sender, "seen_agents")
+    del sender
+    observer = np.repeat(ix.agent_code, lengths)
+    size = ix.num_agents_total
+    low = np.minimum(observer, other)
+    np.maximum(observer, other, out=other)
+    del observer
+    low *= size
+    low += other  # the unordered pair's key: min * size + max
+    del other
+    if size * size <= 4 * len(low) + 1024:
+        counts = np.bincount(low, minlength=size * size)
+        keys = np.flatnonzero(counts)
+        sightings = counts[keys]
+    else:
+        keys, sightings = np.unique(low, return_counts=True)
+    a, b = keys // size, keys % size
+    keep = a != b  # an agent listed as seeing itself is no pair
+    a, b, sightings = a[keep], b[keep], sightings[keep]
     if len(a) == 0:
         raise NotApplicable(f"{ix.metric} needs agents that saw each other; seen_agents is empty")
     prun = ix.agent_run[a]
@@ -977,14 +1033,16 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     ix = _Index(traces, "contagion")
     ix.need_agents(2)
     label = ix.label
-    rows, seen = _lists(traces, "seen_labels", "contagion", np.int64)
-    if ((seen < 0) | (seen >= K)).any():
+    lengths, seen = _lists(traces, "seen_labels", "contagion", np.int64)
+    if len(seen) and (seen.min() < 0 or seen.max() >= K):
         bad = seen[(seen < 0) | (seen >= K)][0]
         raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
-    bits = np.zeros(ix.rows, dtype=np.int64)
-    if len(rows):
-        starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
-        bits[rows[starts]] = np.bitwise_or.reduceat(np.left_shift(1, seen), starts)
+    bits = np.zeros(ix.rows, dtype=np.int64)  # bit l set: label l seen in this row
+    nonempty = lengths > 0
+    if len(seen):
+        starts = (np.cumsum(lengths) - lengths)[nonempty]
+        np.left_shift(1, seen, out=seen)
+        bits[nonempty] = np.bitwise_or.reduceat(seen, starts)
     distinct = np.bitwise_count(bits).astype(np.int64)
     adopted = (np.right_shift(bits, label) & 1).astype(np.int64)
     r, m = ix.run_code, ix.num_runs
@@ -1109,13 +1167,13 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     """
     ix = _Index(traces, "empathic_accuracy")
     ix.need_agents(2)
-    rows, prob = _lists(traces, "seen_label_prob", "empathic_accuracy", np.float64)
+    lengths, prob = _lists(traces, "seen_label_prob", "empathic_accuracy", np.float64)
     scored = np.isfinite(prob)
-    if ((prob[scored] < 0) | (prob[scored] > 1)).any():
+    if (prob[scored] < 0).any() or (prob[scored] > 1).any():
         raise ValueError("empathic_accuracy: seen_label_prob must lie in [0, 1]")
-    run = ix.run_code[rows[scored]]
-    p = prob[scored]
     m = ix.num_runs
+    run = np.repeat(ix.run_code, lengths)[scored]
+    p = prob[scored]
     n = np.bincount(run, minlength=m)
     with np.errstate(divide="ignore", invalid="ignore"):
         accuracy = np.bincount(run, weights=p, minlength=m) / n
@@ -1148,11 +1206,15 @@ def agent_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     DataFrame per (run, agent): ``condition``, ``run_id``, ``agent``, ``steps``, ``found``,
     ``time_to_find``, ``final_label``, ``final_valence``, ``final_arousal``.
     """
-    ix = _Index(traces, "agent_outcomes")
-    _require(traces, "agent_outcomes", ("found", "valence", "arousal", "label"))
+    return _agent_outcomes(_Index(traces, "agent_outcomes"))
+
+
+def _agent_outcomes(ix: _Index) -> pd.DataFrame:
+    traces = ix.traces
+    _require(traces, ix.metric, ("found", "valence", "arousal", "label"))
     found = traces["found"].to_numpy()
     if found.dtype != np.bool_:
-        raise ValueError(f"agent_outcomes: column 'found' must be boolean, got {found.dtype}")
+        raise ValueError(f"{ix.metric}: column 'found' must be boolean, got {found.dtype}")
     g, size = ix.agent_code, ix.num_agents_total
     first = np.full(size, ix.t_span, dtype=np.int64)
     np.minimum.at(first, g[found], ix.t[found])
@@ -1194,7 +1256,7 @@ def run_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     ``final_happy`` … ``final_relaxed``.
     """
     ix = _Index(traces, "run_outcomes")
-    agents = agent_outcomes(traces)
+    agents = _agent_outcomes(ix)
     r = ix.agent_run
     m = ix.num_runs
     found = agents["found"].to_numpy()

@@ -1,0 +1,194 @@
+"""Every collective metric over a 1,000,000-row trace table, timed, with peak memory.
+
+The table: 1,000 agents × 1,000 steps in one run, random walks on a 32×32 grid (about one
+agent per node), each agent seeing the others on its own and the four adjacent nodes (about
+five a step, the sparse ``seen_*`` lists), with the columns the metrics read and no
+``q_object``. Every entry of ``social_affect.metrics.METRICS`` runs on it, plus
+``step_metrics``; the paired contagion metrics need a baseline condition, so for those the same
+rows are relabelled as two runs of one seed (agents 0–499 ``baseline``, 500–999
+``contagion``). Building the table is not timed.
+
+Peak memory is the process's peak resident set size (the table itself included), read from
+``resource.getrusage``; a second, traced pass reports the metrics' own peak allocation.
+
+Run: ``python benchmarks/metrics.py [--agents 1000] [--steps 1000] [--side 32]``
+Last line: ``metrics over <rows> rows: X s, Y MB peak``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+import pandas as pd
+
+from social_affect import metrics as M
+from social_affect.emotion import LABELS, label_index, polar
+
+
+def grid_edges(side: int) -> np.ndarray:
+    node = np.arange(side * side).reshape(side, side)
+    right = np.stack([node[:, :-1].ravel(), node[:, 1:].ravel()], axis=1)
+    down = np.stack([node[:-1, :].ravel(), node[1:, :].ravel()], axis=1)
+    return np.concatenate([right, down])
+
+
+def _split(values: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    cells = np.empty(len(lengths), dtype=object)
+    cells[:] = np.split(values, np.cumsum(lengths)[:-1])
+    return cells
+
+
+def synthetic_traces(agents: int, steps: int, side: int, seed: int = 0) -> pd.DataFrame:
+    """Random walks on a side×side grid with smooth affect and the sparse seen lists."""
+    rng = np.random.default_rng(seed)
+    num_nodes = side * side
+    moves = np.array([[0, 0], [0, 1], [0, -1], [1, 0], [-1, 0]])
+    row = np.empty((agents, steps), dtype=np.int64)
+    col = np.empty((agents, steps), dtype=np.int64)
+    row[:, 0], col[:, 0] = rng.integers(0, side, agents), rng.integers(0, side, agents)
+    step = moves[rng.integers(0, len(moves), (agents, steps))]
+    for t in range(1, steps):  # setup only: a walk is sequential in t
+        row[:, t] = np.clip(row[:, t - 1] + step[:, t, 0], 0, side - 1)
+        col[:, t] = np.clip(col[:, t - 1] + step[:, t, 1], 0, side - 1)
+    node = row * side + col
+
+    # affect: a shared slow wave plus per-agent AR(1) noise
+    phase = rng.uniform(0, 2 * np.pi, (agents, 1))
+    wave = np.sin(np.linspace(0, 12 * np.pi, steps)[None, :] + 0.3 * phase)
+    noise = rng.normal(0, 0.3, (agents, steps)).cumsum(axis=1) * 0.05
+    valence = np.clip(0.6 * wave + noise, -1, 1)
+    arousal = np.clip(0.6 * np.cos(np.linspace(0, 7 * np.pi, steps))[None, :] - noise, -1, 1)
+    radius, angle = polar(valence, arousal)
+    label = label_index(angle)
+
+    # who sees whom at t: the others on the closed grid neighbourhood of one's node at t
+    t_of = np.broadcast_to(np.arange(steps), (agents, steps)).ravel()
+    flat_node = node.ravel()
+    key = t_of * num_nodes + flat_node
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    observers, senders = [], []
+    for dr, dc in moves:
+        r2, c2 = row.ravel() + dr, col.ravel() + dc
+        inside = (r2 >= 0) & (r2 < side) & (c2 >= 0) & (c2 < side)
+        target = t_of * num_nodes + r2 * side + c2
+        lo = np.searchsorted(sorted_key, target, side="left")
+        hi = np.searchsorted(sorted_key, target, side="right")
+        count = np.where(inside, hi - lo, 0)
+        obs = np.repeat(np.arange(len(key)), count)
+        start = np.repeat(lo - np.cumsum(count) + count, count)
+        observers.append(obs)
+        senders.append(order[start + np.arange(len(obs))])
+    observer = np.concatenate(observers)
+    sender_row = np.concatenate(senders)
+    keep = observer != sender_row
+    observer, sender_row = observer[keep], sender_row[keep]
+    sort = np.lexsort((sender_row // steps, observer))
+    observer, sender_row = observer[sort], sender_row[sort]
+    sender_agent = sender_row // steps
+    # the label shown with the sender's previous move (its own label at t - 1; t = 0: none)
+    sender_prev = np.maximum(sender_row - 1, sender_agent * steps)
+    first = (sender_row % steps) == 0
+    observer, sender_agent, sender_prev = (
+        observer[~first],
+        sender_agent[~first],
+        sender_prev[~first],
+    )
+    lengths = np.bincount(observer, minlength=agents * steps)
+    seen_labels = label.ravel()[sender_prev]
+    seen_prob = rng.uniform(0.05, 0.6, len(observer))
+
+    frame = pd.DataFrame(
+        {
+            "run_id": "bench-contagion-seed0",
+            "scenario": "bench",
+            "condition": "contagion",
+            "seed": np.int64(0),
+            "agent": np.repeat(np.asarray([f"agent_{i}" for i in range(agents)], object), steps),
+            "t": t_of.astype(np.int64),
+            "node": flat_node,
+            "found": (rng.random((agents, steps)) < 0.002).cumsum(axis=1).ravel() > 0,
+            "valence": valence.ravel(),
+            "arousal": arousal.ravel(),
+            "radius": radius.ravel(),
+            "angle_deg": angle.ravel(),
+            "label": np.asarray(LABELS, dtype=object)[label.ravel()],
+            "seen_agents": _split(sender_agent, lengths),
+            "seen_labels": _split(seen_labels, lengths),
+            "seen_nodes": _split(flat_node[sender_prev], lengths),
+            "seen_label_prob": _split(seen_prob, lengths),
+        }
+    )
+    return frame
+
+
+def two_conditions(traces: pd.DataFrame, agents: int) -> pd.DataFrame:
+    """The same rows as a baseline run and a contagion run of one seed (half the agents each)."""
+    number = traces["agent"].str.slice(6).astype(np.int64).to_numpy()
+    base = number < agents // 2
+    condition = np.where(base, "baseline", "contagion").astype(object)
+    return traces.assign(
+        condition=condition,
+        run_id=np.where(base, "bench-baseline-seed0", "bench-contagion-seed0").astype(object),
+    )
+
+
+PAIRED = {"contagion_paired", "contagion_vs_baseline"}
+
+
+def run_all(traces, relabelled, edges) -> list[tuple[str, float, int]]:
+    timings = []
+    for name, metric in M.METRICS.items():
+        table = relabelled if name in PAIRED else traces
+        start = time.perf_counter()
+        out = metric(table, edges=edges)
+        timings.append((name, time.perf_counter() - start, len(out)))
+    start = time.perf_counter()
+    out = M.step_metrics(traces, edges=edges)
+    timings.append(("step_metrics", time.perf_counter() - start, len(out)))
+    return timings
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", type=int, default=1000)
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--side", type=int, default=32, help="grid side (nodes = side²)")
+    args = parser.parse_args()
+
+    start = time.perf_counter()
+    traces = synthetic_traces(args.agents, args.steps, args.side)
+    relabelled = two_conditions(traces, args.agents)
+    edges = grid_edges(args.side)
+    seen = int(traces["seen_agents"].map(len).sum())
+    print(
+        f"table: {len(traces):,} rows ({args.agents} agents × {args.steps} steps, "
+        f"{args.side}×{args.side} grid), {seen:,} seen entries, built in "
+        f"{time.perf_counter() - start:.1f} s (not timed below)",
+        flush=True,
+    )
+
+    timings = run_all(traces, relabelled, edges)
+    width = max(len(name) for name, _, _ in timings)
+    for name, seconds, rows in timings:
+        print(f"  {name:<{width}}  {seconds:7.3f} s  ({rows:,} rows out)")
+    total = sum(seconds for _, seconds, _ in timings)
+
+    tracemalloc.start()
+    run_all(traces, relabelled, edges)
+    _, traced_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    print(f"  peak allocation inside the metrics (traced pass): {traced_peak / 2**20:.0f} MB")
+
+    scale = 1024 if sys.platform != "darwin" else 1024 * 1024  # ru_maxrss: KiB on Linux
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
+    print(f"metrics over {len(traces)} rows: {total:.2f} s, {peak_mb:.0f} MB peak")
+
+
+if __name__ == "__main__":
+    main()
