@@ -6,12 +6,18 @@ readout, planning and action sampling, Python overhead included — on the paper
 in this one process so their ratio is measured under the same load. A last table shows the
 recursion batched over many agents in one numpy call (planning only).
 
-Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0]``
+A second part times :func:`social_affect.population.population_step` (inference with the
+social channel, readout, contagion, planning and selection for every agent in one call) on a
+10 x 10 grid at horizon 4, agent i at node i mod 100, each agent seeing everyone within one
+hop; the env step is not included (``benchmarks/agents.py`` times the whole loop).
+
+Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0] [--population-only]``
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import time
 
 import numpy as np
@@ -56,11 +62,73 @@ def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> f
             return calls * agents / elapsed
 
 
+def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, float]:
+    """Agent-steps per second of the batched step (no env), ToM and contagion on or off,
+    and the mean number of labels seen per step."""
+    from social_affect.population import (
+        AgentParams,
+        Seen,
+        build_population,
+        initial_beliefs,
+        population_step,
+    )
+    from social_affect.worlds import grid_world, move_targets
+
+    world = grid_world(10, 10)
+    n = world.num_nodes
+    uniform = np.full(n + 1, 1.0 / (n + 1))
+    params = AgentParams(D=uniform, absent_state=True, tom=tom, contagion=0.5 if tom else 0.0)
+    pop = build_population(world, [params] * agents)
+    within, targets = world.within_hops(1), move_targets(world.adjacency)
+    rng = np.random.default_rng(0)
+    beliefs = initial_beliefs(pop)
+    nodes = np.arange(agents) % n
+    labels = rng.integers(0, 8, size=agents)
+    object_node = 37
+    steps, elapsed, pairs = 0, 0.0, 0
+    while True:
+        observer, sender = np.nonzero(within[nodes][:, nodes])  # the env's job: not timed
+        keep = observer != sender
+        observer, sender = observer[keep], sender[keep]
+        seen = Seen(observer, sender, labels[sender], nodes[sender])
+        visible = nodes == object_node
+        draws = rng.random(agents)
+        start = time.perf_counter()
+        step = population_step(pop, beliefs, nodes, visible, seen, draws)
+        elapsed += time.perf_counter() - start
+        beliefs, labels = step.beliefs, step.label
+        nodes = targets[nodes, step.action]
+        steps += 1
+        pairs += seen.size
+        if steps >= 3 and elapsed >= seconds:
+            return steps * agents / elapsed, pairs / steps
+
+
+def population_table(seconds: float) -> None:
+    print("\npopulation_step (no env): 10x10 grid, H = 4, radius-1 sight, agent i at i mod 100")
+    print(f"{'agents':>7} {'tom off steps/s':>16} {'tom on steps/s':>15} {'labels seen/step':>17}")
+    rates = {}
+    for agents in (1, 10, 100, 1000):
+        (off, _), (on, pairs) = (population_rate(agents, tom, seconds) for tom in (False, True))
+        rates[agents] = off, on
+        print(f"{agents:>7} {off:>16,.0f} {on:>15,.0f} {pairs:>17,.0f}")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    off, on = rates[1000]
+    print(
+        f"population agent-steps/s at 1000 agents: tom off {off:,.0f}, tom on {on:,.0f}; "
+        f"peak RSS {peak:,.0f} MB"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--horizons", type=int, nargs="+", default=[1, 2, 3, 4])
     parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    parser.add_argument("--population-only", action="store_true", help="only the batched step")
     args = parser.parse_args()
+    if args.population_only:
+        population_table(args.seconds)
+        return
     model = search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
     print("agent-step = inference + readout + planning + sampling, paper model (13 nodes)")
     print(
@@ -89,6 +157,7 @@ def main() -> None:
     for agents in (1, 10, 100, 1000):
         rate = batched_planning_rate(model, 4, agents, args.seconds / 2)
         print(f"{agents:>7} {rate:>14.0f} {1e6 / rate:>9.2f}")
+    population_table(args.seconds)
 
 
 if __name__ == "__main__":

@@ -527,8 +527,16 @@ def _population_step(
     action = np.empty(b, dtype=np.int64)
     marginal = np.empty((b, n))
     seen_label_prob = np.full(seen.size, np.nan)
-    seen_group = pop.group_of[seen.observer]
-    seen_row = pop.row_of[seen.observer]
+    social = [
+        bool(seen.size) and bool(group.tom.any() or (group.contagion > 0).any())
+        for group in pop.groups
+    ]
+    if not any(social):  # nobody reads labels: no O(m) work at all
+        seen_group = seen_row = None
+    elif len(pop.groups) == 1:  # one group holds every agent in order: rows are agents
+        seen_group, seen_row = None, seen.observer
+    else:
+        seen_group, seen_row = pop.group_of[seen.observer], pop.row_of[seen.observer]
     posteriors = []
     for gi, group in enumerate(pop.groups):
         q = beliefs.q[gi]
@@ -544,34 +552,54 @@ def _population_step(
         likelihood[rows, at] = np.where(vis, p, 1.0 - p)
         posterior = q * likelihood
         # --- theory of mind: equations (1)-(3) of social.py, three values per label
-        pairs = np.flatnonzero(seen_group == gi)
-        tom_pairs = pairs[group.tom[seen_row[pairs]]]
+        if not social[gi]:
+            pairs = tom_pairs = np.zeros(0, dtype=np.int64)
+        else:
+            pairs = np.arange(seen.size) if seen_group is None else np.flatnonzero(seen_group == gi)
+            tom_pairs = pairs if group.tom.all() else pairs[group.tom[seen_row[pairs]]]
         if tom_pairs.size:
             r, k, shown = seen_row[tom_pairs], seen.node[tom_pairs], seen.label[tom_pairs]
             standin = np.where(group.standin_prior[:, None], group.D, q)
             present = standin[:, :n].sum(axis=1)
             sum_blogb = _xlogx(standin[:, :n]).sum(axis=1)
             b_absent = standin[:, n] if group.absent_state else np.zeros(idx.size)
-            b_k = standin[r, k]
-            seen_label, unseen_label = _predicted_labels(
-                b_k, present[r], sum_blogb[r], b_absent[r], p, log_c, group.num_states
+            # ℓ̂ depends on (observer, k) only: predict once per distinct pair (many senders
+            # share a node), found without sorting through a (g, N) presence table
+            key = r * n + k
+            present_keys = np.zeros(idx.size * n, dtype=bool)
+            present_keys[key] = True
+            unique_keys = np.flatnonzero(present_keys)
+            inverse = (np.cumsum(present_keys) - 1)[key]
+            r_u, k_u = np.divmod(unique_keys, n)
+            b_k_u = standin[r_u, k_u]
+            seen_u, unseen_u = _predicted_labels(
+                b_k_u, present[r_u], sum_blogb[r_u], b_absent[r_u], p, log_c, group.num_states
             )
-            eps = group.tom_noise[r]
-            m_seen = (1.0 - eps) * (shown == seen_label) + eps / NUM_LABELS
-            m_unseen = (1.0 - eps) * (shown == unseen_label) + eps / NUM_LABELS
-            at_k = p * m_seen + (1.0 - p) * m_unseen
-            elsewhere = (1.0 - p) * m_seen + p * m_unseen
+            # P(ℓ | x, k) takes three values (x = k, elsewhere, absent), set by whether ℓ
+            # matches ℓ̂(seen, k) and ℓ̂(not seen, k): a (g, 4, 3) table per observer's ε
+            eps = group.tom_noise[:, None]
+            match, miss = 1.0 - eps + eps / NUM_LABELS, eps / NUM_LABELS
+            m_seen = np.concatenate([miss, miss, match, match], axis=1)  # code 2 ms + mu
+            m_unseen = np.concatenate([miss, match, miss, match], axis=1)
+            values = np.stack(
+                [p * m_seen + (1.0 - p) * m_unseen, (1.0 - p) * m_seen + p * m_unseen, m_unseen],
+                axis=2,
+            )
+            logs = np.log(values)
+            code = 2 * (shown == seen_u[inverse]) + (shown == unseen_u[inverse])
+            at_k, elsewhere, absent_value = values[r, code].T
+            b_k = b_k_u[inverse]
             seen_label_prob[tom_pairs] = (
-                b_k * at_k + (present[r] - b_k) * elsewhere + b_absent[r] * m_unseen
+                b_k * at_k + (present[r] - b_k) * elsewhere + b_absent[r] * absent_value
             )
-            log_elsewhere = np.log(elsewhere)
+            log_at_k, log_elsewhere, log_absent = logs[r, code].T
             log_tom = np.empty_like(q)
             log_tom[:, :n] = np.bincount(r, weights=log_elsewhere, minlength=idx.size)[:, None]
             log_tom[:, :n] += np.bincount(
-                r * n + k, weights=np.log(at_k) - log_elsewhere, minlength=idx.size * n
+                key, weights=log_at_k - log_elsewhere, minlength=idx.size * n
             ).reshape(idx.size, n)
             if group.absent_state:
-                log_tom[:, n] = np.bincount(r, weights=np.log(m_unseen), minlength=idx.size)
+                log_tom[:, n] = np.bincount(r, weights=log_absent, minlength=idx.size)
             posterior *= np.exp(log_tom - log_tom.max(axis=1, keepdims=True))
         evidence = posterior.sum(axis=1)
         if not (evidence > 0).all():

@@ -34,19 +34,19 @@ FIELDS = (
 )
 
 
-def mixed_agents(rng, world, count, social=False):
+def mixed_agents(rng, world, count, social=False, one_group=False):
     """Agents differing in prior, model group, horizon, gamma, alpha and selection."""
     n = world.num_nodes
     agents = []
     for i in range(count):
-        absent = bool(i % 2)
+        absent = True if one_group else bool(i % 2)
         D = rng.dirichlet(np.full(n + absent, rng.choice([0.3, 1.0, 10.0])))
         agents.append(
             AgentParams(
                 D=D,
                 absent_state=absent,
-                detection=float(rng.choice([0.95, 0.8])),
-                preference=float(rng.choice([1.0, 2.0])),
+                detection=0.95 if one_group else float(rng.choice([0.95, 0.8])),
+                preference=1.0 if one_group else float(rng.choice([1.0, 2.0])),
                 horizon=int(rng.integers(1, 5)),
                 gamma=float(rng.choice([2.0, 16.0, 40.0])),
                 alpha=float(rng.choice([1.0, 2.0, 16.0])),
@@ -131,14 +131,16 @@ def test_batched_equals_agent_step_agent_by_agent(world_index):
         nodes = targets[nodes, batched.action]
 
 
+@pytest.mark.parametrize("one_group", [False, True])
 @pytest.mark.parametrize("world_index", [0, 1])
-def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index):
+def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index, one_group):
     world = worlds()[world_index]
     n, count, steps = world.num_nodes, 9, 5
     rng = np.random.default_rng(20 + world_index)
-    agents = mixed_agents(rng, world, count, social=True)
+    agents = mixed_agents(rng, world, count, social=True, one_group=one_group)
     assert any(a.tom for a in agents) and any(a.contagion > 0 for a in agents)
     pop = build_population(world, agents)
+    assert (len(pop.groups) == 1) == one_group
     beliefs = initial_beliefs(pop)
     priors = [a.D for a in agents]
     nodes = rng.integers(0, n, size=count)
