@@ -780,8 +780,9 @@ def spread_notes(traces: pd.DataFrame, name: str) -> list[str]:
         if abs(last.mean() - before.mean()) > PHASE_JUMP:
             notes.append(
                 f"Phase artefact: the mean arousal is {before.mean():.3f} at t = {length - 2} "
-                f"and {last.mean():.3f} at t = {length - 1}. The belief cycles (every node "
-                "searched, then doubt returns), so the final value depends on where the run "
+                f"and {last.mean():.3f} at t = {length - 1}. The belief cycles (once every node "
+                "has been searched and missed, it flattens out again), so the final value "
+                "depends on where the run "
                 f"stops{' — and every seed stops at the same phase' if same_phase else ''}."
             )
     return notes

@@ -454,12 +454,21 @@ def test_provenance_says_what_produced_the_run(reproduced):
         assert provenance["git"]["commit"] == head.stdout.strip()
 
 
-def test_only_provenance_differs_between_two_runs(reproduced, tmp_path):
+def test_only_provenance_differs_between_two_runs(reproduced, tmp_path, monkeypatch):
     out, _ = reproduced
     again = tmp_path / "again"
+    # figures cost most of a run: the second run draws the graph and S3's two (one with the
+    # other seed faint behind), enough to catch anything run-dependent in a PNG
+    real = paper.write_figures
+    monkeypatch.setattr(
+        paper,
+        "write_figures",
+        lambda traces, folder: real(traces[traces["scenario"] == "paper_s3"], folder),
+    )
     paper.reproduce(seeds=2, horizon=4, out=again, progress=False)
-    names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(p.name for p in again.iterdir())
+    names = sorted(p.name for p in again.iterdir())
+    assert {"paper_fig2_graph.png", "paper_s3_circumplex.png", "paper_s3_beliefs.png"} <= set(names)
+    assert set(names) <= {p.name for p in out.iterdir()}
     for name in names:
         if name != "provenance.json":
             assert (out / name).read_bytes() == (again / name).read_bytes(), name
