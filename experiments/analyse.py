@@ -425,9 +425,9 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
                 FigureJob(
                     f"{prefix}synchrony.png",
                     "Synchrony and the group centroid over time",
-                    "Kuramoto R of the agents' angles (solid) and radius-weighted (dashed); the "
-                    "centroid's valence (solid) and arousal (dashed). Lines: mean over runs; "
-                    "bands: 95 % Student-t intervals over seeds.",
+                    "Kuramoto R of the agents' angles, unweighted and radius-weighted; the "
+                    "centroid's valence and arousal. Lines: mean over runs; bands: 95 % "
+                    "Student-t intervals over seeds.",
                     lambda p, s=steps: plotting.synchrony_figure(s, p),
                     section=section,
                 )
@@ -480,27 +480,30 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
             run_id, run = _representative(part)
             slug = _slug(condition)
             if multi:
+                moment = _liveliest_step(steps, run_id, run)
                 jobs.append(
                     FigureJob(
                         f"{prefix}circumplex_{slug}.png",
                         f"{condition}: every agent on the circumplex",
-                        f"Run {run_id} (the lowest seed) at its last step; trails fade over the "
-                        "last 8 steps, coloured by the label felt.",
-                        lambda p, r=run, c=condition: plotting.collective_circumplex_figure(
-                            r, p, title=f"{c}: {r['run_id'].iloc[0]}"
+                        f"Run {run_id} (the lowest seed) at t = {moment}, the step where its "
+                        "agents' feelings are most spread; trails fade over the 8 steps "
+                        "before, coloured by the label felt.",
+                        lambda p, r=run, c=condition, t=moment: (
+                            plotting.collective_circumplex_figure(
+                                r, p, t=t, title=f"{c}: {r['run_id'].iloc[0]}, t = {t}"
+                            )
                         ),
                         section=section,
                     )
                 )
                 if graph is not None:
-                    middle = int(np.median(np.unique(run["t"])))
                     jobs.append(
                         FigureJob(
                             f"{prefix}snapshot_{slug}.png",
                             f"{condition}: the agents on the graph",
-                            f"Run {run_id} at t = {middle}; each agent on its node, coloured "
-                            "by its label.",
-                            lambda p, r=run, g=graph, t=middle, c=condition: (
+                            f"Run {run_id} at the same t = {moment}; each agent on its node, "
+                            "coloured by its label.",
+                            lambda p, r=run, g=graph, t=moment, c=condition: (
                                 plotting.graph_snapshot_figure(
                                     r, g.edges, g.num_nodes, p, t=t, title=f"{c}: t = {t}"
                                 )
@@ -547,6 +550,16 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
     if len(groups) > 1 and steps_all is not None:
         jobs.extend(_comparison_jobs(groups, tables, keys))
     return jobs
+
+
+def _liveliest_step(steps: pd.DataFrame | None, run_id: str, run: pd.DataFrame) -> int:
+    """The run's step of largest spread (earliest on ties); the middle step without one."""
+    if steps is not None and "spread" in steps:
+        mine = steps[steps["run_id"] == run_id].sort_values("t", kind="stable")
+        if mine["spread"].notna().any():
+            return int(mine["t"].to_numpy()[int(np.nanargmax(mine["spread"].to_numpy()))])
+    times = np.unique(run["t"])
+    return int(times[len(times) // 2])
 
 
 def _rows_of(frame: pd.DataFrame | None, group: Group, keys: Sequence[str]) -> pd.DataFrame | None:
@@ -719,19 +732,20 @@ def build_report(
         by_section.setdefault(job.section, []).append(
             html.Figure(job.title, job.caption, data, job.file, wide=job.wide)
         )
-    sections = [
+    sections = []
+    for title, figs in by_section.items():  # figures first: the overview a reader looks for
+        intro = ""
+        if title == "Comparison":
+            intro = "Every analysed group side by side (a group is a source or a sweep cell)."
+        sections.append(html.Section(title, intro, figures=tuple(figs)))
+    sections.append(
         html.Section(
             "Summary",
             "Means over seeds with 95 % Student-t intervals. A dash (—) marks a value the "
             "metric leaves undefined; the note under the table says why.",
             tables=tuple(_summary_tables(tables, keys)),
         )
-    ]
-    for title, figs in by_section.items():
-        intro = ""
-        if title == "Comparison":
-            intro = "Every analysed group side by side (a group is a source or a sweep cell)."
-        sections.append(html.Section(title, intro, figures=tuple(figs)))
+    )
     previews = tuple(
         html.table_from_frame(
             frame, name, max_rows=TABLE_PREVIEW_ROWS, files=(f"{name}.csv", f"{name}.parquet")
@@ -747,7 +761,12 @@ def build_report(
         f"group{'s' if len(groups) > 1 else ''}, {total_runs} runs, "
         f"{sum(len(g.traces) for g in groups)} trace rows.",
         f"{len(figures)} figures and {len(tables.frames)} tables; "
-        f"{len(tables.not_applicable)} metric × group combinations do not apply.",
+        + (
+            f"{len(tables.not_applicable)} metric × group combinations do not apply "
+            "(listed below, with the reason)."
+            if tables.not_applicable
+            else "every metric applies."
+        ),
     )
     return html.Report(
         title="social-affect analysis: " + ", ".join(s.name for s in sources),

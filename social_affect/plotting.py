@@ -1093,38 +1093,60 @@ def condition_bands_figure(
     return _save(fig, path, dpi)
 
 
+SYNCHRONY_PANELS: tuple[tuple[str, str], ...] = (
+    ("synchrony", "synchrony R (Kuramoto order parameter)"),
+    ("synchrony_weighted", "synchrony R, radius-weighted"),
+    ("centroid_valence", "group centroid: valence"),
+    ("centroid_arousal", "group centroid: arousal"),
+)
+
+
 def synchrony_figure(
     steps: pd.DataFrame, path: str | os.PathLike, title: str = "", dpi: int = 100
 ) -> Path:
-    """Synchrony (unweighted solid, radius-weighted dashed) and the group centroid over time.
+    """Synchrony (unweighted, radius-weighted) and the group centroid over time, 2 × 2 panels.
 
     ``steps`` is the per-step metric table (``synchrony``, ``synchrony_weighted``,
     ``centroid_valence``, ``centroid_arousal``); each condition is its mean over runs with a
-    95 % band. Columns absent from the table are skipped.
+    95 % Student-t band. Panels whose column is absent are left out.
     """
     if steps.empty:
         raise ValueError("cannot plot an empty metric table")
     _require_columns(steps, ["t"], "the metric table")
-    colours = _condition_colours(list(dict.fromkeys(_conditions(steps))))
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 5.4), sharex=True,
-                                      layout="constrained")  # fmt: skip
-    panels = (
-        (top, (("synchrony", "-", "R"), ("synchrony_weighted", "--", "R weighted"))),
-        (bottom, (("centroid_valence", "-", "valence"), ("centroid_arousal", "--", "arousal"))),
-    )
-    for ax, lines in panels:
-        for column, style, name in lines:
-            if column in steps:
-                _band_panel(ax, steps, column, colours, linestyle=style, name=name)
-        ax.legend(fontsize=7, frameon=False, ncol=2)
+    panels = [(c, name) for c, name in SYNCHRONY_PANELS if c in steps]
+    if not panels:
+        raise ValueError(
+            f"synchrony_figure needs at least one of the columns {[c for c, _ in SYNCHRONY_PANELS]}"
+        )
+    conditions = list(dict.fromkeys(_conditions(steps)))
+    colours = _condition_colours(conditions)
+    ncols = min(2, len(panels))
+    nrows = -(-len(panels) // ncols)
+    legend_rows = -(-len(conditions) // 4)
+    top_in = 0.3 + 0.22 * legend_rows + (0.3 if title else 0.0)
+    width, height = 4.0 * ncols + 0.3, 2.6 * nrows + top_in + 0.25
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False, sharex=True)
+    fig.subplots_adjust(left=0.5 / width, right=1 - 0.15 / width, bottom=0.45 / height,
+                        top=1 - (top_in + 0.25) / height, hspace=0.35, wspace=0.2)  # fmt: skip
+    for ax, (column, name) in zip(axes.flat, panels, strict=False):
+        _band_panel(ax, steps, column, colours)
+        ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
-    top.set_ylabel("synchrony (Kuramoto R)", fontsize=8)
-    top.set_ylim(-0.02, 1.02)
-    bottom.set_ylabel("group centroid", fontsize=8)
-    bottom.axhline(0.0, color="0.7", linewidth=0.5)
-    bottom.set_xlabel("t")
+        if column.startswith("synchrony"):
+            ax.set_ylim(-0.02, 1.02)
+        else:
+            ax.axhline(0.0, color="0.7", linewidth=0.5)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_axis_off()
+    for ax in axes[-1]:
+        ax.set_xlabel("t", fontsize=8, labelpad=1)
+    handles, names = axes.flat[0].get_legend_handles_labels()
+    below_title = (0.1 + (0.3 if title else 0.0)) / height
+    fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, 1 - below_title),
+               ncol=min(len(names), 4), fontsize=8, frameon=False)  # fmt: skip
     if title:
-        fig.suptitle(_wrapped(title, 6.6, 11), fontsize=11)
+        fig.suptitle(_wrapped(title, width - 0.4, 11), fontsize=11, y=1 - 0.05 / height,
+                     va="top")  # fmt: skip
     return _save(fig, path, dpi)
 
 
