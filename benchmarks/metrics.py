@@ -8,10 +8,12 @@ five a step, the sparse ``seen_*`` lists), with the columns the metrics read and
 rows are relabelled as two runs of one seed (agents 0–499 ``baseline``, 500–999
 ``contagion``). Building the table is not timed.
 
-Peak memory is the process's peak resident set size (the table itself included), read from
-``resource.getrusage``; a second, traced pass reports the metrics' own peak allocation.
+Each metric's time is the best of ``--repeats`` calls (timeit's convention: other processes on
+the machine only ever add time); the total is the sum of those bests. Peak memory is the
+process's peak resident set size (the table itself included), from ``resource.getrusage``;
+``--traced`` adds a pass under ``tracemalloc`` for the metrics' own peak allocation (slow).
 
-Run: ``python benchmarks/metrics.py [--agents 1000] [--steps 1000] [--side 32]``
+Run: ``python benchmarks/metrics.py [--agents 1000] [--steps 1000] [--side 32] [--repeats 3]``
 Last line: ``metrics over <rows> rows: X s, Y MB peak``.
 """
 
@@ -141,16 +143,20 @@ def two_conditions(traces: pd.DataFrame, agents: int) -> pd.DataFrame:
 PAIRED = {"contagion_paired", "contagion_vs_baseline"}
 
 
-def run_all(traces, relabelled, edges) -> list[tuple[str, float, int]]:
+def run_all(traces, relabelled, edges, repeats: int = 1) -> list[tuple[str, float, int]]:
+    calls = [
+        (name, metric, relabelled if name in PAIRED else traces)
+        for name, metric in M.METRICS.items()
+    ]
+    calls.append(("step_metrics", M.step_metrics, traces))
     timings = []
-    for name, metric in M.METRICS.items():
-        table = relabelled if name in PAIRED else traces
-        start = time.perf_counter()
-        out = metric(table, edges=edges)
-        timings.append((name, time.perf_counter() - start, len(out)))
-    start = time.perf_counter()
-    out = M.step_metrics(traces, edges=edges)
-    timings.append(("step_metrics", time.perf_counter() - start, len(out)))
+    for name, function, table in calls:
+        best = float("inf")
+        for _ in range(repeats):
+            start = time.perf_counter()
+            out = function(table, edges=edges)
+            best = min(best, time.perf_counter() - start)
+        timings.append((name, best, len(out)))
     return timings
 
 
@@ -159,6 +165,8 @@ def main() -> None:
     parser.add_argument("--agents", type=int, default=1000)
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--side", type=int, default=32, help="grid side (nodes = side²)")
+    parser.add_argument("--repeats", type=int, default=3, help="calls per metric (best kept)")
+    parser.add_argument("--traced", action="store_true", help="also trace allocations")
     args = parser.parse_args()
 
     start = time.perf_counter()
@@ -173,17 +181,19 @@ def main() -> None:
         flush=True,
     )
 
-    timings = run_all(traces, relabelled, edges)
+    timings = run_all(traces, relabelled, edges, max(1, args.repeats))
     width = max(len(name) for name, _, _ in timings)
+    print(f"best of {max(1, args.repeats)} calls each:")
     for name, seconds, rows in timings:
         print(f"  {name:<{width}}  {seconds:7.3f} s  ({rows:,} rows out)")
     total = sum(seconds for _, seconds, _ in timings)
 
-    tracemalloc.start()
-    run_all(traces, relabelled, edges)
-    _, traced_peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    print(f"  peak allocation inside the metrics (traced pass): {traced_peak / 2**20:.0f} MB")
+    if args.traced:
+        tracemalloc.start()
+        run_all(traces, relabelled, edges)
+        _, traced_peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        print(f"  peak allocation inside the metrics (traced pass): {traced_peak / 2**20:.0f} MB")
 
     scale = 1024 if sys.platform != "darwin" else 1024 * 1024  # ru_maxrss: KiB on Linux
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
