@@ -90,7 +90,7 @@ OUTPUTS: dict[str, OutputSet] = {
     ),
     "analyse": OutputSet(
         required=("report.html",),
-        patterns=(PROVENANCE, "report.html", "*.csv", "*.parquet", "*.png", "*.md"),
+        patterns=(PROVENANCE, "report.html", "*.csv", "*.parquet", "*.png", "*.gif", "*.md"),
     ),
     "sweep": OutputSet(
         required=("sweep.json",),
