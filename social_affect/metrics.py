@@ -227,8 +227,7 @@ class _Index:
             pos = lookup[key]
             ok = pos >= 0
             if not ok.all():
-                run = np.flatnonzero(~ok)  # recover the run for the message
-                i = int(run[0])
+                i = int(np.flatnonzero(~ok)[0])
                 raise ValueError(
                     f"{self.metric}: column {column!r} names agent {int(number[i])}, which has "
                     f"no rows in run {self.run_ids[key[i] // self._agent_span]!r}"
@@ -282,14 +281,18 @@ class _Index:
 
 
 def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.ndarray, np.ndarray]:
-    """Flatten a list column: (its length in every row, the elements one after another)."""
+    """Flatten a list column: (its length in every row, the elements one after another).
+
+    The elements are a fresh array the caller may overwrite.
+    """
     _require(traces, metric, (column,))
     series = traces[column]
     if isinstance(series.dtype, pd.ArrowDtype) and hasattr(series, "list"):
         lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
         if (lengths < 0).any():
             raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
-        return lengths, series.list.flatten().to_numpy(dtype=dtype)
+        values = series.list.flatten().to_numpy(dtype=dtype)
+        return lengths, values if values.flags.writeable else values.copy()
     cells = series.to_numpy(dtype=object)
     try:
         lengths = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
@@ -1169,11 +1172,13 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     ix.need_agents(2)
     lengths, prob = _lists(traces, "seen_label_prob", "empathic_accuracy", np.float64)
     scored = np.isfinite(prob)
-    if (prob[scored] < 0).any() or (prob[scored] > 1).any():
+    everything = bool(scored.all())  # skip the masked copies in the usual all-ToM case
+    p = prob if everything else prob[scored]
+    if len(p) and (p.min() < 0 or p.max() > 1):
         raise ValueError("empathic_accuracy: seen_label_prob must lie in [0, 1]")
     m = ix.num_runs
-    run = np.repeat(ix.run_code, lengths)[scored]
-    p = prob[scored]
+    run = np.repeat(ix.run_code, lengths)
+    run = run if everything else run[scored]
     n = np.bincount(run, minlength=m)
     with np.errstate(divide="ignore", invalid="ignore"):
         accuracy = np.bincount(run, weights=p, minlength=m) / n

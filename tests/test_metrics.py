@@ -684,3 +684,22 @@ def test_every_metric_runs_on_a_multi_agent_table_without_silent_nan():
         "assortativity",
     ):
         assert column in steps_table
+
+
+def test_arrow_list_columns_give_the_same_answers():
+    pa = pytest.importorskip("pyarrow")
+    rng = np.random.default_rng(12)
+    traces = _contagion_table(0.4, 1, rng, agents=20, steps=30)
+    arrow = traces.assign(
+        seen_labels=pd.Series(
+            [list(map(int, c)) for c in traces["seen_labels"]],
+            dtype=pd.ArrowDtype(pa.list_(pa.int64())),
+        )
+    )
+    pd.testing.assert_frame_equal(M.contagion(arrow), M.contagion(traces))
+
+
+def test_probabilities_outside_the_unit_interval_are_rejected():
+    bad = table(np.zeros((2, 1)), seen_prob=[[[1.5]], [[0.2]]])
+    with pytest.raises(ValueError, match=r"seen_label_prob must lie in \[0, 1\]"):
+        M.empathic_accuracy(bad)
