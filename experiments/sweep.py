@@ -1222,8 +1222,11 @@ def run_sweep(
         log = _Log(folder / LOG)
         stack.callback(log.close)
         log.write("start", **backend, tasks=len(tasks), done_earlier=len(done), to_run=len(todo))
-        shape = f"{len(sweep.cells)} cells × {len(sweep.conditions)} conditions × "
-        shape += f"{len(sweep.seeds)} seeds = {len(tasks)} runs"
+        shape = " × ".join(
+            _count(len(things), word)
+            for things, word in ((sweep.cells, "cell"), (sweep.conditions, "condition"))
+        )
+        shape += f" × {_count(len(sweep.seeds), 'seed')} = {_count(len(tasks), 'run')}"
         echo(
             f"sweep {sweep.name}: {shape}; {len(done)} done earlier, {len(todo)} to run on "
             f"{where} → {folder}"
@@ -1293,6 +1296,10 @@ def echo_failure(result: Mapping[str, Any], echo: Callable[[str], None] = print)
     )
     if result.get("traceback"):
         echo(result["traceback"].rstrip())
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
 
 
 def _cpu_count() -> int:
