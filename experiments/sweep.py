@@ -99,6 +99,7 @@ MAX_ATTEMPTS = 3  # a task whose local worker process dies this often is reporte
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 _SAFE = re.compile(r"[^A-Za-z0-9._+=-]")
 MAX_CELL_ID = 96
+NOT_COMPARED = ("sweep", "description")  # sweep.json keys a rerun may change
 
 
 # --------------------------------------------------------------------------------------------
@@ -212,7 +213,19 @@ class Sweep:
         return out
 
     def identity(self) -> dict[str, Any]:
-        """What ``sweep.json`` holds: the resolved sweep, and nothing about how it runs."""
+        """What ``sweep.json`` holds: the resolved sweep, and nothing about how it runs.
+
+        Everything that decides a part's rows: the experiment's name (in ``run_id``), the
+        conditions, seeds and swept fields, and every cell's overrides and resolved
+        experiment per condition. The sweep's name and the descriptions are kept for the
+        reader (``sweep``, ``description``) but are not compared (:data:`NOT_COMPARED`).
+        """
+
+        def resolved(cell: str, condition: str) -> dict[str, Any]:
+            data = self.resolved[(cell, condition)].as_dict()
+            data.pop("description", None)
+            return data
+
         return _plain_json(
             {
                 "sweep": self.name,
@@ -224,9 +237,7 @@ class Sweep:
                 "cells": {
                     cell.id: {
                         "overrides": dict(cell.overrides),
-                        "conditions": {
-                            c: self.resolved[(cell.id, c)].as_dict() for c in self.conditions
-                        },
+                        "conditions": {c: resolved(cell.id, c) for c in self.conditions},
                     }
                     for cell in self.cells
                 },
@@ -1073,7 +1084,10 @@ def prepare_folder(sweep: Sweep, out: str | os.PathLike, *, create: bool = True)
             earlier = json.loads(marker.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
             raise UsageError(f"--out: cannot read {marker}: {error}") from None
-        difference = first_difference(earlier, identity)
+        difference = first_difference(
+            {k: v for k, v in earlier.items() if k not in NOT_COMPARED},
+            {k: v for k, v in identity.items() if k not in NOT_COMPARED},
+        )
         if difference:
             raise UsageError(
                 f"--out: {out} holds a different sweep ({earlier.get('sweep')!r}): "
@@ -1324,15 +1338,16 @@ def provenance(sweep: Sweep, backend: Mapping[str, Any], status: str) -> dict[st
     """``provenance.json``: versions, command line, how it ran, and every cell's setup."""
     from experiments.outputs import provenance_header
 
-    identity = sweep.identity()
     cells = {}
     for cell in sweep.cells:
         first = sweep.resolved[(cell.id, sweep.conditions[0])]
         cells[cell.id] = {
-            **identity["cells"][cell.id],
+            "overrides": dict(cell.overrides),
+            "conditions": {c: sweep.resolved[(cell.id, c)].as_dict() for c in sweep.conditions},
             "values": {c: dict(sweep.columns(cell.id, c)) for c in sweep.conditions},
             "world": world_block(first),
         }
+    cells = _plain_json(cells)
     return {
         **provenance_header("sweep"),
         "status": status,

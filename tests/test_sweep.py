@@ -405,12 +405,21 @@ def test_rerun_skips_finished_parts_and_refuses_a_changed_sweep(tmp_path, tiny, 
         sweep_file(
             tmp_path,
             'conditions = ["plain", "lam"]\nseeds = 3\n[grid]\n"agents.count" = [2, 3]\n',
-            name="s.toml",
+            name="changed.toml",
         )
     )
     with pytest.raises(UsageError, match=r"holds a different sweep .*seeds"):
         run_sweep(changed, out, workers=1, run=stand_in_run, progress=False)
     assert {p.name: p.stat().st_mtime_ns for p in (out / "parts").iterdir()} == after
+    # a changed value the runs use is named by its key path
+    write(tmp_path / "tiny.toml", TINY_EXPERIMENT.replace("horizon = 2", "horizon = 3"))
+    with pytest.raises(UsageError) as error:
+        run_sweep(load_sweep(tmp_path / "s.toml"), out, workers=1, progress=False)
+    assert "cells.count=2.conditions.plain.agents.horizon: 2 → 3" in str(error.value)
+    # a new description or sweep name is not a different sweep
+    renamed = write(tmp_path / "t.toml", 'description = "x"\n' + (tmp_path / "s.toml").read_text())
+    write(tmp_path / "tiny.toml", TINY_EXPERIMENT)
+    assert run_sweep(load_sweep(renamed), out, workers=1, progress=False).ran == 0
 
 
 def test_a_folder_of_something_else_is_refused(tmp_path, small):
