@@ -1194,7 +1194,8 @@ def run_sweep(
     progress : bool, optional
         A tqdm bar (default: when stderr is a terminal).
     run : callable, optional
-        ``run(resolved, seed) -> DataFrame`` (default ``experiments.social.run_one``).
+        ``run(resolved, seed)`` → the run's traces (default
+        ``experiments.social.run_table``, :func:`~experiments.social.run_one` as Arrow).
     echo : callable
         Where progress lines go.
 
