@@ -17,8 +17,9 @@ whole :func:`~experiments.social.run_table` call, set-up and assembly included. 
 The baseline is the single-agent per-step loop (``social_affect.agent.agent_step`` on the
 same 100-node model, one agent, no social channel).
 
-Each configuration runs in a fresh subprocess, so its peak RSS (``getrusage`` ru_maxrss,
-which includes the interpreter and imported libraries) is its own.
+Each configuration runs in a fresh subprocess, so its peak RSS (``getrusage`` ru_maxrss after
+one whole run, trace table included; it counts the interpreter and imported libraries, about
+130 MB) is its own.
 
 Run: ``python benchmarks/agents.py [--agents 1 10 100 1000] [--seconds 2]``
 """
@@ -114,36 +115,41 @@ def _baseline_loop(seed: int) -> tuple[float, int]:
 
 
 def worker(path: str, agents: int, tom: bool, seconds: float) -> dict:
-    """Measure one configuration in this process (a fresh subprocess per configuration)."""
+    """Measure one configuration in this process (a fresh subprocess per configuration).
+
+    First one whole run (set-up, loop, trace assembly): its duration and the process's peak
+    RSS after it, which is what one run of this configuration needs. Then the timed loops,
+    repeated over seeds for at least ``seconds`` (their RSS is not reported: a long-lived
+    process's peak also reflects allocator fragmentation over many runs).
+    """
     from threadpoolctl import threadpool_limits
 
     from experiments.social import run_table
 
     with threadpool_limits(limits=1, user_api="blas"):
+        run_seconds = None
         if path == "baseline":
-            loop = _baseline_loop
-            _baseline_loop(0)  # warm-up run, not counted
             resolved = None
+            _baseline_loop(0)  # warm-up run, not counted
         else:
             resolved = experiment(agents, tom)
-            loop = _engine_loop if path == "engine" else _pettingzoo_loop
+            start = time.perf_counter()
+            run_table(resolved, 0, driver=path)
+            run_seconds = time.perf_counter() - start
+        peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
         elapsed = work = runs = 0
         seed = 1
         while runs == 0 or elapsed < seconds:
             if resolved is None:
-                dt, done = loop(seed)
+                dt, done = _baseline_loop(seed)
+            elif path == "engine":
+                dt, done = _engine_loop(resolved, seed)
             else:
-                dt, done = loop(resolved, seed)
+                dt, done = _pettingzoo_loop(resolved, seed)
             elapsed += dt
             work += done
             runs += 1
             seed += 1
-        run_seconds = None
-        if resolved is not None:
-            start = time.perf_counter()
-            run_table(resolved, 0, driver=path)
-            run_seconds = time.perf_counter() - start
-    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
     return {
         "rate": work / elapsed,
         "runs": runs,
