@@ -10,14 +10,18 @@ pool's fork server importing the runner, Dask workers importing it) are not coun
 are printed separately. The speed-up is (runs/s with 2 workers) / (runs/s with 1).
 
 Overhead per task: the same machinery on trivial runs (1 agent, 1 step, horizon 1), one
-worker; the extra wall time per extra task, (W(n2) - W(n1)) / (n2 - n1), minus the mean time
-the task itself measured inside the worker (run, part built and written). So it is what one
-task costs the executor (submission, pickling, the result's return, the client's
-bookkeeping), with fixed costs cancelled.
+worker; the extra wall time per extra task, (W(n2) - W(n1)) / (n2 - n1), minus the time the
+task itself measured inside the worker (run, part built and written). So it is what one task
+costs the executor (submission, pickling, the result's return, the client's bookkeeping),
+with fixed costs cancelled.
+
+The machine is shared, so each figure is the best of ``--repeats`` timings, interleaved
+across the executors so that a burst of other load hits them alike; the load average is
+printed before and after.
 
 Every run's parts are checked to be byte-identical between the pool and Dask.
 
-Run: ``python benchmarks/sweep.py [--runs 20] [--trivial 60 240]``
+Run: ``python benchmarks/sweep.py [--runs 20] [--trivial 100 400] [--repeats 3]``
 """
 
 from __future__ import annotations
@@ -25,10 +29,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import os
 import shutil
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 from experiments.sweep import Sweep, run_sweep, sweep_from_dict
@@ -81,6 +87,7 @@ def parts(folder: Path) -> dict[str, bytes]:
 
 @contextlib.contextmanager
 def dask_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded worker processes; yields its address."""
     from distributed import LocalCluster
 
     start = time.perf_counter()
@@ -90,59 +97,75 @@ def dask_cluster(workers: int):
         processes=True,
         dashboard_address=None,
         host="127.0.0.1",
+        silence_logs=logging.CRITICAL,  # shutdown chatter is not a result
     ) as cluster:
         print(f"  Dask LocalCluster of {workers}: up in {time.perf_counter() - start:.1f} s")
         yield cluster.scheduler_address
+
+
+def slope_overhead(small: Sweep, large: Sweep, folder: Path, repeats: int, **how) -> float:
+    """Seconds each extra trivial task adds to the wall time, less its own in-worker time."""
+    walls = {len(small): [], len(large): []}
+    inside = []
+    for _ in range(repeats):
+        for sweep in (small, large):
+            wall, mean_inside = timed(sweep, folder, **how)
+            walls[len(sweep)].append(wall)
+            inside.append(mean_inside)
+    n1, n2 = len(small), len(large)
+    per_task = (min(walls[n2]) - min(walls[n1])) / (n2 - n1)
+    return per_task - min(inside)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=20, help="runs in the CPU-bound sweep")
     parser.add_argument(
-        "--trivial", type=int, nargs=2, default=(60, 240), help="trivial sweep sizes n1 n2"
+        "--trivial", type=int, nargs=2, default=(100, 400), help="trivial sweep sizes n1 n2"
     )
+    parser.add_argument("--repeats", type=int, default=3, help="best of this many timings")
     args = parser.parse_args()
+    # another cluster on this machine holding Dask's default dashboard port is not a result
+    warnings.filterwarnings("ignore", message="Port .* is already in use")
     work = Path(tempfile.mkdtemp(prefix="sweep-bench-"))
     cpu, small, large = cpu_sweep(args.runs), *map(trivial_sweep, args.trivial)
-    n1, n2 = args.trivial
     print(f"CPU count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} at the start")
     print(
         f"CPU-bound sweep: {len(cpu)} runs of empathy_grid "
         f"(4 agents, ToM + contagion, T = {CPU_STEPS})"
     )
-
-    rates: dict[tuple[str, int], float] = {}
-    overhead: dict[str, float] = {}
-    inside_cpu: dict[tuple[str, int], float] = {}
-
-    # local pool: the first pool of a process starts its fork server (one-off)
     start = time.perf_counter()
     timed(trivial_sweep(2), work / "warm", workers=1)
     print(f"  local pool: fork server and first pool up in {time.perf_counter() - start:.1f} s")
-    for workers in (1, 2):
-        wall, inside = timed(cpu, work / f"pool{workers}", workers=workers)
-        rates[("pool", workers)], inside_cpu[("pool", workers)] = len(cpu) / wall, inside
-    w1, t1 = timed(small, work / "pool_small", workers=1)
-    w2, t2 = timed(large, work / "pool_large", workers=1)
-    overhead["pool"] = (w2 - w1) / (n2 - n1) - (t1 * n1 + t2 * n2) / (n1 + n2)
-
-    for workers in (1, 2):
-        with dask_cluster(workers) as address:
-            timed(trivial_sweep(2 * workers), work / "warm", scheduler=address)
-            wall, inside = timed(cpu, work / f"dask{workers}", scheduler=address)
-            rates[("dask", workers)], inside_cpu[("dask", workers)] = len(cpu) / wall, inside
-            if workers == 1:
-                w1, t1 = timed(small, work / "dask_small", scheduler=address)
-                w2, t2 = timed(large, work / "dask_large", scheduler=address)
-                overhead["dask"] = (w2 - w1) / (n2 - n1) - (t1 * n1 + t2 * n2) / (n1 + n2)
-
+    with dask_cluster(1) as one, dask_cluster(2) as two:
+        executors = {
+            ("pool", 1): {"workers": 1},
+            ("pool", 2): {"workers": 2},
+            ("dask", 1): {"scheduler": one},
+            ("dask", 2): {"scheduler": two},
+        }
+        for how in executors.values():  # the workers import the runner once
+            timed(trivial_sweep(4), work / "warm", **how)
+        walls: dict[tuple[str, int], list[float]] = {key: [] for key in executors}
+        inside: dict[tuple[str, int], list[float]] = {key: [] for key in executors}
+        for _ in range(args.repeats):  # interleaved, so a burst of other load hits all alike
+            for (kind, workers), how in executors.items():
+                wall, mean_inside = timed(cpu, work / f"{kind}{workers}", **how)
+                walls[(kind, workers)].append(wall)
+                inside[(kind, workers)].append(mean_inside)
+        overhead = {
+            "pool": slope_overhead(small, large, work / "trivial", args.repeats, workers=1),
+            "dask": slope_overhead(small, large, work / "trivial", args.repeats, scheduler=one),
+        }
+    rates = {key: len(cpu) / min(values) for key, values in walls.items()}
     same = all(parts(work / f"pool{k}") == parts(work / f"dask{k}") for k in (1, 2))
     same = same and parts(work / "pool1") == parts(work / "pool2")
     print()
-    print("| executor | workers | runs/s | mean s per run (inside the worker) |")
+    print(f"best of {args.repeats}:")
+    print("| executor | workers | runs/s | mean s per run inside a worker |")
     print("|---|---|---|---|")
     for (kind, workers), rate in rates.items():
-        print(f"| {kind} | {workers} | {rate:.2f} | {inside_cpu[(kind, workers)]:.3f} |")
+        print(f"| {kind} | {workers} | {rate:.2f} | {min(inside[(kind, workers)]):.3f} |")
     print()
     print(f"parts identical on pool and Dask, 1 and 2 workers: {same}")
     print(f"load average {os.getloadavg()[0]:.2f} at the end (2 cores; other work slows this)")
