@@ -32,17 +32,29 @@ Precedence is base experiment < condition < cell.
 Every cell × condition is resolved by the experiment before any task runs, so an unknown key,
 a wrong type or a value the experiment rejects fails at once, naming the cell and the key.
 
+A cell's id is a function of its values alone: ``name=value`` for each swept field it sets,
+joined by ``_``, each field by the shortest tail of its key no other swept field shares
+(``count=2_contagion=0.5``); 1 and 1.0 are one value; a value that is not file-safe as
+written gets a hash of the exact values appended.
+
 Tasks
 -----
-One task is one (cell, condition, seed). The one worker function, :func:`run_task`, runs
-``experiments.social.run_one`` on one BLAS thread, adds a ``cell`` column and one column per
-swept field (holding the resolved value), sets ``run_id`` to
-``<experiment>.<cell>-<condition>-seed<seed>`` and writes
+One task is one (cell, condition, seed). The one worker function, :func:`run_task`, runs the
+runner (:func:`experiments.social.run_table`, ``run_one`` as an Arrow table) on one BLAS
+thread, sets ``run_id`` to ``<experiment>.<cell>-<condition>-seed<seed>``, adds a ``cell``
+column and one column per swept field (holding the resolved value), and writes
 ``DIR/parts/<cell>-<condition>-seed<seed>.parquet`` atomically. A part holds no timing or
 host columns (those go to ``DIR/log.jsonl``), so its bytes are the same whichever executor
 ran it. The tasks are mapped by one code path onto a :class:`concurrent.futures.Executor`: a
 local :class:`~concurrent.futures.ProcessPoolExecutor`, or ``dask.distributed``'s
 ``Client.get_executor()`` for ``--scheduler``.
+
+A task that raises is reported with its cell, condition, seed and the worker's traceback;
+the others carry on, and the command exits 1 listing the failures. A worker process that
+dies is replaced and its task run again (Dask's scheduler does this itself; the local pool
+pins the death on its task by rerunning the suspects alone, see :func:`map_tasks`). Ctrl-C
+(or SIGTERM) cancels what is pending and stops the workers; every part on disk is whole, and
+the same command resumes.
 
 The folder
 ----------
@@ -51,7 +63,8 @@ resolved experiment and the seeds), not how it is run. A rerun of the same sweep
 parts already written; a different sweep into the same folder is refused, naming the first
 difference. ``provenance.json`` adds versions, the command line and times, and per cell its
 overrides, resolved conditions and world (``cells.<cell>.world.edges``). At the end
-``summary.csv`` and ``summary.md`` hold one row per (cell, condition) over the seeds done.
+``summary.csv`` holds, per (cell, condition) and measure, the mean over the seeds done with
+a Student-t 95% interval, and ``summary.md`` the main measures as one table.
 """
 
 from __future__ import annotations
