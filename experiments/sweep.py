@@ -1005,7 +1005,10 @@ def _failure(task: Task, error: str, attempts: Mapping[str, int]) -> dict[str, A
 
 @contextlib.contextmanager
 def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
-    """A ``dask.distributed`` client of the scheduler at ``address``.
+    """A ``dask.distributed`` client of the scheduler at ``address`` (or in a scheduler file).
+
+    ``address`` is ``tcp://HOST:PORT``, or the path of the JSON file that
+    ``dask scheduler --scheduler-file PATH`` writes (the usual way on a batch cluster).
 
     It waits for ``workers`` workers (default 1) to join before yielding. How long it tries
     to reach the scheduler is Dask's ``distributed.comm.timeouts.connect`` (30 s unless
@@ -1020,9 +1023,18 @@ def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
         from distributed import Client
     except ImportError:
         raise UsageError("--scheduler needs dask.distributed: pip install -e '.[dist]'") from None
+    # a scheduler file (dask scheduler --scheduler-file) is how batch jobs find the scheduler
+    scheduler_file = Path(address).expanduser()
+    by_file = address.endswith(".json") or scheduler_file.is_file()
+    if by_file and not scheduler_file.is_file():
+        raise UsageError(f"--scheduler: no scheduler file at {address}")
+    join = f"--scheduler-file {address}" if by_file else address
     try:
-        client = Client(address, set_as_default=False)
-    except (OSError, TimeoutError) as error:
+        if by_file:
+            client = Client(scheduler_file=str(scheduler_file), set_as_default=False)
+        else:
+            client = Client(address, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, KeyError) as error:
         raise UsageError(
             f"--scheduler: cannot reach a Dask scheduler at {address!r}: {error}"
         ) from None
@@ -1031,7 +1043,7 @@ def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
         if len(client.scheduler_info(n_workers=-1)["workers"]) < need:
             print(
                 f"waiting for {need} Dask worker(s) at {address} "
-                f"(start them with: dask worker {address} --nthreads 1)",
+                f"(start them with: dask worker {join} --nthreads 1)",
                 flush=True,
             )
             client.wait_for_workers(need)

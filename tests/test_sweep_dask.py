@@ -226,6 +226,19 @@ def test_bad_sweep_files_fail_before_anything_reaches_the_cluster(
     assert after == before
 
 
+def test_a_scheduler_file_finds_the_cluster(tmp_path, cluster):
+    """The JSON file ``dask scheduler --scheduler-file`` writes, as batch jobs use."""
+    local, _ = cluster
+    sweep = tiny_sweep(tmp_path)
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler_file.write_text(json.dumps({"address": local.scheduler_address}))
+    out = tmp_path / "out"
+    assert main(["sweep", str(sweep), "--scheduler", str(scheduler_file), "--out", str(out)]) == 0
+    assert len(list((out / "parts").iterdir())) == 24
+    missing = str(tmp_path / "nope.json")
+    assert main(["sweep", str(sweep), "--scheduler", missing, "--out", str(tmp_path / "x")]) == 2
+
+
 def test_an_unreachable_scheduler_is_a_usage_error(tmp_path, capsys, monkeypatch):
     import dask
 
