@@ -19,6 +19,7 @@ centres, so a point's label can be read off the picture.
 
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
 import textwrap
@@ -64,6 +65,22 @@ T_FONTSIZE = 7.0
 
 # --------------------------------------------------------------------------------------------
 # saving
+
+
+def _closes_on_error(draw):
+    """Close every figure ``draw`` opened when it raises, so bad input leaks no figure."""
+
+    @functools.wraps(draw)
+    def wrapper(*args, **kwargs):
+        before = set(plt.get_fignums())
+        try:
+            return draw(*args, **kwargs)
+        except BaseException:
+            for number in set(plt.get_fignums()) - before:
+                plt.close(number)
+            raise
+
+    return wrapper
 
 
 def _save(fig: Figure, path: str | os.PathLike, dpi: int) -> Path:
@@ -456,6 +473,7 @@ def number_trajectories(fig: Figure) -> None:
             del ax._t_label_request
 
 
+@_closes_on_error
 def circumplex_figure(
     run: pd.DataFrame,
     path: str | os.PathLike,
@@ -479,6 +497,7 @@ def circumplex_figure(
     return _save(fig, path, dpi)
 
 
+@_closes_on_error
 def circumplex_panels_figure(
     panels: Sequence[tuple[pd.DataFrame, pd.DataFrame | None, str]],
     path: str | os.PathLike,
@@ -519,6 +538,7 @@ BELIEF_NORM_GAMMA = 0.4
 """Belief shading is ``belief ** 0.4``: a uniform 1/14 ≈ 0.07 prints as 35 % grey, not white."""
 
 
+@_closes_on_error
 def beliefs_figure(
     run: pd.DataFrame,
     path: str | os.PathLike,
@@ -747,6 +767,7 @@ def _node_size(num_nodes: int) -> float:
     return float(np.clip(6000.0 / num_nodes, 12.0, 420.0))
 
 
+@_closes_on_error
 def graph_figure(
     edges,
     num_nodes: int,
@@ -837,6 +858,7 @@ def _label_legend(ax: Axes, present: Sequence[str] = LABELS, **kwargs) -> None:
     ax.legend(handles=handles, fontsize=7, frameon=False, **kwargs)
 
 
+@_closes_on_error
 def graph_snapshot_figure(
     run: pd.DataFrame,
     edges,
@@ -906,6 +928,7 @@ def draw_collective_circumplex(
     return lines, points
 
 
+@_closes_on_error
 def collective_circumplex_figure(
     run: pd.DataFrame,
     path: str | os.PathLike,
@@ -945,6 +968,7 @@ def label_occupancy(traces: pd.DataFrame) -> pd.DataFrame:
     return counts.div(counts.sum(axis=1), axis=0)
 
 
+@_closes_on_error
 def label_occupancy_figure(
     traces: pd.DataFrame, path: str | os.PathLike, title: str = "", dpi: int = 100
 ) -> Path:
@@ -1041,6 +1065,7 @@ def _band_panel(ax: Axes, table: pd.DataFrame, column: str, colours, linestyle="
                         alpha=0.18, linewidth=0)  # fmt: skip
 
 
+@_closes_on_error
 def condition_bands_figure(
     table: pd.DataFrame,
     columns: Sequence[str],
@@ -1101,6 +1126,7 @@ SYNCHRONY_PANELS: tuple[tuple[str, str], ...] = (
 )
 
 
+@_closes_on_error
 def synchrony_figure(
     steps: pd.DataFrame, path: str | os.PathLike, title: str = "", dpi: int = 100
 ) -> Path:
@@ -1150,6 +1176,7 @@ def synchrony_figure(
     return _save(fig, path, dpi)
 
 
+@_closes_on_error
 def condition_intervals_figure(
     table: pd.DataFrame,
     column: str,
@@ -1191,6 +1218,7 @@ def condition_intervals_figure(
 # animation
 
 
+@_closes_on_error
 def run_animation(
     run: pd.DataFrame,
     path: str | os.PathLike,
