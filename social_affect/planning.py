@@ -263,9 +263,11 @@ class NodeTables:
 
     @cached_property
     def successors(self) -> np.ndarray:
-        """Shape (N, D): the distinct successors j of each i (``T[i, j] > 0``), padded with i.
+        """Shape (N, D): the distinct successors j of each i (``T[i, j] > 0``), increasing.
 
-        D is the largest number of distinct successors (degree + 1 for "go to k" moves).
+        D is the largest number of distinct successors (degree + 1 for "go to k" moves);
+        shorter rows are padded with their first successor (with count 0), so that every
+        column holds the value of some successor.
         """
         return _successor_tables(self.transition_counts)[0]
 
@@ -273,6 +275,113 @@ class NodeTables:
     def successor_counts(self) -> np.ndarray:
         """Shape (N, D): ``T[i, successors[i, d]]``, 0 in the padding."""
         return _successor_tables(self.transition_counts)[1]
+
+    @cached_property
+    def successor_slot(self) -> np.ndarray:
+        """Shape (N, U): the column d of :attr:`successors` that control u leads to from i.
+
+        ``successors[i, successor_slot[i, u]] == next_state[i, u]``, always a counted column.
+        """
+        succ, counts = self.successors, self.successor_counts
+        target = self.next_state[:, :, None]  # (N, U, 1)
+        hit = (succ[:, None, :] == target) & (counts[:, None, :] > 0)
+        out = np.argmax(hit, axis=2).astype(np.int64)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def control_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """How to spread values at the successors of i over the U controls cheaply.
+
+        Returns
+        -------
+        common : np.ndarray, shape (N,)
+            The successor column most controls of i lead to (staying, for "go to k" moves).
+        controls, slots : np.ndarray, shape (N, E)
+            The other controls of i and the successor column each leads to; rows with fewer
+            than E such controls are padded with a control of ``common`` (rewriting it).
+        """
+        slot = self.successor_slot
+        n, width = slot.shape[0], self.successors.shape[1]
+        counts = np.stack([np.bincount(row, minlength=width) for row in slot])
+        common = np.argmax(counts, axis=1)
+        others = slot != common[:, None]
+        size = max(int(others.sum(axis=1).max()), 1)
+        controls = np.empty((n, size), dtype=np.int64)
+        slots = np.empty((n, size), dtype=np.int64)
+        for i in range(n):  # once per table, at construction
+            (us,) = np.nonzero(others[i])
+            pad = int(np.flatnonzero(~others[i])[0])
+            controls[i] = np.concatenate([us, np.full(size - us.size, pad)])
+            slots[i] = slot[i, controls[i]]
+        for array in (common, controls, slots):
+            array.setflags(write=False)
+        return common, controls, slots
+
+    def spread_over_controls(
+        self, values: np.ndarray, current: np.ndarray, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``values[k, successor_slot[current[k], u]]`` for every control u, shape (K, U).
+
+        Parameters
+        ----------
+        values : np.ndarray, shape (K, D)
+            One value per successor column of each row's current node.
+        current : np.ndarray, shape (K,), int
+        out : np.ndarray, shape (K, U), optional
+            Where to write the result.
+        """
+        common, controls, slots = self.control_layout
+        num_rows, width = values.shape
+        num_controls = self.next_state.shape[1]
+        if out is None:
+            out = np.empty((num_rows, num_controls))
+        rows = np.arange(num_rows)
+        out[...] = values[rows, common[current]][:, None]
+        # a handful of controls per row lead elsewhere: write them over the common value
+        flat_out = controls[current] + (rows * num_controls)[:, None]
+        flat_in = slots[current] + (rows * width)[:, None]
+        out.ravel()[flat_out.ravel()] = values.ravel()[flat_in.ravel()]
+        return out
+
+    @cached_property
+    def tree_depth(self) -> int:
+        """How many of the recursion's last steps run on the tree of paths from the start.
+
+        Step k of the recursion needs ``Z_k`` only at the nodes reachable in k moves. Taken
+        along every path (``D ** (L + 1)`` gathered terms per agent for the last L steps) it
+        is cheaper than the dense (N, N) product while ``D ** (L + 1) <= N``.
+        """
+        width, n = self.successors.shape[1], self.num_states
+        depth = 0
+        while width ** (depth + 2) <= n:
+            depth += 1
+        return depth
+
+    def path_tree(self, level: int) -> tuple[np.ndarray, np.ndarray]:
+        """The nodes reached by every path of ``level`` moves, and the last move's count.
+
+        Returns
+        -------
+        nodes, counts : np.ndarray, shape (N, D ** level)
+            From start i, path p (C order over the ``level`` successor columns) ends at
+            ``nodes[i, p]``; ``counts[i, p]`` is the T entry of its last move (0 in padding).
+        """
+        cache = self.__dict__.setdefault("_path_trees", {})
+        if level not in cache:
+            if level == 1:
+                nodes, counts = self.successors, self.successor_counts
+            else:
+                parent, _ = self.path_tree(level - 1)
+                n = self.num_states
+                nodes = self.successors[parent].reshape(n, -1)
+                counts = self.successor_counts[parent].reshape(n, -1)
+            nodes = np.ascontiguousarray(nodes)
+            counts = np.ascontiguousarray(counts)
+            nodes.setflags(write=False)
+            counts.setflags(write=False)
+            cache[level] = nodes, counts
+        return cache[level]
 
     @cached_property
     def log_successor_counts(self) -> np.ndarray:
@@ -303,10 +412,11 @@ class NodeTables:
 def _successor_tables(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = counts.shape[0]
     width = int((counts > 0).sum(axis=1).max())
-    successors = np.repeat(np.arange(n)[:, None], width, axis=1)
+    successors = np.zeros((n, width), dtype=np.int64)
     weights = np.zeros((n, width))
     for i in range(n):  # once per table, at construction
         (js,) = np.nonzero(counts[i])
+        successors[i] = js[0]
         successors[i, : js.size] = js
         weights[i, : js.size] = counts[i, js]
     successors.setflags(write=False)
@@ -427,15 +537,64 @@ def recursive_marginals(
     The same recursion, without the log and exp round trip for the rows that stay in
     probability space. Arguments as there; returns shape (K, U).
     """
+    return plan_batch(node_efe, current, tables, gamma, horizon)[1]
+
+
+class Scratch:
+    """Work arrays reused from call to call, one per name (reallocated when the shape changes).
+
+    Large temporaries cost more to allocate (fresh pages from the system) than to fill; a
+    caller stepping the same batch many times keeps one of these. Nothing handed back to a
+    caller ever lives in it.
+    """
+
+    def __init__(self) -> None:
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        """An uninitialised array of this shape and dtype, the same one each time."""
+        array = self._arrays.get(name)
+        if array is None or array.shape != shape or array.dtype != dtype:
+            array = self._arrays[name] = np.empty(shape, dtype=dtype)
+        return array
+
+
+def plan_batch(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: float | np.ndarray,
+    horizon: int | np.ndarray | None = None,
+    scratch: Scratch | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`recursive_marginals`, also giving each row's marginal per successor.
+
+    Arguments as there; ``scratch`` holds reusable work arrays.
+
+    Returns
+    -------
+    values : np.ndarray, shape (K, D)
+        ``P(u)`` of a control u leading to successor column d of the current node
+        (:attr:`NodeTables.successors`); NaN in rows that fell back to log space.
+    marginal : np.ndarray, shape (K, U)
+        The first-action marginal (``values`` spread over the controls, or the log path's).
+    failed : np.ndarray, shape (K,), bool
+        Rows computed in log space.
+    """
     node_efe, current, gamma, horizon = _recursion_inputs(node_efe, current, tables, gamma, horizon)
-    marginal, failed = _linear_recursion(node_efe, current, tables, gamma, horizon)
+    with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+        values, failed = _linear_recursion_core(
+            node_efe, current, tables, gamma, horizon, scratch or Scratch()
+        )
+    marginal = tables.spread_over_controls(values, current)
     if failed.any():
+        values[failed] = np.nan
         marginal[failed] = np.exp(
             _log_recursion(
                 node_efe[failed], current[failed], tables, gamma[failed], horizon[failed]
             )
         )
-    return marginal
+    return values, marginal, failed
 
 
 def _recursion_inputs(
@@ -486,7 +645,9 @@ def _shifted_log_weights(node_efe: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     Subtracting before scaling keeps the numbers that matter (near 0) exact: a constant
     common to every node of a step is common to every policy and cancels in the marginal.
     """
-    return -gamma[:, None, None] * (node_efe - node_efe.min(axis=2, keepdims=True))
+    shifted = node_efe - node_efe.min(axis=2, keepdims=True)
+    shifted *= -gamma[:, None, None]
+    return shifted
 
 
 def _successor_sum(values: np.ndarray, tables: NodeTables) -> np.ndarray:
@@ -509,7 +670,10 @@ def _linear_recursion(
     own horizon; above it, its Z stays 1.
     """
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        return _linear_recursion_core(node_efe, current, tables, gamma, horizon)
+        values, failed = _linear_recursion_core(
+            node_efe, current, tables, gamma, horizon, Scratch()
+        )
+        return tables.spread_over_controls(values, current), failed
 
 
 def _linear_recursion_core(
@@ -518,24 +682,61 @@ def _linear_recursion_core(
     tables: NodeTables,
     gamma: np.ndarray,
     horizon: np.ndarray,
+    scratch: Scratch,
 ) -> tuple[np.ndarray, np.ndarray]:
-    num_agents, steps, _ = node_efe.shape
-    weights = np.exp(_shifted_log_weights(node_efe, gamma))
-    z = np.ones((num_agents, node_efe.shape[2]))
+    """Per-successor marginals (K, D) in probability space, and the rows that underflowed."""
+    num_agents, steps, n = node_efe.shape
+    width = tables.successors.shape[1]
+    if num_agents == 0:
+        return np.zeros((0, width)), np.zeros(0, dtype=bool)
+    weights = scratch.get("weights", node_efe.shape)
+    np.subtract(node_efe, node_efe.min(axis=2, keepdims=True), out=weights)
+    weights *= -gamma[:, None, None]
+    np.exp(weights, out=weights)
     lowest = np.ones(num_agents)
-    longest = int(horizon.max()) if num_agents else 1
-    shortest = int(horizon.min()) if num_agents else 1
-    for k in range(longest - 1, 0, -1):
-        stepped = _successor_sum(weights[:, k if steps > 1 else 0, :] * z, tables)
-        stepped /= stepped.max(axis=1, keepdims=True)
+    longest, shortest = int(horizon.max()), int(horizon.min())
+    depth = min(tables.tree_depth, longest - 1)
+
+    def step_weights(k: int) -> np.ndarray:
+        return weights[:, k if steps > 1 else 0, :]
+
+    # dense steps: Z_k = T (w_k * Z_{k+1}) at every node, from Z_H = 1
+    z = None
+    for k in range(longest - 1, depth, -1):
+        values = step_weights(k)
+        if z is not None:
+            values = np.multiply(values, z, out=scratch.get("values", (num_agents, n)))
+        z = np.matmul(values, tables.transition_counts_t, out=scratch.get("z", (num_agents, n)))
+        z /= z.max(axis=1, keepdims=True)
         # an underflow in a row that does not need step k only sends that row to log space
-        np.minimum(lowest, stepped.min(axis=1), out=lowest)
-        z = stepped if k < shortest else np.where((horizon > k)[:, None], stepped, z)
-    first = weights[:, 0, :] * z
-    paths = first[np.arange(num_agents)[:, None], tables.next_state[current]]  # (K, U)
-    np.minimum(lowest, paths.min(axis=1), out=lowest)
-    paths /= paths.sum(axis=1, keepdims=True)
-    return paths, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
+        np.minimum(lowest, z.min(axis=1), out=lowest)
+        if k >= shortest:  # rows whose horizon is <= k have not started: their Z is 1
+            z[horizon <= k] = 1.0
+    # the last `depth` steps along every path from the current node: Z_l is only needed at
+    # the nodes reachable in l moves, and each path's value is gathered, never a dense product
+    offset = (np.arange(num_agents) * n)[:, None]
+    nodes, _ = tables.path_tree(depth + 1)
+    shape = (num_agents, width ** (depth + 1))
+    flat = np.add(nodes[current], offset, out=scratch.get("flat", shape, np.int64))
+    # (the last step's values are returned: never a scratch array)
+    values = np.take(step_weights(depth), flat, out=scratch.get("paths", shape) if depth else None)
+    if z is not None:
+        values *= np.take(z, flat, out=scratch.get("paths_z", shape))
+    for level in range(depth, 0, -1):
+        _, counts = tables.path_tree(level + 1)
+        values *= counts[current]
+        z_level = values.reshape(num_agents, -1, width).sum(axis=2)
+        z_level /= z_level.max(axis=1, keepdims=True)
+        np.minimum(lowest, z_level.min(axis=1), out=lowest)
+        if level >= shortest:
+            z_level[horizon <= level] = 1.0
+        nodes, _ = tables.path_tree(level)
+        values = np.take(step_weights(level - 1), nodes[current] + offset) * z_level
+    # values: w_0 Z_1 at the successors of the current node; T[current, j] controls lead to
+    # successor j, and every successor is reached by some control
+    np.minimum(lowest, values.min(axis=1), out=lowest)
+    values /= (values * tables.successor_counts[current]).sum(axis=1, keepdims=True)
+    return values, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
 
 
 def _log_recursion(
