@@ -27,6 +27,7 @@ labels (sparse pairs).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -34,7 +35,7 @@ import numpy as np
 from threadpoolctl import ThreadpoolController
 
 from . import emotion
-from .planning import NodeTables, recursive_marginals
+from .planning import NodeTables, Scratch, plan_batch
 from .social import LABEL_UNIT_VECTORS, NO_PULL_RESULTANT, NUM_LABELS, AgentParams
 from .worlds import World, move_targets
 
@@ -110,6 +111,14 @@ class Population:
     groups: tuple[Group, ...]
     group_of: np.ndarray
     row_of: np.ndarray
+    _local: threading.local = field(default_factory=threading.local, repr=False)
+
+    def _scratch(self, group: int) -> Scratch:
+        """Work arrays of one group's step, reused from step to step (one set per thread)."""
+        scratches = getattr(self._local, "scratches", None)
+        if scratches is None:
+            scratches = self._local.scratches = [Scratch() for _ in self.groups]
+        return scratches[group]
 
     @property
     def num_agents(self) -> int:
@@ -333,6 +342,59 @@ def _xlogx(x: np.ndarray) -> np.ndarray:
     return x * np.log(x, out=np.zeros_like(x), where=x > 0)
 
 
+_TINY = np.finfo(float).tiny
+
+
+def _entropy(q: np.ndarray, scratch: Scratch) -> np.ndarray:
+    """:func:`social_affect.emotion.entropy` of each row in four passes.
+
+    ``x ln max(x, tiny)`` is ``x ln x`` for every normal x and 0 at x = 0 (and within 1e-305
+    of it for subnormal x).
+    """
+    log_q = np.maximum(q, _TINY, out=scratch.get("log_q", q.shape))
+    np.log(log_q, out=log_q)
+    log_q *= q
+    return -log_q.sum(axis=1)
+
+
+def _node_efe(
+    posterior: np.ndarray, n: int, p: float, log_c: np.ndarray, scratch: Scratch
+) -> np.ndarray:
+    """The per-node EFE ``g(i)`` of every agent, up to a constant per agent, shape (b, N).
+
+    With ``v_i = P(visible at i) = (1 - p) m + (2p - 1) q_i`` (m the mass on present
+    states), the information gain is ``H_b(v_i) - h(p) m`` and the expected utility
+    ``v_i ln P(vis | C) + (1 - v_i) ln P(not | C)``, so
+
+        g(i) = v_i ln v_i + (1 - v_i) ln(1 - v_i) - v_i (ln P(vis | C) - ln P(not | C)) + c,
+
+    where ``c = h(p) m - ln P(not | C)`` is the same at every node. The planner's marginal
+    depends on g only through ``g - min_i g``, so c is left out. The result is a scratch
+    array (valid until the next call).
+    """
+    q_nodes = posterior[:, :n]
+    shape = q_nodes.shape
+    present = q_nodes.sum(axis=1)
+    visible = np.multiply(q_nodes, 2.0 * p - 1.0, out=scratch.get("visible", shape))
+    visible += ((1.0 - p) * present)[:, None]
+    unseen = np.subtract(1.0, visible, out=scratch.get("unseen", shape))
+    log_visible = scratch.get("log_visible", shape)
+    log_unseen = scratch.get("log_unseen", shape)
+    # v > 0 and 1 - v >= 1 - p > 0 unless p = 1 or some belief has no mass on present states
+    if p >= 1.0 or not (present > 0.0).all():
+        np.log(np.maximum(visible, _TINY, out=log_visible), out=log_visible)
+        np.log(np.maximum(unseen, _TINY, out=log_unseen), out=log_unseen)
+    else:
+        np.log(visible, out=log_visible)
+        np.log(unseen, out=log_unseen)
+    log_unseen *= unseen
+    log_visible *= visible
+    log_visible += log_unseen
+    visible *= float(log_c[0] - log_c[1])
+    log_visible -= visible
+    return log_visible
+
+
 def select_actions(
     marginal: np.ndarray, alpha: np.ndarray, draws: np.ndarray, deterministic: np.ndarray
 ) -> np.ndarray:
@@ -366,6 +428,63 @@ def select_actions(
         target = draws[stochastic] * cdf[:, -1]
         chosen = (cdf <= target[:, None]).sum(axis=1)  # searchsorted(cdf, target, "right")
         action[stochastic] = np.minimum(chosen, marginal.shape[1] - 1)
+    return action
+
+
+def _select_batch(
+    values: np.ndarray,
+    marginal: np.ndarray,
+    failed: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    alpha: np.ndarray,
+    draws: np.ndarray,
+    deterministic: np.ndarray,
+    scratch: Scratch,
+) -> np.ndarray:
+    """:func:`select_actions` on the output of :func:`social_affect.planning.plan_batch`.
+
+    A marginal row holds only D distinct values (one per successor of the current node), so
+    the scaling and the power run on ``values`` (b, D) and are spread over the controls; the
+    cumulative sum runs over the U controls in order, exactly as
+    :func:`social_affect.planning.select_from_draw` does.
+    """
+    b, num_controls = marginal.shape
+    action = np.empty(b, dtype=np.int64)
+    if deterministic.any():
+        action[deterministic] = np.argmax(marginal[deterministic], axis=1)
+    generic = ~deterministic & failed  # marginals from the log path: no per-successor values
+    if generic.any():
+        rows = np.flatnonzero(generic)
+        action[rows] = select_actions(
+            marginal[rows], alpha[rows], draws[rows], np.zeros(rows.size, dtype=bool)
+        )
+    stochastic = ~(deterministic | failed)
+    if not stochastic.any():
+        return action
+    every = bool(stochastic.all())
+    rows = slice(None) if every else np.flatnonzero(stochastic)
+    successor_values = values[rows]
+    scaled = successor_values / successor_values.max(axis=1, keepdims=True)
+    exponents = alpha[rows]
+    first = float(exponents[0])
+    if (exponents == first).all():  # a scalar exponent, as the one-agent path uses
+        scaled = scaled**first
+    else:
+        for value in np.unique(exponents):
+            chosen = exponents == value
+            scaled[chosen] = scaled[chosen] ** float(value)
+    count = scaled.shape[0]
+    weights = tables.spread_over_controls(
+        scaled, current[rows], out=scratch.get("weights", (count, num_controls))
+    )
+    cdf = np.cumsum(weights, axis=1, out=scratch.get("cdf", (count, num_controls)))
+    target = draws[rows] * cdf[:, -1]
+    below = np.less_equal(
+        cdf, target[:, None], out=scratch.get("below", (count, num_controls), bool)
+    )
+    # searchsorted(cdf, target, "right") for each row
+    action[rows] = np.minimum(np.count_nonzero(below, axis=1), num_controls - 1)
     return action
 
 
@@ -539,18 +658,18 @@ def _population_step(
         seen_group, seen_row = pop.group_of[seen.observer], pop.row_of[seen.observer]
     posteriors = []
     for gi, group in enumerate(pop.groups):
+        scratch = pop._scratch(gi)
         q = beliefs.q[gi]
         idx = group.agents
         rows = np.arange(idx.size)
         at, vis = nodes[idx], visible[idx]
         p, log_c = group.detection, group.log_c
-        # --- own evidence: P(o_t | n_t, x)
-        likelihood = np.empty_like(q)
-        likelihood[:, :n] = np.where(vis, 1.0 - p, p)[:, None]
+        # --- own evidence: P(o_t | n_t, x) is p or 1 - p at x = n_t, the other at the other
+        # nodes, and 0 (visible) or 1 at "absent"
+        posterior = q * np.where(vis, 1.0 - p, p)[:, None]
+        posterior[rows, at] = q[rows, at] * np.where(vis, p, 1.0 - p)
         if group.absent_state:
-            likelihood[:, n] = np.where(vis, 0.0, 1.0)
-        likelihood[rows, at] = np.where(vis, p, 1.0 - p)
-        posterior = q * likelihood
+            posterior[:, n] = np.where(vis, 0.0, q[:, n])
         # --- theory of mind: equations (1)-(3) of social.py, three values per label
         if not social[gi]:
             pairs = tom_pairs = np.zeros(0, dtype=np.int64)
@@ -617,7 +736,7 @@ def _population_step(
         utility = np.where(vis, log_c[0], log_c[1])
         expected = p_visible * log_c[0] + (1.0 - p_visible) * log_c[1]
         own_valence = utility - expected
-        h = emotion.entropy(posterior)
+        h = _entropy(posterior, scratch)
         own_arousal = emotion.arousal(h, group.num_states)
         # --- contagion: every seen label pulls, whether or not the observer has ToM
         valence, arousal = own_valence, own_arousal
@@ -639,16 +758,21 @@ def _population_step(
                 arousal[pull] = (1.0 - lam) * own_arousal[pull] + lam * (scale * mean_sin[pull])
         radius, angle = emotion.polar(valence, arousal)
         # --- planning on the posterior: g(i) in O(N) per agent, then the recursion
-        present = posterior[:, :n].sum(axis=1)
-        visible_at = (1.0 - p) * present[:, None] + (2.0 * p - 1.0) * posterior[:, :n]
-        outcome_entropy = -(_xlogx(visible_at) + _xlogx(1.0 - visible_at))
-        h_detection = -float(_xlogx(np.float64(p)) + _xlogx(np.float64(1.0 - p)))
-        information_gain = outcome_entropy - h_detection * present[:, None]
-        node_efe = -information_gain - (visible_at * log_c[0] + (1.0 - visible_at) * log_c[1])
-        group_marginal = recursive_marginals(
-            node_efe[:, None, :], at, group.tables, group.gamma, group.horizon
+        node_efe = _node_efe(posterior, n, p, log_c, scratch)
+        successor_values, group_marginal, failed = plan_batch(
+            node_efe[:, None, :], at, group.tables, group.gamma, group.horizon, scratch
         )
-        action[idx] = select_actions(group_marginal, group.alpha, draws[idx], group.deterministic)
+        action[idx] = _select_batch(
+            successor_values,
+            group_marginal,
+            failed,
+            at,
+            group.tables,
+            group.alpha,
+            draws[idx],
+            group.deterministic,
+            scratch,
+        )
         marginal[idx] = group_marginal
         for name, value in (
             ("utility", utility),

@@ -19,7 +19,7 @@ from social_affect.population import (
     select_actions,
 )
 from social_affect.social import predicted_label, reference_step, search_model_of
-from social_affect.worlds import move_targets, paper_world, random_world
+from social_affect.worlds import grid_world, move_targets, paper_world, random_world, ring_world
 
 FIELDS = (
     "utility",
@@ -71,10 +71,16 @@ def random_seen(rng, count, n, density=0.5):
 
 
 def worlds():
-    return [paper_world(), random_world(9, 0.35, np.random.default_rng(5))]
+    # the last two plan their last one and two steps along paths (tree_depth 1 and 2)
+    return [
+        paper_world(),
+        random_world(9, 0.35, np.random.default_rng(5)),
+        grid_world(5, 5),
+        ring_world(27),
+    ]
 
 
-@pytest.mark.parametrize("world_index", [0, 1])
+@pytest.mark.parametrize("world_index", [0, 1, 2, 3])
 def test_batched_equals_agent_step_agent_by_agent(world_index):
     # ToM off and lambda 0: labels are seen but unused, so each row must be agent_step's
     world = worlds()[world_index]
@@ -132,7 +138,7 @@ def test_batched_equals_agent_step_agent_by_agent(world_index):
 
 
 @pytest.mark.parametrize("one_group", [False, True])
-@pytest.mark.parametrize("world_index", [0, 1])
+@pytest.mark.parametrize("world_index", [0, 1, 2, 3])
 def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index, one_group):
     world = worlds()[world_index]
     n, count, steps = world.num_nodes, 9, 5
@@ -210,6 +216,70 @@ def test_a_label_is_read_against_its_own_node_in_the_batch():
     step = population_step(pop, initial_beliefs(pop), nodes, visible, reordered, draws)
     np.testing.assert_allclose(step.q_object(0), base[0], atol=1e-15)
     np.testing.assert_allclose(step.q_object(1), base[1], atol=1e-15)
+
+
+def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions():
+    from social_affect import planning
+
+    rng = np.random.default_rng(12)
+    for world, depth in ((grid_world(5, 5), 1), (ring_world(27), 2), (grid_world(10, 10), 1)):
+        n = world.num_nodes
+        pop = build_population(
+            world, [AgentParams(D=np.full(n + 1, 1 / (n + 1)), absent_state=True)]
+        )
+        tables = pop.groups[0].tables
+        assert tables.tree_depth == depth
+        k = 40
+        current = rng.integers(0, n, size=k)
+        gamma = rng.choice([1.0, 4.0, 16.0], size=k)
+        horizon = rng.integers(1, 7, size=k)
+        for steps in (1, int(horizon.max())):  # static g, and one g per step
+            g = rng.random((k, steps, n))
+            values, marginal, failed = planning.plan_batch(g, current, tables, gamma, horizon)
+            assert not failed.any()
+            log_path = np.exp(planning._log_recursion(g, current, tables, gamma, horizon))
+            np.testing.assert_allclose(marginal, log_path, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(marginal.sum(axis=1), 1.0, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(
+                np.take_along_axis(values, tables.successor_slot[current], axis=1), marginal
+            )
+            dense = type(tables)(**{f: getattr(tables, f) for f in tables.__dataclass_fields__})
+            dense.__dict__["tree_depth"] = 0
+            np.testing.assert_allclose(
+                planning.recursive_marginals(g, current, dense, gamma, horizon),
+                marginal,
+                rtol=0,
+                atol=1e-13,
+            )
+
+
+def test_detection_one_and_a_belief_with_no_mass_on_present_states_plan_as_agent_step():
+    # v = 0 or 1 - v = 0 at some nodes: 0 ln 0 must count as 0 in the per-node EFE
+    world = grid_world(5, 5)
+    n = world.num_nodes
+    rng = np.random.default_rng(3)
+    agents = [
+        AgentParams(D=np.eye(n + 1)[n], absent_state=True),
+        AgentParams(D=np.eye(n + 1)[n], absent_state=True, detection=1.0),
+        AgentParams(D=np.eye(n)[7], absent_state=False, detection=1.0),
+        AgentParams(D=rng.dirichlet(np.ones(n)), absent_state=False, detection=1.0),
+    ]
+    pop = build_population(world, agents)
+    nodes = np.array([3, 3, 7, 12])
+    visible = np.array([False, False, True, False])
+    draws = np.array([0.1, 0.5, 0.7, 0.9])
+    step = population_step(pop, initial_beliefs(pop), nodes, visible, Seen.empty(), draws)
+    for i, a in enumerate(agents):
+        one = agent_step(
+            search_model_of(world, a),
+            AgentSettings(horizon=a.horizon, gamma=a.gamma, alpha=a.alpha),
+            (np.eye(n)[nodes[i]], a.D),
+            (int(nodes[i]), 0 if visible[i] else 1),
+            np.random.default_rng(0),
+        )
+        np.testing.assert_allclose(step.marginal[i], one.marginal, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(step.entropy[i], one.readout.entropy, rtol=0, atol=1e-12)
+        assert step.action[i] == select_from_draw(one.marginal, a.alpha, draws[i])
 
 
 def test_select_actions_reproduces_select_from_draw_row_by_row():
