@@ -83,7 +83,7 @@ import time
 import tomllib
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from importlib import resources
@@ -109,6 +109,7 @@ PARTS = "parts"
 SWEEP_JSON = "sweep.json"
 LOG = "log.jsonl"
 MAX_ATTEMPTS = 3  # a task whose local worker process dies this often is reported as failed
+MAX_IN_FLIGHT = 4096  # tasks submitted and not yet reported, at most
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 _SAFE = re.compile(r"[^A-Za-z0-9._+=-]")
 MAX_CELL_ID = 96
@@ -956,35 +957,60 @@ def _run_round(
     on_result: Callable[[Task, dict[str, Any]], None],
     run: RunFunction | None,
 ) -> list[Task]:
-    """Submit ``tasks`` to one executor; report results; return those a broken pool lost.
+    """Run ``tasks`` on one executor; report results; return those a broken pool lost.
 
-    The lost tasks come back in submission order.
+    At most :data:`MAX_IN_FLIGHT` tasks are submitted at a time, topped up as results come
+    back, so a sweep of a million runs neither floods the scheduler nor waits for every
+    submission before the first result. The lost tasks come back in submission order.
     """
+    import queue
+
+    finished: queue.SimpleQueue[Future] = queue.SimpleQueue()
     futures: dict[Future, Task] = {}
     lost: list[Task] = []
-    try:
-        for k, task in enumerate(tasks):
+    upcoming = iter(tasks)
+    broken = False
+
+    def top_up() -> None:
+        nonlocal broken
+        while not broken and len(futures) < MAX_IN_FLIGHT:
+            task = next(upcoming, None)
+            if task is None:
+                return
             try:
-                futures[current.executor.submit(run_task, task, parts_dir, run)] = task
+                future = current.executor.submit(run_task, task, parts_dir, run)
             except BrokenProcessPool:  # broke while submitting: the rest were never sent
-                lost.extend(tasks[k:])
-                break
-        for future in as_completed(futures):
-            task = futures[future]
+                broken = True
+                lost.append(task)
+                return
+            futures[future] = task
+            future.add_done_callback(finished.put)  # called in the executor's thread
+
+    try:
+        top_up()
+        while futures:
+            try:
+                future = finished.get(timeout=0.5)  # a timeout keeps Ctrl-C prompt
+            except queue.Empty:
+                continue
+            task = futures.pop(future)
             try:
                 result = future.result()
             except BrokenProcessPool:
+                broken = True
                 lost.append(task)
                 continue
             except Exception as error:  # the executor's own failure (e.g. Dask's KilledWorker)
                 result = _failure(task, f"{type(error).__name__}: {error}", {})
                 result["traceback"] = "".join(traceback.format_exception(error))
             on_result(task, result)
+            top_up()
     except BaseException:
         for future in futures:
             future.cancel()
         current.stop_now()
         raise
+    lost.extend(upcoming)  # never submitted: the pool broke first
     current.executor.shutdown(wait=True)
     order = {task.name: k for k, task in enumerate(tasks)}
     return sorted(lost, key=lambda task: order[task.name])

@@ -457,7 +457,14 @@ def test_a_failing_task_is_reported_and_the_sweep_carries_on(tmp_path, small, mo
     assert "cell count=3, condition lam, seed 1: RuntimeError: boom in lam" in err
 
 
-def test_a_dead_worker_process_is_replaced_and_its_task_rerun(tmp_path, small):
+@pytest.mark.parametrize("in_flight", [4096, 3])
+def test_a_dead_worker_process_is_replaced_and_its_task_rerun(
+    tmp_path, small, monkeypatch, in_flight
+):
+    """Also with few tasks in flight, topped up as results arrive."""
+    import experiments.sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "MAX_IN_FLIGHT", in_flight)
     text = TINY_EXPERIMENT.replace(
         'name = "tiny"', f'name = "tiny"\ndescription = "{tmp_path}/marker"'
     )
