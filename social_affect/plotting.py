@@ -41,6 +41,7 @@ from matplotlib.colors import Normalize, PowerNorm
 from matplotlib.transforms import Bbox
 
 from .emotion import LABEL_CENTRES_DEG, LABELS, SECTOR_UPPER_EDGES_DEG
+from .metrics import student_t_quantile
 from .traces import atomic_write_bytes
 
 if TYPE_CHECKING:
@@ -1004,31 +1005,9 @@ def label_occupancy_figure(
     return _save(fig, path, dpi)
 
 
-T_975 = (
-    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
-    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
-    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-)  # fmt: skip
-"""Student-t 0.975 quantiles for 1..30 degrees of freedom."""
-
-
 def t_quantile_975(dof: np.ndarray) -> np.ndarray:
-    """Two-sided 95 % Student-t multiplier for ``dof`` degrees of freedom (NaN for dof < 1).
-
-    Exact table to 30; beyond it the Cornish–Fisher expansion about z = 1.95996 (error below
-    1e-4 there).
-    """
-    dof = np.asarray(dof, dtype=float)
-    z = 1.959963984540054
-    with np.errstate(divide="ignore", invalid="ignore"):
-        expansion = (
-            z
-            + (z**3 + z) / (4 * dof)
-            + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * dof**2)
-            + (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / (384 * dof**3)
-        )
-    table = np.asarray(T_975)[np.clip(dof.astype(np.int64), 1, 30) - 1]
-    return np.where(dof < 1, np.nan, np.where(dof <= 30, table, expansion))
+    """Two-sided 95 % Student-t multiplier for ``dof`` degrees of freedom (NaN for dof < 1)."""
+    return student_t_quantile(0.975, np.asarray(dof, dtype=float))
 
 
 def mean_band(table: pd.DataFrame, column: str, x: str = "t") -> pd.DataFrame:

@@ -432,7 +432,7 @@ def test_mean_band_is_the_student_t_interval():
         {"condition": "a", "run_id": ["r0", "r1", "r2"], "t": 0, "x": [1.0, 2.0, 6.0]}
     )
     band = plotting.mean_band(table, "x").iloc[0]
-    half = 4.303 * np.std([1.0, 2.0, 6.0], ddof=1) / np.sqrt(3)
+    half = 4.3026527 * np.std([1.0, 2.0, 6.0], ddof=1) / np.sqrt(3)
     assert band["mean"] == pytest.approx(3.0)
     assert band["high"] - band["mean"] == pytest.approx(half)
     assert band["mean"] - band["low"] == pytest.approx(half)
