@@ -457,6 +457,19 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
                 section=section,
             )
         )
+        if runs is not None and {"time_to_find", "group_time_to_find"} <= set(runs.columns):
+            jobs.append(
+                FigureJob(
+                    f"{prefix}conditions_overview.png",
+                    "Time to find and label occupancy per condition",
+                    "Left: mean time to find per agent and for the group (its first find), "
+                    "with 95 % Student-t intervals over seeds. Right: the share of all "
+                    "agent-steps spent in each label.",
+                    lambda p, r=runs, tr=traces: plotting.conditions_overview_figure(r, tr, p),
+                    wide=True,
+                    section=section,
+                )
+            )
         if runs is not None:
             for measure, what in (
                 ("group_time_to_find", "time to the group's first find"),

@@ -1275,3 +1275,76 @@ def run_animation(
     finally:
         plt.close(fig)
     return path
+
+
+@_closes_on_error
+def conditions_overview_figure(
+    runs: pd.DataFrame,
+    traces: pd.DataFrame,
+    path: str | os.PathLike,
+    measures: Sequence[tuple[str, str]] = (
+        ("time_to_find", "agent"),
+        ("group_time_to_find", "group (first find)"),
+    ),
+    title: str = "",
+    dpi: int = 110,
+) -> Path:
+    """Time to find and label occupancy per condition, side by side, as a PNG.
+
+    Left: for each condition and each ``(column, name)`` of ``measures`` (one value per run in
+    ``runs``), the mean over runs with its 95 % Student-t interval. Right: the share of all
+    rows of ``traces`` (every agent at every t) spent in each label, one stacked bar per
+    condition, in the order the conditions first appear in ``runs``.
+    """
+    _require_columns(runs, [m for m, _ in measures], "the run table")
+    _require_columns(traces, ["label"], "the traces")
+    run_conditions = _conditions(runs)
+    conditions = list(dict.fromkeys(run_conditions))
+    if not conditions:
+        raise ValueError("the run table is empty")
+    trace_conditions = _conditions(traces)
+    shares = (
+        pd.crosstab(trace_conditions, traces["label"].astype(str), normalize="index")
+        .reindex(index=conditions, columns=list(LABELS))
+        .fillna(0.0)
+    )
+    fig, (left, right) = plt.subplots(
+        1, 2, figsize=(10.0, 0.5 * len(conditions) + 2.4), layout="constrained"
+    )
+    rows = np.arange(len(conditions))
+    offsets = np.linspace(-0.15, 0.15, len(measures)) if len(measures) > 1 else [0.0]
+    markers = ("o", "s", "^", "D")
+    for k, ((column, name), offset) in enumerate(zip(measures, offsets, strict=True)):
+        values = runs[column].astype(float)
+        stats = values.groupby(run_conditions, sort=False).agg(["mean", "std", "count"])
+        stats = stats.reindex(conditions)
+        half = t_quantile_975(stats["count"] - 1) * stats["std"] / np.sqrt(stats["count"])
+        left.errorbar(
+            stats["mean"],
+            rows + offset,
+            xerr=half.fillna(0.0),
+            fmt=markers[k % len(markers)],
+            capsize=3,
+            ms=5,
+            label=f"{name}",
+        )
+    left.set_yticks(rows, conditions, fontsize=8)
+    left.invert_yaxis()
+    left.set_xlabel("time to find (steps; mean and 95 % CI over runs)", fontsize=8)
+    left.tick_params(labelsize=7)
+    left.grid(axis="x", lw=0.4, alpha=0.5)
+    left.legend(fontsize=7, frameon=False, loc="best")
+    cumulative = np.zeros(len(conditions))
+    for label in LABELS:
+        width = shares[label].to_numpy()
+        right.barh(rows, width, left=cumulative, color=LABEL_COLOURS[label], label=label)
+        cumulative += width
+    right.set_yticks(rows, conditions, fontsize=8)
+    right.invert_yaxis()
+    right.set_xlim(0.0, 1.0)
+    right.set_xlabel("share of agent-steps in each label", fontsize=8)
+    right.tick_params(labelsize=7)
+    right.legend(fontsize=7, ncol=4, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.2))
+    if title:
+        fig.suptitle(_wrapped(title, 10.0, 11), fontsize=11)
+    return _save(fig, path, dpi)

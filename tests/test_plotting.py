@@ -520,3 +520,55 @@ def test_run_animation_subsamples_long_runs_and_keeps_the_last_step(tmp_path):
     path = plotting.run_animation(run, tmp_path / "run.gif", max_frames=10)
     with Image.open(path) as gif:
         assert gif.n_frames == 9  # stride ceil(25 / 10) = 3: t = 0, 3, ..., 24, the last
+
+
+def test_conditions_overview_shows_each_conditions_mean_and_label_shares(tmp_path):
+    runs = pd.DataFrame(
+        {
+            "condition": ["a", "a", "b", "b"],
+            "time_to_find": [2.0, 4.0, 10.0, 12.0],
+            "group_time_to_find": [1.0, 3.0, 5.0, 9.0],
+        }
+    )
+    traces = pd.DataFrame(
+        {"condition": ["a"] * 4 + ["b"] * 4, "label": ["calm"] * 3 + ["alert"] + ["angry"] * 4}
+    )
+    plt.close("all")
+    with plt.rc_context():
+        original_save = plotting._save
+        captured = {}
+
+        def keep(fig, path, dpi):
+            captured["fig"] = fig
+            return original_save(fig, path, dpi)
+
+        plotting._save = keep
+        try:
+            path = plotting.conditions_overview_figure(runs, traces, tmp_path / "o.png")
+        finally:
+            plotting._save = original_save
+    assert path.stat().st_size > 0
+    left, right = captured["fig"].axes[:2]
+    means = sorted(
+        round(float(x), 9)
+        for line in left.lines
+        for x in np.atleast_1d(line.get_xdata())
+        if line.get_marker() in ("o", "s")
+    )
+    assert means == [2.0, 3.0, 7.0, 11.0]
+    widths = {}
+    for patch in right.patches:
+        row = round(patch.get_y() + patch.get_height() / 2)
+        widths.setdefault(row, []).append(patch.get_width())
+    assert sorted(round(w, 9) for w in widths[0] if w > 0) == [0.25, 0.75]  # a: alert, calm
+    assert [round(w, 9) for w in widths[1] if w > 0] == [1.0]  # b: all angry
+    assert plt.get_fignums() == []
+
+
+def test_conditions_overview_rejects_a_table_without_the_measures(tmp_path):
+    with pytest.raises(ValueError, match="lacks the columns"):
+        plotting.conditions_overview_figure(
+            pd.DataFrame({"condition": ["a"]}),
+            pd.DataFrame({"label": ["calm"]}),
+            tmp_path / "x.png",
+        )
