@@ -345,13 +345,13 @@ def _xlogx(x: np.ndarray) -> np.ndarray:
 _TINY = np.finfo(float).tiny
 
 
-def _entropy(q: np.ndarray, scratch: Scratch) -> np.ndarray:
+def _entropy(q: np.ndarray, scratch: Scratch, name: str = "log_q") -> np.ndarray:
     """:func:`social_affect.emotion.entropy` of each row in four passes.
 
     ``x ln max(x, tiny)`` is ``x ln x`` for every normal x and 0 at x = 0 (and within 1e-305
     of it for subnormal x).
     """
-    log_q = np.maximum(q, _TINY, out=scratch.get("log_q", q.shape))
+    log_q = np.maximum(q, _TINY, out=scratch.get(name, q.shape))
     np.log(log_q, out=log_q)
     log_q *= q
     return -log_q.sum(axis=1)
@@ -534,6 +534,132 @@ def _predicted_labels(
     return labels[0], labels[1]
 
 
+_NO_PAIRS = np.zeros(0, dtype=np.int64)
+
+
+class _AllPairs:
+    """Marks "every seen pair" without an index array (``size`` is only tested for > 0)."""
+
+    size = 1
+
+
+_ALL_PAIRS = _AllPairs()
+
+# log-likelihood exponents beyond this are rescaled row by row before exp (e^600 * S stays
+# far below the float64 maximum, and e^-600 far above its smallest normal number)
+_SAFE_EXPONENT = 600.0
+
+
+def _theory_of_mind(
+    group: Group,
+    q: np.ndarray,
+    posterior: np.ndarray,
+    r: np.ndarray,
+    k: np.ndarray,
+    shown: np.ndarray,
+    prob: np.ndarray,
+    scratch: Scratch,
+) -> None:
+    """Multiply every label's likelihood into ``posterior`` and write its empathic accuracy.
+
+    Parameters
+    ----------
+    group : Group
+    q : np.ndarray, shape (g, S)
+        The priors (the stand-in b is the prior, or D with ``tom_standin = "prior"``).
+    posterior : np.ndarray, shape (g, S)
+        The prior times the own likelihood, updated in place (not normalised).
+    r, k, shown : np.ndarray, shape (m,), int
+        Each seen label's observer row in the group, the node where it was felt, the label.
+    prob : np.ndarray, shape (m,)
+        Receives ``P(ℓ | k) = sum_x b(x) P(ℓ | x, k)``.
+
+    Notes
+    -----
+    ``P(ℓ | x, k)`` takes three values (x = k, another node, absent) set by the observer's ε
+    and by whether ℓ matches ``ℓ̂(seen, k)`` and ``ℓ̂(not seen, k)`` (a code 0..3), and ℓ̂
+    depends on (observer, k) only. So everything is computed once per distinct (observer, k)
+    "key" and label, and the labels enter only as counts per (key, label): the O(m) work is
+    a few integer passes. In log space each row's sum is ``E_r`` (the "elsewhere" logs of all
+    its labels) at every present node, plus ``A`` at the nodes it saw labels at, and the
+    absent logs at "absent"; ``E_r`` is common to the row and cancels in the normalisation,
+    so only the keyed nodes and "absent" are multiplied.
+    """
+    g, num_states = q.shape
+    n = group.tables.num_states
+    p, log_c = group.detection, group.log_c
+    standin = np.where(group.standin_prior[:, None], group.D, q) if group.standin_prior.any() else q
+    present = standin[:, :n].sum(axis=1)
+    sum_blogb = -_entropy(standin[:, :n], scratch, "standin_log")
+    b_absent = standin[:, n] if group.absent_state else np.zeros(g)
+    # distinct (observer, k) keys, found without sorting through a (g, N) presence table
+    key = r * n + k
+    present_keys = scratch.get("present_keys", (g * n,), bool)
+    present_keys[:] = False
+    present_keys[key] = True
+    unique_keys = np.flatnonzero(present_keys)
+    position = scratch.get("key_position", (g * n,), np.int64)
+    position[unique_keys] = np.arange(unique_keys.size)
+    inverse = position[key]
+    r_u, k_u = np.divmod(unique_keys, n)
+    b_k_u = standin[r_u, k_u]
+    seen_u, unseen_u = _predicted_labels(
+        b_k_u, present[r_u], sum_blogb[r_u], b_absent[r_u], p, log_c, group.num_states
+    )
+    # the likelihood's three values per (observer, code): a (g, 4, 3) table from each ε
+    eps = group.tom_noise[:, None]
+    match, miss = 1.0 - eps + eps / NUM_LABELS, eps / NUM_LABELS
+    m_seen = np.concatenate([miss, miss, match, match], axis=1)  # code 2 ms + mu
+    m_unseen = np.concatenate([miss, match, miss, match], axis=1)
+    values = np.stack(
+        [p * m_seen + (1.0 - p) * m_unseen, (1.0 - p) * m_seen + p * m_unseen, m_unseen], axis=2
+    ).reshape(g * 4, 3)
+    logs = np.log(values)
+    labels = np.arange(NUM_LABELS)
+    code = 2 * (labels == seen_u[:, None]) + (labels == unseen_u[:, None])  # (keys, K)
+    cell_table = r_u[:, None] * 4 + code
+    at_k, elsewhere, absent_value = (values[:, j][cell_table] for j in range(3))
+    # empathic accuracy of every (key, label), then of every seen label
+    accuracy = (
+        b_k_u[:, None] * at_k
+        + (present[r_u] - b_k_u)[:, None] * elsewhere
+        + b_absent[r_u][:, None] * absent_value
+    )
+    cell = inverse * NUM_LABELS + shown
+    np.take(accuracy.ravel(), cell, out=prob)
+    # how many of each label were read at each key
+    count = np.bincount(cell, minlength=unique_keys.size * NUM_LABELS).reshape(-1, NUM_LABELS)
+    log_at_k, log_elsewhere, log_absent = (logs[:, j][cell_table] for j in range(3))
+    extra = (count * (log_at_k - log_elsewhere)).sum(axis=1)  # A at each key
+    common = np.bincount(r_u, weights=(count * log_elsewhere).sum(axis=1), minlength=g)
+    absent_extra = (
+        np.bincount(r_u, weights=(count * log_absent).sum(axis=1), minlength=g) - common
+        if group.absent_state
+        else np.zeros(g)
+    )
+    wild = np.zeros(g, dtype=bool)
+    wild[r_u[np.abs(extra) > _SAFE_EXPONENT]] = True
+    wild |= np.abs(absent_extra) > _SAFE_EXPONENT
+    if wild.any():  # rare (tiny ε, many labels): shift each such row's logs by its maximum
+        rows = np.flatnonzero(wild)
+        log_tom = np.zeros((rows.size, num_states))
+        if group.absent_state:
+            log_tom[:, n] = absent_extra[rows]
+        where = np.flatnonzero(wild[r_u])
+        slot = np.searchsorted(rows, r_u[where])
+        log_tom[slot, k_u[where]] = extra[where]
+        posterior[rows] *= np.exp(log_tom - log_tom.max(axis=1, keepdims=True))
+        tame = np.flatnonzero(~wild[r_u])
+        posterior.ravel()[r_u[tame] * num_states + k_u[tame]] *= np.exp(extra[tame])
+        if group.absent_state:
+            calm = ~wild
+            posterior[calm, n] *= np.exp(absent_extra[calm])
+        return
+    posterior.ravel()[r_u * num_states + k_u] *= np.exp(extra)
+    if group.absent_state:
+        posterior[:, n] *= np.exp(absent_extra)
+
+
 def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
     b, n = pop.num_agents, pop.num_nodes
     nodes = np.asarray(nodes)
@@ -672,54 +798,22 @@ def _population_step(
             posterior[:, n] = np.where(vis, 0.0, q[:, n])
         # --- theory of mind: equations (1)-(3) of social.py, three values per label
         if not social[gi]:
-            pairs = tom_pairs = np.zeros(0, dtype=np.int64)
+            pairs = tom_pairs = _NO_PAIRS
+        elif seen_group is None:  # one group: every pair is this group's
+            pairs = _ALL_PAIRS
+            tom_pairs = pairs if group.tom.all() else np.flatnonzero(group.tom[seen_row])
         else:
-            pairs = np.arange(seen.size) if seen_group is None else np.flatnonzero(seen_group == gi)
+            pairs = np.flatnonzero(seen_group == gi)
             tom_pairs = pairs if group.tom.all() else pairs[group.tom[seen_row[pairs]]]
-        if tom_pairs.size:
+        if tom_pairs is _ALL_PAIRS:
+            _theory_of_mind(
+                group, q, posterior, seen_row, seen.node, seen.label, seen_label_prob, scratch
+            )
+        elif tom_pairs.size:
+            prob = np.empty(tom_pairs.size)
             r, k, shown = seen_row[tom_pairs], seen.node[tom_pairs], seen.label[tom_pairs]
-            standin = np.where(group.standin_prior[:, None], group.D, q)
-            present = standin[:, :n].sum(axis=1)
-            sum_blogb = _xlogx(standin[:, :n]).sum(axis=1)
-            b_absent = standin[:, n] if group.absent_state else np.zeros(idx.size)
-            # ℓ̂ depends on (observer, k) only: predict once per distinct pair (many senders
-            # share a node), found without sorting through a (g, N) presence table
-            key = r * n + k
-            present_keys = np.zeros(idx.size * n, dtype=bool)
-            present_keys[key] = True
-            unique_keys = np.flatnonzero(present_keys)
-            inverse = (np.cumsum(present_keys) - 1)[key]
-            r_u, k_u = np.divmod(unique_keys, n)
-            b_k_u = standin[r_u, k_u]
-            seen_u, unseen_u = _predicted_labels(
-                b_k_u, present[r_u], sum_blogb[r_u], b_absent[r_u], p, log_c, group.num_states
-            )
-            # P(ℓ | x, k) takes three values (x = k, elsewhere, absent), set by whether ℓ
-            # matches ℓ̂(seen, k) and ℓ̂(not seen, k): a (g, 4, 3) table per observer's ε
-            eps = group.tom_noise[:, None]
-            match, miss = 1.0 - eps + eps / NUM_LABELS, eps / NUM_LABELS
-            m_seen = np.concatenate([miss, miss, match, match], axis=1)  # code 2 ms + mu
-            m_unseen = np.concatenate([miss, match, miss, match], axis=1)
-            values = np.stack(
-                [p * m_seen + (1.0 - p) * m_unseen, (1.0 - p) * m_seen + p * m_unseen, m_unseen],
-                axis=2,
-            )
-            logs = np.log(values)
-            code = 2 * (shown == seen_u[inverse]) + (shown == unseen_u[inverse])
-            at_k, elsewhere, absent_value = values[r, code].T
-            b_k = b_k_u[inverse]
-            seen_label_prob[tom_pairs] = (
-                b_k * at_k + (present[r] - b_k) * elsewhere + b_absent[r] * absent_value
-            )
-            log_at_k, log_elsewhere, log_absent = logs[r, code].T
-            log_tom = np.empty_like(q)
-            log_tom[:, :n] = np.bincount(r, weights=log_elsewhere, minlength=idx.size)[:, None]
-            log_tom[:, :n] += np.bincount(
-                key, weights=log_at_k - log_elsewhere, minlength=idx.size * n
-            ).reshape(idx.size, n)
-            if group.absent_state:
-                log_tom[:, n] = np.bincount(r, weights=log_absent, minlength=idx.size)
-            posterior *= np.exp(log_tom - log_tom.max(axis=1, keepdims=True))
+            _theory_of_mind(group, q, posterior, r, k, shown, prob, scratch)
+            seen_label_prob[tom_pairs] = prob
         evidence = posterior.sum(axis=1)
         if not (evidence > 0).all():
             bad = int(idx[np.flatnonzero(~(evidence > 0))[0]])
@@ -740,10 +834,14 @@ def _population_step(
         own_arousal = emotion.arousal(h, group.num_states)
         # --- contagion: every seen label pulls, whether or not the observer has ToM
         valence, arousal = own_valence, own_arousal
+        if pairs is _ALL_PAIRS:
+            pair_cells = seen_row * NUM_LABELS + seen.label
+        elif pairs.size:
+            pair_cells = seen_row[pairs] * NUM_LABELS + seen.label[pairs]
         if pairs.size and (group.contagion > 0).any():  # lambda = 0 gives the own point exactly
-            per_label = np.bincount(
-                seen_row[pairs] * NUM_LABELS + seen.label[pairs], minlength=idx.size * NUM_LABELS
-            ).reshape(idx.size, NUM_LABELS)
+            per_label = np.bincount(pair_cells, minlength=idx.size * NUM_LABELS).reshape(
+                idx.size, NUM_LABELS
+            )
             count = per_label.sum(axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 mean_cos = (per_label * LABEL_UNIT_VECTORS[:, 0]).sum(axis=1) / count

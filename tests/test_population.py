@@ -187,6 +187,59 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
     assert checked_labels > 20
 
 
+@pytest.mark.parametrize("safe_exponent", [0.0, 3.0])
+def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, safe_exponent):
+    # the batch multiplies exp(log-likelihood) in at the keyed nodes only; a row whose
+    # exponents exceed the safe bound is shifted by its maximum first (here: some or all rows)
+    from social_affect import population
+
+    monkeypatch.setattr(population, "_SAFE_EXPONENT", safe_exponent)
+    world = paper_world()
+    n, count = world.num_nodes, 9
+    rng = np.random.default_rng(44)
+    agents = mixed_agents(rng, world, count, social=True, one_group=True)
+    pop = build_population(world, agents)
+    beliefs, priors = initial_beliefs(pop), [a.D for a in agents]
+    nodes = rng.integers(0, n, size=count)
+    for _ in range(3):
+        visible = (nodes == 2) & (rng.random(count) < 0.9)
+        seen = random_seen(rng, count, n, density=0.8)
+        draws = rng.random(count)
+        batched = population_step(pop, beliefs, nodes, visible, seen, draws)
+        for i, agent in enumerate(agents):
+            mine = seen.observer == i
+            ref = reference_step(
+                world, agent, priors[i], int(nodes[i]), bool(visible[i]), seen.label[mine],
+                seen.node[mine], float(draws[i]),
+            )  # fmt: skip
+            np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                batched.seen_label_prob[mine], ref.seen_label_prob, rtol=0, atol=1e-12
+            )
+            priors[i] = ref.q_object
+        beliefs = batched.beliefs
+        nodes = move_targets(world.adjacency)[nodes, batched.action]
+
+
+def test_many_labels_at_tiny_noise_keep_the_posterior_finite():
+    # 60 "found" labels at one node, epsilon 1e-6, p = 1 - 1e-6: node 4's log-likelihood is
+    # about 60 ln(1e6) = 830 above the other nodes', past exp's range without the row shift
+    world = paper_world()
+    n = world.num_nodes
+    uniform = np.full(n + 1, 1 / (n + 1))
+    params = AgentParams(D=uniform, absent_state=True, detection=1 - 1e-6, tom=True, tom_noise=1e-6)
+    agents = [params] * 61
+    pop = build_population(world, agents)
+    found = predicted_label(agents[0], uniform, 4, 0)
+    seen = Seen(np.zeros(60, dtype=np.int64), np.arange(1, 61), np.full(60, found), np.full(60, 4))
+    nodes, visible = np.zeros(61, dtype=np.int64), np.zeros(61, dtype=bool)
+    step = population_step(pop, initial_beliefs(pop), nodes, visible, seen, np.full(61, 0.5))
+    ref = reference_step(world, agents[0], uniform, 0, False, seen.label, seen.node, 0.5)
+    q = step.q_object(0)
+    assert np.isfinite(q).all() and q[4] > 0.99 and q[n] < 1e-300
+    np.testing.assert_allclose(q, ref.q_object, rtol=0, atol=1e-12)
+
+
 def test_a_label_is_read_against_its_own_node_in_the_batch():
     world = paper_world()
     uniform = np.full(14, 1 / 14)
