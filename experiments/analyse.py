@@ -471,17 +471,21 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
                 )
             )
         if runs is not None:
-            for measure, what in (
-                ("group_time_to_find", "time to the group's first find"),
-                ("success_rate", "share of agents that found the object"),
+            for measure, what, note in (
+                (
+                    "group_time_to_find",
+                    "time to the group's first find",
+                    " A run without a find counts as T (censored).",
+                ),
+                ("success_rate", "share of agents that found the object", ""),
             ):
                 if measure in runs and runs[measure].notna().any():
                     jobs.append(
                         FigureJob(
                             f"{prefix}{measure}.png",
                             what.capitalize(),
-                            f"One dot per run; black: mean and 95 % Student-t interval over "
-                            f"seeds. Runs without a find are left out of {measure}.",
+                            "One dot per run; black: mean and 95 % Student-t interval over "
+                            f"seeds.{note}",
                             lambda p, r=runs, m=measure, w=what: (
                                 plotting.condition_intervals_figure(r, m, p, ylabel=w)
                             ),
@@ -699,8 +703,9 @@ def _summary_tables(tables: Tables, keys: Sequence[str]) -> list:
                 wide_summary(outcomes, table_by),
                 "Task outcomes",
                 "Mean over seeds [95 % Student-t interval]; final_<label> is the share of "
-                "agents ending in that label. A dash: no run has a value (time_to_find when "
-                "no agent found the object).",
+                "agents ending in that label, share_<label> the share of (agent, t) rows; "
+                "times to find are censored at T, except time_to_find_finders (finders "
+                "only; a dash where no run had a finder).",
                 max_rows=60,
                 files=("task_outcomes.csv", "task_outcomes.parquet"),
             )

@@ -569,48 +569,58 @@ RUN_MEASURES: tuple[tuple[str, str], ...] = (
     ("success_rate", "success rate, per agent (share of agents that found the object)"),
     ("group_success", "success, group (any agent found the object)"),
 )
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "run_id",
+    "condition",
+    "seed",
+    "agent",
+    "t",
+    "found",
+    "valence",
+    "arousal",
+    "label",
+)
+"""The trace columns :func:`run_measures` reads."""
+_LABEL_MEASURES = tuple(f"share_{label}" for label in LABELS) + tuple(
+    f"last_{label}" for label in LABELS
+)
 
 
-def run_measures(frame: pd.DataFrame, steps: Mapping[str, int]) -> pd.DataFrame:
+def run_measures(frame: pd.DataFrame, steps: Mapping[str, int] | None = None) -> pd.DataFrame:
     """One row per (condition, seed): the task measures and label shares of that run.
+
+    The numbers are :func:`social_affect.metrics.run_outcomes`' (the ``analyse`` report's),
+    under the summary's names: ``time_to_find`` (per agent, unfound agents censored at T, mean
+    over agents), ``group_time_to_find`` (the first find by anyone, T if none),
+    ``success_rate``, ``group_success`` (its ``group_found`` as 0/1), ``share_<label>`` and
+    ``last_<label>`` (its ``final_<label>``).
 
     Parameters
     ----------
     frame : DataFrame
-        Trace columns ``condition``, ``seed``, ``agent``, ``t``, ``visible``, ``label``.
-    steps : mapping
-        Rows per run T of each condition (unfound agents are censored at T).
+        Trace columns :data:`SUMMARY_COLUMNS`.
+    steps : mapping, optional
+        Rows per run T of each condition. When given, an unfound agent with another number of
+        rows is an error: it would be censored at the wrong T.
     """
-    frame = frame[["condition", "seed", "agent", "t", "visible", "label"]]
-    keys = ["condition", "seed"]
-    agent_keys = [*keys, "agent"]
-    horizon = frame["condition"].map(steps).astype(np.int64)
-    first = frame["t"].where(frame["visible"], horizon)
-    per_agent = (
-        frame.assign(first=first)
-        .groupby(agent_keys, sort=False)
-        .agg(first=("first", "min"), horizon=("t", "size"))
-    )
-    per_agent["horizon"] = per_agent.index.get_level_values("condition").map(steps)
-    per_agent["found"] = per_agent["first"] < per_agent["horizon"]
-    runs = per_agent.groupby(keys, sort=False).agg(
-        time_to_find=("first", "mean"),
-        group_time_to_find=("first", "min"),
-        success_rate=("found", "mean"),
-        group_success=("found", "max"),
+    from social_affect.metrics import agent_outcomes, run_outcomes
+
+    if steps is not None:
+        agents = agent_outcomes(frame)
+        horizon = agents["condition"].map(steps)
+        wrong = ~agents["found"] & (agents["steps"] != horizon)
+        if wrong.any():
+            bad = agents[wrong].iloc[0]
+            raise ValueError(
+                f"run_measures: {bad['run_id']!r} {bad['agent']} never found the object but has "
+                f"{bad['steps']} rows, not T = {horizon[wrong].iloc[0]} of condition "
+                f"{bad['condition']!r}"
+            )
+    runs = run_outcomes(frame).rename(
+        columns={"group_found": "group_success", **{f"final_{x}": f"last_{x}" for x in LABELS}}
     )
     runs["group_success"] = runs["group_success"].astype(np.float64)
-    occupancy = pd.crosstab([frame["condition"], frame["seed"]], frame["label"], normalize="index")
-    last_rows = frame.loc[frame.groupby(agent_keys, sort=False)["t"].idxmax()]
-    last = pd.crosstab(
-        [last_rows["condition"], last_rows["seed"]], last_rows["label"], normalize="index"
-    )
-    occupancy = occupancy.reindex(columns=list(LABELS), fill_value=0.0)
-    last = last.reindex(columns=list(LABELS), fill_value=0.0)
-    occupancy.columns = [f"share_{label}" for label in LABELS]
-    last.columns = [f"last_{label}" for label in LABELS]
-    result = runs.join(occupancy).join(last).reset_index()
-    return result
+    return runs[["condition", "seed", *(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]]
 
 
 def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
@@ -623,8 +633,7 @@ def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame
     """
     from social_affect.metrics import summarise
 
-    measures = [m for m, _ in RUN_MEASURES]
-    measures += [f"share_{label}" for label in LABELS] + [f"last_{label}" for label in LABELS]
+    measures = [*(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]
     table = summarise(runs, measures, by=("condition",), level=0.95)
     order = {c: k for k, c in enumerate(conditions)}
     table = table.sort_values(
@@ -799,7 +808,6 @@ def command(args: Any) -> int:
     experiment, resolved, seeds, out = plan(args)
     check_output_dir(out, force=args.force, command="run")
     tasks = [(r, s) for r in resolved for s in seeds]
-    summary_columns = ["condition", "seed", "agent", "t", "visible", "label"]
     small, rows = [], 0
     with staged_output(out, force=args.force, command="run") as stage:
         # Runs are appended to the staged Parquet file as they finish, so memory holds one
@@ -817,14 +825,14 @@ def command(args: Any) -> int:
                     if writer is None:
                         writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
                     writer.write_table(table)
-                    small.append(table.select(summary_columns))
+                    small.append(table.select(list(SUMMARY_COLUMNS)))
                     rows += table.num_rows
                     bar.update()
         finally:
             if writer is not None:
                 writer.close()
         steps = {r.condition: r.world.steps for r in resolved}
-        frame = pa.concat_tables(small).to_pandas()
+        frame = table_to_frame(pa.concat_tables(small))
         summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
         summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
         write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")

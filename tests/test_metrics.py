@@ -498,21 +498,67 @@ def test_task_outcomes_per_agent_run_and_condition():
     traces = pd.concat(parts, ignore_index=True)
     agents = M.agent_outcomes(traces)
     np.testing.assert_array_equal(agents["found"], [True, False, True, True, False, False])
-    np.testing.assert_array_equal(agents["time_to_find"], [3, np.nan, 5, 2, np.nan, np.nan])
+    # unfound agents are censored at T = 10, their number of rows
+    np.testing.assert_array_equal(agents["time_to_find"], [3, 10, 5, 2, 10, 10])
+    np.testing.assert_array_equal(agents["steps"], [10] * 6)
     np.testing.assert_allclose(agents["final_valence"], [0.5, 0.0, 0.5, 0.1, 0.5, 0.2])
+    assert "undefined" not in agents.attrs
     runs = M.run_outcomes(traces)
     np.testing.assert_allclose(runs["success_rate"], [0.5, 1.0, 0.0])
-    np.testing.assert_array_equal(runs["group_time_to_find"], [3, 2, np.nan])
-    np.testing.assert_array_equal(runs["time_to_find"], [3, 3.5, np.nan])
+    np.testing.assert_array_equal(runs["group_time_to_find"], [3, 2, 10])
+    np.testing.assert_array_equal(runs["time_to_find"], [(3 + 10) / 2, (5 + 2) / 2, 10])
+    np.testing.assert_array_equal(runs["time_to_find_finders"], [3, 3.5, np.nan])
+    assert "time_to_find_finders" in runs.attrs["undefined"]
+    assert runs["group_found"].tolist() == [True, True, False]
     assert runs["final_happy"].tolist() == [1.0, 1.0, 1.0]
+    # valence -0.2 for 9 of 10 steps (sad), then 0.5 or 0.1*seed >= 0 (happy)
+    np.testing.assert_allclose(runs["share_happy"], [0.1, 0.1, 0.1])
+    np.testing.assert_allclose(runs["share_sad"], [0.9, 0.9, 0.9])
     summary = M.task_outcomes(traces).set_index("measure")
+    assert list(summary.index) == list(M.OUTCOME_MEASURES)
     success = summary.loc["success_rate"]
     values = np.array([0.5, 1.0, 0.0])
     half = M.student_t_quantile(0.975, 2) * values.std(ddof=1) / math.sqrt(3)
     assert success["n"] == 3
     assert success["mean"] == pytest.approx(0.5)
     assert (success["ci_low"], success["ci_high"]) == pytest.approx((0.5 - half, 0.5 + half))
-    assert summary.loc["time_to_find", "n"] == 2  # the seed nobody found is left out
+    # censored measures count every seed; the finders-only one leaves out the seed nobody found
+    assert summary.loc["time_to_find", "n"] == 3
+    assert summary.loc["time_to_find", "mean"] == pytest.approx((6.5 + 3.5 + 10) / 3)
+    assert summary.loc["group_time_to_find", "mean"] == pytest.approx((3 + 2 + 10) / 3)
+    assert summary.loc["time_to_find_finders", "n"] == 2
+    assert summary.loc["time_to_find_finders", "mean"] == pytest.approx((3 + 3.5) / 2)
+
+
+def test_an_agent_that_leaves_on_finding_is_not_censored_and_the_others_are_at_T():
+    # terminate-on-find: agent_0 finds at t = 3 and its rows stop there; agent_1 never finds
+    # and has all T = 8 rows; agent_2 finds at t = 0 (its only row)
+    steps = 8
+    found = np.zeros((3, steps), bool)
+    found[0, 3:] = True
+    found[2, :] = True
+    traces = table(np.zeros((3, steps)), found=found)
+    keep = ~((traces["agent"] == "agent_0") & (traces["t"] > 3))
+    keep &= ~((traces["agent"] == "agent_2") & (traces["t"] > 0))
+    traces = traces[keep].reset_index(drop=True)
+    agents = M.agent_outcomes(traces)
+    np.testing.assert_array_equal(agents["steps"], [4, 8, 1])
+    np.testing.assert_array_equal(agents["time_to_find"], [3, 8, 0])
+    run = M.run_outcomes(traces).iloc[0]
+    assert run["time_to_find"] == pytest.approx((3 + 8 + 0) / 3)
+    assert run["group_time_to_find"] == 0
+    assert run["time_to_find_finders"] == pytest.approx(1.5)
+    assert run["success_rate"] == pytest.approx(2 / 3)
+    # shares of (agent, t) rows: 4 + 8 + 1 = 13 rows, all at the origin (label happy)
+    assert run["share_happy"] == 1.0
+
+
+def test_a_group_nobody_found_is_censored_at_T_not_left_out():
+    traces = table(np.zeros((2, 5)))
+    run = M.run_outcomes(traces).iloc[0]
+    assert (run["group_time_to_find"], run["time_to_find"]) == (5, 5)
+    assert not run["group_found"] and run["success_rate"] == 0
+    assert np.isnan(run["time_to_find_finders"]) and run["finders"] == 0
 
 
 # --------------------------------------------------------------------------------------------

@@ -368,24 +368,32 @@ def test_a_random_policy_beside_active_inference_agents():
 # ---- summaries --------------------------------------------------------------------------------
 
 
-def test_run_measures_censor_unfound_agents_at_T():
+def _summary_rows(finds: dict, rows_of: dict | None = None, steps: int = 4) -> pd.DataFrame:
+    """Hand-made traces of condition c: seed -> {agent: first find}; agent rows per rows_of."""
     rows = []
-    # seed 0: agent_0 finds at t = 1, agent_1 never (censored at T = 4)
-    # seed 1: neither finds
-    for seed, finds in ((0, {"agent_0": 1}), (1, {})):
+    for seed, first in finds.items():
         for agent in ("agent_0", "agent_1"):
-            for t in range(4):
+            for t in range((rows_of or {}).get((seed, agent), steps)):
                 rows.append(
                     {
+                        "run_id": f"x-c-seed{seed}",
                         "condition": "c",
                         "seed": seed,
                         "agent": agent,
                         "t": t,
-                        "visible": finds.get(agent) == t,
+                        "found": first.get(agent, steps) <= t,
+                        "valence": 0.0,
+                        "arousal": 0.0,
                         "label": "calm" if t < 3 else ("alert" if agent == "agent_0" else "sad"),
                     }
                 )
-    runs = run_measures(pd.DataFrame(rows), {"c": 4}).set_index("seed")
+    return pd.DataFrame(rows)
+
+
+def test_run_measures_censor_unfound_agents_at_T():
+    # seed 0: agent_0 finds at t = 1, agent_1 never (censored at T = 4); seed 1: neither finds
+    frame = _summary_rows({0: {"agent_0": 1}, 1: {}})
+    runs = run_measures(frame, {"c": 4}).set_index("seed")
     assert runs.loc[0, "time_to_find"] == (1 + 4) / 2
     assert runs.loc[0, "group_time_to_find"] == 1
     assert runs.loc[1, "time_to_find"] == 4 and runs.loc[1, "group_time_to_find"] == 4
@@ -400,6 +408,18 @@ def test_run_measures_censor_unfound_agents_at_T():
     assert row["mean"] == 2.5 and row["n"] == 2
     half = 12.706204736174707 * np.std([1, 4], ddof=1) / np.sqrt(2)
     assert row["ci_high"] == pytest.approx(2.5 + half, rel=1e-9)
+
+
+def test_run_measures_an_agent_leaving_on_its_find_and_a_wrong_T():
+    # terminate-on-find: agent_0 finds at t = 2 and has 3 rows; agent_1 never, all 4 rows
+    frame = _summary_rows({0: {"agent_0": 2}}, rows_of={(0, "agent_0"): 3})
+    run = run_measures(frame, {"c": 4}).iloc[0]
+    assert run["time_to_find"] == (2 + 4) / 2 and run["group_time_to_find"] == 2
+    # an unfound agent is censored at its T rows; a T that disagrees is refused
+    with pytest.raises(
+        ValueError, match=r"agent_1 never found the object but has 4 rows, not T = 5"
+    ):
+        run_measures(frame, {"c": 5})
 
 
 # ---- the command ------------------------------------------------------------------------------
@@ -487,6 +507,22 @@ def test_command_writes_traces_provenance_and_summaries(tmp_path, capsys):
     assert (summary["n"] == 3).all()
     for measure in ("time_to_find", "group_time_to_find", "success_rate", "group_success"):
         assert measure in set(summary["measure"])
+    # the same numbers (summary.csv keeps 6 significant digits) as the analyse report's
+    # task outcomes of the stored traces
+    from social_affect.metrics import task_outcomes
+
+    report = task_outcomes(traces).set_index(["condition", "measure"])
+    for name, theirs in (
+        ("time_to_find", "time_to_find"),
+        ("group_time_to_find", "group_time_to_find"),
+        ("success_rate", "success_rate"),
+        ("group_success", "group_found"),
+        ("last_calm", "final_calm"),
+        ("share_alert", "share_alert"),
+    ):
+        for row in summary[summary["measure"] == name].itertuples():
+            other = report.loc[(row.condition, theirs)]
+            assert (row.n, row.mean) == (other["n"], pytest.approx(other["mean"], rel=1e-5))
     shares = summary[summary["measure"].str.startswith("share_")]
     assert np.allclose(shares.groupby("condition")["mean"].sum(), 1.0)
     text = (out / "summary.md").read_text()
