@@ -7,6 +7,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
+from graph_strategies import graph_and_agents, per_agent
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -33,30 +34,14 @@ N_PAPER = 13
 K = 8
 
 
-@st.composite
-def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
-    """A random connected graph: a random tree plus a few extra edges."""
-    n = draw(st.integers(2, max_nodes))
-    graph = nx.Graph()
-    graph.add_nodes_from(range(n))
-    for node in range(1, n):
-        graph.add_edge(node, draw(st.integers(0, node - 1)))
-    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
-    graph.add_edges_from((u, v) for u, v in extra if u != v)
-    return graph
-
-
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_vectorised_moves_match_a_per_agent_reference(data):
-    graph = data.draw(connected_graphs())
+    graph, n_agents, nodes = graph_and_agents(data, max_agents=6)
     world = world_from_networkx(graph)
-    n_nodes = world.num_nodes
-    n_agents = data.draw(st.integers(1, 6))
-    nodes = st.integers(0, n_nodes - 1)
-    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    moves = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    acting = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    positions = np.array(per_agent(data, nodes, n_agents))
+    moves = np.array(per_agent(data, nodes, n_agents))
+    acting = np.array(per_agent(data, st.booleans(), n_agents))
     result = apply_moves(world.adjacency, positions, moves, acting)
     for i in range(n_agents):
         expected = (
@@ -68,9 +53,7 @@ def test_vectorised_moves_match_a_per_agent_reference(data):
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_seen_others_matches_a_networkx_reference(data):
-    graph = data.draw(connected_graphs())
-    n_nodes = graph.number_of_nodes()
-    n_agents = data.draw(st.integers(1, 5))
+    graph, n_agents, nodes = graph_and_agents(data, max_agents=5)
     mode = data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"]))
     radius = data.draw(st.integers(0, 3))
     config = SocialSearchConfig(
@@ -81,9 +64,8 @@ def test_seen_others_matches_a_networkx_reference(data):
         radius=radius,
         displays=True,
     )
-    nodes = st.integers(0, n_nodes - 1)
-    positions = np.array(data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)))
-    present = np.array(data.draw(st.lists(st.booleans(), min_size=n_agents, max_size=n_agents)))
+    positions = np.array(per_agent(data, nodes, n_agents))
+    present = np.array(per_agent(data, st.booleans(), n_agents))
     seen = seen_others(config, positions, present)
     hops = dict(nx.all_pairs_shortest_path_length(graph))
     assert seen.shape == (n_agents, n_agents - 1)
@@ -239,18 +221,14 @@ def _reference_pairs(config, state, hops) -> list[tuple[int, int]]:
 @settings(max_examples=80, deadline=None)
 @given(data=st.data())
 def test_seen_pairs_equal_observe_on_random_worlds(data):
-    graph = data.draw(connected_graphs())
+    graph, n_agents, nodes = graph_and_agents(data, max_agents=6)
     n_nodes = graph.number_of_nodes()
-    n_agents = data.draw(st.integers(1, 6))
-    nodes = st.integers(0, n_nodes - 1)
     config = SocialSearchConfig(
         graph=graph,
         num_agents=n_agents,
-        start_nodes=data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)),
+        start_nodes=per_agent(data, nodes, n_agents),
         objects="per_agent",  # objects under some agents: finished agents drop out
-        object_nodes=data.draw(
-            st.lists(st.one_of(nodes, st.none()), min_size=n_agents, max_size=n_agents)
-        ),
+        object_nodes=per_agent(data, st.one_of(nodes, st.none()), n_agents),
         observe_others=data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"])),
         radius=data.draw(st.integers(0, 3)),
         displays=data.draw(st.booleans()),

@@ -11,6 +11,7 @@ import matplotlib
 import networkx as nx
 import numpy as np
 import pytest
+from graph_strategies import graph_and_agents, per_agent
 from gymnasium import spaces
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -88,19 +89,6 @@ CONFORMANCE_CONFIGS = {
         "terminate_on_find": True,
     },
 }
-
-
-@st.composite
-def connected_graphs(draw, max_nodes: int = 8) -> nx.Graph:
-    """A random connected graph: a random tree plus a few extra edges."""
-    n = draw(st.integers(2, max_nodes))
-    graph = nx.Graph()
-    graph.add_nodes_from(range(n))
-    for node in range(1, n):
-        graph.add_edge(node, draw(st.integers(0, node - 1)))
-    extra = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=n))
-    graph.add_edges_from((u, v) for u, v in extra if u != v)
-    return graph
 
 
 # --------------------------------------------------------------------------------------------
@@ -187,20 +175,16 @@ def test_move_to_a_non_adjacent_node_leaves_the_agent_in_place():
 @settings(max_examples=30, deadline=None)
 @given(data=st.data())
 def test_random_configurations_keep_the_api_invariants(data):
-    graph = data.draw(connected_graphs(max_nodes=7))
-    n_nodes = graph.number_of_nodes()
-    n_agents = data.draw(st.integers(1, 4))
-    node_or_special = st.one_of(st.integers(0, n_nodes - 1), st.just("random"), st.none())
+    graph, n_agents, nodes = graph_and_agents(data, max_nodes=7, max_agents=4)
+    node_or_special = st.one_of(nodes, st.just("random"), st.none())
     objects = data.draw(st.sampled_from(["shared", "per_agent"]))
     n_objects = 1 if objects == "shared" else n_agents
     env = social_search_v0.parallel_env(
         graph=graph,
         num_agents=n_agents,
-        start_nodes=data.draw(
-            st.lists(st.integers(0, n_nodes - 1), min_size=n_agents, max_size=n_agents)
-        ),
+        start_nodes=per_agent(data, nodes, n_agents),
         objects=objects,
-        object_nodes=data.draw(st.lists(node_or_special, min_size=n_objects, max_size=n_objects)),
+        object_nodes=per_agent(data, node_or_special, n_objects),
         observe_others=data.draw(st.sampled_from(["none", "everyone", "radius", "colocated"])),
         radius=data.draw(st.integers(0, 2)),
         displays=data.draw(st.booleans()),
@@ -957,18 +941,14 @@ def test_others_label_nodes_give_where_each_seen_label_was_felt():
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_seen_pairs_equal_the_pettingzoo_observations(data):
-    graph = data.draw(connected_graphs(max_nodes=7))
+    graph, n_agents, nodes = graph_and_agents(data, max_nodes=7, max_agents=5)
     n_nodes = graph.number_of_nodes()
-    n_agents = data.draw(st.integers(1, 5))
-    nodes = st.integers(0, n_nodes - 1)
     env = social_search_v0.parallel_env(
         graph=graph,
         num_agents=n_agents,
-        start_nodes=data.draw(st.lists(nodes, min_size=n_agents, max_size=n_agents)),
+        start_nodes=per_agent(data, nodes, n_agents),
         objects="per_agent",
-        object_nodes=data.draw(
-            st.lists(st.one_of(nodes, st.none()), min_size=n_agents, max_size=n_agents)
-        ),
+        object_nodes=per_agent(data, st.one_of(nodes, st.none()), n_agents),
         observe_others=data.draw(st.sampled_from(["everyone", "radius", "colocated"])),
         radius=data.draw(st.integers(0, 2)),
         displays=True,
