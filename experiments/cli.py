@@ -58,6 +58,16 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
+def _output_arguments(command: argparse.ArgumentParser, default: str | None, shown: str) -> None:
+    """``--out`` (default ``default``, described as ``shown``) and ``--force``."""
+    command.add_argument("--out", default=default, help=f"output folder (default {shown})")
+    command.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty folder that no earlier run of this command made",
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
@@ -73,14 +83,7 @@ def _parser() -> argparse.ArgumentParser:
         "--seeds", type=int, default=10, help="number of seeds, run as 0..N-1 (default 10)"
     )
     paper.add_argument("--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)")
-    paper.add_argument(
-        "--out", default="outputs/paper", help="output folder (default outputs/paper)"
-    )
-    paper.add_argument(
-        "--force",
-        action="store_true",
-        help="write into a non-empty folder that no earlier run of this command made",
-    )
+    _output_arguments(paper, "outputs/paper", "outputs/paper")
 
     run = commands.add_parser(
         "run", help="run a multi-agent experiment (a preset name or a TOML file)"
@@ -93,12 +96,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--conditions", default=None, help="comma-separated conditions to run (default: all)"
     )
-    run.add_argument("--out", default=None, help="output folder (default outputs/<name>)")
-    run.add_argument(
-        "--force",
-        action="store_true",
-        help="write into a non-empty folder that no earlier run of this command made",
-    )
+    _output_arguments(run, None, "outputs/<name>")
 
     analyse = commands.add_parser(
         "analyse", help="collective-emotion metrics, figures and an HTML report from traces"
@@ -106,12 +104,7 @@ def _parser() -> argparse.ArgumentParser:
     analyse.add_argument(
         "paths", nargs="+", metavar="PATH", help="a traces file, a run folder or a sweep folder"
     )
-    analyse.add_argument("--out", default=None, help="output folder (default PATH/analysis)")
-    analyse.add_argument(
-        "--force",
-        action="store_true",
-        help="write into a non-empty folder that no earlier run of this command made",
-    )
+    _output_arguments(analyse, None, "PATH/analysis")
 
     sweep = commands.add_parser(
         "sweep", help="run a grid of experiments on a local pool or a Dask cluster"
