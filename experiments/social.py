@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +62,7 @@ from experiments.experiment import (
 from social_affect.emotion import LABELS
 from social_affect.population import (
     AgentParams,
+    PopulationStep,
     Seen,
     build_population,
     initial_beliefs,
@@ -226,7 +227,7 @@ class SocialPolicy:
         result = population_step(self.population, self.beliefs, *inputs)
         self.beliefs = result.beliefs
         if self._shadow:
-            result = _Rows(result, self.indices.size)
+            result = _first_rows(result, self.indices.size)
         display = np.where(
             self.display_mode == HONEST,
             result.label,
@@ -301,30 +302,20 @@ class SocialPolicy:
         return table_to_frame(self.trace_table())
 
 
-class _Rows:
-    """The first b agents' rows of a population step (the stand-in row dropped)."""
+# Fields of a population step holding one row per agent (seen_label_prob is per seen pair).
+_PER_AGENT_FIELDS = tuple(
+    f.name
+    for f in fields(PopulationStep)
+    if f.name not in ("seen_label_prob", "beliefs", "population")
+)
 
-    PER_AGENT = (
-        "utility",
-        "expected_utility",
-        "own_valence",
-        "own_arousal",
-        "entropy",
-        "valence",
-        "arousal",
-        "radius",
-        "angle_deg",
-        "label",
-        "action",
-    )
 
-    def __init__(self, step: Any, b: int) -> None:
-        for name in self.PER_AGENT:
-            setattr(self, name, getattr(step, name)[:b])
-        self.seen_label_prob = step.seen_label_prob
-        self.beliefs = step.beliefs
-        self.q_object = step.q_object
-        self.b = b
+def _first_rows(step: PopulationStep, b: int) -> PopulationStep:
+    """The first b agents' rows of a population step (the stand-in row dropped).
+
+    The beliefs stay whole: :meth:`PopulationStep.q_object` of rows 0..b-1 still reads them.
+    """
+    return replace(step, **{name: getattr(step, name)[:b] for name in _PER_AGENT_FIELDS})
 
 
 class _TraceLog:
