@@ -612,13 +612,13 @@ def _theory_of_mind(
     m_seen = np.concatenate([miss, miss, match, match], axis=1)  # code 2 ms + mu
     m_unseen = np.concatenate([miss, match, miss, match], axis=1)
     values = np.stack(
-        [p * m_seen + (1.0 - p) * m_unseen, (1.0 - p) * m_seen + p * m_unseen, m_unseen], axis=2
-    ).reshape(g * 4, 3)
+        [p * m_seen + (1.0 - p) * m_unseen, (1.0 - p) * m_seen + p * m_unseen, m_unseen]
+    ).reshape(3, g * 4)  # (value at k / elsewhere / absent, observer * 4 + code)
     logs = np.log(values)
     labels = np.arange(NUM_LABELS)
     code = 2 * (labels == seen_u[:, None]) + (labels == unseen_u[:, None])  # (keys, K)
     cell_table = r_u[:, None] * 4 + code
-    at_k, elsewhere, absent_value = (values[:, j][cell_table] for j in range(3))
+    at_k, elsewhere, absent_value = (np.take(table, cell_table) for table in values)
     # empathic accuracy of every (key, label), then of every seen label
     accuracy = (
         b_k_u[:, None] * at_k
@@ -629,7 +629,7 @@ def _theory_of_mind(
     np.take(accuracy.ravel(), cell, out=prob)
     # how many of each label were read at each key
     count = np.bincount(cell, minlength=unique_keys.size * NUM_LABELS).reshape(-1, NUM_LABELS)
-    log_at_k, log_elsewhere, log_absent = (logs[:, j][cell_table] for j in range(3))
+    log_at_k, log_elsewhere, log_absent = (np.take(table, cell_table) for table in logs)
     extra = (count * (log_at_k - log_elsewhere)).sum(axis=1)  # A at each key
     common = np.bincount(r_u, weights=(count * log_elsewhere).sum(axis=1), minlength=g)
     absent_extra = (
@@ -770,7 +770,8 @@ def _population_step(
     }
     label = np.empty(b, dtype=np.int64)
     action = np.empty(b, dtype=np.int64)
-    marginal = np.empty((b, n))
+    one_group = len(pop.groups) == 1  # its rows are the agents, in order
+    marginal = None if one_group else np.empty((b, n))
     seen_label_prob = np.full(seen.size, np.nan)
     social = [
         bool(seen.size) and bool(group.tom.any() or (group.contagion > 0).any())
@@ -871,7 +872,10 @@ def _population_step(
             group.deterministic,
             scratch,
         )
-        marginal[idx] = group_marginal
+        if one_group:
+            marginal = group_marginal
+        else:
+            marginal[idx] = group_marginal
         for name, value in (
             ("utility", utility),
             ("expected_utility", expected),
