@@ -46,13 +46,13 @@ from typing import Any
 import numpy as np
 
 from envs.config import OBSERVE_MODES, SocialSearchConfig
-from social_affect.scenarios import SELECTIONS, object_prior
+from social_affect.scenarios import object_prior
+from social_affect.validation import AGENT_SETTINGS
 from social_affect.worlds import BUILDERS, World
 
 DEFAULT_CONDITION = "default"
 PRIOR_KINDS: tuple[str, ...] = ("uniform", "uniform_no_absent")
 DISPLAYS: tuple[str, ...] = ("honest", "random", "none")
-STANDINS: tuple[str, ...] = ("self", "prior")
 OBJECT_WORDS: tuple[str, ...] = ("random", "absent")
 START_WORDS: tuple[str, ...] = ("spread",)
 TOP_LEVEL_KEYS: tuple[str, ...] = ("name", "description", "world", "agents", "conditions")
@@ -651,23 +651,24 @@ def _parse_prior(path: str, value: Any, num_nodes: int) -> Prior:
     return Prior("remembered", remembered, precision, absent)
 
 
+def _agent_setting(name: str) -> Callable[[str, Any, int], Any]:
+    """The check of a setting whose rule is the core's (:data:`AGENT_SETTINGS`)."""
+    rule = AGENT_SETTINGS[name]
+
+    def check(path: str, value: Any, num_nodes: int) -> Any:
+        if not rule.accepts(value):
+            raise _bad(path, value, rule.describe(show))
+        return rule.convert(value)
+
+    return check
+
+
 AGENT_CHECKS: dict[str, Callable[[str, Any, int], Any]] = {
     "prior": _parse_prior,
-    "detection": lambda p, v, n: _number(p, v, lambda x: 0.5 < x <= 1.0, "a number in (0.5, 1]"),
-    "preference": lambda p, v, n: _number(p, v, lambda x: True, "a finite number"),
-    "horizon": lambda p, v, n: _int(p, v, 1),
-    "gamma": lambda p, v, n: _number(p, v, lambda x: x > 0, "a number > 0"),
-    "alpha": lambda p, v, n: _number(p, v, lambda x: x > 0, "a number > 0"),
-    "selection": lambda p, v, n: _choice(p, v, SELECTIONS),
+    **{name: _agent_setting(name) for name in AGENT_SETTINGS},
     "display": lambda p, v, n: _choice(p, v, DISPLAYS),
-    "tom": lambda p, v, n: _bool(p, v),
-    "tom_noise": lambda p, v, n: _number(
-        p, v, lambda x: 0.0 < x <= 1.0, "a number in (0, 1] (epsilon; 0 would make labels certain)"
-    ),
-    "tom_standin": lambda p, v, n: _choice(p, v, STANDINS),
-    "contagion": lambda p, v, n: _number(p, v, lambda x: 0.0 <= x <= 1.0, "a number in [0, 1]"),
 }
-assert tuple(AGENT_CHECKS) == AGENT_FIELDS
+assert set(AGENT_CHECKS) == set(AGENT_FIELDS)
 
 
 def _parse_sections(

@@ -15,8 +15,7 @@ from . import emotion
 from .inference import exact_posterior, marginals, predict
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, select_action
-from .scenarios import SELECTIONS
-from .validation import require_int, require_number
+from .validation import agent_setting, require_int
 
 
 @dataclass(frozen=True)
@@ -51,13 +50,10 @@ class AgentSettings:
     planner: str = "auto"
 
     def __post_init__(self) -> None:
-        require_int("horizon", self.horizon, 1)
-        for name in ("gamma", "alpha"):
-            require_number(name, getattr(self, name), positive=True)
+        for name in ("horizon", "gamma", "alpha", "selection"):
+            agent_setting(name, getattr(self, name))
         require_int("readout_modality", self.readout_modality, 0)
         require_int("readout_factor", self.readout_factor, 0)
-        if self.selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
 

@@ -13,10 +13,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .model import GenerativeModel, visibility_likelihood
-from .validation import require_detection, require_int, require_number
+from .validation import agent_setting, require_int, require_number
 from .worlds import World, location_transitions, paper_world
-
-SELECTIONS = ("stochastic", "deterministic")
 
 
 @dataclass(frozen=True)
@@ -78,21 +76,16 @@ class SearchScenario:
         if not self.name:
             raise ValueError("scenario name must be non-empty")
         require_int("num_steps", self.num_steps, 1)
-        require_int("horizon", self.horizon, 1)
+        for field_name in ("horizon", "detection", "preference", "gamma", "alpha", "selection"):
+            agent_setting(field_name, getattr(self, field_name))
         require_int("start_node", self.start_node, 0)
         for field_name in ("object_node", "remembered_node"):
             if getattr(self, field_name) is not None:
                 require_int(field_name, getattr(self, field_name), 0)
         if not isinstance(self.absent_state, bool | np.bool_):
             raise ValueError(f"absent_state must be True or False, got {self.absent_state!r}")
-        detection = require_detection(self.detection)
-        for field_name in ("gamma", "alpha"):
-            require_number(field_name, getattr(self, field_name), positive=True)
-        for field_name in ("prior_precision", "preference"):
-            require_number(field_name, getattr(self, field_name))
-        if self.selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
-        if detection == 1.0 and self.object_node is None and not self.absent_state:
+        require_number("prior_precision", self.prior_precision)
+        if self.detection == 1.0 and self.object_node is None and not self.absent_state:
             # the agent would visit every node, miss everywhere, and meet an observation its
             # model calls impossible
             raise ValueError(

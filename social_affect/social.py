@@ -84,13 +84,11 @@ from .emotion import LABELS
 from .inference import check_prior
 from .model import GenerativeModel, visibility_likelihood
 from .planning import action_marginals, select_from_draw
-from .scenarios import SELECTIONS
-from .validation import require_detection, require_int, require_number
+from .validation import AGENT_SETTINGS, agent_setting, require_int
 from .worlds import World, location_transitions
 
 NUM_LABELS = len(LABELS)
 NO_PULL_RESULTANT = 1e-12
-STANDINS = ("self", "prior")
 _HALF = float(np.sqrt(0.5))
 # (cos c, sin c) of each label centre c = 0, 45, ..., 315 degrees, written exactly (cos 90
 # degrees is 0, not 6e-17): a mean of seen directions that cancels then cancels exactly
@@ -145,9 +143,8 @@ class AgentParams:
     contagion: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("absent_state", "tom"):
-            if not isinstance(getattr(self, name), bool | np.bool_):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if not isinstance(self.absent_state, bool | np.bool_):
+            raise ValueError(f"absent_state must be True or False, got {self.absent_state!r}")
         D = np.array(self.D, dtype=float)
         if D.ndim != 1 or D.size < 2:
             raise ValueError(f"D must be a vector of at least 2 object states, got shape {D.shape}")
@@ -157,23 +154,8 @@ class AgentParams:
             )
         D.setflags(write=False)
         object.__setattr__(self, "D", D)
-        object.__setattr__(self, "detection", require_detection(self.detection))
-        object.__setattr__(self, "preference", require_number("preference", self.preference))
-        require_int("horizon", self.horizon, 1)
-        for name in ("gamma", "alpha"):
-            object.__setattr__(self, name, require_number(name, getattr(self, name), True))
-        if self.selection not in SELECTIONS:
-            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
-        noise = require_number("tom_noise", self.tom_noise)
-        if not 0.0 < noise <= 1.0:
-            raise ValueError(f"tom_noise must lie in (0, 1], got {self.tom_noise!r}")
-        object.__setattr__(self, "tom_noise", noise)
-        if self.tom_standin not in STANDINS:
-            raise ValueError(f"tom_standin must be one of {STANDINS}, got {self.tom_standin!r}")
-        weight = require_number("contagion", self.contagion)
-        if not 0.0 <= weight <= 1.0:
-            raise ValueError(f"contagion must lie in [0, 1], got {self.contagion!r}")
-        object.__setattr__(self, "contagion", weight)
+        for name in AGENT_SETTINGS:
+            object.__setattr__(self, name, agent_setting(name, getattr(self, name)))
 
     @property
     def num_states(self) -> int:
