@@ -69,16 +69,10 @@ STEP_COLUMNS: dict[str, str] = {
 }
 """Meaning of each per-step column (``steps.csv``)."""
 
-BAND_COLUMNS = (
-    "synchrony",
-    "synchrony_weighted",
-    "centroid_valence",
-    "centroid_arousal",
-    "spread",
-    "label_entropy",
-    "bimodality",
-    "assortativity",
-)
+COUNT_COLUMNS = ("agents", "pairs")
+"""The per-step columns that count what a metric was computed over, not metrics themselves."""
+BAND_COLUMNS = tuple(c for c in STEP_COLUMNS if c not in COUNT_COLUMNS)
+"""The per-step metrics drawn as bands over time and averaged in the summary table."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -681,7 +675,7 @@ def _summary_tables(tables: Tables, keys: Sequence[str]) -> list:
     out = []
     steps = tables.frames.get("steps")
     if steps is not None:
-        columns = [c for c in STEP_COLUMNS if c in steps and c not in ("agents", "pairs")]
+        columns = [c for c in BAND_COLUMNS if c in steps]
         if columns:
             per_run = steps.groupby([*keys, "condition", "run_id"], sort=False)[columns].mean()
             summary = metrics.summarise(per_run.reset_index(), columns, by=by)
