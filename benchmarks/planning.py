@@ -62,9 +62,10 @@ def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> f
             return calls * agents / elapsed
 
 
-def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, float]:
-    """Agent-steps per second of the batched step (no env), ToM and contagion on or off,
-    and the mean number of labels seen per step."""
+def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, float, float]:
+    """Agent-steps per second of the batched step (no env), ToM and contagion on or off, by
+    the wall clock and by this process's CPU time (steadier when other work loads the
+    machine), and the mean number of labels seen per step."""
     from social_affect.population import (
         AgentParams,
         Seen,
@@ -85,7 +86,7 @@ def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, floa
     nodes = np.arange(agents) % n
     labels = rng.integers(0, 8, size=agents)
     object_node = 37
-    steps, elapsed, pairs = 0, 0.0, 0
+    steps, elapsed, cpu, pairs = 0, 0.0, 0.0, 0
     while True:
         observer, sender = np.nonzero(within[nodes][:, nodes])  # the env's job: not timed
         keep = observer != sender
@@ -93,25 +94,32 @@ def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, floa
         seen = Seen(observer, sender, labels[sender], nodes[sender])
         visible = nodes == object_node
         draws = rng.random(agents)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         step = population_step(pop, beliefs, nodes, visible, seen, draws)
         elapsed += time.perf_counter() - start
+        cpu += time.process_time() - start_cpu
         beliefs, labels = step.beliefs, step.label
         nodes = targets[nodes, step.action]
         steps += 1
         pairs += seen.size
         if steps >= 3 and elapsed >= seconds:
-            return steps * agents / elapsed, pairs / steps
+            return steps * agents / elapsed, steps * agents / max(cpu, 1e-9), pairs / steps
 
 
 def population_table(seconds: float) -> None:
     print("\npopulation_step (no env): 10x10 grid, H = 4, radius-1 sight, agent i at i mod 100")
-    print(f"{'agents':>7} {'tom off steps/s':>16} {'tom on steps/s':>15} {'labels seen/step':>17}")
+    print("agent-steps/s by the wall clock and (in brackets) by this process's CPU time")
+    print(f"{'agents':>7} {'tom off steps/s':>22} {'tom on steps/s':>22} {'labels seen/step':>17}")
     rates = {}
     for agents in (1, 10, 100, 1000):
-        (off, _), (on, pairs) = (population_rate(agents, tom, seconds) for tom in (False, True))
+        (off, off_cpu, _), (on, on_cpu, pairs) = (
+            population_rate(agents, tom, seconds) for tom in (False, True)
+        )
         rates[agents] = off, on
-        print(f"{agents:>7} {off:>16,.0f} {on:>15,.0f} {pairs:>17,.0f}")
+        print(
+            f"{agents:>7} {off:>11,.0f} ({off_cpu:>8,.0f}) {on:>11,.0f} ({on_cpu:>8,.0f}) "
+            f"{pairs:>17,.0f}"
+        )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     off, on = rates[1000]
     print(
