@@ -70,8 +70,9 @@ from social_affect.population import (
 )
 from social_affect.seeding import agent_rng, display_rng, world_rng
 from social_affect.traces import (
-    CORE_COLUMNS,
+    COLUMN_TYPES,
     MULTI_AGENT_COLUMNS,
+    MULTI_AGENT_SCHEMA,
     columns_table,
     run_id,
     table_to_frame,
@@ -321,17 +322,8 @@ def _first_rows(step: PopulationStep, b: int) -> PopulationStep:
 class _TraceLog:
     """Per-step arrays of one policy, assembled into the tidy trace at the end."""
 
-    FLOATS = (
-        "utility",
-        "expected_utility",
-        "valence",
-        "entropy",
-        "arousal",
-        "radius",
-        "angle_deg",
-        "own_valence",
-        "own_arousal",
-    )
+    # Every float column of the trace is the population step's field of the same name.
+    FLOATS = tuple(name for name, dtype in COLUMN_TYPES.items() if dtype == pa.float64())
 
     def __init__(self, policy: SocialPolicy) -> None:
         self.policy = policy
@@ -384,7 +376,7 @@ class _TraceLog:
         experiment = policy.experiment
         b, steps = policy.indices.size, len(self.steps)
         if steps == 0:
-            return pa.schema([*CORE_COLUMNS.items(), *MULTI_AGENT_COLUMNS.items()]).empty_table()
+            return MULTI_AGENT_SCHEMA.empty_table()
 
         def stack(name: str) -> np.ndarray:  # (b, T): agent-major order when raveled
             return np.stack([s[name] for s in self.steps], axis=1)
@@ -397,29 +389,26 @@ class _TraceLog:
         t_of = np.tile(np.arange(steps, dtype=np.int64), b)
         name, condition = experiment.name, experiment.condition
         rows = int(keep.sum())
-        columns: dict[str, Any] = {
+        special: dict[str, Any] = {
             "run_id": [run_id(name, policy.seed, condition)] * rows,
             "scenario": [name] * rows,
             "seed": np.full(rows, policy.seed, dtype=np.int64),
             "agent": [f"agent_{i}" for i in agent_of[keep].tolist()],
             "t": t_of[keep],
-            "node": stack("node").ravel()[keep],
-            "action": stack("action").ravel()[keep],
             "visible": visible.ravel()[keep],
             "found": found.ravel()[keep],
+            "label": _LABEL_NAMES[stack("label").ravel()[keep]].tolist(),
+            "q_object": self._q_column(b, steps, keep),
+            "condition": [condition] * rows,
+            **self._seen_lists(b, steps, keep),
         }
-        for column in ("utility", "expected_utility", "valence", "entropy", "arousal"):
-            columns[column] = stack(column).ravel()[keep]
-        columns["radius"] = stack("radius").ravel()[keep]
-        columns["angle_deg"] = stack("angle_deg").ravel()[keep]
-        columns["label"] = _LABEL_NAMES[stack("label").ravel()[keep]].tolist()
-        columns["q_object"] = self._q_column(b, steps, keep)
-        columns["condition"] = [condition] * rows
-        columns["display"] = stack("display").ravel()[keep]
-        columns["own_valence"] = stack("own_valence").ravel()[keep]
-        columns["own_arousal"] = stack("own_arousal").ravel()[keep]
-        columns.update(self._seen_lists(b, steps, keep))
-        return columns_table(columns)
+        # The rest (node, action, display and the floats) are recorded per step as they are.
+        return columns_table(
+            {
+                column: special[column] if column in special else stack(column).ravel()[keep]
+                for column in MULTI_AGENT_SCHEMA.names
+            }
+        )
 
     def _q_column(self, b: int, steps: int, keep: np.ndarray) -> pa.Array | list[np.ndarray]:
         beliefs = [s["q_object"] for s in self.steps]
