@@ -226,22 +226,15 @@ class _Index:
             lookup[self._agent_keys] = np.arange(len(self._agent_keys))
             pos = lookup[key]
             ok = pos >= 0
-            if not ok.all():
-                i = int(np.flatnonzero(~ok)[0])
-                raise ValueError(
-                    f"{self.metric}: column {column!r} names agent {int(number[i])}, which has "
-                    f"no rows in run {self.run_ids[key[i] // self._agent_span]!r}"
-                )
-            return pos
         else:
             pos = np.searchsorted(self._agent_keys, key)
             pos = np.minimum(pos, len(self._agent_keys) - 1)
-            ok = inside & (self._agent_keys[pos] == key)
+            ok = self._agent_keys[pos] == key
         if not ok.all():
-            i = int(np.flatnonzero(~ok)[0])
+            i = int(np.flatnonzero(~ok)[0])  # key is run * span + number (run overwritten)
             raise ValueError(
                 f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
-                f"rows in run {self.run_ids[run[i]]!r}"
+                f"rows in run {self.run_ids[key[i] // self._agent_span]!r}"
             )
         return pos
 

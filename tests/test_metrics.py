@@ -326,6 +326,13 @@ def test_seen_agents_must_name_agents_of_the_run():
     seen = [[[5] for _ in range(4)], [[] for _ in range(4)]]
     with pytest.raises(ValueError, match="names agent 5"):
         M.cross_correlation(table(np.zeros((2, 4)), seen_agents=seen))
+    # agent numbers far apart take the sorted lookup: agent 2 is inside the range, not in run r1
+    seen = [[[2] for _ in range(4)], [[] for _ in range(4)]]
+    sparse = table(np.zeros((2, 4)), seen_agents=seen, run="r1", seed=1)
+    sparse["agent"] = sparse["agent"].replace({"agent_1": "agent_3000"})
+    other = table(np.zeros((2, 4)), run="r0")
+    with pytest.raises(ValueError, match="names agent 2, which has no rows in run 'r1'"):
+        M.cross_correlation(pd.concat([other, sparse], ignore_index=True))
 
 
 # --------------------------------------------------------------------------------------------
