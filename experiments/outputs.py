@@ -331,23 +331,17 @@ def git_commit(source: str | os.PathLike | None = None) -> dict[str, Any] | None
     differ from that commit.
     """
     root = Path(source) if source is not None else Path(__file__).resolve().parent.parent
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=True
+        ).stdout
+
     try:
-        top = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "--show-toplevel", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout.split()
+        top = git("rev-parse", "--show-toplevel", "HEAD").split()
         if len(top) != 2 or Path(top[0]).resolve() != root.resolve():
             return None
-        status = subprocess.run(
-            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        ).stdout
+        status = git("status", "--porcelain", "--untracked-files=no")
     except (OSError, subprocess.SubprocessError):
         return None
     return {"commit": top[1], "dirty": bool(status.strip())}
