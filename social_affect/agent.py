@@ -60,7 +60,7 @@ class AgentSettings:
 
 @dataclass(frozen=True)
 class Readout:
-    """The circumplex readout of one step (DESIGN §3)."""
+    """The circumplex readout of one step (docs/design.md, "Emotion readout")."""
 
     utility: float
     expected_utility: float

@@ -20,7 +20,7 @@ from social_affect.scenarios import (
 from social_affect.worlds import grid_world, paper_world
 
 # docs/design.md, the scenario table: (rows T, object node, absent state, remembered node)
-DESIGN_SCENARIOS = {
+DOCUMENTED_SCENARIOS = {
     "paper_s1": (30, 5, True, None),
     "paper_s2": (30, 5, True, 5),
     "paper_s3": (30, 5, True, 6),
@@ -38,12 +38,12 @@ def world():
 
 
 def test_there_are_exactly_five_paper_scenarios():
-    assert list(PAPER_SCENARIOS) == list(DESIGN_SCENARIOS)
+    assert list(PAPER_SCENARIOS) == list(DOCUMENTED_SCENARIOS)
 
 
-@pytest.mark.parametrize("name", list(DESIGN_SCENARIOS))
+@pytest.mark.parametrize("name", list(DOCUMENTED_SCENARIOS))
 def test_paper_scenarios_have_the_design_values(name):
-    num_steps, object_node, absent_state, remembered = DESIGN_SCENARIOS[name]
+    num_steps, object_node, absent_state, remembered = DOCUMENTED_SCENARIOS[name]
     s = get_scenario(name)
     assert s.name == name
     assert s.num_steps == num_steps
@@ -83,7 +83,7 @@ def test_get_scenario_rejects_unknown_names():
         get_scenario("paper_s6")
 
 
-@pytest.mark.parametrize("name", list(DESIGN_SCENARIOS))
+@pytest.mark.parametrize("name", list(DOCUMENTED_SCENARIOS))
 def test_scenario_world_is_the_paper_graph(name):
     world = scenario_world(get_scenario(name))
     assert_array_equal(world.adjacency, paper_world().adjacency)
@@ -218,7 +218,7 @@ def test_remembered_node_must_be_a_node(node):
 # --- the generative model of a scenario ---------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", list(DESIGN_SCENARIOS))
+@pytest.mark.parametrize("name", list(DOCUMENTED_SCENARIOS))
 def test_search_model_structure(world, name):
     s = get_scenario(name)
     m = search_model(world, s)

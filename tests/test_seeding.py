@@ -12,7 +12,7 @@ from social_affect.seeding import agent_rng, display_rng, world_rng
 
 
 def _spawned(seed: int, k: int) -> list[np.random.Generator]:
-    """The reference of DESIGN §3: SeedSequence(seed).spawn(k), one Generator per child."""
+    """The reference of docs/design.md, "Seeds": SeedSequence(seed).spawn(k), one Generator each."""
     return [np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(k)]
 
 

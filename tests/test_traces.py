@@ -1,4 +1,5 @@
-"""Tests for social_affect.traces: the DESIGN §6 schema and atomic Parquet/JSON I/O."""
+"""Tests for social_affect.traces: the trace schema (docs/design.md, "Traces") and atomic
+Parquet/JSON I/O."""
 
 from __future__ import annotations
 
@@ -13,8 +14,8 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from social_affect import traces
 
-# DESIGN §6, typed out independently of the library's schema.
-DESIGN_TYPES = {
+# docs/design.md, "Traces", typed out independently of the library's schema.
+DOCUMENTED_TYPES = {
     "run_id": pa.string(),
     "scenario": pa.string(),
     "seed": pa.int64(),
@@ -73,9 +74,9 @@ def frame() -> pd.DataFrame:
 
 
 def test_schema_is_design_section_six():
-    assert dict(traces.CORE_COLUMNS) == DESIGN_TYPES
-    assert list(traces.CORE_COLUMNS) == list(DESIGN_TYPES)  # column order too
-    assert traces.SCHEMA.names == list(DESIGN_TYPES)
+    assert dict(traces.CORE_COLUMNS) == DOCUMENTED_TYPES
+    assert list(traces.CORE_COLUMNS) == list(DOCUMENTED_TYPES)  # column order too
+    assert traces.SCHEMA.names == list(DOCUMENTED_TYPES)
 
 
 @pytest.mark.parametrize(
@@ -92,7 +93,7 @@ def test_run_id(scenario, seed, expected):
 def test_traces_table_has_the_core_schema():
     table = traces.traces_table(_rows())
     assert table.num_rows == 4
-    for name, dtype in DESIGN_TYPES.items():
+    for name, dtype in DOCUMENTED_TYPES.items():
         assert table.schema.field(name).type == dtype, name
 
 
@@ -102,7 +103,7 @@ def test_traces_table_keeps_extra_columns_after_the_core_ones():
         row["note"] = ["calm", "alert"][i]
         row["observed"] = [i, i + 1]
     table = traces.traces_table(rows)
-    assert table.schema.names == [*DESIGN_TYPES, "note", "observed"]
+    assert table.schema.names == [*DOCUMENTED_TYPES, "note", "observed"]
     assert table.column("note").to_pylist() == ["calm", "alert"]
     assert table.column("observed").to_pylist() == [[0, 1], [1, 2]]
 
@@ -142,7 +143,7 @@ def _multi_rows() -> list[dict]:
 
 def test_multi_agent_schema():
     assert dict(traces.MULTI_AGENT_COLUMNS) == MULTI_TYPES
-    assert traces.MULTI_AGENT_SCHEMA.names == [*DESIGN_TYPES, *MULTI_TYPES]
+    assert traces.MULTI_AGENT_SCHEMA.names == [*DOCUMENTED_TYPES, *MULTI_TYPES]
 
 
 def test_multi_agent_columns_are_typed_and_lists_never_null(tmp_path):
@@ -230,9 +231,9 @@ def test_traces_frame_keeps_beliefs_exactly():
 def test_parquet_round_trip_keeps_values_and_dtypes(tmp_path, frame):
     path = traces.write_traces(frame, tmp_path / "run.parquet")
     assert path == tmp_path / "run.parquet"
-    # on disk: exactly the DESIGN types
+    # on disk: exactly the documented types
     schema = pq.read_schema(path)
-    for name, dtype in DESIGN_TYPES.items():
+    for name, dtype in DOCUMENTED_TYPES.items():
         assert schema.field(name).type == dtype, name
     back = traces.read_traces(path)
     assert list(back.columns) == list(frame.columns)

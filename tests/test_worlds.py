@@ -24,8 +24,9 @@ from social_affect.worlds import (
     world_from_networkx,
 )
 
-# DESIGN §3, typed out independently of the library's constant.
-DESIGN_EDGES = {
+# docs/design.md, "The search task and the agent's model", typed out independently of the
+# library's constant.
+DOCUMENTED_EDGES = {
     (0, 1), (0, 2), (0, 3), (3, 4), (3, 5), (3, 6),
     (6, 7), (6, 8), (6, 9), (9, 10), (9, 11), (9, 12),
 }  # fmt: skip
@@ -53,7 +54,7 @@ def test_paper_world_has_exactly_the_design_edges():
     world = paper_world()
     assert world.num_nodes == 13
     assert world.node_labels == tuple(range(13))
-    assert _edges(world) == DESIGN_EDGES
+    assert _edges(world) == DOCUMENTED_EDGES
     assert world.adjacency.dtype == bool
     assert_array_equal(world.adjacency, world.adjacency.T)
     assert not world.adjacency.diagonal().any()
@@ -101,7 +102,7 @@ def test_to_networkx_round_trip():
     world = paper_world()
     graph = world.to_networkx()
     assert sorted(graph.nodes) == list(range(13))
-    assert {tuple(sorted(e)) for e in graph.edges} == DESIGN_EDGES
+    assert {tuple(sorted(e)) for e in graph.edges} == DOCUMENTED_EDGES
     assert_array_equal(world_from_networkx(graph).adjacency, world.adjacency)
 
 
@@ -360,7 +361,7 @@ def test_random_world_needs_a_generator():
 
 
 def test_build_world_by_name():
-    assert _edges(build_world("paper")) == DESIGN_EDGES
+    assert _edges(build_world("paper")) == DOCUMENTED_EDGES
     assert build_world("grid", {"rows": 2, "cols": 3}).num_nodes == 6
     assert_array_equal(build_world("ring", {"n": 5}).adjacency, ring_world(5).adjacency)
     built = build_world("random", {"n": 8, "p": 0.5, "rng": np.random.default_rng(3)})
