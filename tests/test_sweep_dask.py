@@ -15,6 +15,7 @@ import sys
 import textwrap
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 import pandas as pd
@@ -126,6 +127,18 @@ def test_dask_gives_the_local_pools_parts_byte_for_byte(tmp_path, cluster, capsy
     assert provenance["run_with"] == {"executor": "dask", "scheduler": address, "workers": 2}
 
 
+def most_processed(dask_scheduler, since: float) -> int:
+    """The most times one sweep task went to a worker (its scheduler's transition log)."""
+    counts = Counter(
+        entry.key
+        for entry in dask_scheduler.transition_log
+        if entry.finish == "processing"
+        and entry.timestamp >= since
+        and str(entry.key).startswith("run_task-")
+    )
+    return max(counts.values(), default=0)
+
+
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path, cluster):
     local, client = cluster
     sweep = load_sweep(write(tmp_path / "grid_sweep.toml", GRID_SWEEP))
@@ -140,6 +153,7 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path, cluste
         except BaseException as error:  # pragma: no cover - reported by the assertions below
             outcome["error"] = error
 
+    started = time.time()
     runner = threading.Thread(target=sweep_in_background)
     runner.start()
     deadline = time.monotonic() + 60
@@ -147,9 +161,9 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path, cluste
     while victim is None:
         assert runner.is_alive() and time.monotonic() < deadline, outcome
         done = len(list((out / "parts").glob("*.parquet"))) if (out / "parts").is_dir() else 0
-        busy = [address for address, keys in client.processing().items() if keys]
+        busy = {address: keys for address, keys in client.processing().items() if keys}
         if done >= 1 and busy:
-            victim = busy[0]
+            victim, in_flight = next(iter(busy.items()))
         else:
             time.sleep(0.005)
     pid = client.run(os.getpid, workers=[victim])[victim]
@@ -159,6 +173,8 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_nothing(tmp_path, cluste
     result = outcome["result"]
     assert result.failures == () and result.ran == 12
     assert pid not in set(client.run(os.getpid).values())  # the killed process is gone
+    assert in_flight  # it held tasks (running or queued on it) when it died
+    assert client.run_on_scheduler(most_processed, since=started) >= 2  # so one ran again
 
     run_sweep(sweep, reference, workers=2, progress=False, echo=lambda s: None)
     assert parts(out) == parts(reference)  # every part, each written whole
