@@ -559,7 +559,7 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
             )
         )
     if len(groups) > 1 and steps_all is not None:
-        jobs.extend(_comparison_jobs(groups, tables, keys))
+        jobs.extend(_comparison_jobs(tables, keys))
     return jobs
 
 
@@ -592,7 +592,7 @@ def _series(frame: pd.DataFrame, keys: Sequence[str]) -> pd.DataFrame:
     return frame.assign(condition=label)
 
 
-def _comparison_jobs(groups, tables: Tables, keys) -> list[FigureJob]:
+def _comparison_jobs(tables: Tables, keys) -> list[FigureJob]:
     from social_affect import plotting
 
     section = "Comparison"

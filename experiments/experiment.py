@@ -265,7 +265,7 @@ def _plain_field(config: AgentConfig, name: str) -> Any:
     value = getattr(config, name)
     if name == "prior":
         return value.as_value()
-    if name in ("detection", "preference", "gamma", "alpha", "tom_noise", "contagion"):
+    if name in AGENT_SETTINGS and AGENT_SETTINGS[name].convert is float:
         return float(value)
     return value
 
@@ -313,9 +313,7 @@ class ResolvedExperiment:
     @property
     def displays(self) -> bool:
         """Whether the environment's displays are on (no agent has ``display = "none"``)."""
-        return self.agents.display != "none" and all(
-            a.display != "none" for a in self.agent_configs
-        )
+        return all(a.display != "none" for a in self.agent_configs)
 
     @cached_property
     def start_nodes(self) -> tuple[int, ...]:

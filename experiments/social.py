@@ -148,7 +148,6 @@ class SocialPolicy:
         self.names = [f"agent_{i}" for i in self.indices.tolist()]
         self._row = {name: r for r, name in enumerate(self.names)}
         self._num_agents = n
-        self._num_nodes = experiment.num_nodes
         self._displays = experiment.displays
         self._locations = experiment.world.observe_locations
         steps = experiment.world.steps
@@ -234,7 +233,7 @@ class SocialPolicy:
             result.label,
             np.where(self.display_mode == RANDOM, self.random_labels[:, self.t], -1),
         ).astype(np.int64)
-        self._log.record(self.t, present, nodes, visible, seen, result, display)
+        self._log.record(present, nodes, visible, seen, result, display)
         self.t += 1
         return np.asarray(result.action, dtype=np.int64), display
 
@@ -345,7 +344,6 @@ class _TraceLog:
 
     def record(
         self,
-        t: int,
         present: np.ndarray,
         nodes: np.ndarray,
         visible: np.ndarray,
@@ -385,7 +383,7 @@ class _TraceLog:
         keep = present.ravel()
         visible = stack("visible")
         found = np.logical_or.accumulate(visible, axis=1)
-        agent_of = np.repeat(policy.indices, steps)
+        names = np.repeat(np.array(policy.names, dtype=object), steps)  # (b * T,) row names
         t_of = np.tile(np.arange(steps, dtype=np.int64), b)
         name, condition = experiment.name, experiment.condition
         rows = int(keep.sum())
@@ -393,7 +391,7 @@ class _TraceLog:
             "run_id": [run_id(name, policy.seed, condition)] * rows,
             "scenario": [name] * rows,
             "seed": np.full(rows, policy.seed, dtype=np.int64),
-            "agent": [f"agent_{i}" for i in agent_of[keep].tolist()],
+            "agent": names[keep].tolist(),
             "t": t_of[keep],
             "visible": visible.ravel()[keep],
             "found": found.ravel()[keep],
@@ -466,7 +464,7 @@ def _check_run(seed: Any, driver: Any) -> _Check:
     return _Check(int(seed), driver)
 
 
-def _engine_seen(experiment: ResolvedExperiment, config: Any, state: Any) -> Seen:
+def _engine_seen(config: Any, state: Any) -> Seen:
     if not config.displays:
         return Seen.empty()
     view = seen_pairs(config, state).labelled()
@@ -481,7 +479,7 @@ def _run_engine(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
     steps = experiment.world.steps
     for t in range(steps):
         visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
-        seen = _engine_seen(experiment, config, state)
+        seen = _engine_seen(config, state)
         moves, display = policy.step(state.positions, visible, seen, state.present)
         if t + 1 < steps:
             state, _ = step_world(config, state, moves, display if config.displays else None)
