@@ -119,7 +119,10 @@ def _parser() -> argparse.ArgumentParser:
         help="a dask.distributed scheduler (tcp://HOST:PORT); default: a local process pool",
     )
     sweep.add_argument(
-        "--workers", type=int, default=None, help="local pool size (default: the CPU count)"
+        "--workers",
+        type=int,
+        default=None,
+        help="local pool size (default: the CPU count); with --scheduler, wait for N workers",
     )
     sweep.add_argument("--out", default=None, help="output folder (default outputs/<sweep name>)")
     return parser
