@@ -639,6 +639,10 @@ def _per_agent(name: str, value, num_agents: int) -> np.ndarray:
     return array
 
 
+# ln of the largest Z the probability-space recursion may reach without rescaling (e^600)
+_SAFE_LOG_SCALE = 600.0
+
+
 def _shifted_log_weights(node_efe: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     """``-gamma (g_k - min_j g_k)``: each step's best node gets log weight 0.
 
@@ -665,9 +669,10 @@ def _linear_recursion(
     """Marginals by the recursion in probability space, and which rows underflowed there.
 
     Each step's weights are scaled by a per-agent constant (their best node gets weight 1)
-    and Z is rescaled to a maximum of 1 after every step: constants common to every policy
-    cancel when the first-action marginal is normalised. A row runs only the steps below its
-    own horizon; above it, its Z stays 1.
+    and, when the horizon is long enough for Z to overflow, Z is rescaled to a maximum of 1
+    after every step: constants common to every policy cancel when the first-action marginal
+    is normalised. A row runs only the steps below its own horizon; above it, its Z stays 1.
+    The last steps run along the paths from the current node (:attr:`NodeTables.tree_depth`).
     """
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
         values, failed = _linear_recursion_core(
@@ -696,6 +701,9 @@ def _linear_recursion_core(
     lowest = np.ones(num_agents)
     longest, shortest = int(horizon.max()), int(horizon.min())
     depth = min(tables.tree_depth, longest - 1)
+    # every weight is <= 1, so Z_k <= (largest row sum of T) ** (H - k): rescaling each step
+    # is needed only where that bound could overflow (never at H = 4 on 100 nodes)
+    rescale = (longest - 1) * np.log(tables.transition_counts.sum(axis=1).max()) > _SAFE_LOG_SCALE
 
     def step_weights(k: int) -> np.ndarray:
         return weights[:, k if steps > 1 else 0, :]
@@ -707,7 +715,8 @@ def _linear_recursion_core(
         if z is not None:
             values = np.multiply(values, z, out=scratch.get("values", (num_agents, n)))
         z = np.matmul(values, tables.transition_counts_t, out=scratch.get("z", (num_agents, n)))
-        z /= z.max(axis=1, keepdims=True)
+        if rescale:
+            z /= z.max(axis=1, keepdims=True)
         # an underflow in a row that does not need step k only sends that row to log space
         np.minimum(lowest, z.min(axis=1), out=lowest)
         if k >= shortest:  # rows whose horizon is <= k have not started: their Z is 1
@@ -726,7 +735,8 @@ def _linear_recursion_core(
         _, counts = tables.path_tree(level + 1)
         values *= counts[current]
         z_level = values.reshape(num_agents, -1, width).sum(axis=2)
-        z_level /= z_level.max(axis=1, keepdims=True)
+        if rescale:
+            z_level /= z_level.max(axis=1, keepdims=True)
         np.minimum(lowest, z_level.min(axis=1), out=lowest)
         if level >= shortest:
             z_level[horizon <= level] = 1.0

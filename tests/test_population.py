@@ -271,9 +271,14 @@ def test_a_label_is_read_against_its_own_node_in_the_batch():
     np.testing.assert_allclose(step.q_object(1), base[1], atol=1e-15)
 
 
-def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions():
+@pytest.mark.parametrize("safe_log_scale", [600.0, 0.0])
+def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions(
+    monkeypatch, safe_log_scale
+):
     from social_affect import planning
 
+    # 0: Z is rescaled after every step, as a long horizon needs
+    monkeypatch.setattr(planning, "_SAFE_LOG_SCALE", safe_log_scale)
     rng = np.random.default_rng(12)
     for world, depth in ((grid_world(5, 5), 1), (ring_world(27), 2), (grid_world(10, 10), 1)):
         n = world.num_nodes
