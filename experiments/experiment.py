@@ -32,7 +32,6 @@ are resolved once when the experiment is built, so a bad condition fails before 
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import tomllib
@@ -47,7 +46,7 @@ import numpy as np
 
 from envs.config import OBSERVE_MODES, SocialSearchConfig
 from social_affect.scenarios import object_prior
-from social_affect.validation import AGENT_SETTINGS
+from social_affect.validation import AGENT_SETTINGS, is_finite_number, is_integer
 from social_affect.worlds import BUILDERS, World
 
 DEFAULT_CONDITION = "default"
@@ -593,29 +592,17 @@ def _check_keys(path: str, table: Mapping[str, Any], allowed: tuple[str, ...] | 
             raise ValueError(f"{path}: unknown key {key!r}; allowed keys: {', '.join(allowed)}")
 
 
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-
-
-def _is_number(value: Any) -> bool:
-    return (
-        isinstance(value, int | float | np.integer | np.floating)
-        and not isinstance(value, bool | np.bool_)
-        and math.isfinite(float(value))
-    )
-
-
 def _int(path: str, value: Any, minimum: int = 0, maximum: int | None = None) -> int:
     allowed = (
         f"an integer in {minimum}..{maximum}" if maximum is not None else f"an integer >= {minimum}"
     )
-    if not _is_int(value) or value < minimum or (maximum is not None and value > maximum):
+    if not is_integer(value) or value < minimum or (maximum is not None and value > maximum):
         raise _bad(path, value, allowed)
     return int(value)
 
 
 def _number(path: str, value: Any, check: Callable[[float], bool], allowed: str) -> float:
-    if not _is_number(value) or not check(float(value)):
+    if not is_finite_number(value) or not check(float(value)):
         raise _bad(path, value, allowed)
     return float(value)
 
@@ -718,7 +705,7 @@ def _parse_sections(
             )
         start = tuple(_int(f"{where('world.start')}[{i}]", s, 0, last) for i, s in enumerate(start))
     else:
-        if not _is_int(start):
+        if not is_integer(start):
             raise _bad(
                 where("world.start"), start, f'a node in 0..{last}, a list of nodes or "spread"'
             )
@@ -726,7 +713,7 @@ def _parse_sections(
     obj = w["object"]
     if isinstance(obj, str):
         _choice(where("world.object"), obj, OBJECT_WORDS)
-    elif not _is_int(obj) or not 0 <= obj <= last:
+    elif not is_integer(obj) or not 0 <= obj <= last:
         raise _bad(where("world.object"), obj, f'a node in 0..{last}, "random" or "absent"')
     else:
         obj = int(obj)

@@ -64,11 +64,13 @@ STANDINS: tuple[str, ...] = ("self", "prior")
 """Whose belief a theory-of-mind observer simulates for the other: its own prior, or D."""
 
 
-def _is_int(value: Any) -> bool:
+def is_integer(value: Any) -> bool:
+    """Whether ``value`` is a Python or numpy integer (not a bool)."""
     return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
 
 
-def _is_number(value: Any) -> bool:
+def is_finite_number(value: Any) -> bool:
+    """Whether ``value`` is a finite Python or numpy number (not a bool)."""
     return (
         isinstance(value, int | float | np.integer | np.floating)
         and not isinstance(value, bool | np.bool_)
@@ -98,7 +100,7 @@ class Setting:
 
 
 def _number(test: Callable[[float], bool], allowed: str) -> Setting:
-    return Setting(lambda v: _is_number(v) and test(float(v)), float, allowed)
+    return Setting(lambda v: is_finite_number(v) and test(float(v)), float, allowed)
 
 
 def _choice(choices: tuple[str, ...]) -> Setting:
@@ -108,7 +110,7 @@ def _choice(choices: tuple[str, ...]) -> Setting:
 AGENT_SETTINGS: dict[str, Setting] = {
     "detection": _number(lambda x: 0.5 < x <= 1.0, "a number in (0.5, 1]"),
     "preference": _number(lambda x: True, "a finite number"),
-    "horizon": Setting(lambda v: _is_int(v) and v >= 1, int, "an integer >= 1"),
+    "horizon": Setting(lambda v: is_integer(v) and v >= 1, int, "an integer >= 1"),
     "gamma": _number(lambda x: x > 0, "a number > 0"),
     "alpha": _number(lambda x: x > 0, "a number > 0"),
     "selection": _choice(SELECTIONS),
