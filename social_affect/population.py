@@ -18,8 +18,12 @@ The model's structure makes every per-agent cost O(N + S):
   values (x = k, x another node, absent), and the stand-in's reweighted entropy ``H(b')``
   follows in O(1) per label from per-observer sums (``sum b ln b`` over present states, the
   present mass, ``b_absent``) and ``b_k``: ToM costs O(m + b S) for m seen labels;
-* planning is :func:`social_affect.planning.recursive_marginals` with one gamma and one
-  horizon per agent, on one transition table per graph (O(N^2), never O(N^3)).
+* planning is :func:`social_affect.planning.plan_batch` with one gamma and one horizon per
+  agent, on one transition table per graph (O(N^2), never O(N^3)); its last steps run along
+  the paths from each agent's node, and selection works on the D successor values.
+
+Large temporaries are reused from step to step (one :class:`~social_affect.planning.Scratch`
+per group and thread); what a step returns is always fresh.
 
 Arrays: ``b`` agents, ``N`` nodes, ``S`` object states of a group (N or N + 1), ``m`` seen
 labels (sparse pairs).
@@ -112,6 +116,15 @@ class Population:
     group_of: np.ndarray
     row_of: np.ndarray
     _local: threading.local = field(default_factory=threading.local, repr=False)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_local"]  # work arrays are per process and thread: never pickled
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.__dict__["_local"] = threading.local()
 
     def _scratch(self, group: int) -> Scratch:
         """Work arrays of one group's step, reused from step to step (one set per thread)."""

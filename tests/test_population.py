@@ -340,6 +340,35 @@ def test_detection_one_and_a_belief_with_no_mass_on_present_states_plan_as_agent
         assert step.action[i] == select_from_draw(one.marginal, a.alpha, draws[i])
 
 
+def test_a_population_pickles_and_steps_the_same_afterwards_and_in_threads():
+    import copy
+    import pickle
+    from concurrent.futures import ThreadPoolExecutor
+
+    world = grid_world(5, 5)
+    rng = np.random.default_rng(8)
+    agents = mixed_agents(rng, world, 12, social=True, one_group=True)
+    pop = build_population(world, agents)
+    nodes = rng.integers(0, world.num_nodes, size=12)
+    visible = np.zeros(12, dtype=bool)
+    seen = random_seen(rng, 12, world.num_nodes)
+    draws = rng.random(12)
+
+    def run(population):
+        step = population_step(population, initial_beliefs(population), nodes, visible, seen, draws)
+        # a second step reuses the work arrays of the first
+        step = population_step(population, step.beliefs, nodes, visible, seen, draws)
+        return step.action, step.marginal, step.beliefs.q[0]
+
+    expected = run(pop)
+    copies = [pickle.loads(pickle.dumps(pop)), copy.deepcopy(pop)]
+    with ThreadPoolExecutor(4) as pool:  # one population stepped from several threads at once
+        threaded = list(pool.map(run, [pop] * 8))
+    for got in [run(c) for c in copies] + threaded:
+        for a, b in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_select_actions_reproduces_select_from_draw_row_by_row():
     rng = np.random.default_rng(6)
     marginal = rng.dirichlet(np.full(13, 0.3), size=400)
