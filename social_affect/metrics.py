@@ -757,16 +757,34 @@ def student_t_quantile(p: float | np.ndarray, dof: float | np.ndarray) -> np.nda
     return out if out.ndim else out[()]
 
 
+def _measure_ranges() -> dict[str, tuple[float, float]]:
+    shares = ("share", "final", "last")
+    ranges = {f"{kind}_{label}": (0.0, 1.0) for kind in shares for label in LABELS}
+    for name in ("success_rate", "group_found", "group_success"):
+        ranges[name] = (0.0, 1.0)
+    for name in ("final_valence", "final_arousal"):
+        ranges[name] = (-1.0, 1.0)
+    return ranges
+
+
+MEASURE_RANGES: dict[str, tuple[float, float]] = _measure_ranges()
+"""The values a summarised measure can take: proportions in [0, 1], valence and arousal in
+[−1, 1]. :func:`summarise` clips its intervals to them."""
+
+
 def summarise(
     table: pd.DataFrame,
     columns: Sequence[str],
     by: Sequence[str] = ("condition",),
     level: float = 0.95,
+    ranges: Mapping[str, tuple[float, float]] = MEASURE_RANGES,
 ) -> pd.DataFrame:
     r"""Mean of each column over the rows (runs, i.e. seeds) of each group, with a t interval.
 
     ``mean ± t_{(1+level)/2, n−1} · sd / sqrt(n)``, ``sd`` with divisor ``n − 1``; NaN values
-    are left out and ``n`` counts the rest; with ``n < 2`` the interval bounds are NaN.
+    are left out and ``n`` counts the rest; with ``n < 2`` the interval bounds are NaN. For a
+    measure named in ``ranges`` the interval is clipped to the values it can take (a
+    proportion's to [0, 1]), where the t approximation would otherwise pass them.
 
     Reference: Student 1908, "The probable error of a mean", Biometrika 6:1-25.
 
@@ -785,8 +803,10 @@ def summarise(
     stats = stats[stats["n"] > 0].reset_index(drop=True)
     n = stats["n"].to_numpy(np.float64)
     half = student_t_quantile(np.full(len(n), (1 + level) / 2), n - 1) * stats["sd"] / np.sqrt(n)
-    stats["ci_low"] = stats["mean"] - half
-    stats["ci_high"] = stats["mean"] + half
+    low = stats["measure"].map(lambda m: ranges.get(m, (-np.inf, np.inf))[0]).astype(float)
+    high = stats["measure"].map(lambda m: ranges.get(m, (-np.inf, np.inf))[1]).astype(float)
+    stats["ci_low"] = np.maximum(stats["mean"] - half, low)
+    stats["ci_high"] = np.minimum(stats["mean"] + half, high)
     return _undefined(stats, "ci_low", "fewer than 2 seeds (no spread to estimate)")
 
 

@@ -528,7 +528,11 @@ def test_task_outcomes_per_agent_run_and_condition():
     half = M.student_t_quantile(0.975, 2) * values.std(ddof=1) / math.sqrt(3)
     assert success["n"] == 3
     assert success["mean"] == pytest.approx(0.5)
-    assert (success["ci_low"], success["ci_high"]) == pytest.approx((0.5 - half, 0.5 + half))
+    # a proportion's interval is clipped to [0, 1]
+    assert (success["ci_low"], success["ci_high"]) == pytest.approx(
+        (max(0.5 - half, 0.0), min(0.5 + half, 1.0))
+    )
+    assert 0.5 + half > 1.0
     # censored measures count every seed; the finders-only one leaves out the seed nobody found
     assert summary.loc["time_to_find", "n"] == 3
     assert summary.loc["time_to_find", "mean"] == pytest.approx((6.5 + 3.5 + 10) / 3)
@@ -756,3 +760,20 @@ def test_probabilities_outside_the_unit_interval_are_rejected():
     bad = table(np.zeros((2, 1)), seen_prob=[[[1.5]], [[0.2]]])
     with pytest.raises(ValueError, match=r"seen_label_prob must lie in \[0, 1\]"):
         M.empathic_accuracy(bad)
+
+
+def test_summarise_clips_a_proportions_interval_to_what_it_can_take():
+    runs = pd.DataFrame(
+        {
+            "condition": "a",
+            "success_rate": [1.0, 1.0, 1.0, 0.75],
+            "time_to_find": [1.0, 1.0, 1.0, 0.75],  # same numbers, no range: not clipped
+        }
+    )
+    table = M.summarise(runs, ["success_rate", "time_to_find"]).set_index("measure")
+    half = M.student_t_quantile(0.975, 3) * np.std(runs["success_rate"], ddof=1) / 2
+    mean = runs["success_rate"].mean()
+    assert table.loc["success_rate", "ci_high"] == 1.0
+    assert table.loc["success_rate", "ci_low"] == pytest.approx(mean - half)
+    assert table.loc["time_to_find", "ci_high"] == pytest.approx(mean + half)
+    assert mean + half > 1.0  # the unclipped interval does pass 1
