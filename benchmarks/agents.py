@@ -59,7 +59,7 @@ def experiment(count: int, tom: bool, steps: int = STEPS):
 
 def _engine_loop(resolved, seed: int) -> tuple[float, int]:
     from envs.social_search import initial_state, object_visible, step_world
-    from experiments.social import SocialPolicy, _engine_seen
+    from experiments.social import SocialPolicy, engine_seen
     from social_affect.seeding import world_rng
 
     config = resolved.env_config
@@ -69,7 +69,7 @@ def _engine_loop(resolved, seed: int) -> tuple[float, int]:
     start = time.perf_counter()
     for t in range(steps):
         visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
-        seen = _engine_seen(resolved, config, state)
+        seen = engine_seen(resolved, config, state)
         moves, display = policy.step(state.positions, visible, seen, state.present)
         if t + 1 < steps:
             state, _ = step_world(config, state, moves, display)

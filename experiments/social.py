@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +62,6 @@ from experiments.experiment import (
 from social_affect.emotion import LABELS
 from social_affect.population import (
     AgentParams,
-    PopulationStep,
     Seen,
     build_population,
     initial_beliefs,
@@ -153,14 +152,6 @@ class SocialPolicy:
         steps = experiment.world.steps
         params = agent_params(experiment)
         models = [params[i] for i in self.indices]
-        # The population reads a sender only to pair it with its observer; when other
-        # policies drive some agents, their labels come from one inert stand-in row (last),
-        # whose own step is computed on a fixed observation and discarded.
-        self._shadow = self.indices.size < n
-        if self._shadow:
-            models.append(models[0])
-            self._sender_row = np.full(n, self.indices.size, dtype=np.int64)
-            self._sender_row[self.indices] = np.arange(self.indices.size)
         self.population = build_population(experiment.graph, models)
         self.beliefs = initial_beliefs(self.population)
         # One block of uniforms per agent (row t is step t's draw); a loop at set-up only.
@@ -221,13 +212,8 @@ class SocialPolicy:
             # Where a label was felt is not observed (-1); only ToM reads it, and ToM needs
             # observe_locations, so any valid node will do for contagion.
             model_seen = Seen(seen.observer, seen.sender, seen.label, np.zeros_like(seen.node))
-        inputs = (nodes, visible, model_seen, draws)
-        if self._shadow:
-            inputs = self._with_shadow(*inputs)
-        result = population_step(self.population, self.beliefs, *inputs)
+        result = population_step(self.population, self.beliefs, nodes, visible, model_seen, draws)
         self.beliefs = result.beliefs
-        if self._shadow:
-            result = _first_rows(result, self.indices.size)
         display = np.where(
             self.display_mode == HONEST,
             result.label,
@@ -236,17 +222,6 @@ class SocialPolicy:
         self._log.record(present, nodes, visible, seen, result, display)
         self.t += 1
         return np.asarray(result.action, dtype=np.int64), display
-
-    def _with_shadow(
-        self, nodes: np.ndarray, visible: np.ndarray, seen: Seen, draws: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, Seen, np.ndarray]:
-        shadow_node = np.array([self.experiment.start_nodes[int(self.indices[0])]])
-        return (
-            np.concatenate([nodes, shadow_node]),
-            np.concatenate([visible, [False]]),
-            Seen(seen.observer, self._sender_row[seen.sender], seen.label, seen.node),
-            np.concatenate([draws, [0.5]]),
-        )
 
     # ---- the PettingZoo interface ----------------------------------------------------------
 
@@ -302,22 +277,6 @@ class SocialPolicy:
         return table_to_frame(self.trace_table())
 
 
-# Fields of a population step holding one row per agent (seen_label_prob is per seen pair).
-_PER_AGENT_FIELDS = tuple(
-    f.name
-    for f in fields(PopulationStep)
-    if f.name not in ("seen_label_prob", "beliefs", "population")
-)
-
-
-def _first_rows(step: PopulationStep, b: int) -> PopulationStep:
-    """The first b agents' rows of a population step (the stand-in row dropped).
-
-    The beliefs stay whole: :meth:`PopulationStep.q_object` of rows 0..b-1 still reads them.
-    """
-    return replace(step, **{name: getattr(step, name)[:b] for name in _PER_AGENT_FIELDS})
-
-
 class _TraceLog:
     """Per-step arrays of one policy, assembled into the tidy trace at the end."""
 
@@ -331,7 +290,7 @@ class _TraceLog:
     def _beliefs(self, result: Any) -> np.ndarray | list[np.ndarray]:
         """Every agent's posterior: one (b, S) array when all share S, else a list of rows."""
         population = self.policy.population
-        b = self.policy.indices.size  # without the stand-in row, which comes last
+        b = self.policy.indices.size
         if len(population.groups) == 1:
             return result.beliefs.q[0][:b].copy()
         sizes = {group.num_states for group in population.groups}
@@ -464,7 +423,7 @@ def _check_run(seed: Any, driver: Any) -> _Check:
     return _Check(int(seed), driver)
 
 
-def _engine_seen(config: Any, state: Any) -> Seen:
+def engine_seen(config: Any, state: Any) -> Seen:
     if not config.displays:
         return Seen.empty()
     view = seen_pairs(config, state).labelled()
@@ -479,7 +438,7 @@ def _run_engine(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
     steps = experiment.world.steps
     for t in range(steps):
         visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
-        seen = _engine_seen(config, state)
+        seen = engine_seen(config, state)
         moves, display = policy.step(state.positions, visible, seen, state.present)
         if t + 1 < steps:
             state, _ = step_world(config, state, moves, display if config.displays else None)

@@ -157,8 +157,12 @@ class Seen:
 
     Attributes
     ----------
-    observer, sender : np.ndarray, shape (m,), int64
-        Who saw whom (sorted by observer, then sender, by convention).
+    observer : np.ndarray, shape (m,), int64
+        The observing agent's row in the population (sorted, by convention).
+    sender : np.ndarray, shape (m,), int64
+        The sender's agent number (>= 0) in the caller's own numbering, e.g. the env's: the
+        step never reads it, so a sender may be an agent outside this population (one driven
+        by another policy).
     label : np.ndarray, shape (m,), int64
         The label shown, an index into :data:`social_affect.emotion.LABELS`.
     node : np.ndarray, shape (m,), int64
@@ -190,8 +194,6 @@ class Seen:
         label = arrays["label"]
         if label.size and (label.min() < 0 or label.max() >= NUM_LABELS):
             raise ValueError(f"Seen.label must lie in 0..{NUM_LABELS - 1}, got {label}")
-        if (arrays["observer"] == arrays["sender"]).any():
-            raise ValueError("Seen pairs an agent with itself (observer == sender)")
         for name, array in arrays.items():
             object.__setattr__(self, name, array)
 
@@ -689,10 +691,10 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
     if not isinstance(seen, Seen):
         raise ValueError(f"seen must be a Seen, got {type(seen).__name__}")
     if seen.size:
-        for name in ("observer", "sender"):
-            array = getattr(seen, name)
-            if array.min() < 0 or array.max() >= b:
-                raise ValueError(f"Seen.{name} must lie in 0..{b - 1}, got {array}")
+        if seen.observer.min() < 0 or seen.observer.max() >= b:
+            raise ValueError(f"Seen.observer must lie in 0..{b - 1}, got {seen.observer}")
+        if seen.sender.min() < 0:
+            raise ValueError(f"Seen.sender must be agent numbers >= 0, got {seen.sender}")
         if seen.node.min() < 0 or seen.node.max() >= n:
             raise ValueError(f"Seen.node must lie in 0..{n - 1}, got {seen.node}")
     if not isinstance(beliefs, Beliefs) or len(beliefs.q) != len(pop.groups):

@@ -429,8 +429,10 @@ def test_bad_inputs_are_refused_with_clear_errors():
         Seen(np.array([0]), np.array([1]), np.array([2, 3]), np.array([4]))
     with pytest.raises(ValueError, match=r"Seen.label must lie in 0\.\.7"):
         Seen(np.array([0]), np.array([1]), np.array([8]), np.array([4]))
-    with pytest.raises(ValueError, match="observer == sender"):
-        Seen(np.array([0]), np.array([0]), np.array([1]), np.array([4]))
+    with pytest.raises(ValueError, match=r"Seen.sender must be agent numbers >= 0"):
+        population_step(
+            pop, beliefs, nodes, visible, Seen(*(np.array([v]) for v in (0, -1, 2, 3))), draws
+        )
     with pytest.raises(ValueError, match=r"Seen.node must lie in 0\.\.12"):
         population_step(
             pop, beliefs, nodes, visible, Seen(*(np.array([v]) for v in (0, 1, 2, 13))), draws
@@ -487,3 +489,19 @@ def test_invariants_beliefs_normalised_entropy_in_bounds_no_nan(seed, count, num
         assert ((probs[tom] > 0) & (probs[tom] <= 1 + 1e-12)).all()
         beliefs = step.beliefs
         nodes = targets[nodes, step.action]
+
+
+def test_a_sender_outside_the_population_is_read_like_any_other():
+    """Senders are named in the caller's numbering: agent 7 of a larger env is fine."""
+    world = paper_world()
+    params = AgentParams(D=np.full(14, 1 / 14), absent_state=True, tom=True)
+    pop = build_population(world, [params, params])
+    beliefs = initial_beliefs(pop)
+    nodes, visible, draws = np.array([0, 3]), np.array([False, False]), np.array([0.3, 0.6])
+    inside = Seen(np.array([0]), np.array([1]), np.array([0]), np.array([5]))
+    outside = Seen(np.array([0]), np.array([7]), np.array([0]), np.array([5]))
+    a = population_step(pop, beliefs, nodes, visible, inside, draws)
+    b = population_step(pop, beliefs, nodes, visible, outside, draws)
+    np.testing.assert_array_equal(a.q_object(0), b.q_object(0))
+    np.testing.assert_array_equal(a.seen_label_prob, b.seen_label_prob)
+    assert a.q_object(0)[5] > 1 / 14  # the happy label at node 5 was read as evidence
