@@ -69,7 +69,7 @@ def _engine_loop(resolved, seed: int) -> tuple[float, int]:
     start = time.perf_counter()
     for t in range(steps):
         visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
-        seen = engine_seen(resolved, config, state)
+        seen = engine_seen(config, state)
         moves, display = policy.step(state.positions, visible, seen, state.present)
         if t + 1 < steps:
             state, _ = step_world(config, state, moves, display)
