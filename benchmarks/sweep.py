@@ -19,6 +19,10 @@ The machine is shared, so each figure is the best of ``--repeats`` timings, inte
 across the executors so that a burst of other load hits them alike; the load average is
 printed before and after.
 
+Beside the sweeps, in the same interleaving, a control job (independent pure-Python busy
+tasks on a plain process pool) measures what this machine gives any trivially parallel work
+with 2 processes: the ceiling the executors' speed-up should be read against.
+
 Every run's parts are checked to be byte-identical between the pool and Dask.
 
 Run: ``python benchmarks/sweep.py [--runs 20] [--trivial 100 400] [--repeats 3]``
@@ -117,6 +121,29 @@ def slope_overhead(small: Sweep, large: Sweep, folder: Path, repeats: int, **how
     return per_task - min(inside)
 
 
+def _burn(steps: int) -> float:
+    """Pure-Python busy work (no I/O, no shared state): the control job's one task."""
+    total = 0
+    for i in range(steps):
+        total += i * i
+    return float(total)
+
+
+def control_wall(workers: int, tasks: int, steps: int = 3_000_000) -> float:
+    """Wall time of ``tasks`` independent busy tasks on a fresh process pool of ``workers``.
+
+    What this machine gives any trivially parallel job, timed beside the sweeps: on a shared
+    virtual machine two busy cores do not always run at the speed of one.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_burn, [steps // 20] * workers))  # workers up before the clock starts
+        start = time.perf_counter()
+        list(pool.map(_burn, [steps] * tasks))
+        return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=20, help="runs in the CPU-bound sweep")
@@ -148,11 +175,14 @@ def main() -> None:
             timed(trivial_sweep(4), work / "warm", **how)
         walls: dict[tuple[str, int], list[float]] = {key: [] for key in executors}
         inside: dict[tuple[str, int], list[float]] = {key: [] for key in executors}
+        control: dict[int, list[float]] = {1: [], 2: []}
         for _ in range(args.repeats):  # interleaved, so a burst of other load hits all alike
             for (kind, workers), how in executors.items():
                 wall, mean_inside = timed(cpu, work / f"{kind}{workers}", **how)
                 walls[(kind, workers)].append(wall)
                 inside[(kind, workers)].append(mean_inside)
+            for workers in control:
+                control[workers].append(control_wall(workers, tasks=8))
         overhead = {
             "pool": slope_overhead(small, large, work / "trivial", args.repeats, workers=1),
             "dask": slope_overhead(small, large, work / "trivial", args.repeats, scheduler=one),
@@ -167,6 +197,11 @@ def main() -> None:
     for (kind, workers), rate in rates.items():
         print(f"| {kind} | {workers} | {rate:.2f} | {min(inside[(kind, workers)]):.3f} |")
     print()
+    ceiling = min(control[1]) / min(control[2])
+    print(
+        f"the machine's own ceiling: a trivially parallel control job (8 busy pure-Python "
+        f"tasks), timed between the sweeps, ran {ceiling:.2f}× faster on 2 processes than on 1"
+    )
     print(f"parts identical on pool and Dask, 1 and 2 workers: {same}")
     print(f"load average {os.getloadavg()[0]:.2f} at the end (2 cores; other work slows this)")
     shutil.rmtree(work, ignore_errors=True)
