@@ -124,18 +124,12 @@ def _posterior_at_k(agent, labels, k):
     return np.array([by_label[int(label)] for label in labels])
 
 
-def test_a_random_displayer_tells_nothing_about_where_the_object_is():
-    # Labels drawn uniformly whatever the object does: the mean posterior at k must be the
-    # same (within sampling error) whether the object is at k or elsewhere. An honest
-    # displayer, whose label follows what it saw, must make a difference (the contrast
-    # shows the comparison can fail).
+def test_an_honest_displayers_labels_move_belief_with_where_the_object_is():
+    # Labels that follow what the sender saw (detection 0.95, false alarms 0.05) shift the
+    # reader's belief at k by where the object is. (The random displayer's case runs through
+    # the real display path in tests/test_social_runner.py.)
     agent = params(tom=True)
     k, draws = 7, 2000
-    at_k = _posterior_at_k(agent, np.random.default_rng(1).integers(0, 8, draws), k)
-    elsewhere = _posterior_at_k(agent, np.random.default_rng(2).integers(0, 8, draws), k)
-    se = np.sqrt(at_k.var() / draws + elsewhere.var() / draws)
-    assert abs(at_k.mean() - elsewhere.mean()) < 4 * se
-
     rng = np.random.default_rng(3)
     seen_label = predicted_label(agent, uniform(), k, 0)
     missed_label = predicted_label(agent, uniform(), k, 1)

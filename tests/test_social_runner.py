@@ -593,3 +593,44 @@ def test_labels_without_locations_feed_contagion_and_record_no_node():
     one = frame[frame["seen_agents"].map(len) == 1]
     assert len(one)
     assert (one["label"] == one["seen_labels"].map(lambda v: LABELS[v[0]])).all()
+
+
+def _sender_and_reader(display: str, object_node: int) -> dict:
+    """agent_0 shows labels from node 3 (next to node 5); agent_1, a ToM observer starting at
+    leaf 1, cannot reach node 5 or node 11 before t = 3, so until then the object's place
+    reaches it only through agent_0's labels."""
+    return {
+        "world": {
+            "graph": "paper",
+            "start": [3, 1],
+            "object": object_node,
+            "observe_others": "everyone",
+            "observe_locations": True,
+            "steps": 3,
+        },
+        "agents": {"count": 2, "display": display, "tom": True},
+    }
+
+
+def _reader_belief_at_5(display: str, object_node: int, seeds: range) -> np.ndarray:
+    resolved = _resolve(_sender_and_reader(display, object_node))
+    beliefs = []
+    for seed in seeds:
+        frame = run_one(resolved, seed)
+        row = frame[(frame["agent"] == "agent_1") & (frame["t"] == 2)].iloc[0]
+        beliefs.append(row["q_object"][5])
+    return np.array(beliefs)
+
+
+def test_a_random_displayers_labels_say_nothing_about_where_the_object_is():
+    seeds = range(40)
+    # Honest labels carry the object's place: the reader's belief at node 5 differs with it.
+    honest_here = _reader_belief_at_5("honest", 5, seeds)
+    honest_away = _reader_belief_at_5("honest", 11, seeds)
+    assert honest_here.mean() > honest_away.mean() + 0.05
+    # Random labels come from their own stream, whatever the world: the reader's update is the
+    # same, seed by seed, whether the object is at node 5 or elsewhere.
+    random_here = _reader_belief_at_5("random", 5, seeds)
+    random_away = _reader_belief_at_5("random", 11, seeds)
+    np.testing.assert_allclose(random_here, random_away, rtol=0, atol=1e-15)
+    assert random_here.std() > 0  # the labels did move the belief
