@@ -773,11 +773,14 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, where: Callable[[str
     configs = agents.agents()
     displays = {a.display for a in configs}
     if "none" in displays and len(displays) > 1:
-        index = next(i for i, a in enumerate(configs) if a.display != configs[0].display)
+        # name an agent that does have a display, beside one that has none
+        index = next(i for i, a in enumerate(configs) if a.display != "none")
+        silent = next(i for i, a in enumerate(configs) if a.display == "none")
         raise ValueError(
             f"{path_of(index, 'display')} = {show(configs[index].display)} is not allowed "
-            f'beside display = "none": "none" turns the world\'s displays off for everyone, '
-            'so every agent must then have display = "none" (use "random" as a control)'
+            f'beside {path_of(silent, "display")} = "none": "none" turns the world\'s displays '
+            'off for everyone, so every agent must then have display = "none" (use "random" '
+            "as a control)"
         )
     for i, a in enumerate(configs):
         if a.tom and not world.observe_locations:

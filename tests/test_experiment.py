@@ -214,11 +214,11 @@ BAD = [
     ),
     (
         {"agents": {"each": [{"index": 2, "display": "none"}]}},
-        ['agents.each[0].display = "none"', 'beside display = "none"'],
+        ['agents.display = "honest"', 'beside agents.each[0].display = "none"'],
     ),
     (
         {"agents": {"display": "none", "each": [{"index": 1, "display": "random"}]}},
-        ['agents.each[0].display = "random"', 'beside display = "none"'],
+        ['agents.each[0].display = "random"', 'beside agents.display = "none"'],
     ),
     ({"agents": {"display": "shy"}}, ['agents.display = "shy"', '"honest", "random", "none"']),
     ({"agents": {"tom_standin": "other"}}, ['agents.tom_standin = "other"', '"self", "prior"']),
@@ -281,6 +281,20 @@ def test_bad_overrides_name_their_origin():
         experiment.resolve(DEFAULT_CONDITION, {"agents.speed": 2})
     with pytest.raises(ValueError, match=r"unknown condition 'nope'.*conditions: default"):
         experiment.resolve("nope")
+
+
+def test_display_none_error_names_an_agent_that_has_a_display():
+    # agent 0 keeps its own display while a condition turns the rest off: the message must
+    # point at agent 0's "random", not at a "none" as if it clashed with itself
+    with pytest.raises(ValueError) as caught:
+        _experiment(
+            agents={"each": [{"index": 0, "display": "random"}]},
+            conditions={"x": {"agents.display": "none"}},
+        )
+    message = str(caught.value)
+    assert 'agents.each[0].display = "random" is not allowed beside' in message, message
+    assert 'agents.display = "none"' in message, message
+    assert '"none" is not allowed' not in message, message
 
 
 def test_every_agent_field_is_a_key():
