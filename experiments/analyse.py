@@ -225,11 +225,16 @@ def _with_graphs(name, path, kind, traces, provenance) -> Source:
 
 
 def default_out(paths: Sequence[str]) -> Path:
-    """``PATH/analysis`` for one folder; ``<folder of the file>/analysis`` for one file."""
+    """``PATH/analysis`` for a run folder; ``<folder of the file>/analysis`` for one file;
+    the sibling ``PATH-analysis`` for a sweep folder, whose only Parquet files are its parts."""
     if len(paths) != 1:
         raise UsageError("--out is required when analysing more than one PATH")
     path = Path(paths[0])
-    return (path.parent if path.is_file() else path) / "analysis"
+    if path.is_file():
+        return path.parent / "analysis"
+    if (path / "sweep.json").is_file():
+        return path.with_name(f"{path.name}-analysis")
+    return path / "analysis"
 
 
 # --------------------------------------------------------------------------------------------

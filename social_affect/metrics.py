@@ -764,12 +764,14 @@ def _measure_ranges() -> dict[str, tuple[float, float]]:
         ranges[name] = (0.0, 1.0)
     for name in ("final_valence", "final_arousal"):
         ranges[name] = (-1.0, 1.0)
+    for name in ("time_to_find", "group_time_to_find", "time_to_find_finders"):
+        ranges[name] = (0.0, np.inf)  # a step count; the run length T bounds it too
     return ranges
 
 
 MEASURE_RANGES: dict[str, tuple[float, float]] = _measure_ranges()
 """The values a summarised measure can take: proportions in [0, 1], valence and arousal in
-[−1, 1]. :func:`summarise` clips its intervals to them."""
+[−1, 1], times to find at least 0. :func:`summarise` clips its intervals to them."""
 
 
 def summarise(

@@ -86,6 +86,7 @@ def _sweep_folder(folder):
         },
         folder / "provenance.json",
     )
+    write_json({"name": "demo_sweep"}, folder / "sweep.json")  # what marks a sweep folder
     return folder
 
 
@@ -206,7 +207,9 @@ def test_single_agent_traces_list_collective_metrics_as_not_applicable(tmp_path)
 def test_a_sweep_folder_is_analysed_cell_by_cell_and_compared(tmp_path):
     sweep = _sweep_folder(tmp_path / "sweep")
     assert main(["analyse", str(sweep)]) == 0
-    out = sweep / "analysis"
+    out = tmp_path / "sweep-analysis"  # beside the sweep: its only Parquet files are its parts
+    assert not (sweep / "analysis").exists()
+    assert sorted(p.relative_to(sweep).parts[0] for p in sweep.rglob("*.parquet")) == ["parts"] * 8
     steps = pd.read_csv(out / "steps.csv")
     assert set(steps["cell"]) == {"radius=1", "radius=2"}
     assert not steps.duplicated(["run_id", "t"]).any()

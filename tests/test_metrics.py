@@ -767,13 +767,16 @@ def test_summarise_clips_a_proportions_interval_to_what_it_can_take():
         {
             "condition": "a",
             "success_rate": [1.0, 1.0, 1.0, 0.75],
-            "time_to_find": [1.0, 1.0, 1.0, 0.75],  # same numbers, no range: not clipped
+            "spread": [1.0, 1.0, 1.0, 0.75],  # same numbers, no range: not clipped
+            "time_to_find": [0.0, 0.0, 0.0, 0.5],  # a time is never negative
         }
     )
-    table = M.summarise(runs, ["success_rate", "time_to_find"]).set_index("measure")
+    table = M.summarise(runs, ["success_rate", "spread", "time_to_find"]).set_index("measure")
     half = M.student_t_quantile(0.975, 3) * np.std(runs["success_rate"], ddof=1) / 2
     mean = runs["success_rate"].mean()
     assert table.loc["success_rate", "ci_high"] == 1.0
     assert table.loc["success_rate", "ci_low"] == pytest.approx(mean - half)
-    assert table.loc["time_to_find", "ci_high"] == pytest.approx(mean + half)
+    assert table.loc["spread", "ci_high"] == pytest.approx(mean + half)
     assert mean + half > 1.0  # the unclipped interval does pass 1
+    assert table.loc["time_to_find", "ci_low"] == 0.0
+    assert table.loc["time_to_find", "ci_high"] == pytest.approx(0.125 + 2 * half)
