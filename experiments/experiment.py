@@ -757,18 +757,27 @@ def _parse_sections(
         }
         overrides.append(AgentOverride(index, values))
     agents = AgentsConfig(**base_values, count=count, each=tuple(overrides))
-    _check_agents(world, agents, where)
+    _check_agents(world, agents, origins)
     return world, agents
 
 
-def _check_agents(world: WorldConfig, agents: AgentsConfig, where: Callable[[str], str]) -> None:
-    """Rules that tie fields together, checked on every agent's merged settings."""
+def _check_agents(world: WorldConfig, agents: AgentsConfig, origins: Mapping[str, str]) -> None:
+    """Rules that tie fields together, checked on every agent's merged settings.
+
+    A message names each field by its bare path; where any of them came from (a condition,
+    overrides) leads the message, so the sentence stays readable.
+    """
 
     def path_of(index: int, name: str) -> str:
         for k, override in enumerate(agents.each):
             if override.index == index and name in override.values:
-                return f"{where('agents.each')}[{k}].{name}"
-        return where(f"agents.{name}")
+                return f"agents.each[{k}].{name}"
+        return f"agents.{name}"
+
+    def fail(message: str, *paths: str) -> ValueError:
+        keys = (".".join(p.split("[")[0].split(".")[:2]) for p in paths)
+        found = dict.fromkeys(origins[k] for k in keys if k in origins)
+        return ValueError(f"{' and '.join(found)}: {message}" if found else message)
 
     configs = agents.agents()
     displays = {a.display for a in configs}
@@ -776,24 +785,32 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, where: Callable[[str
         # name an agent that does have a display, beside one that has none
         index = next(i for i, a in enumerate(configs) if a.display != "none")
         silent = next(i for i, a in enumerate(configs) if a.display == "none")
-        raise ValueError(
-            f"{path_of(index, 'display')} = {show(configs[index].display)} is not allowed "
-            f'beside {path_of(silent, "display")} = "none": "none" turns the world\'s displays '
-            'off for everyone, so every agent must then have display = "none" (use "random" '
-            "as a control)"
+        shown, hidden = path_of(index, "display"), path_of(silent, "display")
+        raise fail(
+            f"{shown} = {show(configs[index].display)} is not allowed beside {hidden} = "
+            '"none": "none" turns the world\'s displays off for everyone, so every agent must '
+            'then have display = "none" (use "random" as a control)',
+            shown,
+            hidden,
         )
     for i, a in enumerate(configs):
         if a.tom and not world.observe_locations:
-            raise ValueError(
-                f"{path_of(i, 'tom')} = true needs {where('world.observe_locations')} = true: "
-                "theory of mind reads each label against the node where it was felt"
+            tom = path_of(i, "tom")
+            raise fail(
+                f"{tom} = true needs world.observe_locations = true: theory of mind reads each "
+                "label against the node where it was felt",
+                tom,
+                "world.observe_locations",
             )
         if a.detection == 1.0 and world.object == "absent" and not a.prior.absent_state:
-            raise ValueError(
-                f"{path_of(i, 'detection')} = 1.0 with {path_of(i, 'prior')} = "
-                f'{show(a.prior.as_value())} and world.object = "absent": never seeing the '
-                "object is impossible under that model; use detection < 1 or a prior with the "
-                "absent state"
+            detection, prior = path_of(i, "detection"), path_of(i, "prior")
+            raise fail(
+                f"{detection} = 1.0 with {prior} = {show(a.prior.as_value())} and world.object "
+                '= "absent": never seeing the object is impossible under that model; use '
+                "detection < 1 or a prior with the absent state",
+                detection,
+                prior,
+                "world.object",
             )
 
 

@@ -775,8 +775,9 @@ def command(args: Any) -> int:
         write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
         write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
     conditions = f"{len(resolved)} condition{'s' * (len(resolved) != 1)}"
+    seed_count = f"{len(seeds)} seed{'s' * (len(seeds) != 1)}"
     print(
-        f"wrote {rows:,} trace rows ({conditions} x {len(seeds)} seeds) to {out}/: "
+        f"wrote {rows:,} trace rows ({conditions} x {seed_count}) to {out}/: "
         "traces.parquet, summary.md, summary.csv, provenance.json"
     )
     print(_console_table(summary, resolved))

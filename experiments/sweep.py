@@ -1481,8 +1481,8 @@ def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str,
     if sweep.description:
         lines += [sweep.description, ""]
     lines += [
-        f"Base experiment `{sweep.experiment.name}`; {len(sweep.cells)} cells × "
-        f"{len(sweep.conditions)} conditions × {len(sweep.seeds)} seeds "
+        f"Base experiment `{sweep.experiment.name}`; {_count(len(sweep.cells), 'cell')} × "
+        f"{_count(len(sweep.conditions), 'condition')} × {_count(len(sweep.seeds), 'seed')} "
         f"({_seed_text(sweep.seeds)}, the same in every cell and condition); swept: "
         + ", ".join(f"`{f}`" for f in sweep.fields)
         + ".",
@@ -1496,7 +1496,7 @@ def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str,
         "",
     ]
     if failures:
-        lines += [f"## {len(failures)} failed runs", ""]
+        lines += [f"## {_count(len(failures), 'failed run')}", ""]
         lines += [
             f"- cell `{f['cell']}`, condition `{f['condition']}`, seed {f['seed']}: {f['error']}"
             for f in failures
@@ -1583,7 +1583,7 @@ def command(args: Any) -> int:
     result = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
     print(_markdown_table(summary_rows(result.summary)))
     ran = f"{result.ran} run now, {result.skipped} done earlier"
-    print(f"{result.total} runs ({ran}) in {result.seconds:.1f} s; wrote {result.out}")
+    print(f"{_count(result.total, 'run')} ({ran}) in {result.seconds:.1f} s; wrote {result.out}")
     if result.failures:
         print(f"{len(result.failures)} of {result.total} runs FAILED:", file=sys.stderr)
         for failure in result.failures:

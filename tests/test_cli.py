@@ -208,3 +208,37 @@ def test_ctrl_c_at_any_moment_prints_one_line_exits_130_and_keeps_the_old_run(tm
         if after != {n: t.encode() for n, t in OLD_RUN.items()}:  # Ctrl-C during the swap
             assert len(after) == 12 and b"the old" not in after["report.md"], f"{moment}: mixed"
         assert sorted(p.name for p in out.parent.iterdir()) == ["out"], f"{moment}: leftovers"
+
+
+TINY_RUN = """
+name = "tiny"
+[world]
+graph = "paper"
+start = 0
+object = 5
+steps = 3
+[agents]
+count = 2
+horizon = 2
+"""
+
+
+def test_run_with_one_seed_says_seed(tmp_path, capsys):
+    experiment = tmp_path / "tiny.toml"
+    experiment.write_text(TINY_RUN, encoding="utf-8")
+    assert main(["run", str(experiment), "--seeds", "1", "--out", str(tmp_path / "out")]) == 0
+    printed = capsys.readouterr().out
+    assert "(1 condition x 1 seed) to" in printed, printed
+
+
+def test_run_names_where_a_clash_came_from_first(tmp_path, capsys):
+    experiment = tmp_path / "tiny.toml"
+    experiment.write_text(
+        TINY_RUN.replace("horizon = 2", "horizon = 2\ntom = true")
+        + '[conditions.x]\n"world.observe_locations" = false\n',
+        encoding="utf-8",
+    )
+    assert main(["run", str(experiment), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "error: " in err and not (tmp_path / "out").exists()
+    assert "conditions.x: agents.tom = true needs world.observe_locations = true:" in err, err

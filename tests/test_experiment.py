@@ -297,6 +297,25 @@ def test_display_none_error_names_an_agent_that_has_a_display():
     assert '"none" is not allowed' not in message, message
 
 
+def test_where_a_value_came_from_leads_the_message():
+    # observe_locations = false comes from the condition, tom from the base: the condition
+    # still prefixes the whole sentence rather than being spliced into its middle
+    with pytest.raises(ValueError) as caught:
+        _experiment(agents={"tom": True}, conditions={"x": {"world.observe_locations": False}})
+    message = str(caught.value)
+    assert message.startswith(
+        "conditions.x: agents.tom = true needs world.observe_locations = true: "
+    ), message
+    assert message.count("conditions.x") == 1, message
+    # a prefix from both a condition and the overrides names both, once, in front
+    experiment = _experiment(conditions={"x": {"agents.tom": True}})
+    with pytest.raises(ValueError) as caught:
+        experiment.resolve("x", {"world.observe_locations": False})
+    assert str(caught.value).startswith(
+        "conditions.x and overrides: agents.tom = true needs world.observe_locations = true"
+    ), str(caught.value)
+
+
 def test_every_agent_field_is_a_key():
     # each [agents] field can be set from a file and comes back under its own name
     experiment = _experiment()

@@ -278,6 +278,30 @@ def test_a_rejected_value_names_its_cell_and_condition(tmp_path, tiny):
     assert "(0.5, 1]" in str(error.value)
 
 
+def test_a_cross_field_error_reads_as_one_sentence(tmp_path, tiny):
+    path = sweep_file(
+        tmp_path, 'conditions = ["tom"]\nseeds = 1\n[grid]\n"world.observe_locations" = [false]\n'
+    )
+    with pytest.raises(ValueError) as error:
+        load_sweep(path)
+    # tom comes from the condition, observe_locations from the cell (the overrides): both
+    # origins lead, and the sentence itself holds bare paths
+    assert (
+        "cell observe_locations=false, condition tom: conditions.tom and overrides: "
+        "agents.tom = true needs world.observe_locations = true: theory of mind"
+    ) in str(error.value)
+
+
+def test_one_of_each_is_singular_in_the_summary_and_the_command(tmp_path, tiny, capsys):
+    path = sweep_file(tmp_path, 'conditions = ["plain"]\nseeds = 1\n[grid]\n"agents.count" = [2]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    text = (out / "summary.md").read_text()
+    assert "1 cell × 1 condition × 1 seed (" in text, text
+    printed = capsys.readouterr().out
+    assert "1 run (1 run now" in printed and "1 runs" not in printed, printed
+
+
 def test_unknown_preset_and_missing_base(tmp_path):
     with pytest.raises(ValueError, match="unknown sweep preset 'nope'; presets: contagion_sweep"):
         load_sweep("nope")
