@@ -124,7 +124,7 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="local pool size (default: the CPU count); with --scheduler, wait for N workers",
     )
-    sweep.add_argument("--out", default=None, help="output folder (default outputs/<sweep name>)")
+    _output_arguments(sweep, None, "outputs/<sweep name>")
     return parser
 
 

@@ -1113,11 +1113,15 @@ def part_path(out: Path, task: Task) -> Path:
     return out / PARTS / f"{task.name}.parquet"
 
 
-def prepare_folder(sweep: Sweep, out: str | os.PathLike, *, create: bool = True) -> Path:
+def prepare_folder(
+    sweep: Sweep, out: str | os.PathLike, *, create: bool = True, force: bool = False
+) -> Path:
     """Check ``out`` and make it this sweep's folder (``sweep.json``, ``parts/``).
 
-    A folder holding this sweep already is resumed; one holding another sweep, or anything
-    but an earlier sweep's outputs, is refused. With ``create=False`` only the checks run.
+    A folder holding this sweep already is resumed; one holding another sweep is refused,
+    and so is one holding anything but an earlier sweep's outputs unless ``force``
+    (``--force``: the sweep's files are added beside the others, which are kept). With
+    ``create=False`` only the checks run.
 
     Raises
     ------
@@ -1127,7 +1131,7 @@ def prepare_folder(sweep: Sweep, out: str | os.PathLike, *, create: bool = True)
     from experiments.outputs import check_output_dir
     from social_affect.traces import write_json
 
-    folder = check_output_dir(out, command="sweep")
+    folder = check_output_dir(out, force=force, command="sweep")
     identity = sweep.identity()
     marker = folder / SWEEP_JSON
     if marker.is_file():
@@ -1229,6 +1233,7 @@ def run_sweep(
     progress: bool | None = None,
     run: RunFunction | None = None,
     echo: Callable[[str], None] = print,
+    force: bool = False,
 ) -> SweepResult:
     """Run every task of ``sweep`` not yet done into ``out``; write the summary at the end.
 
@@ -1249,6 +1254,9 @@ def run_sweep(
         ``experiments.social.run_table``, :func:`~experiments.social.run_one` as Arrow).
     echo : callable
         Where progress lines go.
+    force : bool
+        Write into a non-empty folder no earlier sweep made (``--force``); its other files
+        are kept.
 
     Raises
     ------
@@ -1264,12 +1272,12 @@ def run_sweep(
         raise UsageError(f"--workers must be an integer >= 1, got {workers!r}")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise UsageError(f"--scheduler must be an address like tcp://HOST:8786, got {scheduler!r}")
-    prepare_folder(sweep, out, create=False)  # a bad folder fails before connecting
+    prepare_folder(sweep, out, create=False, force=force)  # a bad folder fails before connecting
     tasks = sweep.tasks()
     with contextlib.ExitStack() as stack:
         if scheduler is not None:
             client = stack.enter_context(connect(scheduler, workers=workers))
-        folder = prepare_folder(sweep, out)
+        folder = prepare_folder(sweep, out, force=force)
         stack.enter_context(_exclusive(folder))
         parts = folder / PARTS
         _remove_stale_temporaries(parts)
@@ -1571,7 +1579,8 @@ def write_summary(
 
 
 def command(args: Any) -> int:
-    """``social-affect sweep SWEEP_FILE_OR_PRESET [--scheduler ADDRESS] [--workers N] [--out DIR]``.
+    """``social-affect sweep SWEEP_FILE_OR_PRESET [--scheduler ADDRESS] [--workers N] [--out DIR]
+    [--force]``.
 
     Returns 0 when every run succeeded, 1 when some failed (listed at the end).
     """
@@ -1580,7 +1589,9 @@ def command(args: Any) -> int:
     except ValueError as error:
         raise UsageError(str(error)) from None
     out = args.out if args.out is not None else os.path.join("outputs", sweep.name)
-    result = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers)
+    result = run_sweep(
+        sweep, out, scheduler=args.scheduler, workers=args.workers, force=bool(args.force)
+    )
     print(_markdown_table(summary_rows(result.summary)))
     ran = f"{result.ran} run now, {result.skipped} done earlier"
     print(f"{_count(result.total, 'run')} ({ran}) in {result.seconds:.1f} s; wrote {result.out}")

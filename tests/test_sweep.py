@@ -455,6 +455,24 @@ def test_a_folder_of_something_else_is_refused(tmp_path, small):
     assert sorted(os.listdir(out)) == ["notes.txt"]
 
 
+def test_a_foreign_folder_needs_force_on_the_command_line(tmp_path, tiny, capsys):
+    path = sweep_file(tmp_path, 'conditions = ["plain"]\nseeds = 1\n[grid]\n"agents.count" = [2]\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    argv = ["sweep", str(path), "--out", str(out), "--workers", "1"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect sweep: error: --out: ") and "pass --force" in err, err
+    assert sorted(os.listdir(out)) == ["notes.txt"]
+    # the flag the message names exists and is honoured; the other files are kept
+    assert main([*argv, "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "summary.md").is_file() and len(list((out / "parts").iterdir())) == 1
+    assert main(argv) == 0  # now the folder is this sweep's: resumed without --force
+    assert "0 run now, 1 done earlier" in capsys.readouterr().out
+
+
 def test_a_failing_task_is_reported_and_the_sweep_carries_on(tmp_path, small, monkeypatch, capsys):
     out = tmp_path / "out"
     result = run_sweep(small, out, workers=2, run=failing_on_seed_1, progress=False)
