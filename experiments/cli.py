@@ -89,9 +89,12 @@ def _parser() -> argparse.ArgumentParser:
         "run", help="run a multi-agent experiment (a preset name or a TOML file)"
     )
     run.add_argument("experiment", metavar="PRESET_OR_FILE", help="preset name or TOML file")
-    run.add_argument("--agents", type=int, default=None, help="override agents.count")
+    run.add_argument("--agents", type=int, default=None, help="override agents.count (1..10,000)")
     run.add_argument(
-        "--seeds", type=int, default=None, help="number of seeds, run as 0..N-1 (default 10)"
+        "--seeds",
+        type=int,
+        default=None,
+        help="number of seeds, run as 0..N-1 (default 10, at most 100,000)",
     )
     run.add_argument(
         "--conditions", default=None, help="comma-separated conditions to run (default: all)"

@@ -6,10 +6,12 @@ An experiment file has up to four tables (keys equal the dataclass fields below)
     ``graph`` and ``graph_params`` (a builder of :data:`social_affect.worlds.BUILDERS`),
     ``start`` (one node for every agent, one node per agent, or ``"spread"``: agent i at node
     ``i mod N``), ``object`` (a node, ``"random"`` or ``"absent"``), ``observe_others``,
-    ``radius``, ``observe_locations``, ``steps`` (rows per run T) and ``terminate_on_find``.
+    ``radius``, ``observe_locations``, ``steps`` (rows per run T, at most :data:`MAX_STEPS`)
+    and ``terminate_on_find``.
     Nodes are the renumbered indices ``0..N-1``.
 ``[agents]`` (:class:`AgentsConfig`)
-    ``count`` and every field of :class:`AgentConfig` (the settings of each agent): ``prior``
+    ``count`` (at most :data:`MAX_AGENTS`) and every field of :class:`AgentConfig` (the
+    settings of each agent): ``prior``
     (``"uniform"``, ``"uniform_no_absent"`` or ``{ remembered = k, precision = 5 }``),
     ``detection``, ``preference``, ``horizon``, ``gamma``, ``alpha``, ``selection``,
     ``display`` (``honest``, ``random`` or ``none``), ``tom``, ``tom_noise`` (epsilon),
@@ -58,6 +60,14 @@ TOP_LEVEL_KEYS: tuple[str, ...] = ("name", "description", "world", "agents", "co
 PRIOR_KEYS: tuple[str, ...] = ("remembered", "precision", "absent_state")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 _TABLE_FIELDS = ("graph_params",)  # world fields whose sub-keys a dotted key may set
+
+MAX_AGENTS = 10_000
+"""Most agents one experiment takes (``agents.count``): ten ``crowd`` presets. Agents that
+see each other exchange labels every step, so a run's memory grows with the square of the
+count: 10,000 agents at one node took 22 s and 5.7 GB for two steps on one core."""
+MAX_STEPS = 100_000
+"""Most rows per run (``world.steps``): over 3,000 times the presets' 30; a run's time and
+trace rows grow linearly with it."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -237,7 +247,7 @@ class WorldConfig:
     observe_locations : bool
         Whether agents see where the others they see are (and where their labels were felt).
     steps : int
-        Rows per run T (T - 1 moves).
+        Rows per run T (T - 1 moves), at most :data:`MAX_STEPS`.
     terminate_on_find : bool
         Whether an agent stops once it has seen the object (its trace then ends there).
     """
@@ -688,7 +698,7 @@ def _parse_sections(
             f"{graph!r} graph: {error}"
         ) from None
 
-    count = _int(where("agents.count"), agents_table.get("count", 1), 1)
+    count = _int(where("agents.count"), agents_table.get("count", 1), 1, MAX_AGENTS)
     last = num_nodes - 1
     start = w["start"]
     if isinstance(start, str):
@@ -725,7 +735,7 @@ def _parse_sections(
         observe_others=_choice(where("world.observe_others"), w["observe_others"], OBSERVE_MODES),
         radius=_int(where("world.radius"), w["radius"], 0),
         observe_locations=_bool(where("world.observe_locations"), w["observe_locations"]),
-        steps=_int(where("world.steps"), w["steps"], 1),
+        steps=_int(where("world.steps"), w["steps"], 1, MAX_STEPS),
         terminate_on_find=_bool(where("world.terminate_on_find"), w["terminate_on_find"]),
     )
 
@@ -818,6 +828,8 @@ __all__ = [
     "AGENT_FIELDS",
     "DEFAULT_CONDITION",
     "DISPLAYS",
+    "MAX_AGENTS",
+    "MAX_STEPS",
     "AgentConfig",
     "AgentOverride",
     "AgentsConfig",

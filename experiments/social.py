@@ -79,6 +79,9 @@ from social_affect.traces import (
 
 DRIVERS: tuple[str, ...] = ("engine", "pettingzoo")
 DEFAULT_SEEDS = 10
+MAX_SEEDS = 100_000
+"""Most seeds one ``run`` takes (``--seeds``), per condition: 100,000 seeds of ``empathy``'s
+four conditions are 48 million trace rows; more (or other seed values) is a sweep's job."""
 HONEST, RANDOM, NONE = 0, 1, 2
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 _LABEL_NAMES = np.array(LABELS, dtype=object)
@@ -698,7 +701,12 @@ def _usage(error: ValueError) -> Exception:
 
 
 def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Path]:
-    """Check every input of ``social-affect run`` before any work; UsageError otherwise."""
+    """Check every input of ``social-affect run`` before any work; UsageError otherwise.
+
+    ``--seeds`` is at most :data:`MAX_SEEDS`; ``--agents`` (``agents.count``) and the
+    experiment's ``world.steps`` are bounded by :data:`experiments.experiment.MAX_AGENTS` and
+    :data:`~experiments.experiment.MAX_STEPS`.
+    """
     from experiments import UsageError
 
     try:
@@ -708,6 +716,11 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
     seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise UsageError(f"--seeds must be an integer >= 1, got {seeds!r}")
+    if seeds > MAX_SEEDS:
+        raise UsageError(
+            f"--seeds must be an integer in 1..{MAX_SEEDS:,}, got {seeds:,} "
+            "(more seeds are a sweep's job: social-affect sweep)"
+        )
     if args.conditions is None:
         names = list(experiment.condition_names)
     else:

@@ -31,6 +31,10 @@ Precedence is base experiment < condition < cell.
 
 Every cell × condition is resolved by the experiment before any task runs, so an unknown key,
 a wrong type or a value the experiment rejects fails at once, naming the cell and the key.
+Sizes are bounded, checked before anything is built: at most :data:`MAX_SEEDS` seeds (each
+in ``0..MAX_SEED``), :data:`MAX_CELLS` cells and :data:`MAX_TASKS` tasks; the experiment
+bounds ``agents.count`` and ``world.steps`` (:data:`experiments.experiment.MAX_AGENTS`,
+:data:`~experiments.experiment.MAX_STEPS`).
 
 A cell's id is a function of its values alone: ``name=value`` for each swept field it sets,
 joined by ``_``, each field by the shortest tail of its key no other swept field shares
@@ -113,6 +117,16 @@ MAX_IN_FLIGHT = 4096  # tasks submitted and not yet reported, at most
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 _SAFE = re.compile(r"[^A-Za-z0-9._+=-]")
 MAX_CELL_ID = 96
+MAX_SEEDS = 1_000_000
+"""Most seeds a sweep takes (``seeds``), the same in every cell and condition."""
+MAX_SEED = 2**63 - 1
+"""Largest seed value: what the traces' int64 ``seed`` column holds."""
+MAX_CELLS = 100_000
+"""Most cells (``[grid]`` combinations or ``[[cells]]`` rows): every cell × condition is
+resolved and written to ``sweep.json`` before any task runs (about 0.25 ms each)."""
+MAX_TASKS = 10_000_000
+"""Most tasks (cells × conditions × seeds) in one sweep: each is a part file, and the folder
+is checked for every one when the sweep starts or resumes."""
 NOT_COMPARED = ("sweep", "description")  # sweep.json keys a rerun may change
 
 
@@ -364,6 +378,13 @@ def sweep_from_dict(
     else:
         fields_, rows = _cell_rows(data["cells"])
     cells = _cells(rows, fields_)
+    tasks = len(cells) * len(conditions) * len(seeds)
+    if tasks > MAX_TASKS:
+        raise ValueError(
+            f"the sweep has {tasks:,} tasks ({_count(len(cells), 'cell')} × "
+            f"{_count(len(conditions), 'condition')} × {_count(len(seeds), 'seed')}): at most "
+            f"{MAX_TASKS:,} are allowed; split it into several sweeps"
+        )
     resolved = {}
     for cell in cells:
         for condition in conditions:
@@ -422,14 +443,19 @@ def _conditions(value: Any, base: Experiment) -> tuple[str, ...]:
 
 
 def _seeds(value: Any) -> tuple[int, ...]:
+    """The sweep's seeds: at most :data:`MAX_SEEDS` of them, each in ``0..MAX_SEED``.
+
+    Both bounds are checked on the numbers before any range is built, so a huge count fails
+    at once instead of filling memory.
+    """
     allowed = (
-        "a count N >= 1 (seeds 0..N-1), a non-empty list of distinct integers >= 0, "
-        "or { start = S, count = N }"
+        f"a count N in 1..{MAX_SEEDS:,} (seeds 0..N-1), a non-empty list of at most "
+        f"{MAX_SEEDS:,} distinct integers in 0..{MAX_SEED}, or {{ start = S, count = N }}"
     )
     if value is None:
         raise ValueError(f"missing 'seeds': expected {allowed}")
     if _is_int(value):
-        if value < 1:
+        if not 1 <= value <= MAX_SEEDS:
             raise _bad("seeds", value, allowed)
         return tuple(range(int(value)))
     if isinstance(value, Mapping):
@@ -438,14 +464,22 @@ def _seeds(value: Any) -> tuple[int, ...]:
         start, count = value["start"], value["count"]
         if not (_is_int(start) and start >= 0 and _is_int(count) and count >= 1):
             raise _bad("seeds", value, allowed)
+        if count > MAX_SEEDS:
+            raise _bad("seeds.count", count, f"an integer in 1..{MAX_SEEDS:,}")
+        if start + count - 1 > MAX_SEED:
+            raise _bad("seeds", value, f"seeds in 0..{MAX_SEED}: start + count - 1 <= {MAX_SEED}")
         return tuple(range(int(start), int(start) + int(count)))
     if isinstance(value, list) and value:
+        if len(value) > MAX_SEEDS:
+            raise ValueError(f"seeds lists {len(value):,} seeds: at most {MAX_SEEDS:,} are allowed")
         for i, seed in enumerate(value):
-            if not _is_int(seed) or seed < 0:
-                raise _bad(f"seeds[{i}]", seed, "an integer >= 0")
-        if len(set(value)) != len(value):
-            twice = next(s for s in value if value.count(s) > 1)
-            raise ValueError(f"seeds lists {twice} twice")
+            if not _is_int(seed) or not 0 <= seed <= MAX_SEED:
+                raise _bad(f"seeds[{i}]", seed, f"an integer in 0..{MAX_SEED}")
+        seen: set[int] = set()
+        for seed in value:  # linear: a long list must not take quadratic time to check
+            if seed in seen:
+                raise ValueError(f"seeds lists {seed} twice")
+            seen.add(seed)
         return tuple(int(s) for s in value)
     raise _bad("seeds", value, allowed)
 
@@ -492,16 +526,25 @@ def _grid(grid: Any) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
                 f"grid.{key} is an empty list: give at least one value to try "
                 "(or a scalar for one value in every cell)"
             )
-        canon = [_canonical(v) for v in values]
-        for i, c in enumerate(canon):
-            if c in canon[:i]:
-                raise ValueError(f"grid.{key} lists {_show(values[i])} twice")
+        canon: set[str] = set()
+        for value in values:
+            c = _canonical(value)
+            if c in canon:
+                raise ValueError(f"grid.{key} lists {_show(value)} twice")
+            canon.add(c)
     if not swept:
         raise ValueError(
             "grid has no list of values to try: a scalar sets one value in every cell; "
             'give at least one list, e.g. "agents.count" = [2, 4]'
         )
     keys = tuple(swept)
+    combinations = math.prod(len(v) for v in swept.values())
+    if combinations > MAX_CELLS:
+        sizes = " × ".join(str(len(v)) for v in swept.values())
+        raise ValueError(
+            f"grid has {combinations:,} cells ({sizes} values of {', '.join(keys)}): "
+            f"at most {MAX_CELLS:,} are allowed; sweep fewer values or split the sweep"
+        )
     rows = [
         {**dict(zip(keys, combo, strict=True)), **fixed}
         for combo in itertools.product(*swept.values())
@@ -516,6 +559,10 @@ def _cell_rows(cells: Any) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
         raise _bad("cells", cells, allowed)
     if not cells:
         raise ValueError("cells is empty: give at least one [[cells]] table")
+    if len(cells) > MAX_CELLS:
+        raise ValueError(
+            f"cells has {len(cells):,} tables: at most {MAX_CELLS:,} are allowed; split the sweep"
+        )
     rows = []
     for i, row in enumerate(cells):
         if not isinstance(row, Mapping):
@@ -1373,7 +1420,7 @@ def echo_failure(result: Mapping[str, Any], echo: Callable[[str], None] = print)
 
 
 def _count(n: int, word: str) -> str:
-    return f"{n} {word}{'' if n == 1 else 's'}"
+    return f"{n:,} {word}{'' if n == 1 else 's'}"
 
 
 def _cpu_count() -> int:

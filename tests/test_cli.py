@@ -242,3 +242,43 @@ def test_run_names_where_a_clash_came_from_first(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "error: " in err and not (tmp_path / "out").exists()
     assert "conditions.x: agents.tom = true needs world.observe_locations = true:" in err, err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["empathy", "--seeds", "100000000000"],
+            "--seeds must be an integer in 1..100,000, got 100,000,000,000",
+        ),
+        (
+            ["empathy", "--agents", "100000000"],
+            "--agents (agents.count) = 100000000 is not allowed: expected an integer in 1..10000",
+        ),
+    ],
+)
+def test_run_refuses_huge_inputs_in_one_line_before_any_work(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    assert main(["run", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect run: error: ") and err.count("\n") == 1, err
+    assert message in err, err
+    assert not out.exists()
+
+
+def test_run_refuses_a_file_with_huge_steps(tmp_path, capsys):
+    experiment = tmp_path / "long.toml"
+    experiment.write_text(TINY_RUN.replace("steps = 3", "steps = 100000000"), encoding="utf-8")
+    assert main(["run", str(experiment), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "world.steps = 100000000 is not allowed: expected an integer in 1..100000" in err, err
+
+
+def test_the_help_states_the_limits_the_code_enforces(capsys):
+    from experiments.experiment import MAX_AGENTS
+    from experiments.social import MAX_SEEDS
+
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    shown = " ".join(capsys.readouterr().out.split())
+    assert f"at most {MAX_SEEDS:,})" in shown and f"agents.count (1..{MAX_AGENTS:,})" in shown

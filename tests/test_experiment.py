@@ -11,6 +11,8 @@ import pytest
 from experiments.experiment import (
     AGENT_FIELDS,
     DEFAULT_CONDITION,
+    MAX_AGENTS,
+    MAX_STEPS,
     Experiment,
     experiment_from_dict,
     load_experiment,
@@ -228,7 +230,8 @@ BAD = [
         ["agents.prior.remembered = 13", "an integer in 0..12"],
     ),
     ({"agents": {"prior": {"node": 3}}}, ["agents.prior: unknown key 'node'", "remembered"]),
-    ({"agents": {"count": 0}}, ["agents.count = 0", "an integer >= 1"]),
+    ({"agents": {"count": 0}}, ["agents.count = 0", "an integer in 1..10000"]),
+    ({"agents": {"count": 10**8}}, ["agents.count = 100000000", "an integer in 1..10000"]),
     (
         {"agents": {"each": [{"index": 3, "tom": False}]}},
         ["agents.each[0].index = 3", "an integer in 0..2"],
@@ -249,7 +252,12 @@ BAD = [
         ["world.graph_params = { rows = 3 }", "does not build a 'grid' graph"],
     ),
     ({"world": {"observe_others": "all"}}, ['world.observe_others = "all"', '"everyone"']),
-    ({"world": {"steps": 0}}, ["world.steps = 0", "an integer >= 1"]),
+    ({"world": {"steps": 0}}, ["world.steps = 0", "an integer in 1..100000"]),
+    ({"world": {"steps": 10**8}}, ["world.steps = 100000000", "an integer in 1..100000"]),
+    (
+        {"conditions": {"long": {"world.steps": 100_001}}},
+        ["conditions.long: world.steps = 100001", "an integer in 1..100000"],
+    ),
     ({"world": {"radius": -1}}, ["world.radius = -1", "an integer >= 0"]),
     ({"agents": {"selection": "greedy"}}, ['agents.selection = "greedy"', '"deterministic"']),
     ({"agents": {"gamma": 0}}, ["agents.gamma = 0", "> 0"]),
@@ -314,6 +322,16 @@ def test_where_a_value_came_from_leads_the_message():
     assert str(caught.value).startswith(
         "conditions.x and overrides: agents.tom = true needs world.observe_locations = true"
     ), str(caught.value)
+
+
+def test_the_largest_count_and_steps_are_accepted():
+    # the bounds are inclusive; one more is refused (in BAD above)
+    r = _experiment(agents={"count": MAX_AGENTS}, world={"steps": MAX_STEPS}).resolve(
+        DEFAULT_CONDITION
+    )
+    assert (r.num_agents, r.world.steps) == (MAX_AGENTS, MAX_STEPS)
+    with pytest.raises(ValueError, match=rf"agents.count = {MAX_AGENTS + 1} is not allowed"):
+        _experiment(agents={"count": MAX_AGENTS + 1})
 
 
 def test_every_agent_field_is_a_key():

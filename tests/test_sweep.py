@@ -251,6 +251,43 @@ BAD_SWEEPS = [
     ('seeds = 2\n[grid]\n"agents.count" = [2]\n[[cells]]\n"agents.count" = 3\n', "exactly one"),
     ("seeds = 2\ncells = []\n", "cells is empty"),
     ('seeds = 2\n[grid]\n"world.observe_locations" = [false]\n', "theory of mind reads each label"),
+    # sizes: refused on the numbers, before any range, grid or resolve is built
+    (
+        'seeds = 100000000000\n[grid]\n"agents.count" = [2]\n',
+        "seeds = 100000000000 is not allowed: expected a count N in 1..1,000,000",
+    ),
+    (
+        'seeds = { start = 0, count = 100000000000 }\n[grid]\n"agents.count" = [2]\n',
+        "seeds.count = 100000000000 is not allowed: expected an integer in 1..1,000,000",
+    ),
+    (
+        'seeds = { start = 9223372036854775807, count = 2 }\n[grid]\n"agents.count" = [2]\n',
+        "start + count - 1 <= 9223372036854775807",
+    ),
+    (
+        'seeds = [0, 9223372036854775808]\n[grid]\n"agents.count" = [2]\n',
+        "seeds[1] = 9223372036854775808 is not allowed: expected an integer in 0..",
+    ),
+    (
+        'seeds = 1\n[grid]\n"world.steps" = [100000000]\n',
+        "overrides: world.steps = 100000000 is not allowed: expected an integer in 1..100000",
+    ),
+    (
+        'seeds = 1\n[grid]\n"agents.count" = [2, 100000000]\n',
+        "overrides: agents.count = 100000000 is not allowed: expected an integer in 1..10000",
+    ),
+    (
+        "seeds = 1\n[grid]\n"
+        + "".join(f'"agents.{k}" = {list(range(1, 101))}\n' for k in ("horizon", "count"))
+        + '"world.radius" = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]\n',
+        "grid has 110,000 cells (100 × 100 × 11 values of agents.horizon, agents.count, "
+        "world.radius): at most 100,000",
+    ),
+    (
+        'seeds = 1000000\n[grid]\n"agents.horizon" = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]\n',
+        "the sweep has 33,000,000 tasks (11 cells × 3 conditions × 1,000,000 seeds): at most "
+        "10,000,000",
+    ),
 ]
 
 
