@@ -885,7 +885,8 @@ def report_markdown(traces: pd.DataFrame, verdicts_table: pd.DataFrame, horizon:
     lines = [
         "# Reproduction of Pattisapu et al. (2024), *Free Energy in a Circumplex Model of Emotion*",
         "",
-        f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seeds), planning horizon {horizon}, "
+        f"Seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seed{'s' if len(seeds) != 1 else ''}), "
+        f"planning horizon {horizon}, "
         f"social-affect {social_affect.__version__}.",
         "",
         "How to read this report. Labels are the eight sectors [c − 22.5°, c + 22.5°) around "

@@ -37,6 +37,7 @@ def test_paper_command_writes_its_outputs(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     assert main(["paper", "--seeds", "1", "--horizon", "3", "--out", str(out)]) == 0
     assert "planning horizon 3" in (out / "report.md").read_text()
+    assert "Seeds 0..0 (1 seed), " in (out / "report.md").read_text()
     assert json.loads((out / "provenance.json").read_text())["horizon"] == 3
     printed = capsys.readouterr().out
     assert "report.md" in printed and "wrote 3 files" in printed
