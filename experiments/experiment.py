@@ -812,6 +812,19 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, origins: Mapping[str
                 tom,
                 "world.observe_locations",
             )
+        if a.tom and (world.observe_others == "none" or a.display == "none"):
+            tom = path_of(i, "tom")
+            cause = (
+                ("world.observe_others", 'world.observe_others = "none"')
+                if world.observe_others == "none"
+                else (path_of(i, "display"), f'{path_of(i, "display")} = "none"')
+            )
+            raise fail(
+                f"{tom} = true has nothing to read with {cause[1]}: theory of mind reads the "
+                "labels others display; let agents see each other and show their labels",
+                tom,
+                cause[0],
+            )
         if a.detection == 1.0 and world.object == "absent" and not a.prior.absent_state:
             detection, prior = path_of(i, "detection"), path_of(i, "prior")
             raise fail(

@@ -206,6 +206,14 @@ BAD = [
         {"world": {"observe_locations": False}, "conditions": {"t": {"agents.tom": True}}},
         ["conditions.t: agents.tom = true needs world.observe_locations = true"],
     ),
+    (
+        {"agents": {"tom": True}, "world": {"observe_others": "none"}},
+        ['agents.tom = true has nothing to read with world.observe_others = "none"'],
+    ),
+    (
+        {"agents": {"display": "none"}, "conditions": {"t": {"agents.tom": True}}},
+        ['conditions.t: agents.tom = true has nothing to read with agents.display = "none"'],
+    ),
     ({"agents": {"contagion": 1.5}}, ["agents.contagion = 1.5", "[0, 1]"]),
     ({"agents": {"contagion": -0.1}}, ["agents.contagion = -0.1", "[0, 1]"]),
     ({"agents": {"tom_noise": 0}}, ["agents.tom_noise = 0", "(0, 1]"]),

@@ -159,13 +159,15 @@ def small_experiments(draw):
     each = []
     if display != "none" and count > 1 and draw(st.booleans()):
         each = [{"index": count - 1, "display": "random" if display == "honest" else "honest"}]
+    observe = draw(st.sampled_from(["everyone", "radius", "colocated", "none"]))
+    readable = locations and observe != "none" and display != "none"  # ToM has labels to read
     return {
         "world": {
             "graph": graph,
             "graph_params": params.get(graph, {}),
             "start": draw(st.sampled_from([0, "spread"])),
             "object": draw(st.sampled_from([1, "random", "absent"])),
-            "observe_others": draw(st.sampled_from(["everyone", "radius", "colocated", "none"])),
+            "observe_others": observe,
             "radius": draw(st.integers(0, 2)),
             "observe_locations": locations,
             "steps": draw(st.integers(1, 6)),
@@ -176,7 +178,7 @@ def small_experiments(draw):
             "horizon": draw(st.integers(1, 3)),
             "selection": draw(st.sampled_from(["stochastic", "deterministic"])),
             "display": display,
-            "tom": locations and draw(st.booleans()),
+            "tom": readable and draw(st.booleans()),
             "tom_standin": draw(st.sampled_from(["self", "prior"])),
             "contagion": draw(st.sampled_from([0.0, 0.5, 1.0])),
             "prior": draw(st.sampled_from(["uniform", "uniform_no_absent"])),
