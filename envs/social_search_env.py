@@ -1,7 +1,7 @@
 """The PettingZoo shell of the shared search world: ``ParallelEnv`` and AEC forms.
 
 A thin layer over the pure engine (:mod:`envs.social_search`): it checks actions
-(:func:`parse_action`), keeps the current :class:`~envs.social_search.WorldState`, and builds
+(:mod:`envs.actions`), keeps the current :class:`~envs.social_search.WorldState`, and builds
 the per-agent dicts PettingZoo expects from the engine's stacked arrays. It adds nothing to
 the dynamics. The public, versioned entry point is :mod:`envs.social_search_v0`, whose
 docstring is the environment's card (spaces, values, options, version history).
@@ -23,6 +23,7 @@ from social_affect.seeding import world_rng
 from social_affect.worlds import World
 
 from . import rendering
+from .actions import action_space, allowed_actions, mask_space, parse_action, parse_actions
 from .config import NOT_SEEN, NUM_LABELS, SocialSearchConfig
 from .social_search import (
     WorldState,
@@ -36,101 +37,6 @@ from .social_search import (
 )
 
 RENDER_MODES: tuple[str, ...] = ("human", "ansi", "rgb_array")
-_INT_TYPES = (int, np.integer)
-_BOOL_TYPES = (bool, np.bool_)
-
-
-# --------------------------------------------------------------------------------------------
-# Actions
-# --------------------------------------------------------------------------------------------
-
-
-def allowed_actions(config: SocialSearchConfig) -> str:
-    """What one agent's action may be, in words (for error messages)."""
-    num_nodes = config.num_nodes
-    if config.displays:
-        return (
-            f"a pair (move target in 0..{num_nodes - 1}, displayed label in "
-            f"0..{NUM_LABELS - 1}), MultiDiscrete([{num_nodes}, {NUM_LABELS}])"
-        )
-    return f"an integer move target in 0..{num_nodes - 1}, Discrete({num_nodes})"
-
-
-def parse_action(config: SocialSearchConfig, agent: str, value: Any) -> int | tuple[int, int]:
-    """One agent's action as a move (displays off) or a (move, label) pair (displays on).
-
-    Python and numpy integers are accepted; booleans, floats, strings and wrong shapes are not.
-
-    Raises
-    ------
-    ValueError
-        Naming ``agent``, what is allowed and the value given.
-    """
-    num_nodes = config.num_nodes
-    bad = ValueError(
-        f"invalid action for {agent!r}: expected {allowed_actions(config)}, got {value!r}"
-    )
-    if config.displays:
-        if isinstance(value, np.ndarray):
-            if value.shape != (2,) or value.dtype.kind not in "iu":
-                raise bad
-            move, label = value.tolist()
-        elif isinstance(value, list | tuple) and len(value) == 2:
-            if not all(_is_int(x) for x in value):
-                raise bad
-            move, label = (int(x) for x in value)
-        else:
-            raise bad
-        if not (0 <= move < num_nodes and 0 <= label < NUM_LABELS):
-            raise bad
-        return move, label
-    if isinstance(value, np.ndarray):
-        if value.shape != () or value.dtype.kind not in "iu":
-            raise bad
-        value = value.item()
-    if not _is_int(value) or not 0 <= value < num_nodes:
-        raise bad
-    return int(value)
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, _INT_TYPES) and not isinstance(value, _BOOL_TYPES)
-
-
-def _fast_parse(values: list[Any], displays: bool, num_nodes: int) -> np.ndarray | None:
-    """All actions as one int64 array if every one is valid, else None (then check each).
-
-    Vectorised: one ``np.asarray`` and range check over all agents; the per-value Python work
-    is a ``type`` lookup, so booleans and floats cannot slip through numpy's type promotion.
-    """
-    types = set(map(type, values))
-    if displays:
-        if types != {np.ndarray}:
-            return None  # lists/tuples, or junk: the careful per-agent path decides
-        if any(v.dtype.kind not in "iu" for v in values):
-            return None
-        try:
-            array = np.asarray(values)
-        except ValueError:  # ragged shapes
-            return None
-        if array.shape != (len(values), 2):
-            return None
-        if len(values) and (
-            array.min() < 0 or array[:, 0].max() >= num_nodes or array[:, 1].max() >= NUM_LABELS
-        ):
-            return None
-        return array.astype(np.int64, copy=False)
-    if not all(issubclass(t, _INT_TYPES) and not issubclass(t, _BOOL_TYPES) for t in types):
-        return None
-    try:
-        array = np.asarray(values)
-    except OverflowError:
-        return None
-    if array.dtype.kind not in "iu" or array.shape != (len(values),):
-        return None
-    if len(values) and (array.min() < 0 or array.max() >= num_nodes):
-        return None
-    return array.astype(np.int64, copy=False)
 
 
 # --------------------------------------------------------------------------------------------
@@ -219,7 +125,7 @@ class SocialSearchParallelEnv(ParallelEnv):
         self._rng: np.random.Generator | None = None
 
         self.observation_spaces = {a: self._observation_space() for a in self.possible_agents}
-        self.action_spaces = {a: self._action_space() for a in self.possible_agents}
+        self.action_spaces = {a: action_space(config) for a in self.possible_agents}
         low, high = state_bounds(config)
         self.state_space = spaces.Box(low=low, high=high, dtype=np.int64)
         self._num_nodes = config.num_nodes
@@ -270,22 +176,8 @@ class SocialSearchParallelEnv(ParallelEnv):
         if config.displays and config.observe_locations:
             items.append(("others_label_nodes", spaces.MultiDiscrete(slots)))
         if config.action_mask:
-            items.append(("action_mask", self._mask_space()))
+            items.append(("action_mask", mask_space(config)))
         return spaces.Dict(items)
-
-    def _mask_space(self) -> spaces.Space:
-        """Gymnasium's sampling-mask form: one int8 0/1 vector per discrete action part."""
-        moves = spaces.Box(low=0, high=1, shape=(self._config.num_nodes,), dtype=np.int8)
-        if not self._config.displays:
-            return moves
-        labels = spaces.Box(low=0, high=1, shape=(NUM_LABELS,), dtype=np.int8)
-        return spaces.Tuple((moves, labels))
-
-    def _action_space(self) -> spaces.Space:
-        config = self._config
-        if config.displays:
-            return spaces.MultiDiscrete(np.array([config.num_nodes, NUM_LABELS]))
-        return spaces.Discrete(config.num_nodes)
 
     def observation_space(self, agent: str) -> spaces.Space:
         """The observation space of ``agent`` (the same object on every call)."""
@@ -396,13 +288,7 @@ class SocialSearchParallelEnv(ParallelEnv):
         if actions.keys() != self._live:
             self._raise_for_agents(actions)
         live = self.agents
-        values = [actions[a] for a in live]
-        parsed = _fast_parse(values, self._config.displays, self._num_nodes)
-        if parsed is None:  # something unusual: parse one by one, naming the first bad agent
-            parsed = np.array(
-                [parse_action(self._config, a, v) for a, v in zip(live, values, strict=True)],
-                dtype=np.int64,
-            )
+        parsed = parse_actions(self._config, live, [actions[a] for a in live])
         index = self._state.active  # type: ignore[union-attr]
         moves = np.zeros(self._n, dtype=np.int64)
         if self._config.displays:
