@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from social_affect import planning
+from social_affect.planning import dispatch, recursion
 from social_affect.emotion import log_softmax
 from social_affect.model import GenerativeModel, visibility_likelihood
 from social_affect.planning import (
@@ -253,7 +254,7 @@ def test_auto_uses_the_recursion_exactly_where_it_applies(monkeypatch):
         raise AssertionError("the enumerator ran where the recursion applies")
 
     with monkeypatch.context() as patch:
-        patch.setattr(planning, "expected_free_energy", refuse)
+        patch.setattr(dispatch, "expected_free_energy", refuse)
         got = action_marginals(paper, paper.D, 3, 16.0)[0]
     np.testing.assert_allclose(got, expected, atol=1e-9)
 
@@ -262,7 +263,7 @@ def test_auto_uses_the_recursion_exactly_where_it_applies(monkeypatch):
     def refuse_recursion(*args, **kwargs):
         raise AssertionError("the recursion ran where it does not apply")
 
-    monkeypatch.setattr(planning, "recursive_log_marginals", refuse_recursion)
+    monkeypatch.setattr(dispatch, "recursive_log_marginals", refuse_recursion)
     got = action_marginals(paper, unknown, 2, 16.0)[0]
     assert got.sum() == pytest.approx(1.0)
 
@@ -355,7 +356,8 @@ def test_batched_recursion_equals_one_agent_at_a_time_and_static_g_broadcasts():
 
 
 def test_probability_space_and_log_space_recursions_agree():
-    from social_affect.planning import _linear_recursion, _log_recursion, node_tables
+    from social_affect.planning import node_tables
+    from social_affect.planning.recursion import _linear_recursion, _log_recursion
 
     rng = np.random.default_rng(21)
     world = random_world(7, 0.4, rng)
@@ -425,13 +427,13 @@ def test_only_the_rows_that_underflow_fall_back_to_log_space(monkeypatch):
     gamma = np.array([16.0, 1e5, 16.0, 4.0, 3e4])
     g = tables.node_efe(beliefs)[:, None, :]
     seen_rows = []
-    original = planning._log_recursion
+    original = recursion._log_recursion
 
     def spy(node_efe, current, tables, gamma, horizon):
         seen_rows.append(gamma.copy())
         return original(node_efe, current, tables, gamma, horizon)
 
-    monkeypatch.setattr(planning, "_log_recursion", spy)
+    monkeypatch.setattr(recursion, "_log_recursion", spy)
     batched = recursive_log_marginals(g, current, tables, gamma, 3)
     assert len(seen_rows) == 1
     np.testing.assert_array_equal(seen_rows[0], [1e5, 3e4])

@@ -276,9 +276,10 @@ def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions(
     monkeypatch, safe_log_scale
 ):
     from social_affect import planning
+    from social_affect.planning import recursion
 
     # 0: Z is rescaled after every step, as a long horizon needs
-    monkeypatch.setattr(planning, "_SAFE_LOG_SCALE", safe_log_scale)
+    monkeypatch.setattr(recursion, "_SAFE_LOG_SCALE", safe_log_scale)
     rng = np.random.default_rng(12)
     for world, depth in ((grid_world(5, 5), 1), (ring_world(27), 2), (grid_world(10, 10), 1)):
         n = world.num_nodes
@@ -295,7 +296,7 @@ def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions(
             g = rng.random((k, steps, n))
             values, marginal, failed = planning.plan_batch(g, current, tables, gamma, horizon)
             assert not failed.any()
-            log_path = np.exp(planning._log_recursion(g, current, tables, gamma, horizon))
+            log_path = np.exp(recursion._log_recursion(g, current, tables, gamma, horizon))
             np.testing.assert_allclose(marginal, log_path, rtol=0, atol=1e-12)
             np.testing.assert_allclose(marginal.sum(axis=1), 1.0, rtol=0, atol=1e-12)
             np.testing.assert_array_equal(
