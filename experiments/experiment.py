@@ -36,17 +36,17 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from envs.config import OBSERVE_MODES, SocialSearchConfig
+from experiments.toml_source import ANY_KEY, check_dotted, flatten, read_toml, show
+from experiments.toml_source import bad as _bad
+from experiments.toml_source import preset_names as _preset_names
 from social_affect.scenarios import object_prior
 from social_affect.validation import AGENT_SETTINGS, is_finite_number, is_integer
 from social_affect.worlds import BUILDERS, World
@@ -68,31 +68,6 @@ count: 10,000 agents at one node took 22 s and 5.7 GB for two steps on one core.
 MAX_STEPS = 100_000
 """Most rows per run (``world.steps``): over 3,000 times the presets' 30; a run's time and
 trace rows grow linearly with it."""
-
-
-# --------------------------------------------------------------------------------------------
-# Error messages
-# --------------------------------------------------------------------------------------------
-
-
-def show(value: Any) -> str:
-    """A value as it would be written in TOML (for error messages)."""
-    if isinstance(value, bool | np.bool_):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, Mapping):
-        if not value:
-            return "{}"
-        return "{ " + ", ".join(f"{k} = {show(v)}" for k, v in value.items()) + " }"
-    if isinstance(value, list | tuple):
-        items = [show(v) for v in value[:6]] + (["..."] if len(value) > 6 else [])
-        return "[" + ", ".join(items) + "]"
-    return repr(value)
-
-
-def _bad(path: str, value: Any, allowed: str) -> ValueError:
-    return ValueError(f"{path} = {show(value)} is not allowed: expected {allowed}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -428,21 +403,14 @@ class Experiment:
 
 def preset_names() -> tuple[str, ...]:
     """Names of the experiment presets shipped with the package (sweep presets excluded)."""
-    folder = resources.files("experiments.presets")
-    return tuple(
-        sorted(
-            entry.name[: -len(".toml")]
-            for entry in folder.iterdir()
-            if entry.name.endswith(".toml") and not entry.name.endswith("_sweep.toml")
-        )
-    )
+    return _preset_names("experiment")
 
 
 def load_experiment(source: str | os.PathLike) -> Experiment:
     """An experiment from a preset name or a TOML file path.
 
     A string without a path separator or ``.toml`` suffix is a preset name; anything else is
-    a file.
+    a file (:func:`experiments.toml_source.read_toml`).
 
     Raises
     ------
@@ -450,33 +418,8 @@ def load_experiment(source: str | os.PathLike) -> Experiment:
         For an unknown preset, a missing or unreadable file, invalid TOML, or a bad
         experiment (see :func:`experiment_from_dict`).
     """
-    text_source = os.fspath(source)
-    is_file = os.sep in text_source or text_source.endswith(".toml") or Path(text_source).is_file()
-    if not is_file:
-        folder = resources.files("experiments.presets")
-        entry = folder / f"{text_source}.toml"
-        if text_source not in preset_names():
-            raise ValueError(
-                f"unknown experiment preset {text_source!r}; presets: "
-                f"{', '.join(preset_names())} (or give the path of a .toml file)"
-            )
-        return _from_text(entry.read_text(encoding="utf-8"), text_source, f"preset {text_source}")
-    path = Path(text_source)
-    if not path.is_file():
-        raise ValueError(f"no experiment file at {path}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ValueError(f"cannot read experiment file {path}: {error}") from None
-    return _from_text(text, path.stem, str(path))
-
-
-def _from_text(text: str, default_name: str, where: str) -> Experiment:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ValueError(f"{where} is not valid TOML: {error}") from None
-    return experiment_from_dict(data, data.get("name", default_name))
+    found = read_toml(source, "experiment")
+    return experiment_from_dict(found.data, found.data.get("name", found.name))
 
 
 def experiment_from_dict(data: Mapping[str, Any], name: str) -> Experiment:
@@ -531,45 +474,29 @@ def experiment_from_dict(data: Mapping[str, Any], name: str) -> Experiment:
 
 def _flatten_overrides(table: Mapping[str, Any], where: str) -> dict[str, Any]:
     """Nested or dotted keys → ``{"section.field": value}`` (and ``world.graph_params.k``)."""
-    flat: dict[str, Any] = {}
-
-    def walk(prefix: tuple[str, ...], value: Any) -> None:
-        if isinstance(value, Mapping) and (
-            len(prefix) < 2 or (len(prefix) == 2 and prefix == ("world", "graph_params"))
-        ):
-            if not value and len(prefix) == 2:
-                flat[".".join(prefix)] = {}
-            for key, inner in value.items():
-                if not isinstance(key, str):
-                    raise ValueError(f"{where}: keys must be strings, got {key!r}")
-                walk(prefix + tuple(key.split(".")), inner)
-            return
-        flat[".".join(prefix)] = value
-
-    if not isinstance(table, Mapping):
-        raise _bad(where, table, "a table of dotted keys")
-    for key, value in table.items():
-        if not isinstance(key, str):
-            raise ValueError(f"{where}: keys must be strings, got {key!r}")
-        walk(tuple(key.split(".")), value)
+    flat = flatten(table, where, leaf=_is_setting)
     for key in flat:
         _check_dotted(key, where)
     return flat
 
 
+def _is_setting(prefix: tuple[str, ...], table: Mapping[str, Any]) -> bool:
+    """Whether a table at ``prefix`` is a field's value: below a section, except a table
+    field's sub-keys (an empty one sets the field to ``{}``)."""
+    if len(prefix) == 2 and prefix[0] == "world" and prefix[1] in _TABLE_FIELDS:
+        return not table
+    return len(prefix) >= 2
+
+
 def _check_dotted(key: str, where: str) -> None:
-    parts = key.split(".")
-    section = parts[0]
-    allowed_world = [f"world.{f.name}" for f in fields(WorldConfig)]
-    allowed_agents = ["agents.count", *(f"agents.{f}" for f in AGENT_FIELDS), "agents.each"]
-    allowed = [*allowed_world, "world.graph_params.<key>", *allowed_agents]
-    if section == "world" and len(parts) == 2 and key in allowed_world:
-        return
-    if section == "world" and len(parts) == 3 and parts[1] in _TABLE_FIELDS:
-        return
-    if section == "agents" and len(parts) == 2 and key in allowed_agents:
-        return
-    raise ValueError(f"{where}: unknown key {key!r}; allowed keys: {', '.join(allowed)}")
+    allowed = [
+        *(f"world.{f.name}" for f in fields(WorldConfig)),
+        *(f"world.{name}.{ANY_KEY}" for name in _TABLE_FIELDS),
+        "agents.count",
+        *(f"agents.{f}" for f in AGENT_FIELDS),
+        "agents.each",
+    ]
+    check_dotted(key, where, allowed)
 
 
 def _apply(
