@@ -14,8 +14,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from envs import social_search_v0
-from social_affect.agent import AgentSettings, agent_step, next_prior
-from social_affect.scenarios import SearchScenario, scenario_world, search_model
+from social_affect.agent import READOUT_FACTOR, agent_step, next_prior
+from social_affect.scenarios import SearchScenario, scenario_model, scenario_world
 from social_affect.seeding import agent_rng
 from social_affect.traces import run_id
 from social_affect.worlds import World, move_targets
@@ -87,16 +87,6 @@ class EnvWorld:
         return self._read(observations)
 
 
-def settings_of(scenario: SearchScenario) -> AgentSettings:
-    """The agent settings a scenario asks for."""
-    return AgentSettings(
-        horizon=scenario.horizon,
-        gamma=scenario.gamma,
-        alpha=scenario.alpha,
-        selection=scenario.selection,
-    )
-
-
 def make_world(scenario: SearchScenario, world: World, driver: str = "env") -> SearchWorld:
     """The world a scenario runs in, through the environment or directly."""
     if driver not in DRIVERS:
@@ -117,16 +107,17 @@ def run_scenario(scenario: SearchScenario, seed: int, driver: str = "env") -> li
         never taken.
     """
     graph = scenario_world(scenario)
-    model = search_model(graph, scenario)
+    model = scenario_model(scenario, graph)
     world = make_world(scenario, graph, driver)
-    settings = settings_of(scenario)
     rng = agent_rng(seed, 0)
     node, visible = world.reset(seed)
     prior = model.D
     found = False
     rows = []
     for t in range(scenario.num_steps):
-        step = agent_step(model, settings, prior, (node, VISIBLE if visible else NOT_VISIBLE), rng)
+        step = agent_step(
+            model, scenario.agent, prior, (node, VISIBLE if visible else NOT_VISIBLE), rng
+        )
         found = found or visible
         r = step.readout
         rows.append(
@@ -148,7 +139,7 @@ def run_scenario(scenario: SearchScenario, seed: int, driver: str = "env") -> li
                 "radius": r.radius,
                 "angle_deg": r.angle_deg,
                 "label": r.label,
-                "q_object": np.asarray(step.qs[settings.readout_factor], dtype=float),
+                "q_object": np.asarray(step.qs[READOUT_FACTOR], dtype=float),
             }
         )
         if t + 1 < scenario.num_steps:

@@ -15,47 +15,13 @@ from . import emotion
 from .inference import exact_posterior, marginals, predict
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, select_action
-from .validation import agent_setting, require_int
+from .spec import AgentSpec
+from .validation import require_int
 
-
-@dataclass(frozen=True)
-class AgentSettings:
-    """How an agent plans and acts.
-
-    Attributes
-    ----------
-    horizon : int
-        Policy length H >= 1.
-    gamma : float
-        Policy precision (> 0).
-    alpha : float
-        Action precision (> 0), used by stochastic selection.
-    selection : str
-        ``"stochastic"`` or ``"deterministic"``.
-    readout_modality : int
-        Modality whose preferences give utility (the paper's visibility modality).
-    readout_factor : int
-        Factor whose posterior entropy gives arousal (the paper's object factor).
-    planner : str
-        ``"auto"`` (the exact recursion where it applies, else enumeration), ``"enumerate"``
-        (always the reference enumerator) or ``"recursion"`` (error where it does not apply).
-    """
-
-    horizon: int = 4
-    gamma: float = 16.0
-    alpha: float = 16.0
-    selection: str = "stochastic"
-    readout_modality: int = 1
-    readout_factor: int = 1
-    planner: str = "auto"
-
-    def __post_init__(self) -> None:
-        for name in ("horizon", "gamma", "alpha", "selection"):
-            agent_setting(name, getattr(self, name))
-        require_int("readout_modality", self.readout_modality, 0)
-        require_int("readout_factor", self.readout_factor, 0)
-        if self.planner not in PLANNERS:
-            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
+READOUT_MODALITY = 1
+"""The modality whose preferences give utility: the search model's visibility."""
+READOUT_FACTOR = 1
+"""The factor whose posterior entropy gives arousal: the search model's object."""
 
 
 @dataclass(frozen=True)
@@ -98,16 +64,17 @@ def read_affect(
     prior: Sequence[np.ndarray],
     qs: Sequence[np.ndarray],
     obs: Sequence[int],
-    settings: AgentSettings,
+    readout_modality: int = READOUT_MODALITY,
+    readout_factor: int = READOUT_FACTOR,
 ) -> Readout:
     """Valence, arousal and label of one step.
 
-    Utility and expected utility use modality ``settings.readout_modality`` only; the
-    prediction combines the posterior over every other factor (the agent's observed
-    location) with the prior over ``settings.readout_factor`` (the belief carried from t-1).
-    Arousal is the normalised entropy of the posterior over ``settings.readout_factor``.
+    Utility and expected utility use modality ``readout_modality`` only; the prediction
+    combines the posterior over every other factor (the agent's observed location) with the
+    prior over ``readout_factor`` (the belief carried from t-1). Arousal is the normalised
+    entropy of the posterior over ``readout_factor``.
     """
-    m, f = settings.readout_modality, settings.readout_factor
+    m, f = readout_modality, readout_factor
     log_c = model.log_C[m]
     mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
     p_outcome = model.A_full[m]
@@ -124,40 +91,54 @@ def read_affect(
 
 def agent_step(
     model: GenerativeModel,
-    settings: AgentSettings,
+    agent: AgentSpec,
     prior: Sequence[np.ndarray],
     obs: Sequence[int],
     rng: np.random.Generator,
+    *,
+    planner: str = "auto",
+    readout_modality: int = READOUT_MODALITY,
+    readout_factor: int = READOUT_FACTOR,
 ) -> AgentStep:
     """Infer the posterior, read affect, plan and choose the next move.
 
     Parameters
     ----------
     model : GenerativeModel
-    settings : AgentSettings
+        A, B, C, D (for a search, :func:`social_affect.scenarios.search_model` of ``agent``).
+    agent : AgentSpec
+        The planning and selection settings used here: ``horizon``, ``gamma``, ``alpha``,
+        ``selection`` (the model already holds the prior, detection and preference).
     prior : sequence of np.ndarray
         Belief before this observation (D at t = 0, else :func:`next_prior`).
     obs : sequence of int
         One outcome index per modality.
     rng : np.random.Generator
         Used by stochastic selection only.
+    planner : {"auto", "enumerate", "recursion"}
+        The exact recursion where it applies, else enumeration; always the reference
+        enumerator; or the recursion (an error where it does not apply).
+    readout_modality, readout_factor : int
+        The modality whose preferences give utility and the factor whose entropy gives
+        arousal (the search model's visibility and object).
     """
-    if settings.readout_modality >= len(model.A) or settings.readout_factor >= len(model.B):
+    if planner not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
+    require_int("readout_modality", readout_modality, 0)
+    require_int("readout_factor", readout_factor, 0)
+    if readout_modality >= len(model.A) or readout_factor >= len(model.B):
         raise ValueError(
-            f"readout_modality {settings.readout_modality} / readout_factor "
-            f"{settings.readout_factor} do not exist in a model with {len(model.A)} modalities "
-            f"and {len(model.B)} factors"
+            f"readout_modality {readout_modality} / readout_factor {readout_factor} do not "
+            f"exist in a model with {len(model.A)} modalities and {len(model.B)} factors"
         )
     joint, _ = exact_posterior(model, prior, obs)
     qs = marginals(joint)
-    readout = read_affect(model, prior, qs, obs, settings)
-    marginal_per_factor = action_marginals(
-        model, qs, settings.horizon, settings.gamma, method=settings.planner
-    )
+    readout = read_affect(model, prior, qs, obs, readout_modality, readout_factor)
+    marginal_per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
     controlled = int(np.argmax(model.num_controls))
     marginal = marginal_per_factor[controlled]
     action = select_action(
-        marginal, settings.alpha, rng, deterministic=settings.selection == "deterministic"
+        marginal, agent.alpha, rng, deterministic=agent.selection == "deterministic"
     )
     return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
 

@@ -40,11 +40,11 @@ from threadpoolctl import ThreadpoolController
 
 from . import emotion
 from .planning import NodeTables, Scratch, plan_batch
-from .social import LABEL_UNIT_VECTORS, NO_PULL_RESULTANT, NUM_LABELS, AgentParams
+from .social import LABEL_UNIT_VECTORS, NO_PULL_RESULTANT, NUM_LABELS
+from .spec import AgentSpec
 from .worlds import World, move_targets
 
 __all__ = [
-    "AgentParams",
     "Beliefs",
     "Group",
     "Population",
@@ -104,14 +104,14 @@ class Population:
     Attributes
     ----------
     world : World
-    agents : tuple of AgentParams
+    agents : tuple of AgentSpec
     groups : tuple of Group
     group_of, row_of : np.ndarray, shape (b,), int64
         Agent i is row ``row_of[i]`` of group ``group_of[i]``.
     """
 
     world: World
-    agents: tuple[AgentParams, ...]
+    agents: tuple[AgentSpec, ...]
     groups: tuple[Group, ...]
     group_of: np.ndarray
     row_of: np.ndarray
@@ -286,30 +286,30 @@ def _group_tables(world: World, detection: float, log_c: np.ndarray, absent: boo
     )
 
 
-def build_population(world: World, agents: Sequence[AgentParams]) -> Population:
+def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
     """Group agents by (detection, preference, S) and build one set of tables per group.
 
     Raises
     ------
     ValueError
-        If there are no agents, one is not an :class:`AgentParams`, or its D does not fit the
-        world (``S = N + absent_state``), naming the agent.
+        If there are no agents, one is not an :class:`AgentSpec`, or its prior does not fit
+        the world (a remembered node outside it, given values of another length), naming the
+        agent.
     """
     agents = tuple(agents)
     if not agents:
         raise ValueError("a population needs at least one agent")
     n = world.num_nodes
     keys: dict[tuple, list[int]] = {}
-    for i, params in enumerate(agents):
-        if not isinstance(params, AgentParams):
-            raise ValueError(f"agent {i} must be an AgentParams, got {type(params).__name__}")
-        expected = n + int(params.absent_state)
-        if params.num_states != expected:
-            raise ValueError(
-                f"agent {i}: D has {params.num_states} states; on a {n}-node world with "
-                f"absent_state={params.absent_state} it needs {expected}"
-            )
-        keys.setdefault((params.detection, params.preference, params.absent_state), []).append(i)
+    priors = []
+    for i, spec in enumerate(agents):
+        if not isinstance(spec, AgentSpec):
+            raise ValueError(f"agent {i} must be an AgentSpec, got {type(spec).__name__}")
+        try:
+            priors.append(spec.prior.vector(n))
+        except ValueError as error:
+            raise ValueError(f"agent {i}: {error}") from None
+        keys.setdefault((spec.detection, spec.preference, spec.prior.absent_state), []).append(i)
     groups = []
     group_of = np.zeros(len(agents), dtype=np.int64)
     row_of = np.zeros(len(agents), dtype=np.int64)
@@ -330,7 +330,7 @@ def build_population(world: World, agents: Sequence[AgentParams]) -> Population:
                 num_states=n + int(absent),
                 absent_state=absent,
                 tables=_group_tables(world, detection, log_c, absent),
-                D=np.stack([a.D for a in members_params]),
+                D=np.stack([priors[i] for i in members]),
                 gamma=column("gamma", float),
                 alpha=column("alpha", float),
                 horizon=column("horizon", np.int64),

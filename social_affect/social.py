@@ -82,10 +82,12 @@ import numpy as np
 from . import emotion
 from .emotion import LABELS
 from .inference import check_prior
-from .model import GenerativeModel, visibility_likelihood
+from .model import visibility_likelihood
 from .planning import action_marginals, select_from_draw
-from .validation import AGENT_SETTINGS, agent_setting, require_int
-from .worlds import World, location_transitions
+from .scenarios import search_model
+from .spec import AgentSpec
+from .validation import require_int
+from .worlds import World
 
 NUM_LABELS = len(LABELS)
 NO_PULL_RESULTANT = 1e-12
@@ -99,92 +101,23 @@ LABEL_UNIT_VECTORS: np.ndarray = np.array(
 LABEL_UNIT_VECTORS.setflags(write=False)
 
 
-@dataclass(frozen=True)
-class AgentParams:
-    """One agent's generative model and settings (the object factor and the social channel).
-
-    Attributes
-    ----------
-    D : np.ndarray, shape (S,)
-        Prior over the object factor; ``S = N + absent_state``, "absent" last.
-    absent_state : bool
-        Whether the object factor has the extra last state "absent".
-    detection : float
-        ``p = P(visible | agent on the object)`` in (0.5, 1].
-    preference : float
-        ``C = [preference, 0]``: logits over (visible, not visible).
-    horizon : int
-        Planning horizon H >= 1.
-    gamma, alpha : float
-        Policy and action precision (> 0).
-    selection : str
-        ``"stochastic"`` or ``"deterministic"``.
-    tom : bool
-        Read others' labels as evidence about the object (theory of mind).
-    tom_noise : float
-        ε in (0, 1]: the chance that a shown label is uniform rather than the felt one.
-    tom_standin : str
-        ``"self"`` (the observer's prior this step) or ``"prior"`` (D) for the other's belief.
-    contagion : float
-        λ in [0, 1]: the pull of seen labels on the felt point.
-    """
-
-    D: np.ndarray
-    absent_state: bool
-    detection: float = 0.95
-    preference: float = 1.0
-    horizon: int = 4
-    gamma: float = 16.0
-    alpha: float = 16.0
-    selection: str = "stochastic"
-    tom: bool = False
-    tom_noise: float = 0.1
-    tom_standin: str = "self"
-    contagion: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.absent_state, bool | np.bool_):
-            raise ValueError(f"absent_state must be True or False, got {self.absent_state!r}")
-        D = np.array(self.D, dtype=float)
-        if D.ndim != 1 or D.size < 2:
-            raise ValueError(f"D must be a vector of at least 2 object states, got shape {D.shape}")
-        if not np.all(np.isfinite(D)) or (D < 0).any() or abs(float(D.sum()) - 1.0) > 1e-9:
-            raise ValueError(
-                f"D must be finite, non-negative and sum to 1 (within 1e-9), got {D!r}"
-            )
-        D.setflags(write=False)
-        object.__setattr__(self, "D", D)
-        for name in AGENT_SETTINGS:
-            object.__setattr__(self, name, agent_setting(name, getattr(self, name)))
-
-    @property
-    def num_states(self) -> int:
-        """S, the number of object states."""
-        return self.D.size
-
-    @property
-    def log_c(self) -> np.ndarray:
-        """``ln P(o | C)`` over (visible, not visible), shape (2,)."""
-        return emotion.log_softmax(np.array([self.preference, 0.0]))
+def _num_nodes(agent: AgentSpec, num_states: int) -> int:
+    return num_states - int(agent.prior.absent_state)
 
 
-def _num_nodes(params: AgentParams) -> int:
-    return params.num_states - int(params.absent_state)
-
-
-def outcome_likelihood(params: AgentParams, node: int) -> np.ndarray:
+def outcome_likelihood(agent: AgentSpec, num_states: int, node: int) -> np.ndarray:
     """``P(o | x, k)`` for an agent at node k, shape (2, S) (row 0 seen, 1 not seen)."""
-    n = _num_nodes(params)
+    n = _num_nodes(agent, num_states)
     require_int("node", node, 0, n - 1)
-    return visibility_likelihood(n, params.detection, params.absent_state)[:, node, :]
+    return visibility_likelihood(n, agent.detection, agent.prior.absent_state)[:, node, :]
 
 
-def predicted_label(params: AgentParams, standin: np.ndarray, node: int, outcome: int) -> int:
+def predicted_label(agent: AgentSpec, standin: np.ndarray, node: int, outcome: int) -> int:
     """ℓ̂(o, k): the label the observer predicts for another who saw ``outcome`` at ``node``.
 
     Parameters
     ----------
-    params : AgentParams
+    agent : AgentSpec
         The observer's (its detection, C and S stand in for the other's).
     standin : np.ndarray, shape (S,)
         b, the stand-in for the other's belief before the outcome.
@@ -198,27 +131,27 @@ def predicted_label(params: AgentParams, standin: np.ndarray, node: int, outcome
     int
         Index into :data:`social_affect.emotion.LABELS`.
     """
-    likelihood = outcome_likelihood(params, node)
+    likelihood = outcome_likelihood(agent, standin.size, node)
     p_outcome = standin @ likelihood.T  # P(o' | k, b), shape (2,)
     evidence = p_outcome[outcome]
     after = standin * likelihood[outcome] / evidence if evidence > 0 else standin
-    log_c = params.log_c
+    log_c = agent.log_c
     valence = log_c[outcome] - p_outcome @ log_c
-    arousal = emotion.arousal(emotion.entropy(after), params.num_states)
+    arousal = emotion.arousal(emotion.entropy(after), standin.size)
     _, angle = emotion.polar(valence, arousal)
     return int(emotion.label_index(angle))
 
 
 def tom_label_likelihood(
-    params: AgentParams, standin: np.ndarray, label: int, node: int
+    agent: AgentSpec, standin: np.ndarray, label: int, node: int
 ) -> np.ndarray:
     """``P(ℓ | x, k)`` of equation (1) for every object state x, shape (S,)."""
     require_int("label", label, 0, NUM_LABELS - 1)
-    likelihood = outcome_likelihood(params, node)
-    eps = params.tom_noise
-    total = np.zeros(params.num_states)
+    likelihood = outcome_likelihood(agent, standin.size, node)
+    eps = agent.tom_noise
+    total = np.zeros(standin.size)
     for outcome in (0, 1):
-        shown = predicted_label(params, standin, node, outcome)
+        shown = predicted_label(agent, standin, node, outcome)
         total += likelihood[outcome] * ((1.0 - eps) * (label == shown) + eps / NUM_LABELS)
     return total
 
@@ -277,27 +210,9 @@ class SocialStep:
     seen_label_prob: np.ndarray
 
 
-def search_model_of(world: World, params: AgentParams) -> GenerativeModel:
-    """The full two-factor generative model of an agent (dense B: for small references)."""
-    n = world.num_nodes
-    if params.num_states != n + int(params.absent_state):
-        raise ValueError(
-            f"D has {params.num_states} states; a {n}-node world needs {n + params.absent_state}"
-        )
-    return GenerativeModel(
-        A=(np.eye(n), visibility_likelihood(n, params.detection, params.absent_state)),
-        A_dependencies=((0,), (0, 1)),
-        B=(location_transitions(world.adjacency), np.eye(params.num_states)[:, :, None]),
-        C=(np.zeros(n), np.array([params.preference, 0.0])),
-        D=(np.eye(n)[0], params.D),
-        factor_names=("location", "object"),
-        modality_names=("location", "visibility"),
-    )
-
-
 def reference_step(
     world: World,
-    params: AgentParams,
+    agent: AgentSpec,
     prior: np.ndarray,
     node: int,
     visible: bool,
@@ -311,7 +226,7 @@ def reference_step(
     Parameters
     ----------
     world : World
-    params : AgentParams
+    agent : AgentSpec
     prior : np.ndarray, shape (S,)
         The belief over the object before this step (D at t = 0).
     node : int
@@ -325,38 +240,38 @@ def reference_step(
     planner : str
         Passed to :func:`social_affect.planning.action_marginals`.
     """
-    model = search_model_of(world, params)
+    model = search_model(world, agent)
     prior = check_prior(model, (np.eye(world.num_nodes)[node], prior))[1]
     if len(seen_labels) != len(seen_nodes):
         raise ValueError("seen_labels and seen_nodes must be parallel (the same length)")
     outcome = 0 if visible else 1
-    standin = prior if params.tom_standin == "self" else params.D
-    posterior = prior * outcome_likelihood(params, node)[outcome]
+    standin = prior if agent.tom_standin == "self" else model.D[1]
+    posterior = prior * outcome_likelihood(agent, prior.size, node)[outcome]
     probabilities = np.full(len(seen_labels), np.nan)
-    if params.tom:
+    if agent.tom:
         for j, (label, k) in enumerate(zip(seen_labels, seen_nodes, strict=True)):
-            likelihood = tom_label_likelihood(params, standin, int(label), int(k))
+            likelihood = tom_label_likelihood(agent, standin, int(label), int(k))
             probabilities[j] = empathic_accuracy(standin, likelihood)
             posterior = posterior * likelihood
     evidence = posterior.sum()
     if not evidence > 0:
         raise ValueError(f"observation at node {node} has zero probability under the prior")
     posterior = posterior / evidence
-    log_c = params.log_c
+    log_c = agent.log_c
     utility = float(log_c[outcome])
-    p_visible = prior @ outcome_likelihood(params, node)[0]
+    p_visible = prior @ outcome_likelihood(agent, prior.size, node)[0]
     expected_utility = float(p_visible * log_c[0] + (1.0 - p_visible) * log_c[1])
     own_valence = utility - expected_utility
     h = float(emotion.entropy(posterior))
-    own_arousal = float(emotion.arousal(h, params.num_states))
-    valence, arousal = contagion_point(own_valence, own_arousal, seen_labels, params.contagion)
+    own_arousal = float(emotion.arousal(h, prior.size))
+    valence, arousal = contagion_point(own_valence, own_arousal, seen_labels, agent.contagion)
     radius, angle = emotion.polar(valence, arousal)
     qs = (np.eye(world.num_nodes)[node], posterior)
-    marginal = action_marginals(model, qs, params.horizon, params.gamma, method=planner)[0]
-    if params.selection == "deterministic":
+    marginal = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)[0]
+    if agent.selection == "deterministic":
         action = int(np.argmax(marginal))
     else:
-        action = select_from_draw(marginal, params.alpha, draw)
+        action = select_from_draw(marginal, agent.alpha, draw)
     return SocialStep(
         q_object=posterior,
         utility=utility,

@@ -1,0 +1,302 @@
+"""One agent's settings, declared once: :class:`AgentSpec` and its prior, :class:`Prior`.
+
+Every way of making an agent takes this one frozen value: the paper's scenarios
+(:class:`social_affect.scenarios.SearchScenario` holds one), the single-agent step
+(:func:`social_affect.agent.agent_step`), the reference social step and the batched population
+(:mod:`social_affect.social`, :mod:`social_affect.population`), and the experiment files
+(``[agents]`` keys are the field names below). Each field's rule lives in :data:`SETTINGS`, so a
+setting is checked the same way wherever it is given; an experiment file reports a broken rule
+with its own key path, a Python caller with the field name.
+
+Adding a setting: add the field to :class:`AgentSpec` with its default and docs, add its rule
+to :data:`SETTINGS`, and use it where it acts. The experiment files accept it at once
+(``agents.<name>``), and the trace provenance records it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from .emotion import log_softmax
+from .validation import is_finite_number, is_integer
+
+SELECTIONS: tuple[str, ...] = ("stochastic", "deterministic")
+"""Action selection: sample ``softmax(alpha ln marginal)``, or take the argmax."""
+STANDINS: tuple[str, ...] = ("self", "prior")
+"""Whose belief a theory-of-mind observer simulates for the other: its own prior, or D."""
+DISPLAYS: tuple[str, ...] = ("honest", "random", "none")
+"""What an agent shows with each move: its felt label, a uniform random label, or nothing."""
+PRIOR_KINDS: tuple[str, ...] = ("uniform", "remembered", "given")
+"""The forms of D: uniform, ``softmax(precision * onehot(remembered))``, or given values."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What one agent setting allows: a test of the value, its plain form and, in words, why.
+
+    ``choices`` (a setting naming one of a few strings) and ``bool`` settings describe
+    themselves with the caller's ``show``, so a file's errors can read as the file does.
+    """
+
+    accepts: Callable[[Any], bool]
+    convert: Callable[[Any], Any]
+    allowed: str = ""
+    choices: tuple[str, ...] = ()
+
+    def describe(self, show: Callable[[Any], str] = repr) -> str:
+        """What the setting allows, in words (values written with ``show``)."""
+        if self.choices:
+            return "one of " + ", ".join(show(c) for c in self.choices)
+        if self.convert is bool:
+            return f"{show(True)} or {show(False)}"
+        return self.allowed
+
+
+def _number(test: Callable[[float], bool], allowed: str) -> Setting:
+    return Setting(lambda v: is_finite_number(v) and test(float(v)), float, allowed)
+
+
+def _choice(choices: tuple[str, ...]) -> Setting:
+    return Setting(lambda v: isinstance(v, str) and v in choices, str, choices=choices)
+
+
+SETTINGS: dict[str, Setting] = {
+    "detection": _number(lambda x: 0.5 < x <= 1.0, "a number in (0.5, 1]"),
+    "preference": _number(lambda x: True, "a finite number"),
+    "horizon": Setting(lambda v: is_integer(v) and v >= 1, int, "an integer >= 1"),
+    "gamma": _number(lambda x: x > 0, "a number > 0"),
+    "alpha": _number(lambda x: x > 0, "a number > 0"),
+    "selection": _choice(SELECTIONS),
+    "display": _choice(DISPLAYS),
+    "tom": Setting(lambda v: isinstance(v, bool | np.bool_), bool),
+    "tom_noise": _number(
+        lambda x: 0.0 < x <= 1.0, "a number in (0, 1] (epsilon; 0 would make labels certain)"
+    ),
+    "tom_standin": _choice(STANDINS),
+    "contagion": _number(lambda x: 0.0 <= x <= 1.0, "a number in [0, 1]"),
+}
+"""The rule of every scalar field of :class:`AgentSpec` (the prior has its own checks)."""
+
+
+def setting(name: str, value: Any) -> Any:
+    """``value`` of the agent setting ``name`` in its plain form (float, int, str or bool).
+
+    Raises
+    ------
+    ValueError
+        ``"<name> must be <what is allowed>, got <value>"``.
+    """
+    rule = SETTINGS[name]
+    if not rule.accepts(value):
+        raise ValueError(f"{name} must be {rule.describe()}, got {value!r}")
+    return rule.convert(value)
+
+
+def object_prior(
+    num_nodes: int, absent_state: bool, remembered_node: int | None, precision: float
+) -> np.ndarray:
+    """Prior D over the object factor, shape ``(N + absent_state,)``.
+
+    Uniform when ``remembered_node`` is None, else ``softmax(precision * onehot(k))``.
+    """
+    num_object = num_nodes + int(absent_state)
+    if num_object < 2:
+        raise ValueError(f"the object factor needs at least two states, got {num_object}")
+    if remembered_node is None:
+        return np.full(num_object, 1.0 / num_object)
+    if not 0 <= remembered_node < num_nodes:
+        raise ValueError(
+            f"remembered_node must be a node in 0..{num_nodes - 1}, got {remembered_node}"
+        )
+    logits = np.zeros(num_object)
+    logits[remembered_node] = precision
+    weights = np.exp(logits - logits.max())
+    return weights / weights.sum()
+
+
+@dataclass(frozen=True)
+class Prior:
+    """The prior D over an agent's object factor.
+
+    Attributes
+    ----------
+    kind : {"uniform", "remembered", "given"}
+        Uniform over the object states; a remembered node,
+        ``softmax(precision * onehot(remembered))``; or the probabilities in ``values``.
+    remembered : int or None
+        The remembered node (``kind == "remembered"`` only).
+    precision : float
+        Logit gap of the remembered node.
+    absent_state : bool
+        Whether the object factor has the "absent" state (last, index N).
+    values : tuple of float
+        D itself (``kind == "given"`` only), of length ``N + absent_state``.
+
+    Experiment files write the uniform forms as ``"uniform"`` (with the absent state) and
+    ``"uniform_no_absent"``, and a remembered node as ``{ remembered = k, precision = 5 }``.
+    """
+
+    kind: str = "uniform"
+    remembered: int | None = None
+    precision: float = 5.0
+    absent_state: bool = True
+    values: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in PRIOR_KINDS:
+            raise ValueError(f"prior kind must be one of {PRIOR_KINDS}, got {self.kind!r}")
+        if not isinstance(self.absent_state, bool | np.bool_):
+            raise ValueError(f"absent_state must be True or False, got {self.absent_state!r}")
+        object.__setattr__(self, "absent_state", bool(self.absent_state))
+        if (self.kind == "remembered") != (self.remembered is not None):
+            raise ValueError(
+                "a remembered prior needs a node (remembered = k), and only it takes one; "
+                f"got kind {self.kind!r} with remembered={self.remembered!r}"
+            )
+        if self.remembered is not None and (not is_integer(self.remembered) or self.remembered < 0):
+            raise ValueError(f"remembered must be a node index >= 0, got {self.remembered!r}")
+        if not is_finite_number(self.precision):
+            raise ValueError(f"prior precision must be a finite number, got {self.precision!r}")
+        object.__setattr__(self, "precision", float(self.precision))
+        if (self.kind == "given") != (len(self.values) > 0):
+            raise ValueError("a given prior needs its values, and only it takes them")
+        if self.kind == "given":
+            D = np.asarray(self.values, dtype=float)
+            if D.ndim != 1 or D.size < 2:
+                raise ValueError(
+                    f"D must be a vector of at least 2 object states, got shape {D.shape}"
+                )
+            if not np.all(np.isfinite(D)) or (D < 0).any() or abs(float(D.sum()) - 1.0) > 1e-9:
+                raise ValueError(
+                    f"D must be finite, non-negative and sum to 1 (within 1e-9), got {D!r}"
+                )
+            object.__setattr__(self, "values", tuple(float(x) for x in D))
+
+    @classmethod
+    def given(cls, D: Any, absent_state: bool) -> Prior:
+        """A prior with the probabilities ``D``, shape ``(N + absent_state,)``."""
+        return cls(kind="given", values=tuple(np.asarray(D, dtype=float).ravel()),
+                   absent_state=absent_state)  # fmt: skip
+
+    def num_states(self, num_nodes: int) -> int:
+        """S, the number of object states on an N-node world."""
+        return num_nodes + int(self.absent_state)
+
+    def vector(self, num_nodes: int) -> np.ndarray:
+        """D, shape ``(N + absent_state,)``.
+
+        Raises
+        ------
+        ValueError
+            When the remembered node is not in the graph, or given values do not fit it.
+        """
+        if self.kind == "given":
+            D = np.array(self.values)
+            if D.size != self.num_states(num_nodes):
+                raise ValueError(
+                    f"D has {D.size} states; a {num_nodes}-node world with "
+                    f"absent_state={self.absent_state} needs {self.num_states(num_nodes)}"
+                )
+            return D
+        return object_prior(num_nodes, self.absent_state, self.remembered, self.precision)
+
+    def as_value(self) -> str | dict[str, Any] | list[float]:
+        """The experiment file's form: a name, a ``{remembered, ...}`` table or the values."""
+        if self.kind == "uniform":
+            return "uniform" if self.absent_state else "uniform_no_absent"
+        if self.kind == "given":
+            return list(self.values)
+        return {
+            "remembered": self.remembered,
+            "precision": float(self.precision),
+            "absent_state": self.absent_state,
+        }
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One agent's model and settings: everything that makes one searcher differ from another.
+
+    Attributes
+    ----------
+    prior : Prior
+        D over the object factor, and whether that factor has an "absent" state.
+    detection : float
+        ``p = P(visible | agent on the object)`` in the agent's model, in (0.5, 1].
+    preference : float
+        ``C = [preference, 0]``: logits over (visible, not visible).
+    horizon : int
+        Planning horizon H >= 1.
+    gamma, alpha : float
+        Policy and action precision (> 0).
+    selection : {"stochastic", "deterministic"}
+        Sample ``softmax(alpha ln marginal)``, or take the argmax (lowest index among ties).
+    display : {"honest", "random", "none"}
+        What the agent shows with each move: its felt label, a uniform random label, or
+        nothing (``none`` turns the environment's displays off and so applies to everyone).
+    tom : bool
+        Theory of mind: read each seen label as evidence about the object.
+    tom_noise : float
+        ε in (0, 1]: the chance that a shown label is uniform rather than the felt one.
+    tom_standin : {"self", "prior"}
+        The other's belief the observer simulates: its own prior this step, or D.
+    contagion : float
+        λ in [0, 1]: the felt point is ``(1 - λ) own + λ seen``.
+
+    The defaults are the paper's agent (H = 4, γ = α = 16, detection 0.95, a one-nat
+    preference, a uniform prior with the absent state), alone (no theory of mind, no
+    contagion).
+    """
+
+    prior: Prior = Prior()
+    detection: float = 0.95
+    preference: float = 1.0
+    horizon: int = 4
+    gamma: float = 16.0
+    alpha: float = 16.0
+    selection: str = "stochastic"
+    display: str = "honest"
+    tom: bool = False
+    tom_noise: float = 0.1
+    tom_standin: str = "self"
+    contagion: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.prior, Prior):
+            raise ValueError(f"prior must be a Prior, got {type(self.prior).__name__}")
+        for name in SETTINGS:
+            object.__setattr__(self, name, setting(name, getattr(self, name)))
+
+    @property
+    def log_c(self) -> np.ndarray:
+        """``ln P(o | C)`` over (visible, not visible), shape (2,)."""
+        return log_softmax(np.array([self.preference, 0.0]))
+
+    def never_seeing_is_impossible(self) -> bool:
+        """Whether an absent object contradicts this model: detection 1, no absent state.
+
+        The agent would visit every node, miss everywhere, and meet an observation its model
+        calls impossible; worlds without the object refuse such an agent.
+        """
+        return self.detection == 1.0 and not self.prior.absent_state
+
+    def as_dict(self) -> dict[str, Any]:
+        """The experiment file's field names and plain values (numbers never booleans)."""
+        return {f.name: plain_value(self, f.name) for f in fields(AgentSpec)}
+
+
+FIELDS: tuple[str, ...] = tuple(f.name for f in fields(AgentSpec))
+"""The names of every agent setting, in declaration order (``[agents]`` keys)."""
+assert set(FIELDS) == {"prior", *SETTINGS}
+
+
+def plain_value(spec: AgentSpec, name: str) -> Any:
+    """Field ``name`` of ``spec`` as a file writes it (the prior's TOML form)."""
+    value = getattr(spec, name)
+    if name == "prior":
+        return value.as_value()
+    return SETTINGS[name].convert(value)
