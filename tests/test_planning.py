@@ -11,19 +11,20 @@ import numpy as np
 import pytest
 
 from social_affect import planning
-from social_affect.planning import dispatch, recursion
 from social_affect.emotion import log_softmax
 from social_affect.model import GenerativeModel, visibility_likelihood
 from social_affect.planning import (
     action_marginals,
+    dispatch,
     enumerate_policies,
     expected_free_energy,
     first_action_marginals,
     policy_posterior,
+    recursion,
     recursion_blocker,
     select_action,
 )
-from social_affect.scenarios import PAPER_SCENARIOS, search_model
+from social_affect.scenarios import PAPER_SCENARIOS, scenario_model
 from social_affect.worlds import location_transitions, move_targets, paper_world, random_world
 
 FIXTURES = Path(__file__).parent / "fixtures" / "pymdp_efe.json"
@@ -209,7 +210,7 @@ def test_recursion_handles_drifting_beliefs_and_several_informative_modalities(h
 
 @pytest.mark.parametrize("name", list(PAPER_SCENARIOS))
 def test_recursion_matches_enumerator_on_the_paper_model(name):
-    model = search_model(paper_world(), PAPER_SCENARIOS[name])
+    model = scenario_model(PAPER_SCENARIOS[name], paper_world())
     rng = np.random.default_rng(3)
     qs = (np.eye(13)[int(rng.integers(13))], _belief(rng, model.num_states[1]))
     fast = action_marginals(model, qs, 3, 16.0, method="recursion")[0]
@@ -237,7 +238,7 @@ def test_blocker_names_each_condition():
     assert "exactly one" in recursion_blocker(_two_controllable(rng), [np.ones(2) / 2] * 2)
     noisy = random_model(rng, [3, 2], [3, 1], [2])
     assert "deterministic" in recursion_blocker(noisy, [np.eye(3)[0], np.ones(2) / 2])
-    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    paper = scenario_model(PAPER_SCENARIOS["paper_s1"], paper_world())
     unknown = (np.full(13, 1 / 13), paper.D[1])
     assert "not known" in recursion_blocker(paper, unknown)
     E = np.arange(1.0, 13.0 + 1)
@@ -247,7 +248,7 @@ def test_blocker_names_each_condition():
 
 
 def test_auto_uses_the_recursion_exactly_where_it_applies(monkeypatch):
-    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
+    paper = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
     expected = action_marginals(paper, paper.D, 3, 16.0, method="enumerate")[0]
 
     def refuse(*args, **kwargs):
@@ -306,7 +307,7 @@ def test_same_rng_state_gives_the_same_action():
 
 
 def test_bad_arguments_are_rejected():
-    paper = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    paper = scenario_model(PAPER_SCENARIOS["paper_s1"], paper_world())
     with pytest.raises(ValueError, match="horizon"):
         action_marginals(paper, paper.D, 0, 16.0)
     with pytest.raises(ValueError, match="method"):
@@ -338,7 +339,7 @@ def test_recursion_with_a_single_factor_and_no_informative_modality():
 def test_batched_recursion_equals_one_agent_at_a_time_and_static_g_broadcasts():
     from social_affect.planning import node_tables, recursive_log_marginals
 
-    model = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    model = scenario_model(PAPER_SCENARIOS["paper_s1"], paper_world())
     tables = node_tables(model)
     rng = np.random.default_rng(8)
     beliefs = rng.dirichlet(np.ones(14), size=5)
@@ -419,7 +420,7 @@ def test_per_agent_gamma_and_horizon_equal_one_call_per_agent_and_the_enumerator
 def test_only_the_rows_that_underflow_fall_back_to_log_space(monkeypatch):
     from social_affect.planning import node_tables, recursive_log_marginals
 
-    model = search_model(paper_world(), PAPER_SCENARIOS["paper_s1"])
+    model = scenario_model(PAPER_SCENARIOS["paper_s1"], paper_world())
     tables = node_tables(model)
     rng = np.random.default_rng(41)
     beliefs = rng.dirichlet(np.ones(14), size=5)
@@ -493,9 +494,10 @@ def test_log_path_keeps_its_precision_at_huge_gamma_times_G(name, horizon):
     # enumerator's own rounding of G ~ 1e6, times gamma, splits them by ~1e-7).
     from dataclasses import replace
 
-    scenario = replace(PAPER_SCENARIOS[name], preference=1e6)
+    scenario = PAPER_SCENARIOS[name]
+    scenario = replace(scenario, agent=replace(scenario.agent, preference=1e6))
     world = paper_world()
-    model = search_model(world, scenario)
+    model = scenario_model(scenario, world)
     rng = np.random.default_rng(horizon)
     cases = [model.D] + [
         (np.eye(13)[rng.integers(13)], rng.dirichlet(np.ones(model.num_states[1])))

@@ -7,18 +7,19 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from social_affect.agent import AgentSettings, agent_step
+from social_affect.agent import agent_step
 from social_affect.emotion import LABELS
 from social_affect.planning import select_from_draw
 from social_affect.population import (
-    AgentParams,
     Seen,
     build_population,
     initial_beliefs,
     population_step,
     select_actions,
 )
-from social_affect.social import predicted_label, reference_step, search_model_of
+from social_affect.scenarios import search_model
+from social_affect.social import predicted_label, reference_step
+from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import grid_world, move_targets, paper_world, random_world, ring_world
 
 FIELDS = (
@@ -34,6 +35,12 @@ FIELDS = (
 )
 
 
+def spec(D=None, absent_state=True, **kwargs):
+    """An agent with D given (uniform over the object states when not)."""
+    prior = Prior(absent_state=absent_state) if D is None else Prior.given(D, absent_state)
+    return AgentSpec(prior=prior, **kwargs)
+
+
 def mixed_agents(rng, world, count, social=False, one_group=False):
     """Agents differing in prior, model group, horizon, gamma, alpha and selection."""
     n = world.num_nodes
@@ -42,7 +49,7 @@ def mixed_agents(rng, world, count, social=False, one_group=False):
         absent = True if one_group else bool(i % 2)
         D = rng.dirichlet(np.full(n + absent, rng.choice([0.3, 1.0, 10.0])))
         agents.append(
-            AgentParams(
+            spec(
                 D=D,
                 absent_state=absent,
                 detection=0.95 if one_group else float(rng.choice([0.95, 0.8])),
@@ -89,17 +96,13 @@ def test_batched_equals_agent_step_agent_by_agent(world_index):
     agents = mixed_agents(rng, world, count)
     pop = build_population(world, agents)
     assert len(pop.groups) > 1
-    models = [search_model_of(world, a) for a in agents]
-    settings_ = [
-        AgentSettings(horizon=a.horizon, gamma=a.gamma, alpha=a.alpha, selection=a.selection)
-        for a in agents
-    ]
+    models = [search_model(world, a) for a in agents]
     generators = [np.random.default_rng(100 + i) for i in range(count)]
     draws = np.stack([np.random.default_rng(100 + i).random(steps) for i in range(count)])
     object_node = 4
     nodes = rng.integers(0, n, size=count)
     beliefs = initial_beliefs(pop)
-    priors = [a.D for a in agents]
+    priors = [a.prior.vector(n) for a in agents]
     targets = move_targets(world.adjacency)
     for t in range(steps):
         visible = (nodes == object_node) & (rng.random(count) < 0.9)
@@ -109,7 +112,7 @@ def test_batched_equals_agent_step_agent_by_agent(world_index):
         for i in range(count):
             one = agent_step(
                 models[i],
-                settings_[i],
+                agents[i],
                 (np.eye(n)[nodes[i]], priors[i]),
                 (int(nodes[i]), 0 if visible[i] else 1),
                 generators[i],
@@ -148,7 +151,7 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
     pop = build_population(world, agents)
     assert (len(pop.groups) == 1) == one_group
     beliefs = initial_beliefs(pop)
-    priors = [a.D for a in agents]
+    priors = [a.prior.vector(n) for a in agents]
     nodes = rng.integers(0, n, size=count)
     targets = move_targets(world.adjacency)
     checked_labels = 0
@@ -199,7 +202,7 @@ def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, s
     rng = np.random.default_rng(44)
     agents = mixed_agents(rng, world, count, social=True, one_group=True)
     pop = build_population(world, agents)
-    beliefs, priors = initial_beliefs(pop), [a.D for a in agents]
+    beliefs, priors = initial_beliefs(pop), [a.prior.vector(n) for a in agents]
     nodes = rng.integers(0, n, size=count)
     for _ in range(3):
         visible = (nodes == 2) & (rng.random(count) < 0.9)
@@ -227,7 +230,7 @@ def test_many_labels_at_tiny_noise_keep_the_posterior_finite():
     world = paper_world()
     n = world.num_nodes
     uniform = np.full(n + 1, 1 / (n + 1))
-    params = AgentParams(D=uniform, absent_state=True, detection=1 - 1e-6, tom=True, tom_noise=1e-6)
+    params = spec(D=uniform, absent_state=True, detection=1 - 1e-6, tom=True, tom_noise=1e-6)
     agents = [params] * 61
     pop = build_population(world, agents)
     found = predicted_label(agents[0], uniform, 4, 0)
@@ -243,7 +246,7 @@ def test_many_labels_at_tiny_noise_keep_the_posterior_finite():
 def test_a_label_is_read_against_its_own_node_in_the_batch():
     world = paper_world()
     uniform = np.full(14, 1 / 14)
-    agents = [AgentParams(D=uniform, absent_state=True, tom=True) for _ in range(3)]
+    agents = [spec(D=uniform, absent_state=True, tom=True) for _ in range(3)]
     pop = build_population(world, agents)
     found = predicted_label(agents[0], uniform, 4, 0)
     missed = predicted_label(agents[0], uniform, 9, 1)
@@ -283,9 +286,7 @@ def test_the_path_tree_recursion_equals_the_dense_and_the_log_recursions(
     rng = np.random.default_rng(12)
     for world, depth in ((grid_world(5, 5), 1), (ring_world(27), 2), (grid_world(10, 10), 1)):
         n = world.num_nodes
-        pop = build_population(
-            world, [AgentParams(D=np.full(n + 1, 1 / (n + 1)), absent_state=True)]
-        )
+        pop = build_population(world, [spec(D=np.full(n + 1, 1 / (n + 1)), absent_state=True)])
         tables = pop.groups[0].tables
         assert tables.tree_depth == depth
         k = 40
@@ -318,10 +319,10 @@ def test_detection_one_and_a_belief_with_no_mass_on_present_states_plan_as_agent
     n = world.num_nodes
     rng = np.random.default_rng(3)
     agents = [
-        AgentParams(D=np.eye(n + 1)[n], absent_state=True),
-        AgentParams(D=np.eye(n + 1)[n], absent_state=True, detection=1.0),
-        AgentParams(D=np.eye(n)[7], absent_state=False, detection=1.0),
-        AgentParams(D=rng.dirichlet(np.ones(n)), absent_state=False, detection=1.0),
+        spec(D=np.eye(n + 1)[n], absent_state=True),
+        spec(D=np.eye(n + 1)[n], absent_state=True, detection=1.0),
+        spec(D=np.eye(n)[7], absent_state=False, detection=1.0),
+        spec(D=rng.dirichlet(np.ones(n)), absent_state=False, detection=1.0),
     ]
     pop = build_population(world, agents)
     nodes = np.array([3, 3, 7, 12])
@@ -330,9 +331,9 @@ def test_detection_one_and_a_belief_with_no_mass_on_present_states_plan_as_agent
     step = population_step(pop, initial_beliefs(pop), nodes, visible, Seen.empty(), draws)
     for i, a in enumerate(agents):
         one = agent_step(
-            search_model_of(world, a),
-            AgentSettings(horizon=a.horizon, gamma=a.gamma, alpha=a.alpha),
-            (np.eye(n)[nodes[i]], a.D),
+            search_model(world, a),
+            a,
+            (np.eye(n)[nodes[i]], a.prior.vector(n)),
             (int(nodes[i]), 0 if visible[i] else 1),
             np.random.default_rng(0),
         )
@@ -394,8 +395,8 @@ def test_tables_are_shared_per_group_and_never_cubic_in_N():
     world = random_world(30, 0.2, np.random.default_rng(1))
     n = world.num_nodes
     uniform = np.full(n + 1, 1 / (n + 1))
-    agents = [AgentParams(D=uniform, absent_state=True, horizon=1 + i % 4) for i in range(50)]
-    agents += [AgentParams(D=uniform, absent_state=True, detection=0.9)]
+    agents = [spec(D=uniform, absent_state=True, horizon=1 + i % 4) for i in range(50)]
+    agents += [spec(D=uniform, absent_state=True, detection=0.9)]
     pop = build_population(world, agents)
     assert len(pop.groups) == 2
     assert pop.groups[0].agents.tolist() == list(range(50))
@@ -409,15 +410,13 @@ def test_tables_are_shared_per_group_and_never_cubic_in_N():
 def test_bad_inputs_are_refused_with_clear_errors():
     world = paper_world()
     uniform = np.full(14, 1 / 14)
-    pop = build_population(world, [AgentParams(D=uniform, absent_state=True)] * 2)
+    pop = build_population(world, [spec(D=uniform, absent_state=True)] * 2)
     beliefs = initial_beliefs(pop)
     nodes, visible, draws = np.array([0, 1]), np.zeros(2, dtype=bool), np.full(2, 0.5)
     empty = Seen.empty()
     with pytest.raises(ValueError, match="agent 1: D has 13 states"):
         good, bad = uniform, np.full(13, 1 / 13)
-        build_population(
-            world, [AgentParams(D=good, absent_state=True), AgentParams(D=bad, absent_state=True)]
-        )
+        build_population(world, [spec(D=good, absent_state=True), spec(D=bad, absent_state=True)])
     with pytest.raises(ValueError, match="at least one agent"):
         build_population(world, [])
     with pytest.raises(ValueError, match=r"nodes must lie in 0\.\.12"):
@@ -442,9 +441,7 @@ def test_bad_inputs_are_refused_with_clear_errors():
         population_step(
             pop, beliefs, nodes, visible, Seen(*(np.array([v]) for v in (2, 1, 2, 3))), draws
         )
-    no_absent = build_population(
-        world, [AgentParams(D=np.eye(13)[5], absent_state=False, detection=1.0)]
-    )
+    no_absent = build_population(world, [spec(D=np.eye(13)[5], absent_state=False, detection=1.0)])
     with pytest.raises(ValueError, match=r"agent 0: observation at node 0 \(visible=True\)"):
         population_step(
             no_absent, initial_beliefs(no_absent), np.array([0]), np.array([True]), empty,
@@ -473,11 +470,13 @@ def test_invariants_beliefs_normalised_entropy_in_bounds_no_nan(seed, count, num
         step = population_step(pop, beliefs, nodes, visible, seen, rng.random(count))
         for i, agent in enumerate(agents):
             q = step.q_object(i)
-            assert q.shape == (agent.num_states,)
+            assert q.shape == (agent.prior.num_states(num_nodes),)
             assert np.isfinite(q).all() and (q >= 0).all()
             assert q.sum() == pytest.approx(1.0, abs=1e-12)
         assert (step.entropy >= -1e-12).all()
-        assert (step.entropy <= np.log([a.num_states for a in agents]) + 1e-12).all()
+        assert (
+            step.entropy <= np.log([a.prior.num_states(num_nodes) for a in agents]) + 1e-12
+        ).all()
         assert (np.abs(step.own_arousal) <= 1 + 1e-12).all()
         for name in FIELDS:
             assert np.isfinite(getattr(step, name)).all(), name
@@ -495,7 +494,7 @@ def test_invariants_beliefs_normalised_entropy_in_bounds_no_nan(seed, count, num
 def test_a_sender_outside_the_population_is_read_like_any_other():
     """Senders are named in the caller's numbering: agent 7 of a larger env is fine."""
     world = paper_world()
-    params = AgentParams(D=np.full(14, 1 / 14), absent_state=True, tom=True)
+    params = spec(D=np.full(14, 1 / 14), absent_state=True, tom=True)
     pop = build_population(world, [params, params])
     beliefs = initial_beliefs(pop)
     nodes, visible, draws = np.array([0, 3]), np.array([False, False]), np.array([0.3, 0.6])
