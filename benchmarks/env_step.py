@@ -36,7 +36,7 @@ def make_env(num_agents: int, displays: bool, nodes: int, steps: int, locations:
         graph="random",
         graph_params={"n": nodes, "p": 0.05, "seed": 0},
         num_agents=num_agents,
-        start_nodes=[i % nodes for i in range(num_agents)],
+        start_nodes="spread",  # agent i at node i mod N
         object_nodes="random",
         observe_others="radius" if displays else "none",
         radius=1,
@@ -93,7 +93,7 @@ def measure_sparse_view(num_agents: int, seed: int, states: int = 20) -> None:
         graph="grid",
         graph_params={"rows": 10, "cols": 10},
         num_agents=num_agents,
-        start_nodes=[(i % 100 // 10, i % 10) for i in range(num_agents)],
+        start_nodes="spread",
         object_nodes=None,
         observe_others="radius",
         radius=1,

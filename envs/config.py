@@ -6,9 +6,44 @@ construction (a bad one raises ``ValueError`` naming it, the value and what is a
 derives the read-only tables the engine (:mod:`envs.social_search`) uses: the graph as
 arrays, the within-radius table, the move mask, the object of each agent.
 
-The configuration takes *original* node labels (as the graph names them); it stores the
-renumbered indices ``0..N-1`` (sorted order of the labels, :mod:`social_affect.worlds`) that
-states, observations, actions and infos use.
+Nodes are integers ``0..N-1`` on every graph: the renumbered, sorted node order of
+:class:`social_affect.worlds.World`, the same numbers that experiment files, states,
+observations, actions and infos use. A graph's own labels (``(r, c)`` on a grid, names on a
+networkx graph) are for display only (the text view, the grid layout; ``world.node_labels[i]``
+is node i's label) and are refused as node values, with a message giving the index.
+
+Env keywords and experiment-file keys
+-------------------------------------
+The same meaning has the same name, except where PettingZoo's (``num_agents``,
+``max_cycles``) or the versioned environment's published keywords are kept; values are the
+same on both sides unless noted. :meth:`experiments.experiment.ResolvedExperiment.env_config`
+is the translation.
+
+=====================  ==============================  =================================
+Env keyword            Experiment key                  Note
+=====================  ==============================  =================================
+``graph``              ``world.graph``                 the env also takes a graph/World
+``graph_params``       ``world.graph_params``
+``num_agents``         ``agents.count``                PettingZoo's name
+``start_nodes``        ``world.start``                 node, one per agent, ``"spread"``
+``objects``            (none: files use ``"shared"``)
+``object_nodes``       ``world.object``                node, ``"random"``, ``"absent"``
+``observe_others``     ``world.observe_others``
+``radius``             ``world.radius``
+``displays``           (derived from ``agents.display``)  on unless an agent has ``"none"``
+``observe_locations``  ``world.observe_locations``
+``max_cycles``         ``world.steps``                 moves: ``max(1, steps - 1)``
+``terminate_on_find``  ``world.terminate_on_find``
+``find_reward``        (none: 1.0)
+``action_mask``        (none: off)
+``flat_observation``   (none: off)
+``info_object_node``   (none: off)
+=====================  ==============================  =================================
+
+``displays`` (whether the display channel exists) and ``agents.display`` (what each agent
+shows: ``honest``, ``random``, ``none``) are different things, hence different names;
+``max_cycles`` counts moves where ``steps`` counts trace rows. The env also takes ``None``
+for an absent object and one object node per object (``objects="per_agent"``).
 """
 
 from __future__ import annotations
@@ -23,7 +58,7 @@ import networkx as nx
 import numpy as np
 
 from social_affect.emotion import LABELS
-from social_affect.validation import preview, require_int, require_number
+from social_affect.validation import require_int, require_number
 from social_affect.worlds import BUILDERS, World, build_world, paper_world, world_from_networkx
 
 NUM_LABELS: int = len(LABELS)
@@ -36,7 +71,13 @@ hops, or only agents on its own node."""
 OBJECT_MODES: tuple[str, ...] = ("shared", "per_agent")
 """One object all agents search for, or one object per agent (agent i's is object i)."""
 RANDOM: str = "random"
+"""``object_nodes`` value: placed uniformly over the nodes at each reset."""
+ABSENT: str = "absent"
+"""``object_nodes`` value: no such object (the same as None), as experiment files write it."""
+SPREAD: str = "spread"
+"""``start_nodes`` value: agent i starts at node ``i mod N``, as in experiment files."""
 PAPER_OBJECT_NODE = 5  # scenario 1's object
+_INT_TYPES = (int, np.integer)
 
 
 class _Default:
@@ -47,7 +88,7 @@ class _Default:
 
 
 DEFAULT = _Default()
-"""Object placement drawn uniformly over the nodes from the world's generator at each reset."""
+"""``object_nodes`` left unset: node 5 on the paper graph (scenario 1), ``"random"`` elsewhere."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,18 +112,17 @@ class SocialSearchConfig:
         configuration always gives the same graph. Only allowed with a builder name.
     num_agents : int
         Number of agents n >= 1, named ``agent_0 .. agent_{n-1}``.
-    start_nodes : node label or sequence of labels
-        Original node label where every agent starts, or one label per agent. A value that is
-        itself a node label of the graph (e.g. ``(0, 1)`` on a grid) counts as a single label;
-        lists, arrays and tuples that are not node labels are read as one label per agent.
-        Default: the first node in sorted order (node 0 of the paper graph).
+    start_nodes : int, sequence of int, or "spread"
+        Node index (``0..N-1``) where every agent starts, one index per agent (a list, tuple,
+        range or array), or ``"spread"``: agent i at node ``i mod N``. Default 0.
     objects : {"shared", "per_agent"}
         One object all agents look for, or one object per agent.
-    object_nodes : node label, "random", None, or a sequence of these
-        Where each object is: an original node label, ``"random"`` (uniform over the nodes,
-        drawn from the environment's generator at each reset, in object order), or None
-        (absent). A single value applies to every object; a sequence gives one per object.
-        Default: node 5 on the paper graph (scenario 1), ``"random"`` on any other graph.
+    object_nodes : int, "random", "absent", None, or a sequence of these
+        Where each object is: a node index, ``"random"`` (uniform over the nodes, drawn from
+        the environment's generator at each reset, in object order), or ``"absent"`` / None
+        (no object). A single value applies to every object; a sequence gives one per
+        object. Default: node 5 on the paper graph (scenario 1), ``"random"`` on any other
+        graph.
     observe_others : {"none", "everyone", "radius", "colocated"}
         Which other agents each agent sees: nobody, everybody, agents within ``radius``
         graph hops, or only agents on the same node. Seeing governs the ``others_labels``
@@ -126,7 +166,7 @@ class SocialSearchConfig:
     graph: Any = "paper"
     graph_params: Mapping[str, Any] | None = None
     num_agents: int = 1
-    start_nodes: Any = DEFAULT
+    start_nodes: Any = 0
     objects: str = "shared"
     object_nodes: Any = DEFAULT
     observe_others: str = "none"
@@ -172,15 +212,11 @@ class SocialSearchConfig:
 
         world = _resolve_world(self.graph, self.graph_params)
         _set(self, "world", world)
-        if self.start_nodes is DEFAULT:
-            _set(self, "start_nodes", world.node_labels[0])
         if self.object_nodes is DEFAULT:
             is_paper = np.array_equal(world.adjacency, paper_world().adjacency)
             _set(self, "object_nodes", PAPER_OBJECT_NODE if is_paper else RANDOM)
-        starts = _per_item(world, self.start_nodes, self.num_agents, "start_nodes", "agent")
-        _set(self, "start_index", tuple(_node("start_nodes", world, s) for s in starts))
-        specs = _per_item(world, self.object_nodes, self.num_objects, "object_nodes", "object")
-        _set(self, "object_spec", tuple(_object_spec(world, s) for s in specs))
+        _set(self, "start_index", _start_index(world, self.start_nodes, self.num_agents))
+        _set(self, "object_spec", _object_spec(world, self.object_nodes, self.num_objects))
         # Lists and arrays are stored as tuples, so the frozen value holds nothing mutable.
         _set(self, "start_nodes", _freeze(self.start_nodes))
         _set(self, "object_nodes", _freeze(self.object_nodes))
@@ -257,8 +293,8 @@ class SocialSearchConfig:
     def as_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain, JSON-friendly values (for provenance files).
 
-        Nodes are given as renumbered indices, so the result is unambiguous whatever the
-        original labels were.
+        Nodes are given as indices, one per agent (``start_nodes``) and per object
+        (``object_nodes``, None for absent), so ``"spread"`` and single values are resolved.
         """
         params = {k: v for k, v in (self.graph_params or {}).items()}
         return {
@@ -342,75 +378,95 @@ def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
         raise ValueError(f"graph: {error}") from None
 
 
-def _is_label(world: World, value: Any) -> bool:
-    if isinstance(value, bool | np.bool_ | list | np.ndarray):
-        return False
-    try:
-        world.node_index(value)
-    except (ValueError, TypeError):
-        return False
-    return True
-
-
 def _freeze(value: Any) -> Any:
-    """Lists and arrays as tuples (inner lists too, e.g. grid labels read from JSON)."""
+    """Lists, ranges and arrays as tuples, numpy integers as ints."""
     if isinstance(value, np.ndarray):
-        value = value.tolist() if value.ndim else value.item()
-    if isinstance(value, list):
-        return tuple(tuple(x) if isinstance(x, list) else x for x in value)
+        value = value.tolist()
+    if isinstance(value, list | tuple | range):
+        return tuple(_freeze(x) for x in value)
+    if isinstance(value, np.integer):
+        return int(value)
     return value
 
 
-def _per_item(world: World, value: Any, count: int, name: str, what: str) -> list[Any]:
-    """``value`` repeated ``count`` times, or checked to be a sequence of ``count`` items."""
-    is_sequence = isinstance(value, list | tuple | range | np.ndarray) and not (
-        isinstance(value, tuple) and _is_label(world, value)
-    )
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        is_sequence = False
-        value = value.item()
-    if not is_sequence:
-        return [value] * count
-    items = list(_freeze(value))
+def _per_item(
+    world: World, name: str, value: Any, count: int, what: str, allowed: str
+) -> list[tuple[str, Any]]:
+    """``(field path, value)`` for each of ``count`` items: one value for all, or a sequence."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()  # a 0-d array becomes its scalar
+    if not isinstance(value, list | tuple | range):
+        return [(name, value)] * count
+    items = list(value)
     if len(items) != count:
+        are = f"is {count} {what}" if count == 1 else f"are {count} {what}s"
         raise ValueError(
-            f"{name} has {len(items)} entries, but there are {count} {what}s "
-            f"(give one per {what}, or a single value for all)"
+            f"{name} has {len(items)} entries, but there {are}: expected {allowed}"
+            f"{_label_hint(world, value)}"
         )
-    return items
+    return [(f"{name}[{i}]", item) for i, item in enumerate(items)]
 
 
-def _node(name: str, world: World, label: Any) -> int:
-    if isinstance(label, bool | np.bool_):
-        raise ValueError(f"{name}: {label!r} is not a node label")
+def _node(world: World, path: str, value: Any, allowed: str) -> int:
+    """The node index ``value``, or a ``ValueError`` naming ``path`` and what is allowed."""
+    if (
+        isinstance(value, _INT_TYPES)
+        and not isinstance(value, bool | np.bool_)
+        and 0 <= value < world.num_nodes
+    ):
+        return int(value)
+    raise ValueError(
+        f"{path} = {value!r} is not allowed: expected {allowed}{_label_hint(world, value)}"
+    )
+
+
+def _label_hint(world: World, value: Any) -> str:
+    """A pointer to the index when ``value`` is one of the graph's display labels."""
+    label = tuple(value) if isinstance(value, list) else value  # (r, c) read from JSON
     try:
-        return world.node_index(label)
-    except (ValueError, TypeError) as error:
-        raise ValueError(f"{name}: {error}") from None
+        index = world.node_index(label)
+    except ValueError:
+        return ""
+    return f"; {label!r} is the label of node {index} (labels are for display only)"
 
 
-def _object_spec(world: World, spec: Any) -> int | str | None:
-    if isinstance(spec, str) and spec == RANDOM and RANDOM in world.node_labels:
-        raise ValueError(
-            f"object_nodes: {RANDOM!r} is ambiguous here, since the graph has a node named "
-            f"{RANDOM!r}; rename that node"
-        )
-    if spec is None or (isinstance(spec, str) and spec == RANDOM):
-        return spec
-    if not _is_label(world, spec):
-        raise ValueError(
-            f"object_nodes: {spec!r} is neither a node of the graph, {RANDOM!r} nor None "
-            f"(absent); nodes: {preview(world.node_labels)}"
-        )
-    return world.node_index(spec)
+def _start_index(world: World, value: Any, count: int) -> tuple[int, ...]:
+    """The ``start_nodes`` field as one node index per agent."""
+    num_nodes = world.num_nodes
+    if isinstance(value, str) and value == SPREAD:
+        return tuple(i % num_nodes for i in range(count))
+    allowed = f"a node index in 0..{num_nodes - 1}, one per agent ({count}), or {SPREAD!r}"
+    return tuple(
+        _node(world, path, item, allowed)
+        for path, item in _per_item(world, "start_nodes", value, count, "agent", allowed)
+    )
+
+
+def _object_spec(world: World, value: Any, count: int) -> tuple[int | str | None, ...]:
+    """The ``object_nodes`` field as one node index, ``"random"`` or None per object."""
+    allowed = (
+        f"a node index in 0..{world.num_nodes - 1}, {RANDOM!r}, {ABSENT!r} or None, "
+        f"or one such per object ({count})"
+    )
+    specs: list[int | str | None] = []
+    for path, item in _per_item(world, "object_nodes", value, count, "object", allowed):
+        if item is None or (isinstance(item, str) and item == ABSENT):
+            specs.append(None)
+        elif isinstance(item, str) and item == RANDOM:
+            specs.append(RANDOM)
+        else:
+            specs.append(_node(world, path, item, allowed))
+    return tuple(specs)
 
 
 __all__ = [
+    "ABSENT",
     "DEFAULT",
     "NOT_SEEN",
     "NUM_LABELS",
     "OBJECT_MODES",
     "OBSERVE_MODES",
     "RANDOM",
+    "SPREAD",
     "SocialSearchConfig",
 ]

@@ -41,22 +41,32 @@ _SPRING_LIMIT = 300  # above this many nodes the spring layout is slow and unrea
 
 
 def text_view(config: SocialSearchConfig, state: WorldState) -> str:
-    """A plain-text picture of the world: time, objects and one line per agent."""
+    """A plain-text picture of the world: time, objects and one line per agent.
+
+    Nodes are shown as their indices; on a graph whose own labels are not the indices (a
+    grid's ``(r, c)``), each node's label is shown too, for display only.
+    """
     num_nodes = config.num_nodes
+    labels = config.world.node_labels
+    show_labels = labels != tuple(range(num_nodes))
     objects = ", ".join(
-        "absent" if node == num_nodes else str(int(node)) for node in state.object_nodes
+        "absent" if node == num_nodes else f"{node} {labels[node]}" if show_labels else str(node)
+        for node in state.object_nodes.tolist()
     )
     lines = [
         f"social_search_v0  t={state.t}/{config.max_cycles}  world={config.world.name} "
         f"({num_nodes} nodes)  {config.objects} object{'s' if config.num_objects > 1 else ''}"
         f" at: {objects}",
-        f"{'agent':<12}{'node':>5}  {'found':<8}{'display':<10}status",
+        f"{'agent':<12}{'node':>5}  {'found':<8}{'display':<10}status"
+        + ("  label" if show_labels else ""),
     ]
     for i, name in enumerate(config.agent_names):
+        node = int(state.positions[i])
         found = f"t={int(state.found_at[i])}" if state.found[i] else "no"
         display = "-" if state.displayed[i] == NOT_SEEN else LABELS[int(state.displayed[i])]
         status = "live" if state.active[i] else "done"
-        lines.append(f"{name:<12}{int(state.positions[i]):>5}  {found:<8}{display:<10}{status}")
+        line = f"{name:<12}{node:>5}  {found:<8}{display:<10}{status}"
+        lines.append(f"{line}    {labels[node]}" if show_labels else line)
     return "\n".join(lines)
 
 

@@ -25,9 +25,9 @@ shows where the sender is after the move.
 
 Conventions
 -----------
-* Nodes are renumbered ``0..N-1`` in sorted order of their original labels
-  (:mod:`social_affect.worlds`). The configuration names *original* labels; states,
-  observations, actions and infos use the numbers.
+* Nodes are the integers ``0..N-1``, the sorted order of the graph's own labels
+  (:mod:`social_affect.worlds`), everywhere: configuration, states, observations, actions and
+  infos. The labels themselves (``(r, c)`` on a grid) are for display only.
 * ``K = len(LABELS) = 8`` emotion labels (:data:`social_affect.emotion.LABELS`); the label
   value ``K`` means "not seen" in observations and "nothing displayed" in the state.
 * An object node equal to ``N`` means "absent" inside the engine (no agent position can equal

@@ -97,13 +97,19 @@ world-then-agents streams would); ``reset()`` on a fresh environment seeds from 
 
 Arguments
 ---------
-``parallel_env(graph="paper", graph_params=None, num_agents=1, start_nodes=<first node>,
+``parallel_env(graph="paper", graph_params=None, num_agents=1, start_nodes=0,
 objects="shared", object_nodes=<5 on the paper graph, else "random">, observe_others="none",
 radius=1, displays=False, observe_locations=False, max_cycles=29, terminate_on_find=False,
 find_reward=1.0, action_mask=False, flat_observation=False, info_object_node=False,
 render_mode=None, render_agents="labels", render_layout="spring")``
 
-The world's fields are those of :class:`envs.config.SocialSearchConfig` (documented there);
+The world's fields are those of :class:`envs.config.SocialSearchConfig` (documented there,
+with the table of which experiment-file key each one is). Nodes are integers ``0..N-1`` on
+every graph, in the sorted order of the graph's labels, as in experiment files: ``start_nodes``
+takes a node, one per agent or ``"spread"`` (agent i at node ``i mod N``), ``object_nodes`` a
+node, ``"random"``, ``"absent"`` or None, or one per object. A graph's own labels (``(r, c)``
+on a grid) are display only: the ``ansi``/``human`` text view shows them, the ``grid`` layout
+places nodes by them, and ``env.world.node_labels[infos[a]["node"]]`` looks one up.
 ``render_agents`` (``"labels"``: colour by displayed label; ``"names"``: a distinct colour
 and name per agent) and ``render_layout`` (``"spring"``, ``"circular"``, ``"grid"`` for grid
 graphs) shape the ``rgb_array`` image only (:mod:`envs.rendering`).
@@ -118,9 +124,11 @@ Version history
 ---------------
 * v0: first release. Within v0, later additions are opt-in and leave earlier behaviour
   unchanged, except that ``infos["object_node"]`` now needs ``info_object_node=True`` and,
-  with displays, ``state()`` gained the ``display_nodes`` block. Added: ``others_label_nodes``
+  with displays, ``state()`` gained the ``display_nodes`` block, and ``start_nodes`` and
+  ``object_nodes`` take node indices (as experiment files do) instead of the graph's own
+  labels (the same on the paper, ring and random graphs). Added: ``others_label_nodes``
   (with displays and locations), ``action_mask``, ``flat_observation``, ``render_agents``,
-  ``render_layout``.
+  ``render_layout``, ``start_nodes="spread"``, ``object_nodes="absent"``.
 """
 
 from .social_search_env import SocialSearchParallelEnv, env, parallel_env, raw_env

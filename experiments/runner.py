@@ -61,15 +61,11 @@ class EnvWorld:
     """One agent in ``social_search_v0``, seen through the :class:`SearchWorld` protocol."""
 
     def __init__(self, world: World, scenario: SearchScenario) -> None:
-        # the env is configured in the graph's original node labels
-        object_label = (
-            None if scenario.object_node is None else world.node_labels[scenario.object_node]
-        )
         self._env = social_search_v0.parallel_env(
             graph=world,
             num_agents=1,
-            start_nodes=[world.node_labels[scenario.start_node]],
-            object_nodes=[object_label],
+            start_nodes=scenario.start_node,
+            object_nodes=scenario.object_node,  # None: absent
             max_cycles=max(1, scenario.num_steps - 1),  # a one-row run never steps
         )
 

@@ -321,7 +321,7 @@ def test_seen_pairs_scale_to_a_thousand_agents_like_the_dense_table():
         graph="grid",
         graph_params={"rows": 10, "cols": 10},
         num_agents=1000,
-        start_nodes=[(i % 100 // 10, i % 10) for i in range(1000)],
+        start_nodes="spread",  # agent i at node i mod 100
         object_nodes=None,
         observe_others="radius",
         radius=1,

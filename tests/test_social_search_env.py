@@ -707,28 +707,71 @@ def test_bad_configuration_raises_before_anything_runs(config, field):
 # --------------------------------------------------------------------------------------------
 
 
-def test_configuration_names_original_labels_and_the_env_uses_numbers():
+def test_nodes_are_indices_on_every_graph_and_labels_are_refused_by_name():
     grid = {"graph": "grid", "graph_params": {"rows": 2, "cols": 3}}
     env = social_search_v0.parallel_env(
-        **grid, num_agents=2, start_nodes=(0, 1), object_nodes=(1, 2), info_object_node=True
+        **grid, num_agents=2, start_nodes=(1, 5), object_nodes=5, info_object_node=True
     )
     obs, infos = env.reset(seed=0)
-    assert [int(o["location"]) for o in obs.values()] == [1, 1]  # (0, 1) is one label for all
+    assert [int(o["location"]) for o in obs.values()] == [1, 5]  # a tuple is one per agent
     assert infos["agent_0"]["object_node"] == 5
-    env = social_search_v0.parallel_env(
-        **grid, num_agents=2, start_nodes=[[0, 0], [1, 2]], object_nodes=None
-    )
-    obs, _ = env.reset(seed=0)
-    assert [int(o["location"]) for o in obs.values()] == [0, 5]  # JSON-style lists work too
+    assert env.world.node_labels[infos["agent_1"]["node"]] == (1, 2)  # the label: display only
+    with pytest.raises(ValueError, match=r"start_nodes.*0\.\.5.*\(0, 1\) is the label of node 1"):
+        social_search_v0.parallel_env(**grid, start_nodes=(0, 1))
+    with pytest.raises(ValueError, match=r"start_nodes\[0\] = \[0, 0\].*label of node 0"):
+        social_search_v0.parallel_env(**grid, num_agents=2, start_nodes=[[0, 0], [1, 2]])
+    with pytest.raises(ValueError, match=r"object_nodes has 2.*'absent'.*\(1, 1\).*of node 4"):
+        social_search_v0.parallel_env(**grid, object_nodes=(1, 1))
 
     words = nx.Graph([("c", "b"), ("b", "a")])  # a path a - b - c, given out of order
     env = social_search_v0.parallel_env(
-        graph=words, start_nodes="c", object_nodes="a", info_object_node=True
+        graph=words, start_nodes=2, object_nodes=0, info_object_node=True
     )
     obs, infos = env.reset(seed=0)
     assert int(obs["agent_0"]["location"]) == 2 and infos["agent_0"]["object_node"] == 0
+    assert env.world.node_labels[2] == "c"
     obs, *_ = env.step({"agent_0": 1})
     assert int(obs["agent_0"]["location"]) == 1
+    with pytest.raises(ValueError, match="'c' is the label of node 2"):
+        social_search_v0.parallel_env(graph=words, start_nodes="c")
+    sparse = nx.Graph([(2, 7), (7, 30)])  # integer labels that are not 0..N-1: indices still
+    assert social_search_v0.parallel_env(graph=sparse, start_nodes=2).config.start_index == (2,)
+    with pytest.raises(ValueError, match="30 is the label of node 2"):
+        social_search_v0.parallel_env(graph=sparse, start_nodes=30)
+
+
+def test_start_spread_and_object_absent_are_the_experiment_files_words():
+    config = SocialSearchConfig(
+        graph="ring", graph_params={"n": 4}, num_agents=6, start_nodes="spread"
+    )
+    assert config.start_nodes == "spread"
+    assert config.start_index == (0, 1, 2, 3, 0, 1)  # agent i at node i mod N
+    assert SocialSearchConfig(object_nodes="absent").object_spec == (None,)
+    mixed = SocialSearchConfig(
+        num_agents=3, objects="per_agent", object_nodes=["absent", None, "random"]
+    )
+    assert mixed.object_spec == (None, None, "random")
+    assert SocialSearchConfig(start_nodes=np.int64(3)).start_nodes == 3
+    assert SocialSearchConfig(num_agents=2, start_nodes=np.array([1, 2])).start_nodes == (1, 2)
+    with pytest.raises(ValueError, match=r"start_nodes = 'centre'.*or 'spread'"):
+        SocialSearchConfig(start_nodes="centre")
+    with pytest.raises(ValueError, match=r"start_nodes\[0\] = 'spread'"):
+        SocialSearchConfig(num_agents=2, start_nodes=["spread", 0])  # a word for all, not each
+
+
+def test_the_text_view_shows_a_grids_labels_beside_the_indices():
+    env = social_search_v0.parallel_env(
+        graph="grid",
+        graph_params={"rows": 2, "cols": 3},
+        num_agents=2,
+        start_nodes=[0, 5],
+        object_nodes=4,
+        render_mode="ansi",
+    )
+    env.reset(seed=0)
+    lines = env.render().splitlines()
+    assert lines[0].endswith("at: 4 (1, 1)") and lines[1].split()[-1] == "label"
+    assert lines[3].split()[:2] == ["agent_1", "5"] and lines[3].endswith("(1, 2)")
 
 
 def test_config_is_frozen_and_describes_itself_as_json():
@@ -879,17 +922,17 @@ def test_defaults_fit_any_graph():
     grid = social_search_v0.parallel_env(
         graph="grid", graph_params={"rows": 2, "cols": 2}, info_object_node=True
     )
-    assert grid.config.start_nodes == (0, 0)
+    assert grid.config.start_nodes == 0 and grid.config.start_index == (0,)
     _, infos = grid.reset(seed=0)
     assert 0 <= infos["agent_0"]["object_node"] < 4
     paper = social_search_v0.parallel_env(graph=nx.Graph(list(PAPER_EDGES)))
     assert (paper.config.start_nodes, paper.config.object_nodes) == (0, 5)
 
 
-def test_a_node_named_random_makes_random_placement_ambiguous():
-    graph = nx.Graph([("random", "x"), ("x", "y")])
-    with pytest.raises(ValueError, match="ambiguous"):
-        social_search_v0.parallel_env(graph=graph, start_nodes="x", object_nodes="random")
+def test_random_is_never_a_node_since_nodes_are_indices():
+    graph = nx.Graph([("random", "x"), ("x", "y")])  # "random" is a label, not a node value
+    config = SocialSearchConfig(graph=graph, start_nodes=1, object_nodes="random")
+    assert config.object_spec == ("random",)
 
 
 def test_max_cycles_set_on_the_aec_form_reaches_the_world():
