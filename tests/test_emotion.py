@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 from social_affect import emotion
-from social_affect.agent import AgentSettings, read_affect
+from social_affect.agent import read_affect
 from social_affect.inference import exact_posterior, marginals
-from social_affect.scenarios import get_scenario, search_model
+from social_affect.scenarios import get_scenario, scenario_model
 from social_affect.worlds import paper_world
 
 # ln(1 + e): the normaliser of softmax([1, 0]); log P(o | C) = [1 - L, -L].
@@ -362,11 +362,11 @@ def test_sector_centres_and_just_inside_edges(name, centre):
 
 def _paper_readout(scenario_name: str):
     scenario = get_scenario(scenario_name)
-    model = search_model(paper_world(), scenario)
+    model = scenario_model(scenario, paper_world())
     obs = (0, NOT_VISIBLE)  # at node 0 (the start); the object is at node 5, so not visible
     joint, _ = exact_posterior(model, model.D, obs)
     qs = marginals(joint)
-    return read_affect(model, model.D, qs, obs, AgentSettings()), qs
+    return read_affect(model, model.D, qs, obs), qs
 
 
 def test_paper_s2_first_step_by_hand():
@@ -432,11 +432,11 @@ def test_paper_s1_first_step_by_hand():
 def test_seeing_the_object_is_better_than_expected():
     # paper_s2 from node 5 (the remembered node), object seen: V = 1 - P(visible) > 0.
     scenario = get_scenario("paper_s2")
-    model = search_model(paper_world(), scenario)
+    model = scenario_model(scenario, paper_world())
     prior = (np.eye(13)[5], model.D[1])
     obs = (5, VISIBLE)
     joint, _ = exact_posterior(model, prior, obs)
-    readout = read_affect(model, prior, marginals(joint), obs, AgentSettings())
+    readout = read_affect(model, prior, marginals(joint), obs)
     z = math.exp(5.0) + 13.0
     # P(visible | at 5) = 0.95 q_5 + 0.05 (12 other nodes) + 0 q_absent = 0.9198 (V = 0.0802)
     p_vis = (0.95 * math.exp(5.0) + 12 * 0.05) / z

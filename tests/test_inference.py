@@ -23,7 +23,7 @@ from social_affect.inference import (
     safe_log,
 )
 from social_affect.model import GenerativeModel
-from social_affect.scenarios import get_scenario, search_model
+from social_affect.scenarios import get_scenario, scenario_model
 from social_affect.worlds import paper_world
 
 SEEDS = st.integers(0, 2**32 - 1)
@@ -101,7 +101,7 @@ def _brute_force_free_energy(model, qs, prior, obs):
 
 @pytest.fixture(scope="module")
 def paper_s3_model() -> GenerativeModel:
-    return search_model(paper_world(), get_scenario("paper_s3"))
+    return scenario_model(get_scenario("paper_s3"), paper_world())
 
 
 # --- helpers ------------------------------------------------------------------------------------

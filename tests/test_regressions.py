@@ -15,7 +15,7 @@ import pytest
 
 from social_affect import emotion, plotting, seeding, traces
 from social_affect.model import GenerativeModel
-from social_affect.scenarios import get_scenario, search_model
+from social_affect.scenarios import get_scenario, scenario_model
 from social_affect.worlds import paper_world
 
 EDGES = [(22.5, "happy"), (67.5, "excited"), (112.5, "alert"), (157.5, "angry"),
@@ -47,7 +47,7 @@ def test_model_error_reports_a_column_sum_that_exists():
 
 
 def test_model_log_c_is_read_only():
-    model = search_model(paper_world(), get_scenario("paper_s1"))
+    model = scenario_model(get_scenario("paper_s1"), paper_world())
     with pytest.raises(ValueError, match="read-only"):
         model.log_C[1][0] = 0.0  # would silently change every later utility
 
@@ -104,18 +104,25 @@ def test_hypothesis_runs_derandomised():
 
 
 def test_agent_settings_defaults_are_the_papers():
-    from social_affect.agent import AgentSettings
+    import inspect
 
-    defaults = AgentSettings()
+    from social_affect.agent import agent_step, read_affect
+    from social_affect.spec import AgentSpec
+
+    defaults = AgentSpec()
     # horizon 4, policy and action precision 16, sampled actions (docs/design.md, "Planning")
     assert (defaults.horizon, defaults.gamma, defaults.alpha) == (4, 16.0, 16.0)
-    assert defaults.selection == "stochastic" and defaults.planner == "auto"
-    assert (defaults.readout_modality, defaults.readout_factor) == (1, 1)
+    step = inspect.signature(agent_step).parameters
+    assert defaults.selection == "stochastic" and step["planner"].default == "auto"
+    assert (step["readout_modality"].default, step["readout_factor"].default) == (1, 1)
+    readout = inspect.signature(read_affect).parameters
+    assert (readout["readout_modality"].default, readout["readout_factor"].default) == (1, 1)
 
 
 def test_agent_step_hands_the_planner_exactly_its_settings(monkeypatch):
     from social_affect import agent
-    from social_affect.agent import AgentSettings, agent_step
+    from social_affect.agent import agent_step
+    from social_affect.spec import AgentSpec
 
     seen = {}
     real_marginals, real_select = agent.action_marginals, agent.select_action
@@ -130,8 +137,8 @@ def test_agent_step_hands_the_planner_exactly_its_settings(monkeypatch):
 
     monkeypatch.setattr(agent, "action_marginals", marginals)
     monkeypatch.setattr(agent, "select_action", select)
-    model = search_model(paper_world(), get_scenario("paper_s1"))
-    settings = AgentSettings(horizon=3, gamma=7.5, alpha=2.25)
+    model = scenario_model(get_scenario("paper_s1"), paper_world())
+    settings = AgentSpec(horizon=3, gamma=7.5, alpha=2.25)
     agent_step(model, settings, model.D, (0, 1), np.random.default_rng(0))
     assert seen == {"horizon": 3, "gamma": 7.5, "alpha": 2.25}
 
@@ -140,16 +147,16 @@ def test_read_affect_predicts_at_the_observed_location_not_the_location_prior():
     # A location prior split between node 0 and node 5 (the remembered node of paper_s2);
     # the agent observes itself at 0, so EU is that of node 0 (P(visible) = 0.05 + 0.85 / Z),
     # not a mixture with node 5 where it would expect to see the object.
-    from social_affect.agent import AgentSettings, read_affect
+    from social_affect.agent import read_affect
     from social_affect.inference import exact_posterior, marginals
 
-    model = search_model(paper_world(), get_scenario("paper_s2"))
+    model = scenario_model(get_scenario("paper_s2"), paper_world())
     location = np.zeros(13)
     location[[0, 5]] = 0.5
     prior = (location, model.D[1])
     obs = (0, 1)
     joint, _ = exact_posterior(model, prior, obs)
-    readout = read_affect(model, prior, marginals(joint), obs, AgentSettings())
+    readout = read_affect(model, prior, marginals(joint), obs)
     z = math.exp(5.0) + 13.0
     p_visible = 0.05 + 0.85 / z
     log_c = model.log_C[1]
@@ -163,7 +170,7 @@ def test_read_affect_predicts_at_the_observed_location_not_the_location_prior():
 def test_recursion_blocker_refuses_a_location_belief_that_is_not_one_hot(largest):
     from social_affect.planning import recursion_blocker
 
-    model = search_model(paper_world(), get_scenario("paper_s1"))
+    model = scenario_model(get_scenario("paper_s1"), paper_world())
     location = np.full(13, (1.0 - largest) / 12)
     location[0] = largest
     assert "not one-hot" in recursion_blocker(model, (location, model.D[1]))
@@ -183,6 +190,6 @@ def test_recursion_blocker_refuses_a_location_belief_that_is_not_one_hot(largest
 def test_action_marginals_rejects_a_bad_policy_prior(E):
     from social_affect.planning import action_marginals
 
-    model = search_model(paper_world(), get_scenario("paper_s1"))
+    model = scenario_model(get_scenario("paper_s1"), paper_world())
     with pytest.raises(ValueError, match="E must be"):
         action_marginals(model, (np.eye(13)[0], model.D[1]), 1, 16.0, E=E)

@@ -14,9 +14,11 @@ from social_affect.scenarios import (
     SearchScenario,
     get_scenario,
     object_prior,
+    scenario_model,
     scenario_world,
     search_model,
 )
+from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import grid_world, paper_world
 
 # docs/design.md, the scenario table: (rows T, object node, absent state, remembered node)
@@ -48,18 +50,20 @@ def test_paper_scenarios_have_the_design_values(name):
     assert s.name == name
     assert s.num_steps == num_steps
     assert s.object_node == object_node
-    assert s.absent_state is absent_state
-    assert s.remembered_node == remembered
+    agent = s.agent
+    assert agent.prior.absent_state is absent_state
+    assert agent.prior.remembered == remembered
+    assert agent.prior.kind == ("uniform" if remembered is None else "remembered")
     # shared settings: start at 0, precise prior softmax(5 onehot), p = 0.95, C = [1, 0],
     # horizon 4, gamma = alpha = 16, stochastic selection
     assert s.start_node == 0
-    assert s.prior_precision == 5.0
-    assert s.detection == 0.95
-    assert s.preference == 1.0
-    assert s.horizon == 4
-    assert s.gamma == 16.0
-    assert s.alpha == 16.0
-    assert s.selection == "stochastic"
+    assert agent.prior.precision == 5.0
+    assert agent.detection == 0.95
+    assert agent.preference == 1.0
+    assert agent.horizon == 4
+    assert agent.gamma == 16.0
+    assert agent.alpha == 16.0
+    assert agent.selection == "stochastic"
     assert s.paper_narrative
     assert s.description
 
@@ -95,15 +99,17 @@ def test_scenario_world_is_the_paper_graph(name):
 def test_scenario_is_frozen():
     s = get_scenario("paper_s1")
     with pytest.raises(dataclasses.FrozenInstanceError):
-        s.horizon = 2
+        s.num_steps = 2
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.agent.horizon = 2
 
 
 def test_with_horizon_changes_only_the_horizon():
     s = get_scenario("paper_s3")
     t = s.with_horizon(6)
-    assert t.horizon == 6
-    assert s.horizon == 4  # the original is untouched
-    assert dataclasses.replace(t, horizon=4) == s
+    assert t.agent.horizon == 6
+    assert s.agent.horizon == 4  # the original is untouched
+    assert dataclasses.replace(t, agent=dataclasses.replace(t.agent, horizon=4)) == s
 
 
 def test_with_horizon_validates():
@@ -118,28 +124,16 @@ def test_with_horizon_validates():
         ({"num_steps": 0}, r"num_steps must be an integer >= 1, got 0"),
         ({"num_steps": 2.5}, r"num_steps must be an integer >= 1, got 2\.5"),
         ({"num_steps": True}, r"num_steps must be an integer >= 1, got True"),
-        ({"horizon": -1}, r"horizon must be an integer >= 1, got -1"),
-        ({"detection": 0.5}, r"detection must be a number in \(0\.5, 1\], got 0\.5"),
-        ({"detection": 0.3}, r"detection must be a number in \(0\.5, 1\], got 0\.3"),
-        ({"detection": 1.01}, r"detection must be a number in \(0\.5, 1\], got 1\.01"),
-        ({"detection": float("nan")}, r"detection must be a number in \(0\.5, 1\], got nan"),
-        ({"gamma": 0.0}, r"gamma must be a number > 0, got 0\.0"),
-        ({"gamma": float("inf")}, r"gamma must be a number > 0, got inf"),
-        ({"alpha": -1.0}, r"alpha must be a number > 0, got -1\.0"),
-        ({"prior_precision": float("nan")}, r"prior_precision must be a finite number"),
-        ({"preference": float("inf")}, r"preference must be a finite number, got inf"),
-        (
-            {"selection": "greedy"},
-            r"selection must be one of 'stochastic', 'deterministic', got 'greedy'",
-        ),
         ({"start_node": -1}, r"start_node must be an integer >= 0, got -1"),
         ({"start_node": True}, r"start_node must be an integer >= 0, got True"),
         ({"start_node": 2.0}, r"start_node must be an integer >= 0, got 2\.0"),
-        ({"remembered_node": 2.5}, r"remembered_node must be an integer >= 0, got 2\.5"),
         ({"object_node": "5"}, r"object_node must be an integer >= 0, got '5'"),
-        ({"absent_state": 1}, r"absent_state must be True or False"),
+        ({"agent": "paper"}, r"agent must be an AgentSpec, got str"),
         (
-            {"detection": 1.0, "object_node": None, "absent_state": False},
+            {
+                "object_node": None,
+                "agent": AgentSpec(detection=1.0, prior=Prior(absent_state=False)),
+            },
             r"an absent object needs detection < 1 or an 'absent' state",
         ),
     ],
@@ -150,18 +144,60 @@ def test_scenario_validation(changes, message):
         SearchScenario(**fields)
 
 
+# the agent's settings are checked where the scenario now holds them: its AgentSpec and Prior
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"horizon": -1}, r"horizon must be an integer >= 1, got -1"),
+        ({"detection": 0.5}, r"detection must be a number in \(0\.5, 1\], got 0\.5"),
+        ({"detection": 0.3}, r"detection must be a number in \(0\.5, 1\], got 0\.3"),
+        ({"detection": 1.01}, r"detection must be a number in \(0\.5, 1\], got 1\.01"),
+        ({"detection": float("nan")}, r"detection must be a number in \(0\.5, 1\], got nan"),
+        ({"gamma": 0.0}, r"gamma must be a number > 0, got 0\.0"),
+        ({"gamma": float("inf")}, r"gamma must be a number > 0, got inf"),
+        ({"alpha": -1.0}, r"alpha must be a number > 0, got -1\.0"),
+        ({"preference": float("inf")}, r"preference must be a finite number, got inf"),
+        (
+            {"selection": "greedy"},
+            r"selection must be one of 'stochastic', 'deterministic', got 'greedy'",
+        ),
+    ],
+)
+def test_scenario_agent_validation(changes, message):
+    with pytest.raises(ValueError, match=message):
+        AgentSpec(**changes)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"precision": float("nan")}, r"prior precision must be a finite number, got nan"),
+        (
+            {"kind": "remembered", "remembered": 2.5},
+            r"remembered must be a node index >= 0, got 2\.5",
+        ),
+        ({"absent_state": 1}, r"absent_state must be True or False, got 1"),
+    ],
+)
+def test_scenario_prior_validation(changes, message):
+    with pytest.raises(ValueError, match=message):
+        Prior(**changes)
+
+
 def test_scenario_accepts_boundary_values():
     s = SearchScenario(
         name="x",
         description="",
         num_steps=1,
-        detection=1.0,
-        horizon=1,
-        prior_precision=-2.0,
-        preference=0.0,
-        selection="deterministic",
+        agent=AgentSpec(
+            detection=1.0,
+            horizon=1,
+            prior=Prior(precision=-2.0),
+            preference=0.0,
+            selection="deterministic",
+        ),
     )
-    assert s.detection == 1.0
+    assert s.agent.detection == 1.0
 
 
 # --- the object prior ---------------------------------------------------------------------------
@@ -221,8 +257,9 @@ def test_remembered_node_must_be_a_node(node):
 @pytest.mark.parametrize("name", list(DOCUMENTED_SCENARIOS))
 def test_search_model_structure(world, name):
     s = get_scenario(name)
-    m = search_model(world, s)
-    num_object = 14 if s.absent_state else 13
+    m = scenario_model(s, world)
+    absent = s.agent.prior.absent_state
+    num_object = 14 if absent else 13
     assert m.num_states == (13, num_object)
     assert m.num_controls == (13, 1)
     assert m.num_obs == (13, 2)
@@ -230,18 +267,18 @@ def test_search_model_structure(world, name):
     assert m.factor_names == ("location", "object")
     assert m.modality_names == ("location", "visibility")
     assert m.outcome_labels[1] == ("visible", "not visible")
-    assert (m.state_labels[1][-1] == "absent") is s.absent_state
+    assert (m.state_labels[1][-1] == "absent") is absent
     # A1 = identity, B2 = identity, D1 = onehot(start), C = ([0] * 13, [1, 0])
     assert_array_equal(m.A[0], np.eye(13))
     assert_array_equal(m.B[1][:, :, 0], np.eye(num_object))
     assert_array_equal(m.D[0], np.eye(13)[0])
     assert_array_equal(m.C[0], np.zeros(13))
     assert_array_equal(m.C[1], [1.0, 0.0])
-    assert_allclose(m.D[1], object_prior(13, s.absent_state, s.remembered_node, 5.0))
+    assert_allclose(m.D[1], object_prior(13, absent, s.agent.prior.remembered, 5.0))
 
 
 def test_search_model_visibility_entries(world):
-    m = search_model(world, get_scenario("paper_s1"))
+    m = scenario_model(get_scenario("paper_s1"), world)
     a = m.A[1]
     for i in range(13):
         for j in range(14):
@@ -250,7 +287,7 @@ def test_search_model_visibility_entries(world):
 
 
 def test_search_model_location_transitions(world):
-    B = search_model(world, get_scenario("paper_s2")).B[0]
+    B = scenario_model(get_scenario("paper_s2"), world).B[0]
     for i in range(13):
         for k in range(13):
             j = k if world.adjacency[i, k] else i
@@ -265,19 +302,22 @@ def test_search_model_uses_the_scenario_parameters():
         num_steps=5,
         start_node=3,
         object_node=1,
-        absent_state=False,
-        remembered_node=2,
-        prior_precision=2.0,
-        detection=0.8,
-        preference=3.0,
+        agent=AgentSpec(
+            prior=Prior(kind="remembered", remembered=2, precision=2.0, absent_state=False),
+            detection=0.8,
+            preference=3.0,
+        ),
     )
-    m = search_model(grid_world(2, 2), s)
+    m = scenario_model(s, grid_world(2, 2))
     assert m.num_states == (4, 4)
     assert_array_equal(m.D[0], [0, 0, 0, 1])
     z = math.exp(2.0) + 3.0
     assert_allclose(m.D[1], [1 / z, 1 / z, math.exp(2.0) / z, 1 / z], atol=1e-15)
     assert_allclose(m.A[1][0], np.where(np.eye(4, dtype=bool), 0.8, 0.2), atol=1e-15)
     assert_array_equal(m.C[1], [3.0, 0.0])
+    same = search_model(grid_world(2, 2), s.agent, start_node=3)
+    for a, b in zip(m.A + m.B + m.C + m.D, same.A + same.B + same.C + same.D, strict=True):
+        assert_array_equal(a, b)
 
 
 @pytest.mark.parametrize(
@@ -285,10 +325,15 @@ def test_search_model_uses_the_scenario_parameters():
     [
         ({"start_node": 13}, r"start node 13 is not in the graph \(0\.\.12\)"),
         ({"object_node": 20}, r"object node 20 is not in the graph \(0\.\.12\)"),
-        ({"remembered_node": 13}, r"remembered_node must be a node in 0\.\.12"),
+        (
+            {"agent": AgentSpec(prior=Prior(kind="remembered", remembered=13))},
+            r"remembered_node must be a node in 0\.\.12",
+        ),
     ],
 )
 def test_search_model_rejects_nodes_outside_the_graph(world, changes, message):
     s = dataclasses.replace(get_scenario("paper_s1"), **changes)
     with pytest.raises(ValueError, match=message):
-        search_model(world, s)
+        scenario_model(s, world)
+    with pytest.raises(ValueError, match=message):
+        scenario_world(s)

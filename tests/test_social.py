@@ -9,7 +9,6 @@ from social_affect.emotion import LABEL_CENTRES_DEG, LABELS, label_index, polar
 from social_affect.social import (
     LABEL_UNIT_VECTORS,
     NUM_LABELS,
-    AgentParams,
     contagion_point,
     empathic_accuracy,
     outcome_likelihood,
@@ -17,6 +16,7 @@ from social_affect.social import (
     reference_step,
     tom_label_likelihood,
 )
+from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import paper_world
 
 N = 13
@@ -26,10 +26,10 @@ def uniform(absent=True):
     return np.full(N + absent, 1 / (N + absent))
 
 
-def params(**kwargs):
-    kwargs.setdefault("D", uniform(kwargs.get("absent_state", True)))
-    kwargs.setdefault("absent_state", True)
-    return AgentParams(**kwargs)
+def spec(D=None, absent_state=True, **kwargs):
+    """An agent with D given (uniform over the object states when not)."""
+    prior = Prior(absent_state=absent_state) if D is None else Prior.given(D, absent_state)
+    return AgentSpec(prior=prior, **kwargs)
 
 
 def test_unit_vectors_are_the_label_centres():
@@ -43,7 +43,7 @@ def test_unit_vectors_are_the_label_centres():
 @pytest.mark.parametrize("standin", ["uniform", "peaked", "absent-heavy"])
 @pytest.mark.parametrize("noise", [0.1, 0.5, 1.0])
 def test_label_likelihood_is_a_distribution_over_labels_for_every_state(standin, noise):
-    agent = params(tom=True, tom_noise=noise, detection=0.9)
+    agent = spec(tom=True, tom_noise=noise, detection=0.9)
     b = {
         "uniform": uniform(),
         "peaked": np.r_[np.full(N, 0.01), 1 - 0.01 * N][::-1].copy(),
@@ -62,7 +62,7 @@ def test_label_likelihood_is_a_distribution_over_labels_for_every_state(standin,
 
 
 def test_likelihood_marginalises_the_outcome_the_other_saw():
-    agent = params(tom=True, tom_noise=0.2, detection=0.8)
+    agent = spec(tom=True, tom_noise=0.2, detection=0.8)
     b, k = uniform(), 4
     seen_label = predicted_label(agent, b, k, 0)
     unseen_label = predicted_label(agent, b, k, 1)
@@ -79,9 +79,9 @@ def test_predicted_label_simulates_the_others_readout():
     # with a uniform stand-in, seeing the object collapses belief (low arousal) and is
     # pleasant (positive valence): relaxed or calm; missing it is mildly unpleasant and
     # leaves entropy high (alert or angry side)
-    agent = params(detection=0.95)
+    agent = spec(detection=0.95)
     b = uniform()
-    likelihood = outcome_likelihood(agent, 3)
+    likelihood = outcome_likelihood(agent, N + 1, 3)
     for outcome in (0, 1):
         after = b * likelihood[outcome] / (b @ likelihood[outcome])
         valence = agent.log_c[outcome] - (b @ likelihood.T) @ agent.log_c
@@ -98,11 +98,11 @@ def _step(agent, prior, labels=(), nodes=(), node=0, visible=False, draw=0.5):
 
 
 def test_tom_direction_a_label_only_seeing_explains_raises_belief_at_its_node():
-    agent = params(tom=True)
+    agent = spec(tom=True)
     b, k = uniform(), 7
     found = predicted_label(agent, b, k, 0)
     assert found != predicted_label(agent, b, k, 1)  # only seeing the object explains it
-    without = _step(params(tom=False), b, [found], [k]).q_object
+    without = _step(spec(tom=False), b, [found], [k]).q_object
     with_tom = _step(agent, b, [found], [k]).q_object
     assert with_tom[k] > without[k] > 0
     assert with_tom[k] > 0.5  # a strong cue: (1 - eps) p against (1 - p) + eps / K
@@ -111,10 +111,10 @@ def test_tom_direction_a_label_only_seeing_explains_raises_belief_at_its_node():
 
 
 def test_tom_with_a_missed_label_lowers_belief_at_its_node():
-    agent = params(tom=True)
+    agent = spec(tom=True)
     b, k = uniform(), 7
     missed = predicted_label(agent, b, k, 1)
-    without = _step(params(tom=False), b, [missed], [k]).q_object
+    without = _step(spec(tom=False), b, [missed], [k]).q_object
     assert _step(agent, b, [missed], [k]).q_object[k] < without[k]
 
 
@@ -128,7 +128,7 @@ def test_an_honest_displayers_labels_move_belief_with_where_the_object_is():
     # Labels that follow what the sender saw (detection 0.95, false alarms 0.05) shift the
     # reader's belief at k by where the object is. (The random displayer's case runs through
     # the real display path in tests/test_social_runner.py.)
-    agent = params(tom=True)
+    agent = spec(tom=True)
     k, draws = 7, 2000
     rng = np.random.default_rng(3)
     seen_label = predicted_label(agent, uniform(), k, 0)
@@ -145,8 +145,8 @@ def test_an_honest_displayers_labels_move_belief_with_where_the_object_is():
 def test_noise_one_makes_tom_change_nothing():
     prior = np.random.default_rng(4).dirichlet(np.ones(N + 1))
     labels, nodes = [0, 3, 6, 6], [2, 5, 7, 12]
-    plain = _step(params(tom=False), prior, labels, nodes, node=5)
-    noisy = _step(params(tom=True, tom_noise=1.0), prior, labels, nodes, node=5)
+    plain = _step(spec(tom=False), prior, labels, nodes, node=5)
+    noisy = _step(spec(tom=True, tom_noise=1.0), prior, labels, nodes, node=5)
     np.testing.assert_allclose(noisy.q_object, plain.q_object, rtol=0, atol=1e-15)
     np.testing.assert_allclose(noisy.seen_label_prob, 1 / 8, atol=1e-15)
     assert np.isnan(plain.seen_label_prob).all() and plain.seen_label_prob.size == 4
@@ -155,9 +155,9 @@ def test_noise_one_makes_tom_change_nothing():
 
 def test_tom_leaves_utility_and_own_valence_alone_but_moves_arousal():
     prior = uniform()
-    found = predicted_label(params(), prior, 7, 0)
-    plain = _step(params(tom=False), prior, [found], [7])
-    tom = _step(params(tom=True), prior, [found], [7])
+    found = predicted_label(spec(), prior, 7, 0)
+    plain = _step(spec(tom=False), prior, [found], [7])
+    tom = _step(spec(tom=True), prior, [found], [7])
     assert (tom.utility, tom.expected_utility, tom.own_valence) == (
         plain.utility,
         plain.expected_utility,
@@ -169,11 +169,11 @@ def test_tom_leaves_utility_and_own_valence_alone_but_moves_arousal():
 def test_the_prior_standin_uses_D_not_the_current_belief():
     D = uniform()
     belief = np.r_[np.full(N, 0.5 / N), 0.5]
-    agent_self = params(D=D, tom=True, tom_standin="self")
-    agent_prior = params(D=D, tom=True, tom_standin="prior")
+    agent_self = spec(D=D, tom=True, tom_standin="self")
+    agent_prior = spec(D=D, tom=True, tom_standin="prior")
     label, k = predicted_label(agent_self, D, 7, 0), 7
     prior_step = _step(agent_prior, belief, [label], [k])
-    expected = belief * outcome_likelihood(agent_prior, 0)[1]
+    expected = belief * outcome_likelihood(agent_prior, N + 1, 0)[1]
     expected = expected * tom_label_likelihood(agent_prior, D, label, k)
     np.testing.assert_allclose(prior_step.q_object, expected / expected.sum(), atol=1e-15)
     assert prior_step.seen_label_prob[0] == pytest.approx(
@@ -184,7 +184,7 @@ def test_the_prior_standin_uses_D_not_the_current_belief():
 
 
 def test_same_label_at_two_nodes_reads_against_each_node():
-    agent = params(tom=True)
+    agent = spec(tom=True)
     prior = uniform()
     found = predicted_label(agent, prior, 4, 0)
     at_4 = _step(agent, prior, [found], [4]).q_object
@@ -232,8 +232,8 @@ def test_contagion_mixes_own_and_seen_at_the_own_intensity():
 
 def test_contagion_in_the_step_moves_the_felt_point_not_the_beliefs():
     prior = uniform()
-    plain = _step(params(), prior, [2, 2], [3, 4])
-    caught = _step(params(contagion=1.0), prior, [2, 2], [3, 4])
+    plain = _step(spec(), prior, [2, 2], [3, 4])
+    caught = _step(spec(contagion=1.0), prior, [2, 2], [3, 4])
     np.testing.assert_array_equal(caught.q_object, plain.q_object)
     np.testing.assert_array_equal(caught.marginal, plain.marginal)
     assert (caught.own_valence, caught.own_arousal) == (plain.own_valence, plain.own_arousal)
@@ -263,15 +263,15 @@ def test_contagion_in_the_step_moves_the_felt_point_not_the_beliefs():
         ({"D": np.ones(1)}, r"D must be a vector of at least 2"),
     ],
 )
-def test_bad_agent_params_are_refused(kwargs, message):
+def test_bad_agent_specs_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        params(**kwargs)
+        spec(**kwargs)
 
 
 def test_reference_step_refuses_a_prior_that_does_not_fit():
-    with pytest.raises(ValueError, match="D has 13 states; a 13-node world needs 14"):
-        reference_step(
-            paper_world(), params(D=uniform(False)), uniform(False), 0, False, [], [], 0.5
-        )
+    with pytest.raises(
+        ValueError, match="D has 13 states; a 13-node world with absent_state=True needs 14"
+    ):
+        reference_step(paper_world(), spec(D=uniform(False)), uniform(False), 0, False, [], [], 0.5)
     with pytest.raises(ValueError, match="sums to 2"):
-        _step(params(), 2 * uniform())
+        _step(spec(), 2 * uniform())
