@@ -4,11 +4,11 @@ The setting: a 10x10 grid (100 nodes), horizon 4, honest displays and observed l
 ``observe_others = "radius"`` with radius 1, agent i starting at node i mod 100, the object
 at a random node, T = 30 rows per run; theory of mind off and on.
 
-What is timed is the whole step loop of :mod:`experiments.social`: the world's step and
+What is timed is the whole step loop of :mod:`experiments.simulation`: the world's step and
 observation plus the batched agent step (inference, the social update, the readout, planning,
 selection) and the recording of the trace, on one BLAS thread. Set-up (tables, draws) and the
 final assembly of the trace table are outside the timed loop; the "run s" column gives the
-whole :func:`~experiments.social.run_table` call, set-up and assembly included. Two paths:
+whole :func:`~experiments.simulation.run_table` call, set-up and assembly included. Two paths:
 
 * engine: the env's engine driven with arrays (``run_one(driver="engine")``);
 * PettingZoo API: ``social_search_v0``'s ``ParallelEnv`` with per-agent dicts, the agents as a
@@ -58,38 +58,23 @@ def experiment(count: int, tom: bool, steps: int = STEPS):
 
 
 def _engine_loop(resolved, seed: int) -> tuple[float, int]:
-    from envs.social_search import initial_state, object_visible, step_world
-    from experiments.social import SocialPolicy, engine_seen
-    from social_affect.seeding import world_rng
+    from experiments.simulation import SocialPolicy, drive_engine
 
-    config = resolved.env_config
     policy = SocialPolicy(resolved, seed)
-    state = initial_state(config, world_rng(seed))
-    steps = resolved.world.steps
     start = time.perf_counter()
-    for t in range(steps):
-        visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
-        seen = engine_seen(config, state)
-        moves, display = policy.step(state.positions, visible, seen, state.present)
-        if t + 1 < steps:
-            state, _ = step_world(config, state, moves, display)
-    return time.perf_counter() - start, steps * resolved.num_agents
+    drive_engine(policy)
+    return time.perf_counter() - start, resolved.world.steps * resolved.num_agents
 
 
 def _pettingzoo_loop(resolved, seed: int) -> tuple[float, int]:
     from envs import social_search_v0
-    from experiments.social import SocialPolicy
+    from experiments.simulation import SocialPolicy, drive_pettingzoo
 
     env = social_search_v0.parallel_env(config=resolved.env_config)
     policy = SocialPolicy(resolved, seed)
-    steps = resolved.world.steps
     start = time.perf_counter()
-    observations, _ = env.reset(seed=seed)
-    for t in range(steps):
-        actions = policy.act(observations)
-        if t + 1 < steps:
-            observations, *_ = env.step({a: actions[a] for a in env.agents})
-    return time.perf_counter() - start, steps * resolved.num_agents
+    drive_pettingzoo(policy, env)
+    return time.perf_counter() - start, resolved.world.steps * resolved.num_agents
 
 
 def _baseline_loop(seed: int) -> tuple[float, int]:
@@ -124,7 +109,7 @@ def worker(path: str, agents: int, tom: bool, seconds: float) -> dict:
     """
     from threadpoolctl import threadpool_limits
 
-    from experiments.social import run_table
+    from experiments.simulation import run_table
 
     with threadpool_limits(limits=1, user_api="blas"):
         run_seconds = None

@@ -42,7 +42,7 @@ from experiments import UsageError  # noqa: E402
 
 COMMAND_MODULES: dict[str, str] = {
     "paper": "experiments.paper",
-    "run": "experiments.social",
+    "run": "experiments.run_command",
     "analyse": "experiments.analyse",
     "sweep": "experiments.sweep",
 }

@@ -1,4 +1,7 @@
-"""Multi-agent runs: active-inference searchers in ``social_search_v0``, and ``social-affect run``.
+"""Multi-agent runs: active-inference searchers in ``social_search_v0``, one run at a time.
+
+The runner the ``run`` command (:mod:`experiments.run_command`), sweeps, benchmarks and tests
+share; it writes nothing.
 
 One run is one (experiment condition, seed): :func:`run_one` is a pure function of the
 resolved experiment and the seed, returning the run's trace as a DataFrame, so a sweep can
@@ -34,10 +37,8 @@ the agent's display stream, ``none`` nothing (the env's displays are off for eve
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,14 +55,9 @@ from envs.social_search import (
     seen_pairs,
     step_world,
 )
-from experiments.experiment import (
-    Experiment,
-    ResolvedExperiment,
-    load_experiment,
-)
+from experiments.experiment import ResolvedExperiment
 from social_affect.emotion import LABELS
 from social_affect.population import (
-    AgentParams,
     Seen,
     build_population,
     initial_beliefs,
@@ -78,10 +74,6 @@ from social_affect.traces import (
 )
 
 DRIVERS: tuple[str, ...] = ("engine", "pettingzoo")
-DEFAULT_SEEDS = 10
-MAX_SEEDS = 100_000
-"""Most seeds one ``run`` takes (``--seeds``), per condition: 100,000 seeds of ``empathy``'s
-four conditions are 48 million trace rows; more (or other seed values) is a sweep's job."""
 HONEST, RANDOM, NONE = 0, 1, 2
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 _LABEL_NAMES = np.array(LABELS, dtype=object)
@@ -90,28 +82,6 @@ _LABEL_NAMES = np.array(LABELS, dtype=object)
 # --------------------------------------------------------------------------------------------
 # The agents as a policy
 # --------------------------------------------------------------------------------------------
-
-
-def agent_params(experiment: ResolvedExperiment) -> tuple[AgentParams, ...]:
-    """Every agent's model and settings, in index order."""
-    n = experiment.num_nodes
-    return tuple(
-        AgentParams(
-            D=a.prior.vector(n),
-            absent_state=a.prior.absent_state,
-            detection=a.detection,
-            preference=a.preference,
-            horizon=a.horizon,
-            gamma=a.gamma,
-            alpha=a.alpha,
-            selection=a.selection,
-            tom=a.tom,
-            tom_noise=a.tom_noise,
-            tom_standin=a.tom_standin,
-            contagion=a.contagion,
-        )
-        for a in experiment.agent_configs
-    )
 
 
 class SocialPolicy:
@@ -153,9 +123,8 @@ class SocialPolicy:
         self._displays = experiment.displays
         self._locations = experiment.world.observe_locations
         steps = experiment.world.steps
-        params = agent_params(experiment)
-        models = [params[i] for i in self.indices]
-        self.population = build_population(experiment.graph, models)
+        specs = experiment.agent_configs
+        self.population = build_population(experiment.graph, [specs[i] for i in self.indices])
         self.beliefs = initial_beliefs(self.population)
         # One block of uniforms per agent (row t is step t's draw); a loop at set-up only.
         self.draws = np.stack(
@@ -427,6 +396,10 @@ def _check_run(seed: Any, driver: Any) -> _Check:
 
 
 def engine_seen(config: Any, state: Any) -> Seen:
+    """The labels each agent sees in the engine's ``state``, as the population step takes them.
+
+    Empty with displays off; ``node`` is -1 where ``observe_locations`` is off.
+    """
     if not config.displays:
         return Seen.empty()
     view = seen_pairs(config, state).labelled()
@@ -434,11 +407,15 @@ def engine_seen(config: Any, state: Any) -> Seen:
     return Seen(observer=view.observer, sender=view.sender, label=view.label, node=node)
 
 
-def _run_engine(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
-    config = experiment.env_config
-    policy = SocialPolicy(experiment, seed)
-    state = initial_state(config, world_rng(seed))
-    steps = experiment.world.steps
+def drive_engine(policy: SocialPolicy) -> SocialPolicy:
+    """Run the whole of ``policy``'s run on the env's engine, with arrays.
+
+    The policy must control every agent and be fresh (t = 0); it is returned, its trace
+    recorded.
+    """
+    config = policy.experiment.env_config
+    state = initial_state(config, world_rng(policy.seed))
+    steps = policy.experiment.world.steps
     for t in range(steps):
         visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
         seen = engine_seen(config, state)
@@ -448,11 +425,16 @@ def _run_engine(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
     return policy
 
 
-def _run_pettingzoo(experiment: ResolvedExperiment, seed: int) -> SocialPolicy:
-    env = social_search_v0.parallel_env(config=experiment.env_config)
-    policy = SocialPolicy(experiment, seed)
-    observations, _ = env.reset(seed=seed)
-    steps = experiment.world.steps
+def drive_pettingzoo(policy: SocialPolicy, env: Any = None) -> SocialPolicy:
+    """Run the whole of ``policy``'s run through the public PettingZoo API.
+
+    ``env`` is a ``social_search_v0`` parallel env of the policy's experiment (default: a new
+    one); it is reset with the policy's seed. The policy must control every agent and be fresh.
+    """
+    if env is None:
+        env = social_search_v0.parallel_env(config=policy.experiment.env_config)
+    observations, _ = env.reset(seed=policy.seed)
+    steps = policy.experiment.world.steps
     for t in range(steps):
         actions = policy.act(observations)
         if t + 1 < steps:
@@ -468,10 +450,11 @@ def run_table(experiment: ResolvedExperiment, seed: int, *, driver: str = "engin
     # Small products run faster on one BLAS thread, and the results do not depend on how
     # many threads a machine has.
     with threadpool_limits(limits=1, user_api="blas"):
+        policy = SocialPolicy(experiment, check.seed)
         if check.driver == "engine":
-            policy = _run_engine(experiment, check.seed)
+            drive_engine(policy)
         else:
-            policy = _run_pettingzoo(experiment, check.seed)
+            drive_pettingzoo(policy)
         return policy.trace_table()
 
 
@@ -499,330 +482,12 @@ def run_one(experiment: ResolvedExperiment, seed: int, *, driver: str = "engine"
     return table_to_frame(run_table(experiment, seed, driver=driver))
 
 
-# --------------------------------------------------------------------------------------------
-# Summaries
-# --------------------------------------------------------------------------------------------
-
-RUN_MEASURES: tuple[tuple[str, str], ...] = (
-    ("time_to_find", "time to find, per agent (mean over agents; unfound = T)"),
-    ("group_time_to_find", "time to find, group (first find by any agent; unfound = T)"),
-    ("success_rate", "success rate, per agent (share of agents that found the object)"),
-    ("group_success", "success, group (any agent found the object)"),
-)
-SUMMARY_COLUMNS: tuple[str, ...] = (
-    "run_id",
-    "condition",
-    "seed",
-    "agent",
-    "t",
-    "found",
-    "valence",
-    "arousal",
-    "label",
-)
-"""The trace columns :func:`run_measures` reads."""
-_LABEL_MEASURES = tuple(f"share_{label}" for label in LABELS) + tuple(
-    f"last_{label}" for label in LABELS
-)
-
-
-def run_measures(frame: pd.DataFrame, steps: Mapping[str, int] | None = None) -> pd.DataFrame:
-    """One row per (condition, seed): the task measures and label shares of that run.
-
-    The numbers are :func:`social_affect.metrics.run_outcomes`' (the ``analyse`` report's),
-    under the summary's names: ``time_to_find`` (per agent, unfound agents censored at T, mean
-    over agents), ``group_time_to_find`` (the first find by anyone, T if none),
-    ``success_rate``, ``group_success`` (its ``group_found`` as 0/1), ``share_<label>`` and
-    ``last_<label>`` (its ``final_<label>``).
-
-    Parameters
-    ----------
-    frame : DataFrame
-        Trace columns :data:`SUMMARY_COLUMNS`.
-    steps : mapping, optional
-        Rows per run T of each condition. When given, an unfound agent with another number of
-        rows is an error: it would be censored at the wrong T.
-    """
-    from social_affect.metrics import agent_outcomes, run_outcomes
-
-    if steps is not None:
-        agents = agent_outcomes(frame)
-        horizon = agents["condition"].map(steps)
-        wrong = ~agents["found"] & (agents["steps"] != horizon)
-        if wrong.any():
-            bad = agents[wrong].iloc[0]
-            raise ValueError(
-                f"run_measures: {bad['run_id']!r} {bad['agent']} never found the object but has "
-                f"{bad['steps']} rows, not T = {horizon[wrong].iloc[0]} of condition "
-                f"{bad['condition']!r}"
-            )
-    runs = run_outcomes(frame).rename(
-        columns={"group_found": "group_success", **{f"final_{x}": f"last_{x}" for x in LABELS}}
-    )
-    runs["group_success"] = runs["group_success"].astype(np.float64)
-    return runs[["condition", "seed", *(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]]
-
-
-def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
-    """Each measure per condition: mean over seeds with a Student-t 95% interval.
-
-    Returns
-    -------
-    DataFrame with ``condition``, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``,
-    ``ci_high``; conditions in the given order.
-    """
-    from social_affect.metrics import summarise
-
-    measures = [*(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]
-    table = summarise(runs, measures, by=("condition",), level=0.95)
-    order = {c: k for k, c in enumerate(conditions)}
-    table = table.sort_values(
-        ["condition", "measure"],
-        key=lambda s: s.map(order) if s.name == "condition" else s.map(measures.index),
-    )
-    return table.reset_index(drop=True)
-
-
-def _interval(row: pd.Series, percent: bool = False) -> str:
-    scale = 100.0 if percent else 1.0
-    mean = row["mean"] * scale
-    if not np.isfinite(row["ci_low"]):
-        return f"{mean:.1f}" + ("%" if percent else "")
-    low, high = row["ci_low"] * scale, row["ci_high"] * scale
-    unit = "%" if percent else ""
-    return f"{mean:.1f}{unit} [{low:.1f}, {high:.1f}]"
-
-
-def summary_markdown(
-    summary: pd.DataFrame, experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds
-) -> str:
-    """summary.md: the task table and the label tables, one row per condition."""
-    seeds = list(seeds)
-    lookup = {(r.condition, r.measure): r for r in summary.itertuples(index=False)}
-
-    def cell(condition: str, measure: str, percent: bool = False) -> str:
-        row = lookup.get((condition, measure))
-        if row is None:
-            return "n/a"
-        return _interval(pd.Series(row._asdict()), percent)
-
-    first = resolved[0]
-    lines = [
-        f"# {experiment.name}",
-        "",
-        experiment.description or "",
-        "",
-        f"{first.num_agents} agents on {first.graph.name} ({first.num_nodes} nodes), "
-        f"T = {first.world.steps} steps per run, seeds {seeds[0]}..{seeds[-1]} "
-        f"({len(seeds)} per condition, the same for every condition).",
-        "",
-        "Each cell: the mean over seeds [Student-t 95% interval]. Times are steps t (rows) "
-        "of the first sighting, with unfound agents (or groups) censored at T.",
-        "",
-        "## Task",
-        "",
-        "| condition | time to find (agent) | time to find (group) | success (agent) "
-        "| success (group) |",
-        "|---|---|---|---|---|",
-    ]
-    for r in resolved:
-        c = r.condition
-        lines.append(
-            f"| {c} | {cell(c, 'time_to_find')} | {cell(c, 'group_time_to_find')} "
-            f"| {cell(c, 'success_rate', True)} | {cell(c, 'group_success', True)} |"
-        )
-    for title, prefix, note in (
-        ("Share of time in each label", "share_", "share of all (agent, t) rows"),
-        ("Share of last labels", "last_", "share of agents whose last row has the label"),
-    ):
-        lines += [
-            "",
-            f"## {title}",
-            "",
-            f"Percent; {note}.",
-            "",
-            "| condition | " + " | ".join(LABELS) + " |",
-            "|---|" + "---|" * len(LABELS),
-        ]
-        for r in resolved:
-            cells = [cell(r.condition, f"{prefix}{label}", True) for label in LABELS]
-            lines.append(f"| {r.condition} | " + " | ".join(cells) + " |")
-    lines += ["", "Measures:", ""]
-    lines += [f"- `{m}`: {text}" for m, text in RUN_MEASURES]
-    lines += [
-        "- `share_<label>`: share of the run's (agent, t) rows with that felt label",
-        "- `last_<label>`: share of the run's agents whose last row has that felt label",
-        "",
-    ]
-    return "\n".join(lines)
-
-
-# --------------------------------------------------------------------------------------------
-# The command
-# --------------------------------------------------------------------------------------------
-
-
-def world_block(experiment: ResolvedExperiment) -> dict[str, Any]:
-    """The graph as the paper run writes it: name and edges (renumbered nodes)."""
-    rows, cols = np.nonzero(np.triu(experiment.graph.adjacency))
-    return {
-        "name": experiment.graph.name,
-        "edges": [[int(u), int(v)] for u, v in zip(rows, cols, strict=True)],
-    }
-
-
-def provenance(
-    experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds: Sequence[int]
-) -> dict[str, Any]:
-    """provenance.json: what produced the outputs, every condition's resolved experiment."""
-    from experiments.outputs import provenance_header
-
-    first = resolved[0]
-    return {
-        **provenance_header("run"),
-        "experiment": experiment.name,
-        "seeds": [int(s) for s in seeds],
-        "seed_scheme": (
-            "SeedSequence(seed) children: world first, then agent_0, agent_1, ...; random "
-            "displays from seeding.display_rng(seed, i); each agent's uniforms drawn in one "
-            "block of T"
-        ),
-        "driver": "engine",
-        "num_nodes": first.num_nodes,
-        "world": world_block(first),
-        "conditions": {r.condition: r.as_dict() for r in resolved},
-    }
-
-
-def _usage(error: ValueError) -> Exception:
-    from experiments import UsageError
-
-    return UsageError(str(error))
-
-
-def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Path]:
-    """Check every input of ``social-affect run`` before any work; UsageError otherwise.
-
-    ``--seeds`` is at most :data:`MAX_SEEDS`; ``--agents`` (``agents.count``) and the
-    experiment's ``world.steps`` are bounded by :data:`experiments.experiment.MAX_AGENTS` and
-    :data:`~experiments.experiment.MAX_STEPS`.
-    """
-    from experiments import UsageError
-
-    try:
-        experiment = load_experiment(args.experiment)
-    except ValueError as error:
-        raise _usage(error) from None
-    seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise UsageError(f"--seeds must be an integer >= 1, got {seeds!r}")
-    if seeds > MAX_SEEDS:
-        raise UsageError(
-            f"--seeds must be an integer in 1..{MAX_SEEDS:,}, got {seeds:,} "
-            "(more seeds are a sweep's job: social-affect sweep)"
-        )
-    if args.conditions is None:
-        names = list(experiment.condition_names)
-    else:
-        names = [c.strip() for c in str(args.conditions).split(",")]
-        unknown = [c for c in names if c not in experiment.condition_names]
-        if unknown or not all(names):
-            raise UsageError(
-                f"--conditions {args.conditions!r}: unknown condition(s) "
-                f"{', '.join(repr(c) for c in unknown) or repr('')}; "
-                f"{experiment.name} has: {', '.join(experiment.condition_names)}"
-            )
-        names = list(dict.fromkeys(names))
-    overrides: dict[str, Any] = {}
-    if args.agents is not None:
-        if isinstance(args.agents, bool) or not isinstance(args.agents, int) or args.agents < 1:
-            raise UsageError(f"--agents must be an integer >= 1, got {args.agents!r}")
-        overrides["agents.count"] = args.agents
-    try:
-        resolved = [experiment.resolve(name, overrides) for name in names]
-    except ValueError as error:
-        message = str(error).replace("overrides: agents.count", "--agents (agents.count)")
-        raise UsageError(message) from None
-    out = Path(args.out) if args.out is not None else Path("outputs") / experiment.name
-    return experiment, resolved, list(range(seeds)), out
-
-
-def command(args: Any) -> int:
-    """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
-    import pyarrow.parquet as pq
-    from tqdm import tqdm
-
-    from experiments.outputs import check_output_dir, staged_output
-    from social_affect.traces import write_json, write_text
-
-    experiment, resolved, seeds, out = plan(args)
-    check_output_dir(out, force=args.force, command="run")
-    tasks = [(r, s) for r in resolved for s in seeds]
-    small, rows = [], 0
-    with staged_output(out, force=args.force, command="run") as stage:
-        # Runs are appended to the staged Parquet file as they finish, so memory holds one
-        # run's trace at a time; the folder only changes when every file is complete.
-        writer = None
-        try:
-            with tqdm(
-                total=len(tasks),
-                desc=f"{experiment.name} runs",
-                unit="run",
-                disable=not sys.stderr.isatty(),
-            ) as bar:
-                for r, seed in tasks:
-                    table = run_table(r, seed)
-                    if writer is None:
-                        writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
-                    writer.write_table(table)
-                    small.append(table.select(list(SUMMARY_COLUMNS)))
-                    rows += table.num_rows
-                    bar.update()
-        finally:
-            if writer is not None:
-                writer.close()
-        steps = {r.condition: r.world.steps for r in resolved}
-        frame = table_to_frame(pa.concat_tables(small))
-        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
-        summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
-        write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
-        write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
-    conditions = f"{len(resolved)} condition{'s' * (len(resolved) != 1)}"
-    seed_count = f"{len(seeds)} seed{'s' * (len(seeds) != 1)}"
-    print(
-        f"wrote {rows:,} trace rows ({conditions} x {seed_count}) to {out}/: "
-        "traces.parquet, summary.md, summary.csv, provenance.json"
-    )
-    print(_console_table(summary, resolved))
-    return 0
-
-
-def _console_table(summary: pd.DataFrame, resolved: Sequence[ResolvedExperiment]) -> str:
-    lookup = {(r.condition, r.measure): r for r in summary.itertuples(index=False)}
-    columns = (
-        ("time to find (agent)", "time_to_find", False),
-        ("time to find (group)", "group_time_to_find", False),
-        ("success (agent)", "success_rate", True),
-    )
-    width = max(len("condition"), *(len(r.condition) for r in resolved)) + 2
-    lines = [f"{'condition':<{width}}" + "".join(f"{title:>26}" for title, _, _ in columns)]
-    for r in resolved:
-        cells = []
-        for _, measure, percent in columns:
-            row = lookup.get((r.condition, measure))
-            cells.append("n/a" if row is None else _interval(pd.Series(row._asdict()), percent))
-        lines.append(f"{r.condition:<{width}}" + "".join(f"{c:>26}" for c in cells))
-    lines.append("(mean over seeds [Student-t 95% interval]; unfound censored at T)")
-    return "\n".join(lines)
-
-
 __all__ = [
     "DRIVERS",
     "SocialPolicy",
-    "agent_params",
-    "command",
-    "run_measures",
+    "drive_engine",
+    "drive_pettingzoo",
+    "engine_seen",
     "run_one",
     "run_table",
-    "summary_table",
 ]

@@ -277,7 +277,7 @@ def test_run_refuses_a_file_with_huge_steps(tmp_path, capsys):
 
 def test_the_help_states_the_limits_the_code_enforces(capsys):
     from experiments.experiment import MAX_AGENTS
-    from experiments.social import MAX_SEEDS
+    from experiments.run_command import MAX_SEEDS
 
     with pytest.raises(SystemExit):
         main(["run", "--help"])

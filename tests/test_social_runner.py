@@ -1,4 +1,4 @@
-"""Tests for experiments.social: multi-agent runs, drivers, seeds, policies, `run` command."""
+"""Tests for experiments.simulation (runs, drivers, seeds, policies) and the `run` command."""
 
 from __future__ import annotations
 
@@ -16,15 +16,9 @@ from envs import social_search_v0
 from envs.social_search import NUM_LABELS
 from experiments import cli
 from experiments.experiment import DEFAULT_CONDITION, experiment_from_dict, load_experiment
+from experiments.run_command import command, run_measures, summary_table
 from experiments.runner import run_scenario
-from experiments.social import (
-    SocialPolicy,
-    command,
-    run_measures,
-    run_one,
-    run_table,
-    summary_table,
-)
+from experiments.simulation import SocialPolicy, run_one, run_table
 from social_affect.emotion import LABELS
 from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario
 from social_affect.seeding import display_rng
@@ -69,14 +63,7 @@ def _small(**agents) -> dict:
 
 
 def _experiment_of(scenario: SearchScenario, display: str) -> dict:
-    if scenario.remembered_node is not None:
-        prior = {
-            "remembered": scenario.remembered_node,
-            "precision": scenario.prior_precision,
-            "absent_state": scenario.absent_state,
-        }
-    else:
-        prior = "uniform" if scenario.absent_state else "uniform_no_absent"
+    # the scenario's own agent, written as an experiment file writes it
     return {
         "world": {
             "graph": "paper",
@@ -84,17 +71,7 @@ def _experiment_of(scenario: SearchScenario, display: str) -> dict:
             "object": "absent" if scenario.object_node is None else scenario.object_node,
             "steps": scenario.num_steps,
         },
-        "agents": {
-            "count": 1,
-            "prior": prior,
-            "detection": scenario.detection,
-            "preference": scenario.preference,
-            "horizon": scenario.horizon,
-            "gamma": scenario.gamma,
-            "alpha": scenario.alpha,
-            "selection": scenario.selection,
-            "display": display,
-        },
+        "agents": {"count": 1, **scenario.agent.as_dict(), "display": display},
     }
 
 
@@ -400,10 +377,10 @@ def test_run_measures_censor_unfound_agents_at_T():
     assert runs.loc[0, "group_time_to_find"] == 1
     assert runs.loc[1, "time_to_find"] == 4 and runs.loc[1, "group_time_to_find"] == 4
     assert runs.loc[0, "success_rate"] == 0.5 and runs.loc[1, "success_rate"] == 0.0
-    assert runs.loc[0, "group_success"] == 1.0 and runs.loc[1, "group_success"] == 0.0
+    assert runs.loc[0, "group_found"] == 1.0 and runs.loc[1, "group_found"] == 0.0
     assert runs.loc[0, "share_calm"] == 0.75 and runs.loc[0, "share_alert"] == 0.125
-    assert runs.loc[0, "last_alert"] == 0.5 and runs.loc[0, "last_sad"] == 0.5
-    assert runs.loc[0, "last_calm"] == 0.0
+    assert runs.loc[0, "final_alert"] == 0.5 and runs.loc[0, "final_sad"] == 0.5
+    assert runs.loc[0, "final_calm"] == 0.0
     summary = summary_table(runs.reset_index(), ["c"]).set_index("measure")
     # two seeds: mean 2.5, sd 1.5 * sqrt(2), t(0.975, 1) = 12.706...
     row = summary.loc["group_time_to_find"]
@@ -507,23 +484,23 @@ def test_command_writes_traces_provenance_and_summaries(tmp_path, capsys):
     assert list(summary.columns) == ["condition", "measure", "n", "mean", "sd", "ci_low", "ci_high"]
     assert set(summary["condition"]) == {"a", "b"}
     assert (summary["n"] == 3).all()
-    for measure in ("time_to_find", "group_time_to_find", "success_rate", "group_success"):
+    for measure in ("time_to_find", "group_time_to_find", "success_rate", "group_found"):
         assert measure in set(summary["measure"])
     # the same numbers (summary.csv keeps 6 significant digits) as the analyse report's
     # task outcomes of the stored traces
     from social_affect.metrics import task_outcomes
 
     report = task_outcomes(traces).set_index(["condition", "measure"])
-    for name, theirs in (
-        ("time_to_find", "time_to_find"),
-        ("group_time_to_find", "group_time_to_find"),
-        ("success_rate", "success_rate"),
-        ("group_success", "group_found"),
-        ("last_calm", "final_calm"),
-        ("share_alert", "share_alert"),
+    for name in (
+        "time_to_find",
+        "group_time_to_find",
+        "success_rate",
+        "group_found",
+        "final_calm",
+        "share_alert",
     ):
         for row in summary[summary["measure"] == name].itertuples():
-            other = report.loc[(row.condition, theirs)]
+            other = report.loc[(row.condition, name)]
             assert (row.n, row.mean) == (other["n"], pytest.approx(other["mean"], rel=1e-5))
     shares = summary[summary["measure"].str.startswith("share_")]
     assert np.allclose(shares.groupby("condition")["mean"].sum(), 1.0)
@@ -565,7 +542,7 @@ def test_cli_errors_are_one_line_and_exit_2(argv, message, tmp_path, capsys, mon
     def refuse(*args, **kwargs):
         raise AssertionError("a run started despite bad input")
 
-    monkeypatch.setattr("experiments.social.run_table", refuse)
+    monkeypatch.setattr("experiments.run_command.run_table", refuse)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0
@@ -578,7 +555,7 @@ def test_cli_refuses_a_foreign_folder_before_running(tmp_path, capsys, monkeypat
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "notes.txt").write_text("mine")
     monkeypatch.setattr(
-        "experiments.social.run_table", lambda *a, **k: pytest.fail("ran before checking")
+        "experiments.run_command.run_table", lambda *a, **k: pytest.fail("ran before checking")
     )
     assert cli.main(["run", "empathy", "--out", str(tmp_path / "o")]) == 2
     assert "pass --force" in capsys.readouterr().err

@@ -1,0 +1,375 @@
+"""``social-affect run PRESET_OR_FILE``: every condition of an experiment at the same seeds.
+
+The command checks its inputs (:func:`plan`), runs each (condition, seed) with
+:func:`experiments.simulation.run_table`, appending the traces to ``traces.parquet`` as they
+finish, and writes ``summary.md`` / ``summary.csv`` (the task measures and label shares of
+:func:`social_affect.metrics.run_outcomes`, under its names, summarised over seeds by
+:func:`social_affect.metrics.summarise`) and ``provenance.json``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from experiments.experiment import Experiment, ResolvedExperiment, load_experiment
+from experiments.simulation import run_table
+from social_affect.emotion import LABELS
+from social_affect.traces import table_to_frame
+
+DEFAULT_SEEDS = 10
+MAX_SEEDS = 100_000
+"""Most seeds one ``run`` takes (``--seeds``), per condition: 100,000 seeds of ``empathy``'s
+four conditions are 48 million trace rows; more (or other seed values) is a sweep's job."""
+
+
+# --------------------------------------------------------------------------------------------
+# Summaries
+# --------------------------------------------------------------------------------------------
+
+RUN_MEASURES: tuple[tuple[str, str], ...] = (
+    ("time_to_find", "time to find, per agent (mean over agents; unfound = T)"),
+    ("group_time_to_find", "time to find, group (first find by any agent; unfound = T)"),
+    ("success_rate", "success rate, per agent (share of agents that found the object)"),
+    ("group_found", "success, group (any agent found the object)"),
+)
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "run_id",
+    "condition",
+    "seed",
+    "agent",
+    "t",
+    "found",
+    "valence",
+    "arousal",
+    "label",
+)
+"""The trace columns :func:`run_measures` reads."""
+_LABEL_MEASURES = tuple(f"share_{label}" for label in LABELS) + tuple(
+    f"final_{label}" for label in LABELS
+)
+
+
+def check_censoring(frame: pd.DataFrame, steps: Mapping[str, int]) -> None:
+    """Refuse an unfound agent whose rows are not its condition's T: it would be censored wrong.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Trace columns :data:`SUMMARY_COLUMNS`.
+    steps : mapping
+        Rows per run T of each condition.
+    """
+    from social_affect.metrics import agent_outcomes
+
+    agents = agent_outcomes(frame)
+    horizon = agents["condition"].map(steps)
+    wrong = ~agents["found"] & (agents["steps"] != horizon)
+    if wrong.any():
+        bad = agents[wrong].iloc[0]
+        raise ValueError(
+            f"run_measures: {bad['run_id']!r} {bad['agent']} never found the object but has "
+            f"{bad['steps']} rows, not T = {horizon[wrong].iloc[0]} of condition "
+            f"{bad['condition']!r}"
+        )
+
+
+def run_measures(frame: pd.DataFrame, steps: Mapping[str, int] | None = None) -> pd.DataFrame:
+    """One row per (condition, seed): the task measures and label shares of that run.
+
+    The columns of :func:`social_affect.metrics.run_outcomes` (the ``analyse`` report's) the
+    summary shows: ``time_to_find`` (per agent, unfound agents censored at T, mean over
+    agents), ``group_time_to_find`` (the first find by anyone, T if none), ``success_rate``,
+    ``group_found`` (as 0/1), ``share_<label>`` and ``final_<label>``.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Trace columns :data:`SUMMARY_COLUMNS`.
+    steps : mapping, optional
+        Rows per run T of each condition, checked by :func:`check_censoring` when given.
+    """
+    from social_affect.metrics import run_outcomes
+
+    if steps is not None:
+        check_censoring(frame, steps)
+    runs = run_outcomes(frame)
+    runs["group_found"] = runs["group_found"].astype(np.float64)
+    return runs[["condition", "seed", *(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]]
+
+
+def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
+    """Each measure per condition: mean over seeds with a Student-t 95% interval.
+
+    Returns
+    -------
+    DataFrame with ``condition``, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``,
+    ``ci_high``; conditions in the given order.
+    """
+    from social_affect.metrics import summarise
+
+    measures = [*(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]
+    table = summarise(runs, measures, by=("condition",), level=0.95)
+    order = {c: k for k, c in enumerate(conditions)}
+    table = table.sort_values(
+        ["condition", "measure"],
+        key=lambda s: s.map(order) if s.name == "condition" else s.map(measures.index),
+    )
+    return table.reset_index(drop=True)
+
+
+def _interval(row: pd.Series, percent: bool = False) -> str:
+    scale = 100.0 if percent else 1.0
+    mean = row["mean"] * scale
+    if not np.isfinite(row["ci_low"]):
+        return f"{mean:.1f}" + ("%" if percent else "")
+    low, high = row["ci_low"] * scale, row["ci_high"] * scale
+    unit = "%" if percent else ""
+    return f"{mean:.1f}{unit} [{low:.1f}, {high:.1f}]"
+
+
+def _cell_reader(summary: pd.DataFrame) -> Callable[..., str]:
+    """``cell(condition, measure, percent=False)``: that summary row as text, "n/a" if none."""
+    lookup = {(r.condition, r.measure): r for r in summary.itertuples(index=False)}
+
+    def cell(condition: str, measure: str, percent: bool = False) -> str:
+        row = lookup.get((condition, measure))
+        return "n/a" if row is None else _interval(pd.Series(row._asdict()), percent)
+
+    return cell
+
+
+def summary_markdown(
+    summary: pd.DataFrame, experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds
+) -> str:
+    """summary.md: the task table and the label tables, one row per condition."""
+    seeds = list(seeds)
+    cell = _cell_reader(summary)
+    first = resolved[0]
+    lines = [
+        f"# {experiment.name}",
+        "",
+        experiment.description or "",
+        "",
+        f"{first.num_agents} agents on {first.graph.name} ({first.num_nodes} nodes), "
+        f"T = {first.world.steps} steps per run, seeds {seeds[0]}..{seeds[-1]} "
+        f"({len(seeds)} per condition, the same for every condition).",
+        "",
+        "Each cell: the mean over seeds [Student-t 95% interval]. Times are steps t (rows) "
+        "of the first sighting, with unfound agents (or groups) censored at T.",
+        "",
+        "## Task",
+        "",
+        "| condition | time to find (agent) | time to find (group) | success (agent) "
+        "| success (group) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in resolved:
+        c = r.condition
+        lines.append(
+            f"| {c} | {cell(c, 'time_to_find')} | {cell(c, 'group_time_to_find')} "
+            f"| {cell(c, 'success_rate', True)} | {cell(c, 'group_found', True)} |"
+        )
+    for title, prefix, note in (
+        ("Share of time in each label", "share_", "share of all (agent, t) rows"),
+        ("Share of last labels", "final_", "share of agents whose last row has the label"),
+    ):
+        lines += [
+            "",
+            f"## {title}",
+            "",
+            f"Percent; {note}.",
+            "",
+            "| condition | " + " | ".join(LABELS) + " |",
+            "|---|" + "---|" * len(LABELS),
+        ]
+        for r in resolved:
+            cells = [cell(r.condition, f"{prefix}{label}", True) for label in LABELS]
+            lines.append(f"| {r.condition} | " + " | ".join(cells) + " |")
+    lines += ["", "Measures:", ""]
+    lines += [f"- `{m}`: {text}" for m, text in RUN_MEASURES]
+    lines += [
+        "- `share_<label>`: share of the run's (agent, t) rows with that felt label",
+        "- `final_<label>`: share of the run's agents whose last row has that felt label",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _console_table(summary: pd.DataFrame, resolved: Sequence[ResolvedExperiment]) -> str:
+    """The task table the command prints: one line per condition."""
+    cell = _cell_reader(summary)
+    columns = (
+        ("time to find (agent)", "time_to_find", False),
+        ("time to find (group)", "group_time_to_find", False),
+        ("success (agent)", "success_rate", True),
+    )
+    width = max(len("condition"), *(len(r.condition) for r in resolved)) + 2
+    lines = [f"{'condition':<{width}}" + "".join(f"{title:>26}" for title, _, _ in columns)]
+    for r in resolved:
+        cells = [cell(r.condition, measure, percent) for _, measure, percent in columns]
+        lines.append(f"{r.condition:<{width}}" + "".join(f"{c:>26}" for c in cells))
+    lines.append("(mean over seeds [Student-t 95% interval]; unfound censored at T)")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+# --------------------------------------------------------------------------------------------
+
+
+def world_block(experiment: ResolvedExperiment) -> dict[str, Any]:
+    """The graph as the paper run writes it: name and edges (renumbered nodes)."""
+    rows, cols = np.nonzero(np.triu(experiment.graph.adjacency))
+    return {
+        "name": experiment.graph.name,
+        "edges": [[int(u), int(v)] for u, v in zip(rows, cols, strict=True)],
+    }
+
+
+def provenance(
+    experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds: Sequence[int]
+) -> dict[str, Any]:
+    """provenance.json: what produced the outputs, every condition's resolved experiment."""
+    from experiments.outputs import provenance_header
+
+    first = resolved[0]
+    return {
+        **provenance_header("run"),
+        "experiment": experiment.name,
+        "seeds": [int(s) for s in seeds],
+        "seed_scheme": (
+            "SeedSequence(seed) children: world first, then agent_0, agent_1, ...; random "
+            "displays from seeding.display_rng(seed, i); each agent's uniforms drawn in one "
+            "block of T"
+        ),
+        "driver": "engine",
+        "num_nodes": first.num_nodes,
+        "world": world_block(first),
+        "conditions": {r.condition: r.as_dict() for r in resolved},
+    }
+
+
+def _usage(error: ValueError) -> Exception:
+    from experiments import UsageError
+
+    return UsageError(str(error))
+
+
+def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Path]:
+    """Check every input of ``social-affect run`` before any work; UsageError otherwise.
+
+    ``--seeds`` is at most :data:`MAX_SEEDS`; ``--agents`` (``agents.count``) and the
+    experiment's ``world.steps`` are bounded by :data:`experiments.experiment.MAX_AGENTS` and
+    :data:`~experiments.experiment.MAX_STEPS`.
+    """
+    from experiments import UsageError
+
+    try:
+        experiment = load_experiment(args.experiment)
+    except ValueError as error:
+        raise _usage(error) from None
+    seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise UsageError(f"--seeds must be an integer >= 1, got {seeds!r}")
+    if seeds > MAX_SEEDS:
+        raise UsageError(
+            f"--seeds must be an integer in 1..{MAX_SEEDS:,}, got {seeds:,} "
+            "(more seeds are a sweep's job: social-affect sweep)"
+        )
+    if args.conditions is None:
+        names = list(experiment.condition_names)
+    else:
+        names = [c.strip() for c in str(args.conditions).split(",")]
+        unknown = [c for c in names if c not in experiment.condition_names]
+        if unknown or not all(names):
+            raise UsageError(
+                f"--conditions {args.conditions!r}: unknown condition(s) "
+                f"{', '.join(repr(c) for c in unknown) or repr('')}; "
+                f"{experiment.name} has: {', '.join(experiment.condition_names)}"
+            )
+        names = list(dict.fromkeys(names))
+    overrides: dict[str, Any] = {}
+    if args.agents is not None:
+        if isinstance(args.agents, bool) or not isinstance(args.agents, int) or args.agents < 1:
+            raise UsageError(f"--agents must be an integer >= 1, got {args.agents!r}")
+        overrides["agents.count"] = args.agents
+    try:
+        resolved = [experiment.resolve(name, overrides) for name in names]
+    except ValueError as error:
+        message = str(error).replace("overrides: agents.count", "--agents (agents.count)")
+        raise UsageError(message) from None
+    out = Path(args.out) if args.out is not None else Path("outputs") / experiment.name
+    return experiment, resolved, list(range(seeds)), out
+
+
+def command(args: Any) -> int:
+    """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
+    import pyarrow.parquet as pq
+    from tqdm import tqdm
+
+    from experiments.outputs import check_output_dir, staged_output
+    from social_affect.traces import write_json, write_text
+
+    experiment, resolved, seeds, out = plan(args)
+    check_output_dir(out, force=args.force, command="run")
+    tasks = [(r, s) for r in resolved for s in seeds]
+    small, rows = [], 0
+    with staged_output(out, force=args.force, command="run") as stage:
+        # Runs are appended to the staged Parquet file as they finish, so memory holds one
+        # run's trace at a time; the folder only changes when every file is complete.
+        writer = None
+        try:
+            with tqdm(
+                total=len(tasks),
+                desc=f"{experiment.name} runs",
+                unit="run",
+                disable=not sys.stderr.isatty(),
+            ) as bar:
+                for r, seed in tasks:
+                    table = run_table(r, seed)
+                    if writer is None:
+                        writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
+                    writer.write_table(table)
+                    small.append(table.select(list(SUMMARY_COLUMNS)))
+                    rows += table.num_rows
+                    bar.update()
+        finally:
+            if writer is not None:
+                writer.close()
+        steps = {r.condition: r.world.steps for r in resolved}
+        frame = table_to_frame(pa.concat_tables(small))
+        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
+        summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
+        write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
+        write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
+    conditions = f"{len(resolved)} condition{'s' * (len(resolved) != 1)}"
+    seed_count = f"{len(seeds)} seed{'s' * (len(seeds) != 1)}"
+    print(
+        f"wrote {rows:,} trace rows ({conditions} x {seed_count}) to {out}/: "
+        "traces.parquet, summary.md, summary.csv, provenance.json"
+    )
+    print(_console_table(summary, resolved))
+    return 0
+
+
+__all__ = [
+    "DEFAULT_SEEDS",
+    "MAX_SEEDS",
+    "RUN_MEASURES",
+    "SUMMARY_COLUMNS",
+    "check_censoring",
+    "command",
+    "plan",
+    "provenance",
+    "run_measures",
+    "summary_markdown",
+    "summary_table",
+    "world_block",
+]
