@@ -68,18 +68,44 @@ def _stdlib() -> set[str]:
     return set(sys.stdlib_module_names) | {"__future__"}
 
 
-@pytest.mark.parametrize(
-    "path", sorted((ROOT / "social_affect").glob("*.py")), ids=lambda p: p.stem
-)
+LIBRARY = ROOT / "social_affect"
+
+
+def _layer(path: Path) -> str:
+    """A module's layer: its own name, or the name of the package it is in.
+
+    Every module of a package (``metrics/sync.py``, ``plotting/__init__.py``) takes the
+    package's rule, so splitting a module into a package keeps its imports in check.
+    """
+    parts = path.relative_to(LIBRARY).parts
+    return parts[0] if len(parts) > 1 else path.stem
+
+
+LIBRARY_MODULES = sorted(LIBRARY.rglob("*.py"))
+
+
+def _module_id(path: Path) -> str:
+    return str(path.relative_to(LIBRARY).with_suffix(""))
+
+
+def test_a_module_of_a_package_takes_the_packages_layer():
+    assert _layer(LIBRARY / "metrics" / "sync.py") == "metrics"
+    assert _layer(LIBRARY / "plotting" / "__init__.py") == "plotting"
+    assert _layer(LIBRARY / "traces.py") == "traces"
+    assert {_layer(p) for p in LIBRARY_MODULES} >= {"metrics", "plotting"}
+
+
+@pytest.mark.parametrize("path", LIBRARY_MODULES, ids=_module_id)
 def test_library_modules_import_only_what_their_layer_allows(path):
+    layer = _layer(path)
     third_party = _runtime_imports(path) - _stdlib()
-    assert not third_party & {"envs", "experiments"}, f"{path.name} imports upwards"
-    assert path.stem in NUMPY_CORE | set(ALLOWED_THIRD_PARTY), (
-        f"{path.name} is in no layer: add it to NUMPY_CORE or ALLOWED_THIRD_PARTY"
+    assert not third_party & {"envs", "experiments"}, f"{_module_id(path)} imports upwards"
+    assert layer in NUMPY_CORE | set(ALLOWED_THIRD_PARTY), (
+        f"{_module_id(path)} is in no layer: add {layer!r} to NUMPY_CORE or ALLOWED_THIRD_PARTY"
     )
-    allowed = {"numpy"} if path.stem in NUMPY_CORE else ALLOWED_THIRD_PARTY[path.stem]
-    allowed = allowed | EXTRA_THIRD_PARTY.get(path.stem, set())
-    assert third_party <= allowed, f"{path.name} imports {third_party - allowed}"
+    allowed = {"numpy"} if layer in NUMPY_CORE else ALLOWED_THIRD_PARTY[layer]
+    allowed = allowed | EXTRA_THIRD_PARTY.get(layer, set())
+    assert third_party <= allowed, f"{_module_id(path)} imports {third_party - allowed}"
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "envs").glob("*.py")), ids=lambda p: p.stem)
@@ -88,7 +114,5 @@ def test_envs_never_import_experiments(path):
 
 
 def test_networkx_enters_the_core_only_through_worlds():
-    users = {
-        p.stem for p in (ROOT / "social_affect").glob("*.py") if "networkx" in _runtime_imports(p)
-    }
+    users = {_layer(p) for p in LIBRARY_MODULES if "networkx" in _runtime_imports(p)}
     assert users <= {"worlds"}

@@ -1,0 +1,314 @@
+"""The shared index of a trace table: integer codes, input checks, output helpers.
+
+Every metric reads its table through :class:`_Index` (runs, steps (run, t) and agents
+(run, agent) as integer codes, built once) and reports with the helpers here, so the
+applicability and missing-value rules of :mod:`social_affect.metrics` live in one place.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from collections.abc import Sequence
+from functools import cached_property
+
+import numpy as np
+import pandas as pd
+
+from ..emotion import LABELS
+
+K: int = len(LABELS)
+CHANCE: float = 1.0 / K
+"""Chance probability of one label (``1/K``)."""
+
+
+_LABEL_INDEX = pd.Index(LABELS)
+
+
+class NotApplicable(ValueError):
+    """A metric does not apply to this table (too few agents, no graph, a column missing)."""
+
+
+_AGENT_NAME = re.compile(r"^agent_(\d+)$")
+
+
+# --------------------------------------------------------------------------------------------
+# input checks and the shared index of a trace table
+
+
+def with_condition(traces: pd.DataFrame) -> pd.DataFrame:
+    """The table with a ``condition`` column: ``scenario`` where ``condition`` is absent."""
+    if "condition" in traces.columns:
+        return traces
+    _require(traces, "with_condition", ("scenario",))
+    return traces.assign(condition=traces["scenario"])
+
+
+def _require(traces: pd.DataFrame, metric: str, columns: Sequence[str]) -> None:
+    if not isinstance(traces, pd.DataFrame):
+        raise ValueError(f"{metric} takes a trace DataFrame, got {type(traces).__name__}")
+    missing = [c for c in columns if c not in traces.columns]
+    if missing:
+        raise NotApplicable(
+            f"{metric} needs the trace columns {list(columns)}; missing {missing} "
+            f"(columns present: {list(traces.columns)})"
+        )
+    if len(traces) == 0:
+        raise ValueError(f"{metric} needs a non-empty trace table, got 0 rows")
+
+
+def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(key, return_inverse=True, return_counts=True)`` for non-negative keys.
+
+    Counting into a table replaces the sort when the key range is not much larger than the
+    number of keys (the usual case: keys are products of small codes).
+    """
+    top = int(key.max()) + 1 if len(key) else 0
+    if top <= 4 * len(key) + 1024:
+        counts = np.bincount(key, minlength=top)
+        present = np.flatnonzero(counts)
+        lookup = np.zeros(top, dtype=np.int64)
+        lookup[present] = np.arange(len(present))
+        return present, lookup[key], counts[present]
+    keys, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
+    return keys, inverse.astype(np.int64), counts
+
+
+class _Index:
+    """Integer codes shared by every metric: runs, steps (run, t) and agents (run, agent).
+
+    Steps are ordered by run (in order of first appearance) then ``t``; agents by run then
+    agent number.
+    """
+
+    def __init__(self, traces: pd.DataFrame, metric: str):
+        _require(traces, metric, ("run_id", "agent", "t"))
+        if "condition" not in traces.columns and "scenario" not in traces.columns:
+            raise ValueError(f"{metric} needs a 'condition' or a 'scenario' column")
+        self.traces = traces
+        self.metric = metric
+        self.rows = len(traces)
+        run_code, runs = pd.factorize(traces["run_id"], sort=False)
+        if (run_code < 0).any():
+            raise ValueError(f"{metric}: column 'run_id' holds missing values")
+        self.run_code = run_code.astype(np.int64)
+        self.run_ids = np.asarray(runs, dtype=object)
+        self.num_runs = len(runs)
+
+        t = traces["t"].to_numpy()
+        if not np.issubdtype(t.dtype, np.integer) or (t < 0).any():
+            raise ValueError(f"{metric}: column 't' must hold non-negative integers")
+        self.t = t.astype(np.int64, copy=False)
+        self.t_span = int(self.t.max()) + 1
+
+        condition = traces["condition" if "condition" in traces.columns else "scenario"]
+        cond_code, conds = pd.factorize(condition, sort=False)
+        if (cond_code < 0).any():
+            raise ValueError(f"{metric}: the condition column holds missing values")
+        first = np.full(self.num_runs, -1, dtype=np.int64)
+        first[self.run_code[::-1]] = cond_code[::-1]  # the last write is a run's first row
+        if (first[self.run_code] != cond_code).any():
+            bad = self.run_ids[np.unique(self.run_code[first[self.run_code] != cond_code])]
+            raise ValueError(f"{metric}: runs {list(bad[:5])} have more than one condition")
+        self.run_condition = np.asarray(conds, dtype=object)[first]
+
+        agent_code, names = pd.factorize(traces["agent"], sort=False)
+        numbers = np.empty(len(names), dtype=np.int64)
+        for i, name in enumerate(names):  # one per distinct agent name, not per row
+            match = _AGENT_NAME.match(str(name))
+            if match is None:
+                raise ValueError(
+                    f"{metric}: agent name {name!r} is not of the form 'agent_<number>'"
+                )
+            numbers[i] = int(match.group(1))
+        self.agent_number = numbers[agent_code]
+        span = int(self.agent_number.max()) + 1
+        key = self.run_code * span + self.agent_number
+        agent_keys, self.agent_code, _ = _compact(key)
+        self.agent_run = agent_keys // span
+        self.agent_num = agent_keys % span
+        self._agent_span = span
+        self._agent_keys = agent_keys
+        self.num_agents_total = len(agent_keys)
+        self.agents_per_run = np.bincount(self.agent_run, minlength=self.num_runs)
+
+        step_key = self.run_code * self.t_span + self.t
+        step_keys, self.step_code, self.agents_per_step = _compact(step_key)
+        self.step_run = step_keys // self.t_span
+        self.step_t = step_keys % self.t_span
+        self.num_steps = len(step_keys)
+
+        cell = self.agent_code * self.t_span + self.t
+        cells, _, _ = _compact(cell)
+        if len(cells) < self.rows:
+            dup = pd.Index(cell).duplicated()
+            i = int(np.flatnonzero(dup)[0])
+            raise ValueError(
+                f"{metric}: more than one row for run {self.run_ids[self.run_code[i]]!r}, "
+                f"agent {traces['agent'].iloc[i]!r}, t = {self.t[i]}"
+            )
+
+    # ---- columns, read once
+
+    def floats(self, column: str) -> np.ndarray:
+        _require(self.traces, self.metric, (column,))
+        values = self.traces[column].to_numpy(dtype=np.float64)
+        if not np.isfinite(values).all():
+            i = int(np.flatnonzero(~np.isfinite(values))[0])
+            raise ValueError(
+                f"{self.metric}: column {column!r} must be finite, got {values[i]} at row {i}"
+            )
+        return values
+
+    @cached_property
+    def label(self) -> np.ndarray:
+        """(rows,) label index into LABELS of the felt label."""
+        _require(self.traces, self.metric, ("label",))
+        code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
+        codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error
+        if (codes < 0).any():
+            bad = self.traces["label"].to_numpy()[codes < 0][0]
+            raise ValueError(
+                f"{self.metric}: column 'label' holds {bad!r}; allowed labels are {list(LABELS)}"
+            )
+        return codes.astype(np.int64)
+
+    def node(self) -> np.ndarray:
+        _require(self.traces, self.metric, ("node",))
+        node = self.traces["node"].to_numpy()
+        if not np.issubdtype(node.dtype, np.integer) or (node < 0).any():
+            raise ValueError(f"{self.metric}: column 'node' must hold non-negative integers")
+        return node.astype(np.int64, copy=False)
+
+    def global_agent(self, run: np.ndarray, number: np.ndarray, column: str) -> np.ndarray:
+        """Agent codes of (run, agent number) pairs; a number not in the run is an error.
+
+        ``run`` is overwritten (it is a temporary of the caller's).
+        """
+        inside = (number >= 0) & (number < self._agent_span)
+        if not inside.all():
+            i = int(np.flatnonzero(~inside)[0])
+            raise ValueError(
+                f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
+                f"rows in run {self.run_ids[run[i]]!r}"
+            )
+        key = run
+        key *= self._agent_span
+        key += number
+        top = self.num_runs * self._agent_span
+        if top <= 4 * len(key) + 1024:
+            lookup = np.full(top, -1, dtype=np.int64)
+            lookup[self._agent_keys] = np.arange(len(self._agent_keys))
+            pos = lookup[key]
+            ok = pos >= 0
+        else:
+            pos = np.searchsorted(self._agent_keys, key)
+            pos = np.minimum(pos, len(self._agent_keys) - 1)
+            ok = self._agent_keys[pos] == key
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])  # key is run * span + number (run overwritten)
+            raise ValueError(
+                f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
+                f"rows in run {self.run_ids[key[i] // self._agent_span]!r}"
+            )
+        return pos
+
+    # ---- applicability
+
+    def need_agents(self, minimum: int, why: str = "") -> None:
+        short = np.flatnonzero(self.agents_per_run < minimum)
+        if len(short):
+            examples = ", ".join(
+                f"{self.run_ids[r]!r} has {self.agents_per_run[r]}" for r in short[:3]
+            )
+            raise NotApplicable(
+                f"{self.metric} needs at least {minimum} agents per run{why}; {examples}"
+                + (f" (and {len(short) - 3} more runs)" if len(short) > 3 else "")
+            )
+
+    # ---- output frames
+
+    def step_frame(self, **columns: np.ndarray) -> pd.DataFrame:
+        frame = pd.DataFrame(
+            {
+                "condition": self.run_condition[self.step_run],
+                "run_id": self.run_ids[self.step_run],
+                "t": self.step_t,
+            }
+        )
+        for name, values in columns.items():
+            frame[name] = values
+        return frame
+
+    def run_frame(self, runs: np.ndarray | None = None, **columns: np.ndarray) -> pd.DataFrame:
+        runs = np.arange(self.num_runs) if runs is None else runs
+        frame = pd.DataFrame({"condition": self.run_condition[runs], "run_id": self.run_ids[runs]})
+        for name, values in columns.items():
+            frame[name] = values
+        return frame
+
+
+def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+    """Flatten a list column: (its length in every row, the elements one after another).
+
+    The elements are a fresh array the caller may overwrite.
+    """
+    _require(traces, metric, (column,))
+    series = traces[column]
+    if isinstance(series.dtype, pd.ArrowDtype) and hasattr(series, "list"):
+        lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
+        if (lengths < 0).any():
+            raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
+        values = series.list.flatten().to_numpy(dtype=dtype)
+        return lengths, values if values.flags.writeable else values.copy()
+    cells = series.to_numpy(dtype=object)
+    try:
+        lengths = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
+    except TypeError:
+        bad = next(c for c in cells if not hasattr(c, "__len__"))
+        raise ValueError(
+            f"{metric}: column {column!r} must hold a list in every row (empty when nothing "
+            f"was seen), got {bad!r}"
+        ) from None
+    total = int(lengths.sum())
+    if total == 0:
+        return lengths, np.empty(0, dtype=dtype)
+    nonempty = cells[lengths > 0]
+    if isinstance(nonempty[0], np.ndarray):
+        values = np.concatenate(list(nonempty)).astype(dtype, copy=False)
+    else:
+        values = np.fromiter(itertools.chain.from_iterable(nonempty), dtype=dtype, count=total)
+    return lengths, values
+
+
+def _undefined(frame: pd.DataFrame, column: str, rule: str) -> pd.DataFrame:
+    count = int(frame[column].isna().sum())
+    if count:
+        frame.attrs.setdefault("undefined", {})[column] = f"{count} of {len(frame)} NaN: {rule}"
+    return frame
+
+
+def _group_sum(code: np.ndarray, values: np.ndarray | None, size: int) -> np.ndarray:
+    return np.bincount(code, weights=values, minlength=size)
+
+
+def _run_keys(ix: _Index) -> pd.DataFrame:
+    """Per run: condition, run_id and, where the table has them, scenario, cell and seed."""
+    first = np.zeros(ix.num_runs, dtype=np.int64)
+    first[ix.run_code[::-1]] = np.arange(ix.rows)[::-1]
+    frame = ix.run_frame()
+    for column in ("scenario", "cell", "seed"):
+        if column in ix.traces.columns:
+            frame[column] = ix.traces[column].to_numpy()[first]
+    return frame
+
+
+def _not_applicable_runs(
+    frame: pd.DataFrame, ok: np.ndarray, metric: str, why: str
+) -> pd.DataFrame:
+    if not ok.any():
+        raise NotApplicable(f"{metric} needs {why}; no run has any")
+    out = frame[ok].reset_index(drop=True)
+    skipped = frame.loc[~ok, "run_id"].tolist()
+    out.attrs["not_applicable"] = {r: f"{metric} needs {why}" for r in skipped}
+    return out

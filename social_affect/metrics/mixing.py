@@ -1,0 +1,123 @@
+"""Label assortativity per step of agents on the same or adjacent nodes (Newman 2003)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .index import K, NotApplicable, _compact, _Index, _undefined
+
+
+def _edge_arrays(edges: Any, num_nodes: int, metric: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """Directed adjacency in CSR form (both directions, self-loops dropped)."""
+    if edges is None:
+        raise NotApplicable(
+            f"{metric} needs the graph: pass edges=(E, 2) node pairs (provenance world.edges)"
+        )
+    arr = np.asarray(edges)
+    if arr.size == 0:
+        arr = arr.reshape(0, 2)
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"{metric}: edges must be an (E, 2) integer array, got shape {arr.shape}")
+    if (arr < 0).any():
+        raise ValueError(f"{metric}: edges must hold non-negative node indices")
+    arr = arr[arr[:, 0] != arr[:, 1]].astype(np.int64)
+    size = max(num_nodes, int(arr.max()) + 1 if len(arr) else 0)
+    src = np.concatenate([arr[:, 0], arr[:, 1]])
+    dst = np.concatenate([arr[:, 1], arr[:, 0]])
+    pair = np.unique(src * size + dst)  # duplicate edges count once
+    src, dst = pair // size, pair % size
+    indptr = np.zeros(size + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=size), out=indptr[1:])
+    return indptr, dst, size
+
+
+def _positions(sorted_keys: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """Index of each query in ``sorted_keys`` (unique, ascending), -1 where absent."""
+    top = int(sorted_keys[-1]) + 1 if len(sorted_keys) else 0
+    if top <= 4 * (len(query) + len(sorted_keys)) + 1024:
+        lookup = np.full(top + 1, -1, dtype=np.int64)
+        lookup[sorted_keys] = np.arange(len(sorted_keys))
+        return lookup[np.minimum(query, top)]  # query >= top -> the -1 sentinel
+    pos = np.minimum(np.searchsorted(sorted_keys, query), len(sorted_keys) - 1)
+    return np.where(sorted_keys[pos] == query, pos, -1)
+
+
+def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
+    ix.need_agents(2)
+    node = ix.node()
+    indptr, dst, size = _edge_arrays(edges, int(node.max()) + 1, ix.metric)
+    m = ix.num_steps
+
+    # occupied (step, node) cells with their label histograms, (C,) and (C, K)
+    cells, cell_of, occupancy = _compact(ix.step_code * size + node)
+    num_cells = len(cells)
+    hist = np.bincount(cell_of * K + ix.label, minlength=num_cells * K).reshape(num_cells, K)
+    by_label = np.ascontiguousarray(hist.T, dtype=np.float64)  # (K, C): contiguous gathers
+    cell_step, cell_node = cells // size, cells % size
+
+    # every occupied cell meets the occupied cells on adjacent nodes at the same step
+    degree = indptr[cell_node + 1] - indptr[cell_node]
+    source = np.repeat(np.arange(num_cells), degree)
+    offset = np.arange(len(source)) - np.repeat(np.cumsum(degree) - degree, degree)
+    neighbour = dst[np.repeat(indptr[cell_node], degree) + offset]
+    target = _positions(cells, cell_step[source] * size + neighbour)
+    hit = target >= 0
+    source, target = source[hit], target[hit]
+
+    # an agent's pairs: the others on its node plus everyone on adjacent nodes
+    near = np.bincount(source, weights=occupancy[target], minlength=num_cells)
+    agent_degree = occupancy - 1 + near
+    ends = np.bincount(cell_step, weights=occupancy * agent_degree, minlength=m)
+    same_label = np.zeros(len(source))
+    for a in range(K):  # Σ_a hist[c, a] · hist[c', a] over adjacent occupied cells
+        same_label += by_label[a][source] * by_label[a][target]
+    diagonal = np.bincount(
+        cell_step, weights=(hist * (hist - 1)).sum(axis=1), minlength=m
+    ) + np.bincount(cell_step[source], weights=same_label, minlength=m)
+    row = np.empty((m, K))
+    for a in range(K):  # a_a ∝ Σ over agents of label a of their degree
+        row[:, a] = np.bincount(cell_step, weights=by_label[a] * agent_degree, minlength=m)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = row / ends[:, None]
+        expected = (share * share).sum(axis=1)
+        r = (diagonal / ends - expected) / (1.0 - expected)
+    # one label among the pairs' ends (expected = 1) or no pair: r is 0/0
+    defined = (ends > 0) & (1.0 - expected > 1e-12)
+    return {
+        "pairs": (ends / 2).round().astype(np.int64),
+        "assortativity": np.where(defined, r, np.nan),
+    }
+
+
+def assortativity(traces: pd.DataFrame, edges: Any = None) -> pd.DataFrame:
+    r"""Label assortativity per step: do agents on the same or neighbouring nodes feel alike?
+
+    At each step, agents i ≠ j form a pair when they stand on the same node or on nodes joined
+    by an edge. ``e_ab`` is the fraction of (ordered) pair ends with labels (a, b), each pair
+    counted both ways, ``a_a = Σ_b e_ab``, and Newman's coefficient is
+    ``r = (Σ_a e_aa − Σ_a a_a²) / (1 − Σ_a a_a²)``: 1 when pairs always share a label, 0 when
+    labels mix as by chance, negative when neighbours differ. Computed from node × label
+    counts without listing the pairs: ``Σ_b e_ab ∝ Σ_{i: label a} deg_i`` and
+    ``Σ_a e_aa ∝ Σ_i #{neighbours of i with i's label}``. NaN (with ``pairs`` beside it) at a
+    step with no pair or with one label among all pair ends (r = 0/0). Needs at least 2
+    agents per run and the graph's ``edges``.
+
+    Reference: Newman 2003, "Mixing patterns in networks", Physical Review E 67:026126, eq. 2
+    (networkx's ``attribute_assortativity_coefficient`` computes the same on an explicit graph).
+
+    Parameters
+    ----------
+    edges : array (E, 2) of int
+        The world graph's edges over the trace's node indices (self-loops ignored).
+
+    Returns
+    -------
+    DataFrame per (run_id, t): ``condition``, ``run_id``, ``t``, ``agents``, ``pairs``
+    (unordered), ``assortativity``.
+    """
+    ix = _Index(traces, "assortativity")
+    frame = ix.step_frame(agents=ix.agents_per_step, **_assortativity(ix, edges))
+    return _undefined(frame, "assortativity", "no neighbouring pair, or one label among pairs")
