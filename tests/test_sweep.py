@@ -18,17 +18,17 @@ import pytest
 
 from experiments import UsageError
 from experiments.cli import main
-from experiments.social import run_measures, run_one
+from experiments.run_command import run_measures
+from experiments.simulation import run_one
 from experiments.sweep import (
     MAX_ATTEMPTS,
-    _cell_id,
-    _short_names,
     load_sweep,
     run_summary,
     run_sweep,
     run_task,
     summary_measures,
 )
+from experiments.sweep.cells import cell_id, short_names
 from social_affect.traces import COLUMN_TYPES, columns_table, read_traces
 
 TINY_EXPERIMENT = """
@@ -225,10 +225,10 @@ def test_cell_ids_are_a_function_of_the_cells_values(tmp_path, tiny):
         sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.contagion" = [1.0, 0.5, 0.0]\n')
     )
     assert {c.id for c in a.cells} < {c.id for c in b.cells}  # 0 and 0.0 are one value
-    assert _cell_id([("prior", {"remembered": 6})]) == "prior=remembered6"
-    odd = [_cell_id([("selection", v)]) for v in ("a b", "a/b", "a:b")]
+    assert cell_id([("prior", {"remembered": 6})]) == "prior=remembered6"
+    odd = [cell_id([("selection", v)]) for v in ("a b", "a/b", "a:b")]
     assert len(set(odd)) == 3 and all("~" in i and "/" not in i for i in odd)
-    assert _short_names(["world.radius", "agents.radius", "agents.count"]) == {
+    assert short_names(["world.radius", "agents.radius", "agents.count"]) == {
         "world.radius": "world_radius",
         "agents.radius": "agents_radius",
         "agents.count": "count",
@@ -431,7 +431,7 @@ def test_run_summary_equals_the_run_commands_measures(tmp_path, tiny, overrides)
             frame = run_one(resolved, seed)
             reference = run_measures(frame, {condition: resolved.world.steps}).iloc[0]
             table = columns_table({c: frame[c].to_numpy() for c in frame.columns})
-            fast = run_summary(table, resolved.world.steps)
+            fast = run_summary(table)
             assert list(fast) == summary_measures()
             for measure, value in fast.items():
                 assert value == pytest.approx(reference[measure], abs=1e-12), measure
@@ -446,7 +446,7 @@ def test_the_summary_averages_each_cells_runs(tmp_path, small):
     runs = pd.concat([run_one(small.resolved[("count=3", "plain")], seed) for seed in small.seeds])
     measures = run_measures(runs, {"plain": small.resolved[("count=3", "plain")].world.steps})
     row = summary[(summary["cell"] == "count=3") & (summary["condition"] == "plain")]
-    for measure in ("time_to_find", "group_time_to_find", "group_success", "share_calm"):
+    for measure in ("time_to_find", "group_time_to_find", "group_found", "share_calm"):
         mean = row.loc[row["measure"] == measure, "mean"].item()
         assert mean == pytest.approx(measures[measure].mean(), rel=1e-9), measure
         assert row.loc[row["measure"] == measure, "n"].item() == 2
@@ -523,11 +523,11 @@ def test_a_failing_task_is_reported_and_the_sweep_carries_on(tmp_path, small, mo
     assert len(list((out / "parts").iterdir())) == 4  # every other seed finished
     assert "FAILED cell count=" in capsys.readouterr().out
     # the command exits non-zero listing them; a rerun retries only the failed ones
-    import experiments.sweep as sweep_module
+    import experiments.sweep.cli as sweep_cli
 
-    real = sweep_module.run_sweep
+    real = sweep_cli.run_sweep
     monkeypatch.setattr(
-        sweep_module, "run_sweep", lambda *a, **k: real(*a, **k, run=failing_on_seed_1)
+        sweep_cli, "run_sweep", lambda *a, **k: real(*a, **k, run=failing_on_seed_1)
     )
     sweep_path = tmp_path / "s.toml"
     assert main(["sweep", str(sweep_path), "--out", str(out), "--workers", "2"]) == 1
@@ -541,9 +541,9 @@ def test_a_dead_worker_process_is_replaced_and_its_task_rerun(
     tmp_path, small, monkeypatch, in_flight
 ):
     """Also with few tasks in flight, topped up as results arrive."""
-    import experiments.sweep as sweep_module
+    import experiments.sweep.executors as executors
 
-    monkeypatch.setattr(sweep_module, "MAX_IN_FLIGHT", in_flight)
+    monkeypatch.setattr(executors, "MAX_IN_FLIGHT", in_flight)
     text = TINY_EXPERIMENT.replace(
         'name = "tiny"', f'name = "tiny"\ndescription = "{tmp_path}/marker"'
     )
