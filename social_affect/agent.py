@@ -59,6 +59,16 @@ class AgentStep:
     action: int
 
 
+def _check_readout(model: GenerativeModel, modality: int, factor: int) -> None:
+    require_int("readout_modality", modality, 0)
+    require_int("readout_factor", factor, 0)
+    if modality >= len(model.A) or factor >= len(model.B):
+        raise ValueError(
+            f"readout_modality {modality} / readout_factor {factor} do not exist in a model "
+            f"with {len(model.A)} modalities and {len(model.B)} factors"
+        )
+
+
 def read_affect(
     model: GenerativeModel,
     prior: Sequence[np.ndarray],
@@ -74,6 +84,7 @@ def read_affect(
     prior over ``readout_factor`` (the belief carried from t-1). Arousal is the normalised
     entropy of the posterior over ``readout_factor``.
     """
+    _check_readout(model, readout_modality, readout_factor)
     m, f = readout_modality, readout_factor
     log_c = model.log_C[m]
     mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
@@ -124,13 +135,7 @@ def agent_step(
     """
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
-    require_int("readout_modality", readout_modality, 0)
-    require_int("readout_factor", readout_factor, 0)
-    if readout_modality >= len(model.A) or readout_factor >= len(model.B):
-        raise ValueError(
-            f"readout_modality {readout_modality} / readout_factor {readout_factor} do not "
-            f"exist in a model with {len(model.A)} modalities and {len(model.B)} factors"
-        )
+    _check_readout(model, readout_modality, readout_factor)
     joint, _ = exact_posterior(model, prior, obs)
     qs = marginals(joint)
     readout = read_affect(model, prior, qs, obs, readout_modality, readout_factor)

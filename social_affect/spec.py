@@ -159,6 +159,8 @@ class Prior:
             )
         if self.remembered is not None and (not is_integer(self.remembered) or self.remembered < 0):
             raise ValueError(f"remembered must be a node index >= 0, got {self.remembered!r}")
+        if self.remembered is not None:
+            object.__setattr__(self, "remembered", int(self.remembered))
         if not is_finite_number(self.precision):
             raise ValueError(f"prior precision must be a finite number, got {self.precision!r}")
         object.__setattr__(self, "precision", float(self.precision))
@@ -179,8 +181,10 @@ class Prior:
     @classmethod
     def given(cls, D: Any, absent_state: bool) -> Prior:
         """A prior with the probabilities ``D``, shape ``(N + absent_state,)``."""
-        return cls(kind="given", values=tuple(np.asarray(D, dtype=float).ravel()),
-                   absent_state=absent_state)  # fmt: skip
+        D = np.asarray(D, dtype=float)
+        if D.ndim != 1:
+            raise ValueError(f"D must be a vector of at least 2 object states, got shape {D.shape}")
+        return cls(kind="given", values=tuple(D), absent_state=absent_state)
 
     def num_states(self, num_nodes: int) -> int:
         """S, the number of object states on an N-node world."""

@@ -146,11 +146,6 @@ def test_bad_step_arguments_are_rejected(s3_model, kwargs, message):
         )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="read_affect no longer checks its indices (AgentSettings did): -1 reads the last "
-    "modality; fix: the index checks of agent_step move into read_affect",
-)
 def test_read_affect_refuses_a_negative_readout_index(s3_model):
     qs = marginals(exact_posterior(s3_model, s3_model.D, (0, NOT_VISIBLE))[0])
     with pytest.raises(ValueError, match=r"readout_modality must be an integer >= 0"):

@@ -19,6 +19,7 @@ NUMPY_CORE = {
     "narrative",
     "validation",
     "social",
+    "spec",
     "population",
     "__init__",
 }

@@ -238,10 +238,6 @@ def test_a_given_prior_is_not_changed_through_its_vector():
     assert_array_equal(prior.vector(1), [0.25, 0.75])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Prior.given ravels D, so a matrix passes as a vector; fix: refuse D.ndim != 1 there",
-)
 def test_given_refuses_a_matrix():
     with pytest.raises(ValueError, match=r"D must be a vector .* got shape \(2, 2\)"):
         Prior.given(np.full((2, 2), 0.25), absent_state=True)
@@ -279,10 +275,6 @@ def test_every_prior_kind_has_a_file_form():
     assert PRIOR_KINDS == ("uniform", "remembered", "given")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Prior keeps a numpy remembered node, so as_value is not plain; fix: store int(...)",
-)
 def test_a_numpy_remembered_node_is_written_plainly():
     value = Prior(kind="remembered", remembered=np.int64(6)).as_value()
     assert type(value["remembered"]) is int
