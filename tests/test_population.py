@@ -194,9 +194,9 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
 def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, safe_exponent):
     # the batch multiplies exp(log-likelihood) in at the keyed nodes only; a row whose
     # exponents exceed the safe bound is shifted by its maximum first (here: some or all rows)
-    from social_affect import population
+    from social_affect.population import tom
 
-    monkeypatch.setattr(population, "_SAFE_EXPONENT", safe_exponent)
+    monkeypatch.setattr(tom, "_SAFE_EXPONENT", safe_exponent)
     world = paper_world()
     n, count = world.num_nodes, 9
     rng = np.random.default_rng(44)

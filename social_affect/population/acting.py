@@ -1,0 +1,194 @@
+"""Planning and action selection for a group: the O(N) per-node EFE, the recursion, a draw.
+
+Every present state's outcome has the same entropy ``h(p)``, so the per-node EFE needs no
+(N, S) table; planning is :func:`social_affect.planning.plan_batch` with one gamma and one
+horizon per agent on the group's tables, and selection works on the D successor values.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..planning import NodeTables, Scratch, plan_batch
+from .groups import Group
+from .inference import _TINY
+
+
+def plan_and_select(
+    group: Group, posterior: np.ndarray, at: np.ndarray, draws: np.ndarray, scratch: Scratch
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each agent's action marginal on its ``posterior`` (g, S), and the move it draws.
+
+    Parameters
+    ----------
+    group : Group
+    posterior : np.ndarray, shape (g, S)
+    at : np.ndarray, shape (g,), int
+        Each agent's node.
+    draws : np.ndarray, shape (g,)
+        One uniform in [0, 1) per agent (read by stochastic selection only).
+    scratch : Scratch
+
+    Returns
+    -------
+    action : np.ndarray, shape (g,), int64
+    marginal : np.ndarray, shape (g, N)
+        Fresh.
+    """
+    g = node_efe(posterior, group.tables.num_states, group.detection, group.log_c, scratch)
+    successor_values, marginal, failed = plan_batch(
+        g[:, None, :], at, group.tables, group.gamma, group.horizon, scratch
+    )
+    action = _select_batch(
+        successor_values,
+        marginal,
+        failed,
+        at,
+        group.tables,
+        group.alpha,
+        draws,
+        group.deterministic,
+        scratch,
+    )
+    return action, marginal
+
+
+def node_efe(
+    posterior: np.ndarray, n: int, p: float, log_c: np.ndarray, scratch: Scratch
+) -> np.ndarray:
+    """The per-node EFE ``g(i)`` of every agent, up to a constant per agent, shape (g, N).
+
+    With ``v_i = P(visible at i) = (1 - p) m + (2p - 1) q_i`` (m the mass on present
+    states), the information gain is ``H_b(v_i) - h(p) m`` and the expected utility
+    ``v_i ln P(vis | C) + (1 - v_i) ln P(not | C)``, so
+
+        g(i) = v_i ln v_i + (1 - v_i) ln(1 - v_i) - v_i (ln P(vis | C) - ln P(not | C)) + c,
+
+    where ``c = h(p) m - ln P(not | C)`` is the same at every node. The planner's marginal
+    depends on g only through ``g - min_i g``, so c is left out. The result is a scratch
+    array (valid until the next call).
+    """
+    q_nodes = posterior[:, :n]
+    shape = q_nodes.shape
+    present = q_nodes.sum(axis=1)
+    visible = np.multiply(q_nodes, 2.0 * p - 1.0, out=scratch.get("visible", shape))
+    visible += ((1.0 - p) * present)[:, None]
+    unseen = np.subtract(1.0, visible, out=scratch.get("unseen", shape))
+    log_visible = scratch.get("log_visible", shape)
+    log_unseen = scratch.get("log_unseen", shape)
+    # v > 0 and 1 - v >= 1 - p > 0 unless p = 1 or some belief has no mass on present states
+    if p >= 1.0 or not (present > 0.0).all():
+        np.log(np.maximum(visible, _TINY, out=log_visible), out=log_visible)
+        np.log(np.maximum(unseen, _TINY, out=log_unseen), out=log_unseen)
+    else:
+        np.log(visible, out=log_visible)
+        np.log(unseen, out=log_unseen)
+    log_unseen *= unseen
+    log_visible *= visible
+    log_visible += log_unseen
+    visible *= float(log_c[0] - log_c[1])
+    log_visible -= visible
+    return log_visible
+
+
+def select_actions(
+    marginal: np.ndarray, alpha: np.ndarray, draws: np.ndarray, deterministic: np.ndarray
+) -> np.ndarray:
+    """Row-wise :func:`social_affect.planning.select_action` from given uniform draws.
+
+    Deterministic rows take the argmax (ties to the lowest index); stochastic rows the first
+    control whose cumulative ``(m / max m) ** alpha`` exceeds ``draw`` times the total, exactly
+    as :func:`social_affect.planning.select_from_draw` does for one row.
+
+    Parameters
+    ----------
+    marginal : np.ndarray, shape (b, U)
+    alpha : np.ndarray, shape (b,)
+    draws : np.ndarray, shape (b,)
+    deterministic : np.ndarray, shape (b,), bool
+
+    Returns
+    -------
+    np.ndarray, shape (b,), int64
+    """
+    action = np.argmax(marginal, axis=1).astype(np.int64)
+    stochastic = np.flatnonzero(~deterministic)
+    if stochastic.size:
+        scaled = marginal[stochastic] / marginal[stochastic].max(axis=1, keepdims=True)
+        weights = _powers(scaled, alpha[stochastic])
+        action[stochastic] = _draw_controls(weights, draws[stochastic])
+    return action
+
+
+def _powers(scaled: np.ndarray, exponents: np.ndarray) -> np.ndarray:
+    """``scaled ** exponent`` row by row, (K, D) and (K,), in place where it can be.
+
+    Each exponent is applied as a scalar, as the one-agent path applies it.
+    """
+    first = float(exponents[0])
+    if (exponents == first).all():
+        return scaled**first
+    for value in np.unique(exponents):
+        chosen = exponents == value
+        scaled[chosen] = scaled[chosen] ** float(value)
+    return scaled
+
+
+def _draw_controls(
+    weights: np.ndarray, draws: np.ndarray, scratch: Scratch | None = None
+) -> np.ndarray:
+    """The first control of each row whose cumulative weight exceeds ``draw`` times the total.
+
+    ``searchsorted(cdf, draw * cdf[-1], side="right")`` per row, as
+    :func:`social_affect.planning.select_from_draw`; ``weights`` (K, U), ``draws`` (K,).
+    """
+    count, num_controls = weights.shape
+    cdf_out = below_out = None
+    if scratch is not None:
+        cdf_out = scratch.get("cdf", (count, num_controls))
+        below_out = scratch.get("below", (count, num_controls), bool)
+    cdf = np.cumsum(weights, axis=1, out=cdf_out)
+    target = draws * cdf[:, -1]
+    below = np.less_equal(cdf, target[:, None], out=below_out)
+    return np.minimum(np.count_nonzero(below, axis=1), num_controls - 1)
+
+
+def _select_batch(
+    values: np.ndarray,
+    marginal: np.ndarray,
+    failed: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    alpha: np.ndarray,
+    draws: np.ndarray,
+    deterministic: np.ndarray,
+    scratch: Scratch,
+) -> np.ndarray:
+    """:func:`select_actions` on the output of :func:`social_affect.planning.plan_batch`.
+
+    A marginal row holds only D distinct values (one per successor of the current node), so
+    the scaling and the power run on ``values`` (b, D) and are spread over the controls; the
+    cumulative sum runs over the U controls in order, exactly as
+    :func:`social_affect.planning.select_from_draw` does.
+    """
+    b, num_controls = marginal.shape
+    action = np.empty(b, dtype=np.int64)
+    if deterministic.any():
+        action[deterministic] = np.argmax(marginal[deterministic], axis=1)
+    generic = ~deterministic & failed  # marginals from the log path: no per-successor values
+    if generic.any():
+        rows = np.flatnonzero(generic)
+        action[rows] = select_actions(
+            marginal[rows], alpha[rows], draws[rows], np.zeros(rows.size, dtype=bool)
+        )
+    stochastic = ~(deterministic | failed)
+    if not stochastic.any():
+        return action
+    rows = slice(None) if stochastic.all() else np.flatnonzero(stochastic)
+    successor_values = values[rows]
+    scaled = _powers(successor_values / successor_values.max(axis=1, keepdims=True), alpha[rows])
+    weights = tables.spread_over_controls(
+        scaled, current[rows], out=scratch.get("weights", (scaled.shape[0], num_controls))
+    )
+    action[rows] = _draw_controls(weights, draws[rows], scratch)
+    return action

@@ -1,0 +1,178 @@
+"""A population's agents grouped by shared tables, and their beliefs.
+
+Agents with the same detection, preference and number of object states S share one
+:class:`Group`: one set of planning tables (:func:`.tables.group_tables`) and one row per
+agent in every per-group array.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..planning import NodeTables, Scratch
+from ..spec import AgentSpec
+from ..worlds import World
+from .tables import group_tables
+
+
+@dataclass(frozen=True, eq=False)
+class Group:
+    """Agents sharing one set of tables: the same detection, preference and S.
+
+    Attributes
+    ----------
+    agents : np.ndarray, shape (g,), int64
+        The group's agents (indices into the population), increasing.
+    detection : float
+        p.
+    log_c : np.ndarray, shape (2,)
+        ``ln P(o | C)`` over (visible, not visible).
+    num_states : int
+        S.
+    absent_state : bool
+    tables : NodeTables
+        The planning tables (shared by the whole group).
+    D : np.ndarray, shape (g, S)
+    gamma, alpha, tom_noise, contagion : np.ndarray, shape (g,), float
+    horizon : np.ndarray, shape (g,), int64
+    deterministic, tom, standin_prior : np.ndarray, shape (g,), bool
+    """
+
+    agents: np.ndarray
+    detection: float
+    log_c: np.ndarray
+    num_states: int
+    absent_state: bool
+    tables: NodeTables
+    D: np.ndarray
+    gamma: np.ndarray
+    alpha: np.ndarray
+    horizon: np.ndarray
+    deterministic: np.ndarray
+    tom: np.ndarray
+    tom_noise: np.ndarray
+    standin_prior: np.ndarray
+    contagion: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Population:
+    """A population on one world, grouped for shared tables (see :func:`build_population`).
+
+    Attributes
+    ----------
+    world : World
+    agents : tuple of AgentSpec
+    groups : tuple of Group
+    group_of, row_of : np.ndarray, shape (b,), int64
+        Agent i is row ``row_of[i]`` of group ``group_of[i]``.
+    """
+
+    world: World
+    agents: tuple[AgentSpec, ...]
+    groups: tuple[Group, ...]
+    group_of: np.ndarray
+    row_of: np.ndarray
+    _local: threading.local = field(default_factory=threading.local, repr=False)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_local"]  # work arrays are per process and thread: never pickled
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.__dict__["_local"] = threading.local()
+
+    def _scratch(self, group: int) -> Scratch:
+        """Work arrays of one group's step, reused from step to step (one set per thread)."""
+        scratches = getattr(self._local, "scratches", None)
+        if scratches is None:
+            scratches = self._local.scratches = [Scratch() for _ in self.groups]
+        return scratches[group]
+
+    @property
+    def num_agents(self) -> int:
+        """b."""
+        return len(self.agents)
+
+    @property
+    def num_nodes(self) -> int:
+        """N."""
+        return self.world.num_nodes
+
+
+@dataclass(frozen=True, eq=False)
+class Beliefs:
+    """Every agent's belief over the object factor, one ``(g, S)`` array per group."""
+
+    q: tuple[np.ndarray, ...]
+
+
+def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
+    """Group agents by (detection, preference, S) and build one set of tables per group.
+
+    Raises
+    ------
+    ValueError
+        If there are no agents, one is not an :class:`AgentSpec`, or its prior does not fit
+        the world (a remembered node outside it, given values of another length), naming the
+        agent.
+    """
+    agents = tuple(agents)
+    if not agents:
+        raise ValueError("a population needs at least one agent")
+    n = world.num_nodes
+    keys: dict[tuple, list[int]] = {}
+    priors = []
+    for i, spec in enumerate(agents):
+        if not isinstance(spec, AgentSpec):
+            raise ValueError(f"agent {i} must be an AgentSpec, got {type(spec).__name__}")
+        try:
+            priors.append(spec.prior.vector(n))
+        except ValueError as error:
+            raise ValueError(f"agent {i}: {error}") from None
+        keys.setdefault((spec.detection, spec.preference, spec.prior.absent_state), []).append(i)
+    groups = []
+    group_of = np.zeros(len(agents), dtype=np.int64)
+    row_of = np.zeros(len(agents), dtype=np.int64)
+    for g, ((detection, _, absent), members) in enumerate(keys.items()):
+        members_params = [agents[i] for i in members]
+        log_c = members_params[0].log_c
+        group_of[members] = g
+        row_of[members] = np.arange(len(members))
+
+        def column(name, dtype, members_params=members_params):
+            return np.array([getattr(a, name) for a in members_params], dtype=dtype)
+
+        groups.append(
+            Group(
+                agents=np.array(members, dtype=np.int64),
+                detection=detection,
+                log_c=log_c,
+                num_states=n + int(absent),
+                absent_state=absent,
+                tables=group_tables(world, detection, log_c, absent),
+                D=np.stack([priors[i] for i in members]),
+                gamma=column("gamma", float),
+                alpha=column("alpha", float),
+                horizon=column("horizon", np.int64),
+                deterministic=np.array([a.selection == "deterministic" for a in members_params]),
+                tom=column("tom", bool),
+                tom_noise=column("tom_noise", float),
+                standin_prior=np.array([a.tom_standin == "prior" for a in members_params]),
+                contagion=column("contagion", float),
+            )
+        )
+    return Population(
+        world=world, agents=agents, groups=tuple(groups), group_of=group_of, row_of=row_of
+    )
+
+
+def initial_beliefs(pop: Population) -> Beliefs:
+    """Every agent's D."""
+    return Beliefs(q=tuple(group.D.copy() for group in pop.groups))

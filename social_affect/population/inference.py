@@ -1,0 +1,139 @@
+"""A group's exact inference on its own observation, and its own emotion readout.
+
+Location is observed exactly, so the object posterior is ``prior * P(o_t | n_t, x)``
+normalised, where the likelihood is p / 1 - p / 0 (or 1 - p / p / 1) at x = n_t, at the
+other nodes and at "absent". The readout is that of :func:`social_affect.agent.agent_step`:
+U and EU under the prior, arousal from the posterior's entropy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import emotion
+from ..planning import Scratch
+from .groups import Group
+
+_TINY = np.finfo(float).tiny
+
+
+def entropy_rows(q: np.ndarray, scratch: Scratch, name: str = "log_q") -> np.ndarray:
+    """:func:`social_affect.emotion.entropy` of each row in four passes.
+
+    ``x ln max(x, tiny)`` is ``x ln x`` for every normal x and 0 at x = 0 (and within 1e-305
+    of it for subnormal x). ``name`` is the scratch array used.
+
+    Parameters
+    ----------
+    q : np.ndarray, shape (g, S)
+
+    Returns
+    -------
+    np.ndarray, shape (g,)
+    """
+    log_q = np.maximum(q, _TINY, out=scratch.get(name, q.shape))
+    np.log(log_q, out=log_q)
+    log_q *= q
+    return -log_q.sum(axis=1)
+
+
+def own_evidence(group: Group, q: np.ndarray, at: np.ndarray, vis: np.ndarray) -> np.ndarray:
+    """The priors times the likelihood of each agent's own outcome (not normalised).
+
+    Parameters
+    ----------
+    group : Group
+    q : np.ndarray, shape (g, S)
+        The priors.
+    at : np.ndarray, shape (g,), int
+        Each agent's node.
+    vis : np.ndarray, shape (g,), bool
+        Each agent's own visibility outcome.
+
+    Returns
+    -------
+    np.ndarray, shape (g, S)
+        A fresh array.
+    """
+    p, n = group.detection, group.tables.num_states
+    rows = np.arange(q.shape[0])
+    posterior = q * np.where(vis, 1.0 - p, p)[:, None]
+    posterior[rows, at] = q[rows, at] * np.where(vis, p, 1.0 - p)
+    if group.absent_state:
+        posterior[:, n] = np.where(vis, 0.0, q[:, n])
+    return posterior
+
+
+def normalise(
+    posterior: np.ndarray, agents: np.ndarray, nodes: np.ndarray, visible: np.ndarray
+) -> None:
+    """Normalise each row of ``posterior`` (g, S) in place.
+
+    Raises
+    ------
+    ValueError
+        Naming the first agent (of ``agents``, the group's) whose evidence is 0: its own
+        observation (``nodes`` and ``visible`` are the population's, (b,)) is impossible
+        under its prior.
+    """
+    evidence = posterior.sum(axis=1)
+    if not (evidence > 0).all():
+        bad = int(agents[np.flatnonzero(~(evidence > 0))[0]])
+        raise ValueError(
+            f"agent {bad}: observation at node {int(nodes[bad])} (visible="
+            f"{bool(visible[bad])}) has zero probability under its prior"
+        )
+    posterior /= evidence[:, None]
+
+
+@dataclass(frozen=True, eq=False)
+class OwnReadout:
+    """The own emotion of a group's agents, before contagion; arrays of shape (g,).
+
+    Attributes
+    ----------
+    utility, expected_utility : np.ndarray
+        U and EU of the own visibility outcome under the prior.
+    valence : np.ndarray
+        ``U - EU``.
+    entropy : np.ndarray
+        H of the posterior (nats).
+    arousal : np.ndarray
+        The entropy rescaled to [-1, 1].
+    """
+
+    utility: np.ndarray
+    expected_utility: np.ndarray
+    valence: np.ndarray
+    entropy: np.ndarray
+    arousal: np.ndarray
+
+
+def own_readout(
+    group: Group,
+    q: np.ndarray,
+    posterior: np.ndarray,
+    at: np.ndarray,
+    vis: np.ndarray,
+    scratch: Scratch,
+) -> OwnReadout:
+    """U and EU under the priors ``q`` (g, S), arousal from the ``posterior`` (g, S).
+
+    ``at`` and ``vis`` (g,) are each agent's node and own visibility outcome.
+    """
+    n, p, log_c = group.tables.num_states, group.detection, group.log_c
+    prior_present = q[:, :n].sum(axis=1)
+    q_at = q[np.arange(q.shape[0]), at]
+    p_visible = (1.0 - p) * (prior_present - q_at) + p * q_at
+    utility = np.where(vis, log_c[0], log_c[1])
+    expected = p_visible * log_c[0] + (1.0 - p_visible) * log_c[1]
+    h = entropy_rows(posterior, scratch)
+    return OwnReadout(
+        utility=utility,
+        expected_utility=expected,
+        valence=utility - expected,
+        entropy=h,
+        arousal=emotion.arousal(h, group.num_states),
+    )

@@ -1,0 +1,273 @@
+"""One step of every agent (:func:`population_step`), composed of the group's steps.
+
+Per group: own evidence (:mod:`.inference`), theory of mind (:mod:`.tom`), normalisation,
+the own readout, contagion (:mod:`.contagion`), then planning and selection
+(:mod:`.acting`). The only Python loop is over groups.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from threadpoolctl import ThreadpoolController
+
+from .. import emotion
+from ..planning import Scratch
+from .acting import plan_and_select
+from .contagion import felt_point
+from .groups import Beliefs, Group, Population
+from .inference import normalise, own_evidence, own_readout
+from .seen import Pairs, Seen, route_pairs
+from .tom import read_labels
+
+# the float fields of a PopulationStep, (b,) each, filled group by group
+_FLOAT_FIELDS = (
+    "utility",
+    "expected_utility",
+    "own_valence",
+    "own_arousal",
+    "entropy",
+    "valence",
+    "arousal",
+    "radius",
+    "angle_deg",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class PopulationStep:
+    """One step of every agent; arrays over agents (b,) unless said otherwise.
+
+    Attributes
+    ----------
+    utility, expected_utility : np.ndarray, float
+        U and EU of the own visibility outcome under the own prior.
+    own_valence, own_arousal : np.ndarray, float
+        The own point, before contagion.
+    entropy : np.ndarray, float
+        H of the object posterior (nats), after the social evidence.
+    valence, arousal, radius, angle_deg : np.ndarray, float
+        The felt point, after contagion.
+    label : np.ndarray, int64
+        The felt label (index into :data:`social_affect.emotion.LABELS`).
+    action : np.ndarray, int64
+        The chosen move ("go to k").
+    marginal : np.ndarray, shape (b, N)
+        The action marginal.
+    seen_label_prob : np.ndarray, shape (m,)
+        Empathic accuracy ``P(ℓ | k)`` of each seen label; NaN where the observer has no ToM.
+    beliefs : Beliefs
+        The posteriors, which are the next step's priors (B over the object is the identity).
+    """
+
+    utility: np.ndarray
+    expected_utility: np.ndarray
+    own_valence: np.ndarray
+    own_arousal: np.ndarray
+    entropy: np.ndarray
+    valence: np.ndarray
+    arousal: np.ndarray
+    radius: np.ndarray
+    angle_deg: np.ndarray
+    label: np.ndarray
+    action: np.ndarray
+    marginal: np.ndarray
+    seen_label_prob: np.ndarray
+    beliefs: Beliefs
+    population: Population = field(repr=False)
+
+    def q_object(self, i: int) -> np.ndarray:
+        """Agent i's posterior over the object factor, shape (S_i,) (a copy)."""
+        return _row(self.population, self.beliefs, i)
+
+
+def _row(pop: Population, beliefs: Beliefs, i: int) -> np.ndarray:
+    if not 0 <= int(i) < pop.num_agents:
+        raise ValueError(f"agent index must be in 0..{pop.num_agents - 1}, got {i!r}")
+    return beliefs.q[pop.group_of[i]][pop.row_of[i]].copy()
+
+
+def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
+    b, n = pop.num_agents, pop.num_nodes
+    nodes = np.asarray(nodes)
+    if nodes.shape != (b,) or not np.issubdtype(nodes.dtype, np.integer):
+        raise ValueError(f"nodes must be an integer array of shape ({b},), got {nodes.shape}")
+    if b and (nodes.min() < 0 or nodes.max() >= n):
+        raise ValueError(f"nodes must lie in 0..{n - 1}, got {nodes}")
+    visible = np.asarray(visible)
+    if visible.shape != (b,) or visible.dtype != bool:
+        raise ValueError(f"visible must be a bool array of shape ({b},), got {visible.dtype}")
+    draws = np.asarray(draws, dtype=float)
+    if draws.shape != (b,) or not np.all((draws >= 0.0) & (draws < 1.0)):
+        raise ValueError(f"draws must be {b} uniform numbers in [0, 1), got {draws}")
+    if not isinstance(seen, Seen):
+        raise ValueError(f"seen must be a Seen, got {type(seen).__name__}")
+    if seen.size:
+        if seen.observer.min() < 0 or seen.observer.max() >= b:
+            raise ValueError(f"Seen.observer must lie in 0..{b - 1}, got {seen.observer}")
+        if seen.sender.min() < 0:
+            raise ValueError(f"Seen.sender must be agent numbers >= 0, got {seen.sender}")
+        if seen.node.min() < 0 or seen.node.max() >= n:
+            raise ValueError(f"Seen.node must lie in 0..{n - 1}, got {seen.node}")
+    if not isinstance(beliefs, Beliefs) or len(beliefs.q) != len(pop.groups):
+        raise ValueError("beliefs must come from initial_beliefs or a previous step's .beliefs")
+    for group, q in zip(pop.groups, beliefs.q, strict=True):
+        if q.shape != group.D.shape:
+            raise ValueError(f"beliefs of shape {q.shape} do not fit a group of {group.D.shape}")
+    return nodes.astype(np.int64, copy=False), visible, draws
+
+
+_THREADPOOLS: list[ThreadpoolController] = []
+
+
+def _one_blas_thread():
+    """A context running BLAS on one thread (the controller is made once, on first use).
+
+    The products here are small, (b, N) @ (N, N): one thread is faster than several that
+    contend with other work, and its results do not depend on the machine's thread count.
+    """
+    if not _THREADPOOLS:
+        _THREADPOOLS.append(ThreadpoolController())
+    return _THREADPOOLS[0].limit(limits=1, user_api="blas")
+
+
+def population_step(
+    pop: Population,
+    beliefs: Beliefs,
+    nodes: np.ndarray,
+    visible: np.ndarray,
+    seen: Seen,
+    draws: np.ndarray,
+) -> PopulationStep:
+    """One step of every agent: inference (own and social), readout, contagion, planning, act.
+
+    Parameters
+    ----------
+    pop : Population
+    beliefs : Beliefs
+        Priors over the object (:func:`initial_beliefs` at t = 0, else the previous step's
+        ``.beliefs``).
+    nodes : np.ndarray, shape (b,), int
+        Each agent's node.
+    visible : np.ndarray, shape (b,), bool
+        Each agent's own visibility outcome.
+    seen : Seen
+        The labels each agent sees from others and where each was felt.
+    draws : np.ndarray, shape (b,)
+        One uniform in [0, 1) per agent, used by stochastic selection only (row t of
+        ``agent_rng(seed, i).random(size=T)``).
+
+    Returns
+    -------
+    PopulationStep
+
+    Raises
+    ------
+    ValueError
+        For inputs of the wrong shape or range, or an own observation that an agent's prior
+        calls impossible (naming the agent).
+    """
+    nodes, visible, draws = _check_step_inputs(pop, beliefs, nodes, visible, seen, draws)
+    with _one_blas_thread():
+        return _population_step(pop, beliefs, nodes, visible, seen, draws)
+
+
+def _population_step(
+    pop: Population,
+    beliefs: Beliefs,
+    nodes: np.ndarray,
+    visible: np.ndarray,
+    seen: Seen,
+    draws: np.ndarray,
+) -> PopulationStep:
+    """:func:`population_step` on checked inputs, one group at a time."""
+    b, n = pop.num_agents, pop.num_nodes
+    out = {name: np.empty(b) for name in _FLOAT_FIELDS}
+    out["label"] = np.empty(b, dtype=np.int64)
+    out["action"] = np.empty(b, dtype=np.int64)
+    one_group = len(pop.groups) == 1  # its rows are the agents, in order
+    marginal = None if one_group else np.empty((b, n))
+    seen_label_prob = np.full(seen.size, np.nan)
+    posteriors = []
+    for gi, (group, pairs) in enumerate(zip(pop.groups, route_pairs(pop, seen), strict=True)):
+        posterior, fields, group_marginal = _group_step(
+            group, beliefs.q[gi], nodes, visible, draws, pairs, seen_label_prob, pop._scratch(gi)
+        )
+        posteriors.append(posterior)
+        for name, value in fields.items():
+            out[name][group.agents] = value
+        if one_group:
+            marginal = group_marginal
+        else:
+            marginal[group.agents] = group_marginal
+    return PopulationStep(
+        **out,
+        marginal=marginal,
+        seen_label_prob=seen_label_prob,
+        beliefs=Beliefs(q=tuple(posteriors)),
+        population=pop,
+    )
+
+
+def _group_step(
+    group: Group,
+    q: np.ndarray,
+    nodes: np.ndarray,
+    visible: np.ndarray,
+    draws: np.ndarray,
+    pairs: tuple[Pairs, Pairs],
+    seen_label_prob: np.ndarray,
+    scratch: Scratch,
+) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """One group's step: inference (own, then social), readout, contagion, planning, act.
+
+    Parameters
+    ----------
+    group : Group
+    q : np.ndarray, shape (g, S)
+        The group's priors.
+    nodes, visible, draws : np.ndarray, shape (b,)
+        The population's, as :func:`population_step` takes them.
+    pairs : (Pairs, Pairs)
+        The labels the group reads for contagion and for theory of mind.
+    seen_label_prob : np.ndarray, shape (m,)
+        Receives the empathic accuracy of the labels read with ToM.
+    scratch : Scratch
+
+    Returns
+    -------
+    posterior : np.ndarray, shape (g, S)
+    fields : dict of np.ndarray, shape (g,)
+        The group's rows of the :class:`PopulationStep` fields over agents.
+    marginal : np.ndarray, shape (g, N)
+    """
+    idx = group.agents
+    at, vis = nodes[idx], visible[idx]
+    contagion_pairs, tom_pairs = pairs
+    posterior = own_evidence(group, q, at, vis)
+    if tom_pairs.size:
+        read_labels(group, q, posterior, tom_pairs, seen_label_prob, scratch)
+    normalise(posterior, idx, nodes, visible)
+    own = own_readout(group, q, posterior, at, vis, scratch)
+    valence, arousal = own.valence, own.arousal
+    if contagion_pairs.size and (group.contagion > 0).any():  # λ = 0 gives the own point
+        valence, arousal = felt_point(
+            own.valence, own.arousal, contagion_pairs.label_cells(), group.contagion
+        )
+    radius, angle = emotion.polar(valence, arousal)
+    action, marginal = plan_and_select(group, posterior, at, draws[idx], scratch)
+    fields = {
+        "utility": own.utility,
+        "expected_utility": own.expected_utility,
+        "own_valence": own.valence,
+        "own_arousal": own.arousal,
+        "entropy": own.entropy,
+        "valence": valence,
+        "arousal": arousal,
+        "radius": radius,
+        "angle_deg": angle,
+        "label": emotion.label_index(angle),
+        "action": action,
+    }
+    return posterior, fields, marginal
