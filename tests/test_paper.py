@@ -14,6 +14,7 @@ import pytest
 
 from experiments import paper
 from social_affect.emotion import LABEL_CENTRES_DEG
+from social_affect.scenarios import PAPER_SCENARIOS
 from social_affect.traces import CORE_COLUMNS, read_traces
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -264,7 +265,7 @@ def test_paper_rows_parse_into_stages():
         paper.PaperStage(("angry", "depressed")),
     )
     assert [
-        s.text for s in paper.paper_stages(paper.PAPER_SCENARIOS["paper_s3"].paper_narrative)
+        s.text for s in paper.paper_stages(PAPER_SCENARIOS["paper_s3"].paper_narrative)
     ] == [
         "Calm",
         "Angry",
@@ -365,7 +366,7 @@ def test_representative_seed_is_the_medoid_of_the_label_sequences():
 
 def test_representative_seed_of_s1_is_a_late_finder(horizon4):
     traces, _ = horizon4
-    runs = paper._runs(traces, "paper_s1")
+    runs = paper.runs_of(traces, "paper_s1")
     finds = {seed: paper.first_visible_t(run) for seed, run in runs.items()}
     rep = paper.representative_seed(traces, "paper_s1")
     assert finds[rep] >= np.median(list(finds.values())) - 2
@@ -384,7 +385,7 @@ def test_report_states_verdicts_claims_and_spread(horizon4):
     assert "Phase artefact" not in report.split("## paper_s5")[0]
     assert "All 10 seeds tell the same narrative" in report.split("## paper_s2")[1]
     assert "medoid" in report
-    for name, scenario in paper.PAPER_SCENARIOS.items():
+    for name, scenario in PAPER_SCENARIOS.items():
         assert f"## {name}" in report and scenario.paper_narrative in report
 
 

@@ -1,0 +1,91 @@
+"""The paper's figures: the graph, each scenario's representative seed on the circumplex
+(other seeds faint behind), the S1 | S3 and S4 | S5 panels (Figs. 4 and 5) and S3's beliefs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from experiments.paper.runs import representative_seed, runs_of
+from social_affect.scenarios import PAPER_SCENARIOS, scenario_world, search_model
+from social_affect.worlds import PAPER_EDGES
+
+PANEL_FIGURES = (
+    ("paper_fig4_s1_s3.png", ("paper_s1", "paper_s3"), "Impact of priors (Fig. 4)"),
+    ("paper_fig5_s4_s5.png", ("paper_s4", "paper_s5"), "Object presence (Fig. 5)"),
+)
+"""The paper's side-by-side figures: file, the two scenarios, title."""
+
+
+def _others(traces: pd.DataFrame, name: str, seed: int) -> pd.DataFrame:
+    mine = traces[(traces["scenario"] == name) & (traces["seed"] != seed)]
+    return mine.sort_values(["seed", "t"])
+
+
+def write_figures(traces: pd.DataFrame, out: Path) -> list[Path]:
+    """Draw every figure of the scenarios in ``traces`` into ``out``; the paths, in order."""
+    from social_affect import plotting
+
+    paths = [_graph_figure(plotting, out)]
+    chosen = {}
+    for name in PAPER_SCENARIOS:
+        if (traces["scenario"] == name).any():
+            chosen[name] = representative_seed(traces, name)
+            paths += _scenario_figures(plotting, traces, name, chosen[name], out)
+    for figure, pair, title in PANEL_FIGURES:
+        if all(name in chosen for name in pair):
+            paths.append(_panels_figure(plotting, traces, pair, chosen, out / figure, title))
+    return paths
+
+
+def _scenario_figures(plotting, traces: pd.DataFrame, name: str, seed: int, out: Path):
+    """One scenario's circumplex (its seed ``seed`` in front) and, for S3, its beliefs."""
+    scenario = PAPER_SCENARIOS[name]
+    run = runs_of(traces, name)[seed]
+    paths = [
+        plotting.circumplex_figure(
+            run,
+            out / f"{name}_circumplex.png",
+            title=f"{name} (seed {seed}): {scenario.description}",
+            others=_others(traces, name, seed),
+        )
+    ]
+    if name == "paper_s3":
+        labels = search_model(scenario_world(scenario), scenario).state_labels[1]
+        paths.append(
+            plotting.beliefs_figure(
+                run,
+                out / f"{name}_beliefs.png",
+                object_node=scenario.object_node,
+                state_labels=labels,
+                title=f"{name} (seed {seed}): belief over the object",
+            )
+        )
+    return paths
+
+
+def _panels_figure(
+    plotting, traces: pd.DataFrame, pair, chosen: dict[str, int], path: Path, title: str
+) -> Path:
+    panels = [
+        (
+            runs_of(traces, name)[chosen[name]],
+            _others(traces, name, chosen[name]),
+            f"Scenario {name[-1]} (seed {chosen[name]}): {PAPER_SCENARIOS[name].description}",
+        )
+        for name in pair
+    ]
+    return plotting.circumplex_panels_figure(panels, path, title=title)
+
+
+def _graph_figure(plotting, out: Path) -> Path:
+    s1 = PAPER_SCENARIOS["paper_s1"]
+    return plotting.graph_figure(
+        PAPER_EDGES,
+        scenario_world(s1).num_nodes,
+        out / "paper_fig2_graph.png",
+        start_node=s1.start_node,
+        object_node=s1.object_node,
+        title="The search graph (Fig. 2a): the agent starts at 0; the object is at 5 in S1–S3",
+    )
