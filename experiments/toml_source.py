@@ -2,15 +2,17 @@
 
 One reader for both kinds of file (:mod:`experiments.experiment`, :mod:`experiments.sweep`):
 a preset by name from ``experiments/presets`` or a file by path, parsed into a plain dict
-with the name it goes by unless it names itself (:func:`read_toml`); the shipped presets of
-each kind (:func:`preset_names`); nested or dotted override tables flattened to
-``{"a.b.c": value}`` (:func:`flatten`) and their keys checked (:func:`check_dotted`); and a
-value written as TOML writes it, for error messages (:func:`show`, :func:`bad`).
+with the name it goes by unless it names itself (:func:`read_toml`); that name and the
+description checked (:func:`name_and_description`); the shipped presets of each kind
+(:func:`preset_names`); nested or dotted override tables flattened to ``{"a.b.c": value}``
+(:func:`flatten`) and their keys checked (:func:`check_dotted`); and a value written as TOML
+writes it, for error messages (:func:`show`, :func:`bad`).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -27,6 +29,8 @@ SWEEP_SUFFIX = "_sweep"
 """A preset whose name ends so is a sweep; every other preset is an experiment."""
 ANY_KEY = "<key>"
 """In a pattern of :func:`check_dotted`, a part that any one key matches."""
+NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
+"""What a file's (or a condition's) name may be: letters, digits, '_' and '-', alnum first."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -138,6 +142,23 @@ def read_toml(source: str | os.PathLike, kind: str) -> TomlSource:
     return TomlSource(data, name, where, folder)
 
 
+def name_and_description(data: Mapping[str, Any], name: str) -> tuple[str, str]:
+    """A file's ``name`` (``name`` unless it has one) and ``description`` (``""``), checked.
+
+    Raises
+    ------
+    ValueError
+        For a name that is not :data:`NAME`'s or a description that is not a string.
+    """
+    name = data.get("name", name)
+    if not isinstance(name, str) or not NAME.match(name):
+        raise bad("name", name, "a name of letters, digits, '_' and '-' (starting alnum)")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise bad("description", description, "a string")
+    return name, description
+
+
 # --------------------------------------------------------------------------------------------
 # Dotted keys
 # --------------------------------------------------------------------------------------------
@@ -225,10 +246,12 @@ def check_dotted(key: str, where: str, allowed: Sequence[str]) -> None:
 
 __all__ = [
     "KINDS",
+    "NAME",
     "TomlSource",
     "bad",
     "check_dotted",
     "flatten",
+    "name_and_description",
     "preset_kind",
     "preset_names",
     "read_toml",

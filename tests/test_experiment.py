@@ -8,6 +8,7 @@ import pickle
 import numpy as np
 import pytest
 
+from experiments import toml_source
 from experiments.experiment import (
     AGENT_FIELDS,
     DEFAULT_CONDITION,
@@ -358,3 +359,74 @@ def test_bad_files(tmp_path):
     bad.write_text("[world\n")
     with pytest.raises(ValueError, match="is not valid TOML"):
         load_experiment(bad)
+
+
+# ---- the TOML source both experiments and sweeps are read from ------------------------------
+
+
+def test_presets_are_listed_by_kind():
+    assert preset_names() == toml_source.preset_names("experiment")
+    assert toml_source.preset_names("sweep") == ("contagion_sweep",)
+    assert set(preset_names()).isdisjoint(toml_source.preset_names("sweep"))
+    with pytest.raises(ValueError, match="unknown preset kind 'run'"):
+        toml_source.preset_names("run")
+
+
+def test_read_toml_names_the_kind_in_its_messages(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown sweep preset 'empathy'; presets: contagion"):
+        toml_source.read_toml("empathy", "sweep")
+    with pytest.raises(ValueError, match="no sweep file at"):
+        toml_source.read_toml(tmp_path / "missing.toml", "sweep")
+    path = tmp_path / "mine.toml"
+    path.write_text('name = "x"\n')
+    found = toml_source.read_toml(path, "experiment")
+    assert (found.data, found.name, found.where, found.folder) == (
+        {"name": "x"},
+        "mine",
+        str(path),
+        tmp_path,
+    )
+    preset = toml_source.read_toml("empathy", "experiment")
+    assert (preset.name, preset.where, preset.folder) == ("empathy", "preset empathy", None)
+
+
+def test_show_writes_values_as_toml():
+    assert toml_source.show({"start": -1, "on": True}) == "{ start = -1, on = true }"
+    assert toml_source.show('say "hi"') == '"say \\"hi\\""'
+    assert toml_source.show(list(range(8))) == "[0, 1, 2, 3, 4, 5, ...]"
+    assert toml_source.show(np.bool_(False)) == "false"
+
+
+def test_flatten_reads_nested_and_dotted_keys_alike():
+    def never(prefix, table):
+        return False
+
+    table = {"agents": {"count": 2, "prior.remembered": 3}, "world.steps": 4}
+    flat = toml_source.flatten(table, "grid", leaf=never)
+    assert flat == {"agents.count": 2, "agents.prior.remembered": 3, "world.steps": 4}
+    twice = {"agents.count": 2, "agents": {"count": 3}}
+    assert toml_source.flatten(twice, "x", leaf=never) == {"agents.count": 3}  # the last wins
+    with pytest.raises(ValueError, match=r"x: 'agents\.count' is given twice"):
+        toml_source.flatten(twice, "x", leaf=never, strict=True)
+    with pytest.raises(ValueError, match=r"x\.agents is an empty table"):
+        toml_source.flatten({"agents": {}}, "x", leaf=never, strict=True)
+    with pytest.raises(ValueError, match="x: keys must be strings, got 1"):
+        toml_source.flatten({"agents": {1: 2}}, "x", leaf=never)
+    with pytest.raises(ValueError, match="x = 3 is not allowed: expected a table of dotted"):
+        toml_source.flatten(3, "x", leaf=never)
+
+
+def test_check_dotted_matches_parts_and_any_key():
+    allowed = ["world.steps", f"world.graph_params.{toml_source.ANY_KEY}"]
+    toml_source.check_dotted("world.steps", "here", allowed)
+    toml_source.check_dotted("world.graph_params.rows", "here", allowed)
+    with pytest.raises(ValueError, match=r"here: unknown key 'world.graph_params'; allowed"):
+        toml_source.check_dotted("world.graph_params", "here", allowed)
+
+
+def test_an_empty_graph_params_override_sets_an_empty_table():
+    experiment = _experiment(world={"graph": "ring", "graph_params": {"n": 13}})
+    with pytest.raises(ValueError, match=r"world.graph_params = \{\} does not build a 'ring'"):
+        experiment.resolve(DEFAULT_CONDITION, {"world": {"graph_params": {}}})
+    resolved = experiment.resolve(DEFAULT_CONDITION, {"world": {"graph_params": {"n": 7}}})
+    assert resolved.num_nodes == 7

@@ -242,6 +242,11 @@ BAD_SWEEPS = [
     ("seeds = 2\n[grid]\n", "grid is empty"),
     ('seeds = 2\n[grid]\n"agents.count" = 2\n', "grid has no list of values"),
     ('seeds = "five"\n[grid]\n"agents.count" = [2]\n', 'seeds = "five" is not allowed'),
+    # a bad value is written as TOML writes it, as the experiment's messages write it
+    (
+        'seeds = { start = -1, count = 2 }\n[grid]\n"agents.count" = [2]\n',
+        "seeds = { start = -1, count = 2 } is not allowed",
+    ),
     ('[grid]\n"agents.count" = [2]\n', "missing 'seeds'"),
     ('seeds = 2\n[grid]\n"agents.count" = ["two"]\n', 'agents.count = "two" is not allowed'),
     ('seeds = 2\n[grid]\n"agents.contagion" = [0, 1.5]\n', "agents.contagion = 1.5"),

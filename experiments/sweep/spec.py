@@ -11,7 +11,6 @@ records.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +26,7 @@ from experiments.sweep.values import (
     plain_json,
     shape_text,
 )
-from experiments.toml_source import bad, preset_names, read_toml, show
+from experiments.toml_source import bad, name_and_description, preset_names, read_toml, show
 
 TOP_LEVEL_KEYS: tuple[str, ...] = (
     "name",
@@ -38,7 +37,6 @@ TOP_LEVEL_KEYS: tuple[str, ...] = (
     "grid",
     "cells",
 )
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 MAX_SEEDS = 1_000_000
 """Most seeds a sweep takes (``seeds``), the same in every cell and condition."""
 MAX_SEED = 2**63 - 1
@@ -246,13 +244,7 @@ def _header(data: Any, name: str) -> tuple[str, str]:
             f"unknown key {unknown[0]!r} in the sweep file; allowed keys: "
             f"{', '.join(TOP_LEVEL_KEYS)}"
         )
-    name = data.get("name", name)
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise bad("name", name, "a name of letters, digits, '_' and '-' (starting alnum)")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise bad("description", description, "a string")
-    return name, description
+    return name_and_description(data, name)
 
 
 def _cells(data: Mapping[str, Any]) -> tuple[tuple[str, ...], list[Cell]]:
