@@ -14,36 +14,31 @@ is node i's label) and are refused as node values, with a message giving the ind
 
 Env keywords and experiment-file keys
 -------------------------------------
-The same meaning has the same name, except where PettingZoo's (``num_agents``,
-``max_cycles``) or the versioned environment's published keywords are kept; values are the
-same on both sides unless noted. :meth:`experiments.experiment.ResolvedExperiment.env_config`
-is the translation.
+One meaning, one name, with two kept exceptions: PettingZoo's own ``num_agents`` and
+``max_cycles``, and ``start_nodes`` / ``object_nodes``, the published keywords of
+``social_search_v0`` (a rename would need a new version). Values are the same on both sides
+unless noted; :attr:`experiments.experiment.ResolvedExperiment.env_config` translates.
 
-=====================  ==============================  =================================
-Env keyword            Experiment key                  Note
-=====================  ==============================  =================================
-``graph``              ``world.graph``                 the env also takes a graph/World
-``graph_params``       ``world.graph_params``
-``num_agents``         ``agents.count``                PettingZoo's name
-``start_nodes``        ``world.start``                 node, one per agent, ``"spread"``
-``objects``            (none: files use ``"shared"``)
-``object_nodes``       ``world.object``                node, ``"random"``, ``"absent"``
-``observe_others``     ``world.observe_others``
-``radius``             ``world.radius``
-``displays``           (derived from ``agents.display``)  on unless an agent has ``"none"``
-``observe_locations``  ``world.observe_locations``
-``max_cycles``         ``world.steps``                 moves: ``max(1, steps - 1)``
-``terminate_on_find``  ``world.terminate_on_find``
-``find_reward``        (none: 1.0)
-``action_mask``        (none: off)
-``flat_observation``   (none: off)
-``info_object_node``   (none: off)
-=====================  ==============================  =================================
+| Env keyword         | Experiment key            | Values, or why they differ                  |
+|---------------------|---------------------------|---------------------------------------------|
+| `graph`             | `world.graph`             | the env also takes a networkx graph, World  |
+| `graph_params`      | `world.graph_params`      | same                                        |
+| `num_agents`        | `agents.count`            | same (PettingZoo's name)                    |
+| `start_nodes`       | `world.start`             | a node, one per agent, or `"spread"`        |
+| `objects`           | -                         | files always use `"shared"`                 |
+| `object_nodes`      | `world.object`            | a node, `"random"`, `"absent"` (env: None)  |
+| `observe_others`    | `world.observe_others`    | same                                        |
+| `radius`            | `world.radius`            | same                                        |
+| `displays`          | from `agents.display`     | on unless some agent's display is `"none"`  |
+| `observe_locations` | `world.observe_locations` | same                                        |
+| `max_cycles`        | `world.steps`             | moves, not rows: `max(1, steps - 1)`        |
+| `terminate_on_find` | `world.terminate_on_find` | same                                        |
+| `find_reward`       | -                         | files use 1.0                               |
+| `action_mask`, `flat_observation`, `info_object_node` | - | files leave them off          |
 
 ``displays`` (whether the display channel exists) and ``agents.display`` (what each agent
-shows: ``honest``, ``random``, ``none``) are different things, hence different names;
-``max_cycles`` counts moves where ``steps`` counts trace rows. The env also takes ``None``
-for an absent object and one object node per object (``objects="per_agent"``).
+shows: ``honest``, ``random`` or ``none``) are different things, hence different names. The
+env also takes one object node per object (``objects="per_agent"``).
 """
 
 from __future__ import annotations
