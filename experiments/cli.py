@@ -142,6 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if signal.getsignal(signal.SIGINT) is _exit_quietly:
             signal.signal(signal.SIGINT, signal.default_int_handler)
         args = _parser().parse_args(argv)
+        # the library chooses no matplotlib backend; the CLI draws files only, so it wants Agg
+        # (a backend the user asks for by MPLBACKEND still wins)
+        os.environ.setdefault("MPLBACKEND", "Agg")
         module = importlib.import_module(COMMAND_MODULES[args.command])
         return int(module.command(args))
     except UsageError as error:
