@@ -11,11 +11,12 @@ import sys
 import numpy as np
 import pytest
 
-from experiments import analyse, report
+from experiments import analyse
+from experiments.analyse import browser as report_browser
 from social_affect.emotion import label_of
 from social_affect.traces import traces_frame, write_json, write_traces
 
-BROWSER = report.find_browser()
+BROWSER = report_browser.find_browser()
 NO_BROWSER = (
     "NO BROWSER: report.html was NOT checked in a browser. Install Debian's chromium "
     "(apt-get install -y chromium) to run this test."
@@ -73,7 +74,7 @@ def test_every_image_of_the_report_loads_in_chromium(page, browser):
     html = page.read_text(encoding="utf-8")
     expected = html.count("<img ")
     assert expected >= 8  # figures, the graph and the GIF
-    loaded, total = report.count_loaded_images(page, browser=browser)
+    loaded, total = report_browser.count_loaded_images(page, browser=browser)
     assert total == expected
     assert loaded == total
 
@@ -84,7 +85,7 @@ def test_a_broken_image_is_noticed(tmp_path, page, browser):
     start = html.index('src="data:image/png;base64,') + len('src="data:image/png;base64,')
     broken = tmp_path / "broken.html"
     broken.write_text(html[:start] + "AAAA" + html[start + 400 :], encoding="utf-8")
-    loaded, total = report.count_loaded_images(broken, browser=browser)
+    loaded, total = report_browser.count_loaded_images(broken, browser=browser)
     assert total == html.count("<img ")
     assert loaded == total - 1
 
@@ -92,7 +93,7 @@ def test_a_broken_image_is_noticed(tmp_path, page, browser):
 def test_the_page_renders_to_a_screenshot(tmp_path, page, browser):
     from PIL import Image
 
-    shot = report.screenshot(page, tmp_path / "shot.png", width=1000, height=1400, browser=browser)
+    shot = report_browser.screenshot(page, tmp_path / "shot.png", width=1000, height=1400, browser=browser)
     with Image.open(shot) as image:
         assert image.size == (1000, 1400)
         pixels = np.asarray(image.convert("L"), dtype=float)
