@@ -93,7 +93,9 @@ def test_a_broken_image_is_noticed(tmp_path, page, browser):
 def test_the_page_renders_to_a_screenshot(tmp_path, page, browser):
     from PIL import Image
 
-    shot = report_browser.screenshot(page, tmp_path / "shot.png", width=1000, height=1400, browser=browser)
+    shot = report_browser.screenshot(
+        page, tmp_path / "shot.png", width=1000, height=1400, browser=browser
+    )
     with Image.open(shot) as image:
         assert image.size == (1000, 1400)
         pixels = np.asarray(image.convert("L"), dtype=float)
