@@ -264,9 +264,7 @@ def test_paper_rows_parse_into_stages():
         paper.PaperStage(("alert",)),
         paper.PaperStage(("angry", "depressed")),
     )
-    assert [
-        s.text for s in paper.paper_stages(PAPER_SCENARIOS["paper_s3"].paper_narrative)
-    ] == [
+    assert [s.text for s in paper.paper_stages(PAPER_SCENARIOS["paper_s3"].paper_narrative)] == [
         "Calm",
         "Angry",
         "Decreasingly alert",
