@@ -22,11 +22,11 @@ from experiments.run_command import run_measures
 from experiments.simulation import run_one
 from experiments.sweep import (
     MAX_ATTEMPTS,
+    SUMMARY_MEASURES,
     load_sweep,
-    run_summary,
+    part_outcomes,
     run_sweep,
     run_task,
-    summary_measures,
 )
 from experiments.sweep.cells import cell_id, short_names
 from social_affect.traces import COLUMN_TYPES, columns_table, read_traces
@@ -428,18 +428,25 @@ def test_parts_are_run_one_with_the_sweep_columns(tmp_path, small):
         {"agents.count": 1, "world.steps": 1},
     ],
 )
-def test_run_summary_equals_the_run_commands_measures(tmp_path, tiny, overrides):
+def test_part_outcomes_equal_the_run_commands_measures(tmp_path, tiny, overrides):
     experiment = load_sweep(sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.count" = [2]\n'))
+    paths, references = [], []
     for condition in ("plain", "tom"):
         resolved = experiment.experiment.resolve(condition, overrides)
         for seed in range(3):
             frame = run_one(resolved, seed)
-            reference = run_measures(frame, {condition: resolved.world.steps}).iloc[0]
-            table = columns_table({c: frame[c].to_numpy() for c in frame.columns})
-            fast = run_summary(table)
-            assert list(fast) == summary_measures()
-            for measure, value in fast.items():
-                assert value == pytest.approx(reference[measure], abs=1e-12), measure
+            frame["run_id"] = f"{condition}-{seed}"
+            references.append(run_measures(frame, {condition: resolved.world.steps}).iloc[0])
+            paths.append(tmp_path / f"{condition}-{seed}.parquet")
+            pq.write_table(
+                columns_table({c: frame[c].to_numpy() for c in frame.columns}), paths[-1]
+            )
+    measured = part_outcomes(paths[::-1])  # the order of the paths, one row per part
+    assert list(measured.columns) == ["run_id", *SUMMARY_MEASURES]
+    assert list(measured["run_id"]) == [p.stem for p in paths[::-1]]
+    for (_, row), reference in zip(measured.iterrows(), references[::-1], strict=True):
+        for measure in SUMMARY_MEASURES:
+            assert row[measure] == pytest.approx(reference[measure], abs=1e-12), measure
 
 
 def test_the_summary_averages_each_cells_runs(tmp_path, small):

@@ -103,10 +103,10 @@ from experiments.sweep.spec import (
     sweep_preset_names,
 )
 from experiments.sweep.summary import (
-    run_summary,
+    SUMMARY_MEASURES,
+    part_outcomes,
     summarise,
     summary_markdown,
-    summary_measures,
     write_summary,
 )
 from experiments.sweep.tasks import run_task
@@ -120,6 +120,7 @@ __all__ = [
     "MAX_SEEDS",
     "MAX_TASKS",
     "PARTS",
+    "SUMMARY_MEASURES",
     "SWEEP_JSON",
     "Cell",
     "Sweep",
@@ -130,14 +131,13 @@ __all__ = [
     "echo_failure",
     "load_sweep",
     "map_tasks",
+    "part_outcomes",
     "part_path",
     "prepare_folder",
-    "run_summary",
     "run_sweep",
     "run_task",
     "summarise",
     "summary_markdown",
-    "summary_measures",
     "sweep_from_dict",
     "sweep_preset_names",
     "write_summary",

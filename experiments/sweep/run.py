@@ -85,17 +85,14 @@ class _Results:
     log: Log
     bar: Any
     echo: Callable[[str], None]
-    done: dict[str, dict[str, Any]] = field(default_factory=dict)
     failures: list[dict[str, Any]] = field(default_factory=list)
 
     def __call__(self, task: Task, result: dict[str, Any]) -> None:
         from tqdm.auto import tqdm
 
         result = _check_part(result, self.folder, task)
-        self.log.write("task", **{k: v for k, v in result.items() if k != "summary"})
-        if result["status"] == "ok":
-            self.done[task.name] = result
-        else:
+        self.log.write("task", **result)
+        if result["status"] != "ok":
             self.failures.append(result)
             self.bar.set_postfix(failed=len(self.failures))
             echo_failure(result, echo=tqdm.write if self.bar.disable is False else self.echo)
@@ -171,7 +168,7 @@ def run_sweep(
         bar = stack.enter_context(_progress_bar(sweep, len(tasks), skipped, progress))
         results = _Results(folder, log, bar, echo)
         _run_todo(backend, todo, tasks, results, run)
-        summary = summarise(sweep, folder, results.done)
+        summary = summarise(sweep, folder)
         write_summary(summary, folder, sweep, results.failures)
         status = "failures" if results.failures else "complete"
         write_provenance(folder, sweep, backend.record, status=status)

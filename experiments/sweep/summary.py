@@ -1,9 +1,10 @@
 """Per-run measures and the per-cell summary: ``summary.csv`` and ``summary.md``.
 
 A run's measures are :func:`social_affect.metrics.run_outcomes`' (the ``analyse`` report's
-and the ``run`` command's), under its names. ``summary.csv`` holds, per (cell, condition)
-and measure, the mean over the seeds done with a Student-t 95% interval, and ``summary.md``
-the main measures as one table.
+and the ``run`` command's), under its names, taken from the parts on disk once the tasks
+are done: one call measures many runs, where one call per run would cost more than a small
+run itself. ``summary.csv`` holds, per (cell, condition) and measure, the mean over the
+seeds done with a Student-t 95% interval, and ``summary.md`` the main measures as one table.
 """
 
 from __future__ import annotations
@@ -28,12 +29,14 @@ SUMMARY_MEASURES: tuple[str, ...] = (
 )
 """The run measures a sweep's summary averages, in table order (``run_outcomes``' names)."""
 OUTCOME_COLUMNS = ("run_id", "condition", "agent", "t", "found", "valence", "arousal", "label")
-"""The trace columns :func:`run_summary` reads."""
+"""The trace columns :func:`part_outcomes` reads."""
+READ_BATCH = 1024
+"""Parts read and measured at once: what bounds the memory a summary takes."""
 SUMMARY_TABLE_COLUMNS = ("measure", "n", "mean", "sd", "ci_low", "ci_high")
 
 
-def run_summary(table: Any) -> dict[str, float]:
-    """One run's measures: :func:`social_affect.metrics.run_outcomes` of its rows.
+def part_outcomes(paths: Sequence[Path]) -> Any:
+    """Each part's run measured by :func:`social_affect.metrics.run_outcomes`.
 
     Per agent, the first step it saw the object (censored at T if never);
     ``time_to_find`` and ``success_rate`` average over agents, ``group_time_to_find`` is the
@@ -43,56 +46,54 @@ def run_summary(table: Any) -> dict[str, float]:
 
     Parameters
     ----------
-    table : pyarrow.Table
-        One run's traces, with at least the columns :data:`OUTCOME_COLUMNS`.
+    paths : sequence of Path
+        Part files (one run each), read :data:`READ_BATCH` at a time, only the columns
+        :data:`OUTCOME_COLUMNS`.
+
+    Returns
+    -------
+    DataFrame, one row per run in the order of ``paths``: ``run_id`` and
+    :data:`SUMMARY_MEASURES`.
     """
-    from social_affect.metrics import run_outcomes
-
-    frame = table.select(list(OUTCOME_COLUMNS)).to_pandas()
-    outcomes = run_outcomes(frame).iloc[0]
-    return {measure: float(outcomes[measure]) for measure in SUMMARY_MEASURES}
-
-
-def summary_measures() -> list[str]:
-    """The run measures a sweep's summary averages, in table order."""
-    return list(SUMMARY_MEASURES)
-
-
-def part_summary(path: Path) -> dict[str, float]:
-    """:func:`run_summary` of a part already on disk (a run finished earlier)."""
+    import numpy as np
+    import pandas as pd
     import pyarrow.parquet as pq
 
-    return run_summary(pq.read_table(path, columns=list(OUTCOME_COLUMNS)))
+    from social_affect.metrics import run_outcomes
+
+    batches = []
+    for start in range(0, len(paths), READ_BATCH):
+        names = [str(p) for p in paths[start : start + READ_BATCH]]
+        table = pq.read_table(names, columns=list(OUTCOME_COLUMNS))
+        batches.append(run_outcomes(table.to_pandas())[["run_id", *SUMMARY_MEASURES]])
+    if not batches:
+        return pd.DataFrame(columns=["run_id", *SUMMARY_MEASURES])
+    runs = pd.concat(batches, ignore_index=True)
+    runs["group_found"] = runs["group_found"].astype(np.float64)
+    return runs
 
 
-def summarise(
-    sweep: Sweep, folder: Path, results: Mapping[str, Mapping[str, Any]] | None = None
-) -> Any:
+def summarise(sweep: Sweep, folder: Path) -> Any:
     """One row per (cell, condition, measure) over the seeds whose part exists.
 
-    Each run's measures (:func:`run_summary`) come from its task's result, or, for a part an
-    earlier run wrote, from the part itself. Columns: ``cell``, ``condition``, the swept
-    fields, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``, ``ci_high`` (a
-    Student-t 95% interval over seeds).
+    Each run's measures come from its part (:func:`part_outcomes`). Columns: ``cell``,
+    ``condition``, the swept fields, ``measure``, ``n`` (seeds), ``mean``, ``sd``,
+    ``ci_low``, ``ci_high`` (a Student-t 95% interval over seeds).
     """
     import pandas as pd
 
     from social_affect.metrics import summarise as mean_with_interval
 
-    results = results or {}
-    rows = []
-    for task in sweep.tasks():
-        if task.name in results:
-            numbers = results[task.name]["summary"]
-        elif part_path(folder, task).is_file():
-            numbers = part_summary(part_path(folder, task))
-        else:
-            continue
-        rows.append({"cell": task.cell, "condition": task.condition, **numbers})
-    if not rows:
-        return pd.DataFrame(columns=["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS])
-    measures = summary_measures()
-    table = mean_with_interval(pd.DataFrame(rows), measures, by=("cell", "condition"))
+    columns = ["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS]
+    tasks = [task for task in sweep.tasks() if part_path(folder, task).is_file()]
+    if not tasks:
+        return pd.DataFrame(columns=columns)
+    runs = part_outcomes([part_path(folder, task) for task in tasks])
+    # task order, whatever order the parts were read in: the same sums over seeds each time
+    runs = runs.set_index("run_id").loc[[task.run_id for task in tasks]].reset_index(drop=True)
+    runs.insert(0, "cell", [task.cell for task in tasks])
+    runs.insert(1, "condition", [task.condition for task in tasks])
+    table = mean_with_interval(runs, list(SUMMARY_MEASURES), by=("cell", "condition"))
     values = pd.DataFrame(
         [
             {"cell": cell.id, "condition": c, **dict(sweep.columns(cell.id, c))}
@@ -104,12 +105,12 @@ def summarise(
     rank = {
         "cell": {c.id: i for i, c in enumerate(sweep.cells)},
         "condition": {c: i for i, c in enumerate(sweep.conditions)},
-        "measure": {m: i for i, m in enumerate(measures)},
+        "measure": {m: i for i, m in enumerate(SUMMARY_MEASURES)},
     }
     table = table.sort_values(
         ["cell", "condition", "measure"], key=lambda column: column.map(rank[column.name])
     ).reset_index(drop=True)
-    return table[["cell", "condition", *sweep.fields, *SUMMARY_TABLE_COLUMNS]]
+    return table[columns]
 
 
 def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str, Any]] = ()) -> str:

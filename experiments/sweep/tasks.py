@@ -21,7 +21,6 @@ from typing import Any
 
 from experiments.experiment import ResolvedExperiment
 from experiments.sweep.spec import Task
-from experiments.sweep.summary import run_summary
 
 RunFunction = Callable[[ResolvedExperiment, int], Any]
 """``run(resolved, seed)`` → one run's traces, an Arrow table or a pandas DataFrame."""
@@ -43,9 +42,9 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
     Returns
     -------
     dict
-        A small summary: the part, ``status`` (``ok`` or ``failed``), rows written, the
-        run's measures (:func:`run_summary`), and where and how long it ran (host, pid,
-        start time, seconds). A failure carries the error and the worker's traceback.
+        A small record: the part, ``status`` (``ok`` or ``failed``), rows written, and
+        where and how long it ran (host, pid, start time, seconds). A failure carries the
+        error and the worker's traceback.
     """
     started, clock = time.time(), time.perf_counter()
     head = {
@@ -70,7 +69,6 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
             from experiments.simulation import run_table as run
         with threadpool_limits(limits=1):  # small products: one BLAS thread per task
             table = part_table(run(task.experiment, task.seed), task)
-            summary = run_summary(table)
         write_part(table, folder / f"{task.name}.parquet")
     except Exception as error:
         return {
@@ -85,7 +83,6 @@ def run_task(task: Task, parts_dir: str, run: RunFunction | None = None) -> dict
         "status": "ok",
         "rows": table.num_rows,
         "seconds": round(time.perf_counter() - clock, 6),
-        "summary": summary,
     }
 
 
