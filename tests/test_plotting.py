@@ -1,6 +1,12 @@
-"""Tests for social_affect.plotting: trace tables drawn to PNG files with the Agg backend."""
+"""Tests for social_affect.plotting: trace tables drawn as Figures, and to PNG and GIF files."""
 
 from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import matplotlib
 import matplotlib.image as mpimg
@@ -9,7 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from social_affect import plotting
+from social_affect import metrics, plotting
+from social_affect.plotting.collective import _trail_segments
+from social_affect.plotting.style import _wrapped
 from social_affect.traces import traces_frame
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -51,7 +59,32 @@ def _close_figures():
 
 
 def test_backend_is_agg():
-    assert matplotlib.get_backend().lower() == "agg"
+    assert matplotlib.get_backend().lower() == "agg"  # tests/conftest.py chooses it
+
+
+def test_importing_plotting_leaves_the_backend_alone():
+    # a notebook's backend (here svg, chosen before the import) must survive the import, and
+    # pyplot, with its global figures, is never loaded
+    code = (
+        "import sys, matplotlib\n"
+        "matplotlib.use('svg')\n"
+        "before = matplotlib.get_backend()\n"
+        "import social_affect.plotting\n"
+        "assert matplotlib.get_backend() == before == 'svg', matplotlib.get_backend()\n"
+        "assert 'matplotlib.pyplot' not in sys.modules, 'plotting imported pyplot'\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    root = Path(__file__).resolve().parents[1]
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=root, env=env
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_no_plotting_module_chooses_a_backend():
+    package = Path(plotting.__file__).parent
+    for module in package.glob("*.py"):
+        assert "matplotlib.use(" not in module.read_text(), module.name
 
 
 def test_circumplex_figure_is_a_png(tmp_path):
@@ -275,7 +308,7 @@ def test_a_long_title_wraps_inside_the_figure(tmp_path):
     fig = plt.figure(figsize=(5.6, 5.2), layout="constrained")
     ax = fig.add_subplot()
     plotting.draw_circumplex(ax, _dense_run())
-    ax.set_title(plotting._wrapped(title, 4.6, 10), fontsize=10)
+    ax.set_title(_wrapped(title, 4.6, 10), fontsize=10)
     plotting.number_trajectories(fig)
     renderer = fig.canvas.get_renderer()
     box = ax.title.get_window_extent(renderer)
@@ -441,8 +474,10 @@ def test_mean_band_is_the_student_t_interval():
 @pytest.mark.parametrize(
     ("dof", "quantile"), [(1, 12.706), (10, 2.228), (30, 2.042), (60, 2.000), (120, 1.980)]
 )
-def test_t_quantile_matches_the_tables(dof, quantile):
-    assert float(plotting.t_quantile_975(dof)) == pytest.approx(quantile, abs=1.5e-3)
+def test_the_95_percent_half_width_matches_the_t_tables(dof, quantile):
+    # the bands and error bars use metrics.t_half_width: t_{0.975, n-1} sd / sqrt(n)
+    n = dof + 1
+    assert float(metrics.t_half_width(1.0, n) * np.sqrt(n)) == pytest.approx(quantile, abs=1.5e-3)
 
 
 def test_snapshot_colours_agents_by_label_and_spreads_shared_nodes():
@@ -462,18 +497,17 @@ def test_snapshot_colours_agents_by_label_and_spreads_shared_nodes():
 
 def test_collective_trails_fade_with_age():
     run = _population(conditions=("tom",), seeds=(0,))
-    segments, rgba = plotting._trail_segments(run, t_now=8, trail=4)
+    segments, rgba = _trail_segments(run, t_now=8, trail=4)
     assert len(segments) == 5 * 4  # 5 agents, 4 segments each within t = 4..8
     newest = rgba[3::4, 3]  # segment (7, 8) of each agent, sorted by agent then t
     oldest = rgba[0::4, 3]  # segment (4, 5)
     assert (newest > oldest).all()
 
 
-@pytest.mark.parametrize(
-    "draw",
-    ["collective", "occupancy", "synchrony", "bands", "intervals", "snapshot"],
-)
-def test_collective_figures_are_pngs(tmp_path, draw):
+def _draw(draw: str, path):
+    """Call one figure function on the small synthetic tables, with ``path`` (or None)."""
+    from social_affect.worlds import PAPER_EDGES
+
     traces = _population()
     run = traces[traces["run_id"] == "demo-tom-seed0"]
     steps = (
@@ -481,22 +515,77 @@ def test_collective_figures_are_pngs(tmp_path, draw):
         .agg(synchrony=("radius", "mean"), centroid_valence=("valence", "mean"))
         .assign(synchrony_weighted=lambda f: f["synchrony"] / 2, centroid_arousal=0.1)
     )
+    runs = steps.groupby(["condition", "run_id"], as_index=False)["synchrony"].mean()
+    outcomes = runs.assign(time_to_find=runs["synchrony"] * 10, group_time_to_find=3.0)
+    calls = {
+        "circumplex": lambda: plotting.circumplex_figure(_dense_run(), path, title="s3"),
+        "panels": lambda: plotting.circumplex_panels_figure([(_dense_run(), None, "a")], path),
+        "beliefs": lambda: plotting.beliefs_figure(_run(), path, object_node=5),
+        "graph": lambda: plotting.graph_figure(PAPER_EDGES, 13, path, start_node=0),
+        "collective": lambda: plotting.collective_circumplex_figure(run, path, t=6),
+        "occupancy": lambda: plotting.label_occupancy_figure(traces, path),
+        "synchrony": lambda: plotting.synchrony_figure(steps, path),
+        "bands": lambda: plotting.condition_bands_figure(
+            steps, ["synchrony", "centroid_valence"], path
+        ),
+        "intervals": lambda: plotting.condition_intervals_figure(runs, "synchrony", path),
+        "snapshot": lambda: plotting.graph_snapshot_figure(
+            run, [(i, i + 1) for i in range(5)], 6, path, t=3
+        ),
+        "overview": lambda: plotting.conditions_overview_figure(outcomes, traces, path),
+    }
+    return calls[draw]()
+
+
+FIGURES = [
+    "circumplex", "panels", "beliefs", "graph", "collective", "occupancy", "synchrony", "bands",
+    "intervals", "snapshot", "overview",
+]  # fmt: skip
+
+
+def test_every_figure_function_is_tested():
+    names = {n for n in plotting.__all__ if n.endswith("_figure") and n != "new_figure"}
+    assert len(names) == len(FIGURES) == 11
+
+
+@pytest.mark.parametrize("draw", FIGURES)
+def test_figures_are_pngs(tmp_path, draw):
     target = tmp_path / f"{draw}.png"
-    if draw == "collective":
-        plotting.collective_circumplex_figure(run, target, t=6)
-    elif draw == "occupancy":
-        plotting.label_occupancy_figure(traces, target)
-    elif draw == "synchrony":
-        plotting.synchrony_figure(steps, target)
-    elif draw == "bands":
-        plotting.condition_bands_figure(steps, ["synchrony", "centroid_valence"], target)
-    elif draw == "intervals":
-        runs = steps.groupby(["condition", "run_id"], as_index=False)["synchrony"].mean()
-        plotting.condition_intervals_figure(runs, "synchrony", target)
-    else:
-        plotting.graph_snapshot_figure(run, [(i, i + 1) for i in range(5)], 6, target, t=3)
+    assert _draw(draw, target) == target
     data = target.read_bytes()
     assert data[:8] == PNG_SIGNATURE and len(data) > 5_000
+
+
+@pytest.mark.parametrize("draw", FIGURES)
+def test_without_a_path_a_figure_is_returned_and_nothing_written(tmp_path, draw, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    before = plt.get_fignums()
+    fig = _draw(draw, None)
+    assert isinstance(fig, matplotlib.figure.Figure)
+    assert fig.axes and all(ax.has_data() or ax.texts for ax in fig.axes[:1])
+    assert plt.get_fignums() == before  # not one of pyplot's figures: nothing to close
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("draw", ["circumplex", "bands", "overview"])
+def test_a_returned_figure_saves_to_the_same_png(tmp_path, draw):
+    target = tmp_path / "saved.png"
+    _draw(draw, target)
+    buffer = io.BytesIO()
+    dpi = 110 if draw == "overview" else 100
+    _draw(draw, None).savefig(buffer, format="png", dpi=dpi)
+    assert buffer.getvalue() == target.read_bytes()
+
+
+def test_label_occupancy_pools_the_metrics_counts_over_runs():
+    traces = _population()
+    counts = metrics.label_occupancy(traces)
+    part = counts[(counts["condition"] == "baseline") & (counts["t"] == 7)]
+    expected = part.groupby("label")["count"].sum() / part["count"].sum()
+    shares = plotting.label_occupancy(traces).loc[("baseline", 7)]
+    pd.testing.assert_series_equal(
+        shares[expected.index], expected, check_names=False, check_index_type=False
+    )
 
 
 def test_run_animation_is_a_small_gif_with_one_frame_per_step(tmp_path):
@@ -534,21 +623,10 @@ def test_conditions_overview_shows_each_conditions_mean_and_label_shares(tmp_pat
         {"condition": ["a"] * 4 + ["b"] * 4, "label": ["calm"] * 3 + ["alert"] + ["angry"] * 4}
     )
     plt.close("all")
-    with plt.rc_context():
-        original_save = plotting._save
-        captured = {}
-
-        def keep(fig, path, dpi):
-            captured["fig"] = fig
-            return original_save(fig, path, dpi)
-
-        plotting._save = keep
-        try:
-            path = plotting.conditions_overview_figure(runs, traces, tmp_path / "o.png")
-        finally:
-            plotting._save = original_save
+    path = plotting.conditions_overview_figure(runs, traces, tmp_path / "o.png")
     assert path.stat().st_size > 0
-    left, right = captured["fig"].axes[:2]
+    fig = plotting.conditions_overview_figure(runs, traces)
+    left, right = fig.axes[:2]
     means = sorted(
         round(float(x), 9)
         for line in left.lines

@@ -1,0 +1,302 @@
+"""Conditions compared: means over runs with Student-t bands and intervals, an overview."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+from ..emotion import LABELS
+from ..metrics import t_half_width
+from .canvas import finish, new_figure
+from .style import LABEL_COLOURS, _condition_colours, _wrapped
+from .tables import _conditions, _require_columns
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+
+def mean_band(table: pd.DataFrame, column: str, x: str = "t") -> pd.DataFrame:
+    """Mean of ``column`` over runs at each (condition, x), with a 95 % Student-t band.
+
+    Columns: ``condition``, ``x``, ``mean``, ``low``, ``high``, ``n`` (runs). With one run the
+    band is the line itself (no spread to estimate). The half-width is
+    :func:`social_affect.metrics.t_half_width`, as in :func:`social_affect.metrics.summarise`
+    (unclipped here: the band follows the line).
+    """
+    frame = pd.DataFrame(
+        {"condition": _conditions(table), x: table[x], "value": table[column].astype(float)}
+    )
+    stats = frame.groupby(["condition", x], sort=False)["value"].agg(["mean", "std", "count"])
+    half = t_half_width(stats["std"], stats["count"]).fillna(0.0)
+    out = stats.reset_index().rename(columns={"count": "n"})
+    out["low"] = (stats["mean"] - half).to_numpy()
+    out["high"] = (stats["mean"] + half).to_numpy()
+    return out[["condition", x, "mean", "low", "high", "n"]]
+
+
+def _band_panel(ax: Axes, table: pd.DataFrame, column: str, colours, linestyle="-", name=None):
+    bands = mean_band(table, column)
+    for condition, part in bands.groupby("condition", sort=False):
+        part = part.sort_values("t")
+        label = f"{condition}" if name is None else f"{condition}: {name}"
+        ax.plot(part["t"], part["mean"], color=colours[condition], linestyle=linestyle,
+                linewidth=1.3, label=label)  # fmt: skip
+        ax.fill_between(part["t"], part["low"], part["high"], color=colours[condition],
+                        alpha=0.18, linewidth=0)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """A grid of panels with fixed margins in inches and the conditions' legend on top.
+
+    Fixed, because a layout engine costs seconds on a 3 x 3 grid. ``panel`` and ``pad`` are
+    (width, height): a panel's size and what the figure adds to the panels; ``top`` is the top
+    margin before the legend's rows and the title.
+    """
+
+    max_cols: int
+    panel: tuple[float, float]
+    pad: tuple[float, float]
+    top: float
+    left: float
+    hspace: float
+    wspace: float
+    sharex: bool = False
+
+
+_BANDS_GRID = _Grid(3, (3.6, 2.5), (0.4, 0.2), 0.25, 0.55, hspace=0.55, wspace=0.25)
+_SYNCHRONY_GRID = _Grid(2, (4.0, 2.6), (0.3, 0.25), 0.3, 0.5, hspace=0.35, wspace=0.2, sharex=True)
+
+
+def _condition_grid(grid: _Grid, num_panels: int, num_conditions: int, title: str):
+    """The figure and its (rows, cols) axes for ``num_panels`` panels, room left on top.
+
+    The top margin holds the legend (four conditions a row) and the title, if any.
+    """
+    ncols = min(grid.max_cols, num_panels)
+    nrows = -(-num_panels // ncols)
+    legend_rows = -(-num_conditions // 4)
+    top_in = grid.top + 0.22 * legend_rows + (0.3 if title else 0.0)
+    width = grid.panel[0] * ncols + grid.pad[0]
+    height = grid.panel[1] * nrows + top_in + grid.pad[1]
+    fig = new_figure(figsize=(width, height))
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=grid.sharex)
+    fig.subplots_adjust(left=grid.left / width, right=1 - 0.15 / width, bottom=0.45 / height,
+                        top=1 - (top_in + 0.25) / height, hspace=grid.hspace,
+                        wspace=grid.wspace)  # fmt: skip
+    return fig, axes
+
+
+def _legend_and_title(fig: Figure, ax: Axes, title: str, title_width: float) -> None:
+    """The conditions' legend (from ``ax``) under the title, in the grid's top margin."""
+    handles, names = ax.get_legend_handles_labels()
+    height = fig.get_figheight()
+    below_title = (0.1 + (0.3 if title else 0.0)) / height
+    fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, 1 - below_title),
+               ncol=min(len(names), 4), fontsize=8, frameon=False)  # fmt: skip
+    if title:
+        fig.suptitle(_wrapped(title, title_width, 11), fontsize=11, y=1 - 0.05 / height,
+                     va="top")  # fmt: skip
+
+
+def condition_bands_figure(
+    table: pd.DataFrame,
+    columns: Sequence[str],
+    path: str | os.PathLike | None = None,
+    titles: Sequence[str] | None = None,
+    title: str = "",
+    dpi: int = 100,
+) -> Figure | Path:
+    """Per-condition means over runs with 95 % bands, one panel per metric column, against t.
+
+    Parameters
+    ----------
+    table : DataFrame
+        Per-step metrics, one row per (run_id, t), with ``condition`` (or ``scenario``).
+    columns : sequence of str
+        The metric columns to draw, one panel each.
+
+    Returns
+    -------
+    Figure or Path
+        The Figure, or with a ``path`` the PNG written there (:func:`.canvas.finish`).
+    """
+    columns = list(columns)
+    if not columns:
+        raise ValueError("condition_bands_figure needs at least one column")
+    _require_columns(table, ["t", *columns], "the metric table")
+    if table.empty:
+        raise ValueError("cannot plot an empty metric table")
+    conditions = list(dict.fromkeys(_conditions(table)))
+    colours = _condition_colours(conditions)
+    fig, axes = _condition_grid(_BANDS_GRID, len(columns), len(conditions), title)
+    for k, column in enumerate(columns):
+        ax = axes.flat[k]
+        _band_panel(ax, table, column, colours)
+        ax.set_title(titles[k] if titles else column, fontsize=9)
+        ax.set_xlabel("t", fontsize=8, labelpad=1)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(columns) :]:
+        ax.set_axis_off()
+    _legend_and_title(fig, axes.flat[0], title, _BANDS_GRID.panel[0] * axes.shape[1])
+    return finish(fig, path, dpi)
+
+
+SYNCHRONY_PANELS: tuple[tuple[str, str], ...] = (
+    ("synchrony", "synchrony R (Kuramoto order parameter)"),
+    ("synchrony_weighted", "synchrony R, radius-weighted"),
+    ("centroid_valence", "group centroid: valence"),
+    ("centroid_arousal", "group centroid: arousal"),
+)
+
+
+def synchrony_figure(
+    steps: pd.DataFrame, path: str | os.PathLike | None = None, title: str = "", dpi: int = 100
+) -> Figure | Path:
+    """Synchrony (unweighted, radius-weighted) and the group centroid over time, 2 × 2 panels.
+
+    ``steps`` is the per-step metric table (``synchrony``, ``synchrony_weighted``,
+    ``centroid_valence``, ``centroid_arousal``); each condition is its mean over runs with a
+    95 % Student-t band. Panels whose column is absent are left out. Returns the Figure, or
+    with a ``path`` the PNG written there.
+    """
+    if steps.empty:
+        raise ValueError("cannot plot an empty metric table")
+    _require_columns(steps, ["t"], "the metric table")
+    panels = [(c, name) for c, name in SYNCHRONY_PANELS if c in steps]
+    if not panels:
+        raise ValueError(
+            f"synchrony_figure needs at least one of the columns {[c for c, _ in SYNCHRONY_PANELS]}"
+        )
+    conditions = list(dict.fromkeys(_conditions(steps)))
+    colours = _condition_colours(conditions)
+    fig, axes = _condition_grid(_SYNCHRONY_GRID, len(panels), len(conditions), title)
+    for ax, (column, name) in zip(axes.flat, panels, strict=False):
+        _band_panel(ax, steps, column, colours)
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+        if column.startswith("synchrony"):
+            ax.set_ylim(-0.02, 1.02)
+        else:
+            ax.axhline(0.0, color="0.7", linewidth=0.5)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_axis_off()
+    for ax in axes[-1]:
+        ax.set_xlabel("t", fontsize=8, labelpad=1)
+    _legend_and_title(fig, axes.flat[0], title, fig.get_figwidth() - 0.4)
+    return finish(fig, path, dpi)
+
+
+def condition_intervals_figure(
+    table: pd.DataFrame,
+    column: str,
+    path: str | os.PathLike | None = None,
+    ylabel: str | None = None,
+    title: str = "",
+    dpi: int = 100,
+) -> Figure | Path:
+    """One value per run (e.g. time to find), per condition: runs as dots, mean with 95 % CI.
+
+    Returns the Figure, or with a ``path`` the PNG written there (:func:`.canvas.finish`).
+    """
+    _require_columns(table, [column], "the table")
+    values = table[column].astype(float)
+    frame = pd.DataFrame({"condition": _conditions(table), "value": values}).dropna()
+    if frame.empty:
+        raise ValueError(f"no finite values of {column!r} to plot")
+    conditions = list(dict.fromkeys(frame["condition"]))
+    colours = _condition_colours(conditions)
+    fig = new_figure(figsize=(max(3.5, 1.1 * len(conditions) + 1.8), 3.4), layout="constrained")
+    ax = fig.subplots()
+    for k, condition in enumerate(conditions):
+        v = frame.loc[frame["condition"] == condition, "value"].to_numpy()
+        jitter = (np.arange(len(v)) / max(len(v) - 1, 1) - 0.5) * 0.3
+        ax.scatter(k + jitter, v, color=colours[condition], alpha=0.45, s=12, lw=0)
+        mean = v.mean()
+        half = float(t_half_width(v.std(ddof=1), len(v))) if len(v) > 1 else 0.0
+        ax.errorbar(k + 0.3, mean, yerr=half, color="black", capsize=4, marker="o", ms=4)
+    ax.set_xticks(range(len(conditions)))
+    ax.set_xticklabels(conditions, rotation=20 if len(conditions) > 3 else 0, fontsize=8)
+    ax.set_ylabel(ylabel or column, fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.set_title(_wrapped(title or f"{column}: runs, mean and 95 % CI", 4.0, 10), fontsize=10)
+    return finish(fig, path, dpi)
+
+
+def conditions_overview_figure(
+    runs: pd.DataFrame,
+    traces: pd.DataFrame,
+    path: str | os.PathLike | None = None,
+    measures: Sequence[tuple[str, str]] = (
+        ("time_to_find", "agent"),
+        ("group_time_to_find", "group (first find)"),
+    ),
+    title: str = "",
+    dpi: int = 110,
+) -> Figure | Path:
+    """Time to find and label occupancy per condition, side by side.
+
+    Left: for each condition and each ``(column, name)`` of ``measures`` (one value per run in
+    ``runs``), the mean over runs with its 95 % Student-t interval. Right: the share of all
+    rows of ``traces`` (every agent at every t) spent in each label, one stacked bar per
+    condition, in the order the conditions first appear in ``runs``. Returns the Figure, or
+    with a ``path`` the PNG written there (:func:`.canvas.finish`).
+    """
+    _require_columns(runs, [m for m, _ in measures], "the run table")
+    _require_columns(traces, ["label"], "the traces")
+    run_conditions = _conditions(runs)
+    conditions = list(dict.fromkeys(run_conditions))
+    if not conditions:
+        raise ValueError("the run table is empty")
+    trace_conditions = _conditions(traces)
+    shares = (
+        pd.crosstab(trace_conditions, traces["label"].astype(str), normalize="index")
+        .reindex(index=conditions, columns=list(LABELS))
+        .fillna(0.0)
+    )
+    fig = new_figure(figsize=(10.0, 0.5 * len(conditions) + 2.4), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    rows = np.arange(len(conditions))
+    offsets = np.linspace(-0.15, 0.15, len(measures)) if len(measures) > 1 else [0.0]
+    markers = ("o", "s", "^", "D")
+    for k, ((column, name), offset) in enumerate(zip(measures, offsets, strict=True)):
+        values = runs[column].astype(float)
+        stats = values.groupby(run_conditions, sort=False).agg(["mean", "std", "count"])
+        stats = stats.reindex(conditions)
+        half = t_half_width(stats["std"], stats["count"])
+        left.errorbar(
+            stats["mean"],
+            rows + offset,
+            xerr=half.fillna(0.0),
+            fmt=markers[k % len(markers)],
+            capsize=3,
+            ms=5,
+            label=f"{name}",
+        )
+    left.set_yticks(rows, conditions, fontsize=8)
+    left.invert_yaxis()
+    left.set_xlabel("time to find (steps; mean and 95 % CI over runs)", fontsize=8)
+    left.tick_params(labelsize=7)
+    left.grid(axis="x", lw=0.4, alpha=0.5)
+    left.legend(fontsize=7, frameon=False, loc="best")
+    cumulative = np.zeros(len(conditions))
+    for label in LABELS:
+        width = shares[label].to_numpy()
+        right.barh(rows, width, left=cumulative, color=LABEL_COLOURS[label], label=label)
+        cumulative += width
+    right.set_yticks(rows, conditions, fontsize=8)
+    right.invert_yaxis()
+    right.set_xlim(0.0, 1.0)
+    right.set_xlabel("share of agent-steps in each label", fontsize=8)
+    right.tick_params(labelsize=7)
+    right.legend(fontsize=7, ncol=4, frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.2))
+    if title:
+        fig.suptitle(_wrapped(title, 10.0, 11), fontsize=11)
+    return finish(fig, path, dpi)
