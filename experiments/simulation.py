@@ -123,14 +123,14 @@ class SocialPolicy:
         self._displays = experiment.displays
         self._locations = experiment.world.observe_locations
         steps = experiment.world.steps
-        specs = experiment.agent_configs
+        specs = experiment.agent_specs
         self.population = build_population(experiment.graph, [specs[i] for i in self.indices])
         self.beliefs = initial_beliefs(self.population)
         # One block of uniforms per agent (row t is step t's draw); a loop at set-up only.
         self.draws = np.stack(
             [agent_rng(self.seed, i).random(size=steps) for i in self.indices.tolist()]
         )
-        configs = experiment.agent_configs
+        configs = experiment.agent_specs
         self.display_mode = np.array(
             [_DISPLAY_CODES[configs[i].display] for i in self.indices], dtype=np.int64
         )

@@ -61,7 +61,7 @@ def test_empathy_preset_is_the_issue_setting():
         assert r.world.object == 5 and r.world.steps == 30
         assert (r.world.observe_others, r.world.radius) == ("radius", 1)
         assert r.world.observe_locations and r.displays
-        for agent in r.agent_configs:
+        for agent in r.agent_specs:
             assert agent.display == "honest" and agent.prior.kind == "uniform"
             assert agent.prior.absent_state
             assert (agent.tom, agent.contagion) == (tom, contagion)
@@ -132,7 +132,7 @@ def test_each_overrides_single_agents():
     experiment = _experiment(
         agents={"horizon": 2, "each": [{"index": 1, "horizon": 3, "display": "random"}]}
     )
-    agents = experiment.resolve(DEFAULT_CONDITION).agent_configs
+    agents = experiment.resolve(DEFAULT_CONDITION).agent_specs
     assert [a.horizon for a in agents] == [2, 3, 2]
     assert [a.display for a in agents] == ["honest", "random", "honest"]
 
@@ -163,7 +163,7 @@ def test_as_dict_round_trips_with_numbers_never_booleans():
     assert data["agents"]["count"] == 2 and data["agents"]["tom"] is True
     again = experiment_from_dict(data, "ignored").resolve(DEFAULT_CONDITION)
     assert again.as_dict() == data
-    assert again.agent_configs == r.agent_configs
+    assert again.agent_specs == r.agent_specs
 
 
 def test_resolved_experiment_pickles():
