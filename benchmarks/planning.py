@@ -22,22 +22,23 @@ import time
 
 import numpy as np
 
-from social_affect.agent import AgentSettings, agent_step
+from social_affect.agent import agent_step
 from social_affect.planning import node_tables, recursive_log_marginals
-from social_affect.scenarios import PAPER_SCENARIOS, search_model
+from social_affect.scenarios import PAPER_SCENARIOS, scenario_model
+from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import paper_world
 
 TARGET_MS = 0.2
 
 
-def steps_per_second(model, settings, seconds: float, min_steps: int = 3) -> float:
+def steps_per_second(model, agent, planner: str, seconds: float, min_steps: int = 3) -> float:
     """Repeat one agent-step for about ``seconds`` and return the rate."""
     rng = np.random.default_rng(0)
     obs = (0, 1)  # at node 0, object not visible
-    agent_step(model, settings, model.D, obs, rng)  # warm caches
+    agent_step(model, agent, model.D, obs, rng, planner=planner)  # warm caches
     steps, start = 0, time.perf_counter()
     while True:
-        agent_step(model, settings, model.D, obs, rng)
+        agent_step(model, agent, model.D, obs, rng, planner=planner)
         steps += 1
         elapsed = time.perf_counter() - start
         if steps >= min_steps and elapsed >= seconds:
@@ -67,7 +68,6 @@ def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, floa
     the wall clock and by this process's CPU time (steadier when other work loads the
     machine), and the mean number of labels seen per step."""
     from social_affect.population import (
-        AgentParams,
         Seen,
         build_population,
         initial_beliefs,
@@ -78,7 +78,7 @@ def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, floa
     world = grid_world(10, 10)
     n = world.num_nodes
     uniform = np.full(n + 1, 1.0 / (n + 1))
-    params = AgentParams(D=uniform, absent_state=True, tom=tom, contagion=0.5 if tom else 0.0)
+    params = AgentSpec(prior=Prior.given(uniform, True), tom=tom, contagion=0.5 if tom else 0.0)
     pop = build_population(world, [params] * agents)
     within, targets = world.within_hops(1), move_targets(world.adjacency)
     rng = np.random.default_rng(0)
@@ -137,19 +137,16 @@ def main() -> None:
     if args.population_only:
         population_table(args.seconds)
         return
-    model = search_model(paper_world(), PAPER_SCENARIOS["paper_s3"])
+    model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
     print("agent-step = inference + readout + planning + sampling, paper model (13 nodes)")
     print(
         f"{'H':>2} {'policies':>9} {'recursion steps/s':>18} {'ms/step':>8} "
         f"{'enumerator steps/s':>19} {'ms/step':>9} {'ratio':>8}"
     )
     for horizon in args.horizons:
-        fast = steps_per_second(
-            model, AgentSettings(horizon=horizon, planner="recursion"), args.seconds
-        )
-        slow = steps_per_second(
-            model, AgentSettings(horizon=horizon, planner="enumerate"), args.seconds
-        )
+        agent = AgentSpec(horizon=horizon)
+        fast = steps_per_second(model, agent, "recursion", args.seconds)
+        slow = steps_per_second(model, agent, "enumerate", args.seconds)
         print(
             f"{horizon:>2} {13**horizon:>9} {fast:>18.0f} {1e3 / fast:>8.3f} {slow:>19.1f} "
             f"{1e3 / slow:>9.2f} {fast / slow:>7.0f}x"
