@@ -435,7 +435,8 @@ def test_provenance_says_what_produced_the_run(reproduced):
     assert provenance["package"] == "social-affect" and provenance["command"] == "paper"
     assert provenance["seeds"] == [0, 1] and provenance["horizon"] == 4
     s3 = provenance["scenarios"]["paper_s3"]
-    assert s3["remembered_node"] == 6
+    assert s3["agent"]["prior"] == {"remembered": 6, "precision": 5.0, "absent_state": True}
+    assert s3["agent"]["horizon"] == 4 and s3["object_node"] == 5
     assert s3["q_object_absent_index"] == 13 and s3["q_object_states"][13] == "absent"
     assert provenance["scenarios"]["paper_s5"]["q_object_absent_index"] is None
     assert len(provenance["scenarios"]["paper_s5"]["q_object_states"]) == 13

@@ -14,7 +14,7 @@ from experiments.outputs import provenance_header, staged_output
 from experiments.paper.criteria import evaluate
 from experiments.paper.report import report_markdown
 from experiments.paper.running import check_inputs, estimated_seconds
-from social_affect.scenarios import PAPER_SCENARIOS, scenario_world, search_model
+from social_affect.scenarios import PAPER_SCENARIOS, scenario_model
 from social_affect.traces import write_json, write_text, write_traces
 from social_affect.worlds import PAPER_EDGES
 
@@ -26,9 +26,10 @@ def provenance(seeds: int, horizon: int, driver: str, argv: Sequence[str] | None
     scenarios = {}
     for name, scenario in PAPER_SCENARIOS.items():
         resolved = scenario.with_horizon(horizon)
-        states = search_model(scenario_world(resolved), resolved).state_labels[1]
+        states = scenario_model(resolved).state_labels[1]
         scenarios[name] = {
-            **asdict(resolved),
+            **{k: v for k, v in asdict(resolved).items() if k != "agent"},
+            "agent": resolved.agent.as_dict(),
             "q_object_states": list(states),
             "q_object_absent_index": states.index("absent") if "absent" in states else None,
         }

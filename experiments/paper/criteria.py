@@ -15,7 +15,7 @@ import pandas as pd
 from experiments.paper.runs import first_visible_t, label_at, per_run_values, value_at
 from social_affect.scenarios import PAPER_SCENARIOS
 
-REMEMBERED_WRONG_NODE = PAPER_SCENARIOS["paper_s3"].remembered_node
+REMEMBERED_WRONG_NODE = PAPER_SCENARIOS["paper_s3"].agent.prior.remembered
 """Where S3's prior wrongly puts the object: its first miss there is the angry moment."""
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from experiments.paper.runs import representative_seed, runs_of
-from social_affect.scenarios import PAPER_SCENARIOS, scenario_world, search_model
+from social_affect.scenarios import PAPER_SCENARIOS, scenario_model, scenario_world
 from social_affect.worlds import PAPER_EDGES
 
 PANEL_FIGURES = (
@@ -52,7 +52,7 @@ def _scenario_figures(plotting, traces: pd.DataFrame, name: str, seed: int, out:
         )
     ]
     if name == "paper_s3":
-        labels = search_model(scenario_world(scenario), scenario).state_labels[1]
+        labels = scenario_model(scenario).state_labels[1]
         paths.append(
             plotting.beliefs_figure(
                 run,
