@@ -115,9 +115,9 @@ def t_half_width(sd: Any, n: Any, level: float = 0.95) -> Any:
 
 
 def _measure_ranges() -> dict[str, tuple[float, float]]:
-    shares = ("share", "final", "last")
+    shares = ("share", "final")
     ranges = {f"{kind}_{label}": (0.0, 1.0) for kind in shares for label in LABELS}
-    for name in ("success_rate", "group_found", "group_success"):
+    for name in ("success_rate", "group_found"):
         ranges[name] = (0.0, 1.0)
     for name in ("final_valence", "final_arousal"):
         ranges[name] = (-1.0, 1.0)
