@@ -121,6 +121,7 @@ def _below_a_section(prefix: tuple[str, ...], table: Mapping[str, Any]) -> bool:
 
 
 def make_cells(rows: list[dict[str, Any]], swept: tuple[str, ...]) -> list[Cell]:
+    """The rows as cells, each with its id; two rows with one id are refused."""
     short = short_names(swept)
     cells, seen = [], {}
     for i, row in enumerate(rows):

@@ -240,6 +240,7 @@ def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
 
 
 def cpu_count() -> int:
+    """The CPUs this process may run on (its affinity), the local pool's default size."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -247,4 +248,5 @@ def cpu_count() -> int:
 
 
 def dask_workers(client: Any) -> int:
+    """How many workers the client's scheduler has now."""
     return len(client.scheduler_info(n_workers=-1)["workers"])

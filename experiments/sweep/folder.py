@@ -192,6 +192,7 @@ def provenance(sweep: Sweep, backend: Mapping[str, Any], status: str) -> dict[st
 
 
 def write_provenance(folder: Path, sweep: Sweep, backend: Mapping[str, Any], status: str) -> None:
+    """Write :func:`provenance` to ``folder/provenance.json``."""
     from social_affect.traces import write_json
 
     write_json(provenance(sweep, backend, status), folder / "provenance.json")

@@ -64,7 +64,8 @@ def part_outcomes(paths: Sequence[Path]) -> Any:
     batches = []
     for start in range(0, len(paths), READ_BATCH):
         names = [str(p) for p in paths[start : start + READ_BATCH]]
-        table = pq.read_table(names, columns=list(OUTCOME_COLUMNS))
+        # no partitioning: an output folder named key=value must not become a column
+        table = pq.read_table(names, columns=list(OUTCOME_COLUMNS), partitioning=None)
         batches.append(run_outcomes(table.to_pandas())[["run_id", *SUMMARY_MEASURES]])
     if not batches:
         return pd.DataFrame(columns=["run_id", *SUMMARY_MEASURES])

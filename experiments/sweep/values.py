@@ -36,6 +36,7 @@ def canonical(value: Any) -> str:
 
 
 def lookup(data: Mapping[str, Any], key: str) -> Any:
+    """The value at a dotted key of nested tables, or None where any part is missing."""
     value: Any = data
     for part in key.split("."):
         if not isinstance(value, Mapping) or part not in value:
@@ -58,6 +59,7 @@ def column_kind(values: Sequence[Any]) -> str:
 
 
 def column_value(value: Any, kind: str) -> Any:
+    """A swept field's value as its column holds it (see :func:`column_kind`)."""
     if kind == "float":
         return float(value)
     if kind == "int":
@@ -73,6 +75,7 @@ def plain_json(value: Any) -> Any:
 
 
 def json_default(value: Any) -> Any:
+    """numpy scalars, arrays and tuples as JSON writes them (``json.dumps(default=)``)."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray | tuple):
