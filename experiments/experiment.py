@@ -36,7 +36,6 @@ are resolved once when the experiment is built, so a bad condition fails before 
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -54,7 +53,14 @@ from experiments.sections import (
     check_keys,
     parse_sections,
 )
-from experiments.toml_source import ANY_KEY, check_dotted, flatten, read_toml
+from experiments.toml_source import (
+    ANY_KEY,
+    NAME,
+    check_dotted,
+    flatten,
+    name_and_description,
+    read_toml,
+)
 from experiments.toml_source import bad as _bad
 from experiments.toml_source import preset_names as _preset_names
 from social_affect.spec import DISPLAYS, AgentSpec, Prior
@@ -62,7 +68,6 @@ from social_affect.worlds import World
 
 DEFAULT_CONDITION = "default"
 TOP_LEVEL_KEYS: tuple[str, ...] = ("name", "description", "world", "agents", "conditions")
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 
 # --------------------------------------------------------------------------------------------
 # Frozen values
@@ -241,12 +246,7 @@ def experiment_from_dict(data: Mapping[str, Any], name: str) -> Experiment:
     if not isinstance(data, Mapping):
         raise ValueError(f"an experiment must be a table, got {type(data).__name__}")
     check_keys("the experiment file", data, TOP_LEVEL_KEYS)
-    name = data.get("name", name)
-    if not isinstance(name, str) or not _NAME.match(name):
-        raise _bad("name", name, "a name of letters, digits, '_' and '-' (starting alnum)")
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise _bad("description", description, "a string")
+    name, description = name_and_description(data, name)
     base = {}
     for section in ("world", "agents"):
         table = data.get(section, {})
@@ -262,7 +262,7 @@ def experiment_from_dict(data: Mapping[str, Any], name: str) -> Experiment:
         conditions = {}
         for condition, table in conditions_table.items():
             path = f"conditions.{condition}"
-            if not _NAME.match(condition):
+            if not NAME.match(condition):
                 raise ValueError(
                     f"{path}: condition names are letters, digits, '_' and '-' "
                     f"(starting alnum), got {condition!r}"

@@ -9,7 +9,6 @@ finish, and writes ``summary.md`` / ``summary.csv`` (the task measures and label
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ import pandas as pd
 import pyarrow as pa
 
 from experiments.experiment import Experiment, ResolvedExperiment, load_experiment
-from experiments.simulation import run_table
+from experiments.simulation import run_tables
 from social_affect.emotion import LABELS
 from social_affect.traces import table_to_frame
 
@@ -226,11 +225,7 @@ def _console_table(summary: pd.DataFrame, resolved: Sequence[ResolvedExperiment]
 
 def world_block(experiment: ResolvedExperiment) -> dict[str, Any]:
     """The graph as the paper run writes it: name and edges (renumbered nodes)."""
-    rows, cols = np.nonzero(np.triu(experiment.graph.adjacency))
-    return {
-        "name": experiment.graph.name,
-        "edges": [[int(u), int(v)] for u, v in zip(rows, cols, strict=True)],
-    }
+    return {"name": experiment.graph.name, "edges": experiment.graph.edges.tolist()}
 
 
 def provenance(
@@ -312,34 +307,24 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
 def command(args: Any) -> int:
     """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
     import pyarrow.parquet as pq
-    from tqdm import tqdm
 
     from experiments.outputs import check_output_dir, staged_output
     from social_affect.traces import write_json, write_text
 
     experiment, resolved, seeds, out = plan(args)
     check_output_dir(out, force=args.force, command="run")
-    tasks = [(r, s) for r in resolved for s in seeds]
     small, rows = [], 0
     with staged_output(out, force=args.force, command="run") as stage:
         # Runs are appended to the staged Parquet file as they finish, so memory holds one
         # run's trace at a time; the folder only changes when every file is complete.
         writer = None
         try:
-            with tqdm(
-                total=len(tasks),
-                desc=f"{experiment.name} runs",
-                unit="run",
-                disable=not sys.stderr.isatty(),
-            ) as bar:
-                for r, seed in tasks:
-                    table = run_table(r, seed)
-                    if writer is None:
-                        writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
-                    writer.write_table(table)
-                    small.append(table.select(list(SUMMARY_COLUMNS)))
-                    rows += table.num_rows
-                    bar.update()
+            for table in run_tables(resolved, seeds, description=f"{experiment.name} runs"):
+                if writer is None:
+                    writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
+                writer.write_table(table)
+                small.append(table.select(list(SUMMARY_COLUMNS)))
+                rows += table.num_rows
         finally:
             if writer is not None:
                 writer.close()

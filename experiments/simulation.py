@@ -37,7 +37,8 @@ the agent's display stream, ``none`` nothing (the env's displays are off for eve
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -458,6 +459,28 @@ def run_table(experiment: ResolvedExperiment, seed: int, *, driver: str = "engin
         return policy.trace_table()
 
 
+def run_tables(
+    experiments: Sequence[ResolvedExperiment],
+    seeds: Sequence[int],
+    *,
+    progress: bool | None = None,
+    description: str = "runs",
+) -> Iterator[pa.Table]:
+    """Every (condition, seed) run's trace table, conditions first, in order.
+
+    The ``run`` command writes these, one after the other, to ``traces.parquet``.
+    ``progress=None`` shows a bar over the runs only when attached to a terminal.
+    """
+    from tqdm import tqdm
+
+    tasks = [(r, s) for r in experiments for s in seeds]
+    disable = not sys.stderr.isatty() if progress is None else not progress
+    with tqdm(total=len(tasks), desc=description, unit="run", disable=disable) as bar:
+        for experiment, seed in tasks:
+            yield run_table(experiment, seed)
+            bar.update()
+
+
 def run_one(experiment: ResolvedExperiment, seed: int, *, driver: str = "engine") -> pd.DataFrame:
     """Run one (experiment condition, seed) and return its trace.
 
@@ -490,4 +513,5 @@ __all__ = [
     "engine_seen",
     "run_one",
     "run_table",
+    "run_tables",
 ]

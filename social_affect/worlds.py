@@ -64,6 +64,12 @@ class World:
         """Number of locations N."""
         return self.adjacency.shape[0]
 
+    @property
+    def edges(self) -> np.ndarray:
+        """Every edge once, as ``(i, j)`` with ``i <= j``, in row order, shape (E, 2) int64."""
+        rows, cols = np.nonzero(np.triu(self.adjacency))
+        return np.stack([rows, cols], axis=1).astype(np.int64)
+
     @cached_property
     def _index_of_label(self) -> dict[Any, int]:
         return {label: i for i, label in enumerate(self.node_labels)}

@@ -100,7 +100,7 @@ def test_hypothesis_runs_derandomised():
         assert settings.default.derandomize is True
 
 
-# --- agent and planning contracts (social_affect/agent.py, social_affect/planning.py) ----------
+# --- agent and planning contracts (social_affect/agent.py, social_affect/planning/) ----------
 
 
 def test_agent_settings_defaults_are_the_papers():
