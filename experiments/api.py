@@ -44,6 +44,7 @@ from experiments.experiment import (
 from experiments.paper.running import run_all
 from experiments.simulation import SocialPolicy, run_one, run_tables
 from social_affect import plotting
+from social_affect.emotion import LABELS
 from social_affect.metrics import METRICS, run_outcomes
 from social_affect.scenarios import PAPER_SCENARIOS, SearchScenario
 from social_affect.spec import AgentSpec, Prior
@@ -160,6 +161,7 @@ def make_env(experiment: ResolvedExperiment, **options: Any) -> Any:
 
 
 __all__ = [
+    "LABELS",
     "METRICS",
     "PAPER_SCENARIOS",
     "AgentSpec",
