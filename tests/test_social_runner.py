@@ -542,7 +542,7 @@ def test_cli_errors_are_one_line_and_exit_2(argv, message, tmp_path, capsys, mon
     def refuse(*args, **kwargs):
         raise AssertionError("a run started despite bad input")
 
-    monkeypatch.setattr("experiments.run_command.run_table", refuse)
+    monkeypatch.setattr("experiments.run_command.run_tables", refuse)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0
@@ -555,7 +555,7 @@ def test_cli_refuses_a_foreign_folder_before_running(tmp_path, capsys, monkeypat
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "notes.txt").write_text("mine")
     monkeypatch.setattr(
-        "experiments.run_command.run_table", lambda *a, **k: pytest.fail("ran before checking")
+        "experiments.run_command.run_tables", lambda *a, **k: pytest.fail("ran before checking")
     )
     assert cli.main(["run", "empathy", "--out", str(tmp_path / "o")]) == 2
     assert "pass --force" in capsys.readouterr().err
