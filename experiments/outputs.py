@@ -25,7 +25,9 @@ Rules
   so a half-written file is never visible there. The swap moves the old versions of the
   files being replaced — and, in a folder this command made, its known outputs that the new
   run does not write — into a sibling backup folder, then moves the new files in; any error
-  on the way moves everything back. SIGINT is deferred for the whole swap and the clean-up,
+  on the way moves everything back: the new files out, the old ones in. Should a move back
+  fail too, the backup folder (``.<name>.old-*``) is kept and the error names it, as it may
+  hold files of the old run. SIGINT is deferred for the whole swap and the clean-up,
   so Ctrl-C leaves the folder either the old run or the new one. ``provenance.json`` leaves
   first and arrives last: a swap cut short by a hard kill (SIGKILL, power loss) leaves a
   folder without one, recognisably incomplete. Entries that are not outputs of the command
@@ -290,23 +292,41 @@ def _swap_in(stage: Path, target: Path, outputs: OutputSet, ours: bool) -> None:
     displaced = sorted((n for n in existing & set(new)), key=lambda n: (n != PROVENANCE, n))
     displaced += stale  # provenance.json leaves first
     backup = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-    moved_out: list[str] = []
-    moved_in: list[str] = []
+    done: list[tuple[Path, Path]] = []  # (from, to) of every move made, in order
     try:
         for name in displaced:
             os.rename(target / name, backup / name)
-            moved_out.append(name)
+            done.append((target / name, backup / name))
         for name in new:
             os.rename(stage / name, target / name)
-            moved_in.append(name)
-    except BaseException:
-        for name in reversed(moved_in):
-            os.rename(target / name, stage / name)
-        for name in reversed(moved_out):
-            os.rename(backup / name, target / name)
+            done.append((stage / name, target / name))
+    except BaseException as error:
+        _take_back(done, backup, target, error)
         raise
-    finally:
-        shutil.rmtree(backup, ignore_errors=True)
+    shutil.rmtree(backup, ignore_errors=True)
+
+
+def _take_back(
+    done: Sequence[tuple[Path, Path]], backup: Path, target: Path, cause: BaseException
+) -> None:
+    """Undo the moves of a failed swap, newest first: the new files out, the old ones in.
+
+    Every move is tried even after one fails, so as much of the old run as can be is back.
+    If one fails (a second error while handling the first), the backup folder is kept, as it
+    may hold files of the old run, and the error names it.
+    """
+    stuck = []
+    for source, destination in reversed(done):
+        try:
+            os.rename(destination, source)
+        except OSError:
+            stuck.append(destination.name)
+    if stuck:
+        raise OSError(
+            f"writing {target} failed ({cause}) and so did taking back {', '.join(stuck)}: "
+            f"the folder may be mixed; the files of the previous run not in it are in {backup}"
+        ) from cause
+    shutil.rmtree(backup, ignore_errors=True)
 
 
 # --- provenance ---------------------------------------------------------------------------

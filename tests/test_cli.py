@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from interrupts import interruptible
 
 from experiments.cli import INTERRUPTED, main
 
@@ -150,7 +151,9 @@ def test_ctrl_c_before_the_guard_is_one_line_and_130():
         "import os, signal, sys; sys.argv[0] = 'social-affect'; import experiments.cli; "
         "os.kill(os.getpid(), signal.SIGINT); import time; time.sleep(5); print('not reached')"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    result = subprocess.run(
+        interruptible([sys.executable, "-c", code]), capture_output=True, text=True, cwd=ROOT
+    )
     assert (result.returncode, result.stderr, result.stdout) == (130, INTERRUPTED + "\n", "")
 
 
@@ -179,7 +182,7 @@ def test_ctrl_c_at_any_moment_prints_one_line_exits_130_and_keeps_the_old_run(tm
         for name, text in OLD_RUN.items():
             (out / name).write_text(text)
         process = subprocess.Popen(
-            [*_program(), "paper", "--seeds", "3", "--out", str(out)],
+            interruptible([*_program(), "paper", "--seeds", "3", "--out", str(out)]),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
@@ -197,18 +200,22 @@ def test_ctrl_c_at_any_moment_prints_one_line_exits_130_and_keeps_the_old_run(tm
         while time.monotonic() < started.get(process.pid, 0.0) + delay:
             time.sleep(0.002)
         process.send_signal(signal.SIGINT)
+    interrupted = 0
     for delay, process, out in children:
         stdout, stderr = process.communicate(timeout=120)
         moment = f"SIGINT {delay} s after numpy loaded"
         if process.returncode == 0:  # finished before the signal: a complete new run
             assert len(_snapshot(out)) == 12, moment
             continue
+        interrupted += 1
         assert (process.returncode, stderr) == (130, INTERRUPTED + "\n"), moment
         assert "Traceback" not in stdout, moment
         after = _snapshot(out)
         if after != {n: t.encode() for n, t in OLD_RUN.items()}:  # Ctrl-C during the swap
             assert len(after) == 12 and b"the old" not in after["report.md"], f"{moment}: mixed"
         assert sorted(p.name for p in out.parent.iterdir()) == ["out"], f"{moment}: leftovers"
+    # a run takes seconds: had none been cut short, the signals did nothing (SIGINT ignored)
+    assert interrupted, "no run was interrupted"
 
 
 TINY_RUN = """

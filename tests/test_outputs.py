@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -31,6 +32,18 @@ def _paper_run(folder: Path, report: str = "new", figures=("paper_s1_circumplex.
         for name in figures:
             (stage / name).write_bytes(b"png " + report.encode())
         (stage / "provenance.json").write_text(json.dumps(MARKER))
+
+
+@pytest.fixture
+def python_sigint():
+    """SIGINT as Python sets it up (KeyboardInterrupt), even in a suite started ignoring it.
+
+    A background job of a non-interactive shell starts with SIGINT ignored, and Python then
+    leaves it ignored; the tests that send one need Python's handler.
+    """
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 def _siblings(folder: Path) -> list[str]:
@@ -164,38 +177,124 @@ def test_an_error_while_staging_leaves_the_old_run(tmp_path, error):
     assert _siblings(out) == []
 
 
-def test_a_failure_at_any_point_of_the_swap_rolls_back(tmp_path, monkeypatch):
+FS_CHANGES = ("rename", "replace", "mkdir", "chmod")
+"""Every call by which staging and the swap change the filesystem (shutil.rmtree aside)."""
+
+
+def _faulty_filesystem(monkeypatch, fail_at=()):
+    """Make the k-th filesystem change (k in ``fail_at``, from 1) fail; returns the calls."""
+    calls: list[str] = []
+    real = {name: getattr(os, name) for name in FS_CHANGES}
+
+    def faulty(name):
+        def call(*args, **kwargs):
+            calls.append(name)
+            if len(calls) in fail_at:
+                raise OSError(errno.ENOSPC, f"No space left on device (injected: {name})")
+            return real[name](*args, **kwargs)
+
+        return call
+
+    for name in FS_CHANGES:
+        monkeypatch.setattr(os, name, faulty(name))
+    return calls
+
+
+def _old_state(folder: Path, state: str) -> None:
+    if state == "previous run":  # a stale output, a file the new run replaces, a user's file
+        _paper_run(folder, "old", figures=("paper_s1_circumplex.png", "paper_s6_circumplex.png"))
+        (folder / "notes.txt").write_text("the user's")
+    elif state == "foreign folder":
+        folder.mkdir()
+        (folder / "report.md").write_text("the user's report")
+        (folder / "notes.txt").write_text("the user's")
+    elif state == "empty folder":
+        folder.mkdir()
+
+
+def _new_run(folder: Path) -> None:
+    # paper_s2 is new to the folder: a failed swap must take it back out, not just put the
+    # old files back over the new ones
+    figures = ("paper_s1_circumplex.png", "paper_s2_circumplex.png")
+    with staged_output(folder, force=True, command="paper") as stage:
+        (stage / "report.md").write_text("new")
+        (stage / "traces.parquet").write_bytes(b"PAR1 new")
+        for name in figures:
+            (stage / name).write_bytes(b"png new")
+        (stage / "provenance.json").write_text(json.dumps(MARKER))
+
+
+@pytest.mark.parametrize("state", ["previous run", "foreign folder", "empty folder", "missing"])
+def test_a_failure_at_any_step_of_the_swap_leaves_the_old_folder_whole(
+    tmp_path, monkeypatch, state
+):
+    clean = tmp_path / "clean" / "paper"
+    clean.parent.mkdir()
+    _old_state(clean, state)
+    with monkeypatch.context() as patch:
+        calls = _faulty_filesystem(patch)
+        _new_run(clean)
+    steps = len(calls)
+    expected_new = _snapshot(clean)
+    assert expected_new["report.md"] == b"new" and "paper_s2_circumplex.png" in expected_new
+    assert steps >= (12 if state == "previous run" else 1)  # every move was counted
+    for k in range(1, steps + 1):
+        out = tmp_path / f"fail{k}" / "paper"
+        out.parent.mkdir()
+        _old_state(out, state)
+        before = _snapshot(out) if out.exists() else None
+        with monkeypatch.context() as patch:
+            _faulty_filesystem(patch, fail_at={k})
+            try:
+                _new_run(out)
+            except (OSError, UsageError):
+                expected, which = before, "old"
+            else:
+                expected, which = expected_new, "new"
+        after = _snapshot(out) if out.exists() else None
+        assert after == expected, f"not wholly the {which} folder after step {k} failed"
+        assert os.listdir(out.parent) == (["paper"] if out.exists() else []), (
+            f"left beside the folder after a failure at step {k}"
+        )
+
+
+def test_a_failed_take_back_keeps_the_old_files_and_names_where(tmp_path, monkeypatch):
     out = tmp_path / "paper"
-    _paper_run(out, "old", figures=("paper_s1_circumplex.png", "paper_s6_circumplex.png"))
+    _old_state(out, "previous run")
     before = _snapshot(out)
-    real_rename = os.rename
-    renames = 0
-    for fail_at in range(1, 20):
-        calls = 0
+    counted = tmp_path / "count" / "paper"
+    counted.parent.mkdir()
+    _old_state(counted, "previous run")
+    with monkeypatch.context() as patch:
+        calls = _faulty_filesystem(patch)
+        _new_run(counted)
+    steps = len(calls)
+    lost = []
+    for k in range(1, steps + 1):  # a first failure at step k, a second on the way back
+        for j in range(k + 1, k + 12):
+            out = tmp_path / f"fail{k}-{j}" / "paper"
+            out.parent.mkdir()
+            _old_state(out, "previous run")
+            with monkeypatch.context() as patch:
+                _faulty_filesystem(patch, fail_at={k, j})
+                try:
+                    _new_run(out)
+                except (OSError, UsageError) as error:
+                    message = str(error)
+                else:
+                    message = ""
+            kept = [p for p in out.parent.iterdir() if p.name.startswith(".paper.old-")]
+            assert len(kept) <= 1 and (not kept or str(kept[0]) in message), message
+            found = {**(_snapshot(kept[0]) if kept else {}), **_snapshot(out)}
+            if message and not kept:
+                assert _snapshot(out) == before, f"mixed after failures at {k} and {j}"
+            lost += [(k, j, n) for n, b in before.items() if n not in found and message]
+    assert lost == [], "files of the old run lost"
 
-        def flaky(src, dst, fail_at=fail_at):
-            nonlocal calls
-            calls += 1
-            if calls == fail_at:
-                raise OSError(28, "No space left on device")
-            real_rename(src, dst)
 
-        monkeypatch.setattr(outputs.os, "rename", flaky)
-        try:
-            _paper_run(out, "new")
-        except OSError:
-            assert _snapshot(out) == before, f"mixed folder after a failure at rename {fail_at}"
-        else:
-            renames = fail_at - 1
-            break
-        finally:
-            monkeypatch.setattr(outputs.os, "rename", real_rename)
-        assert _siblings(out) == []
-    assert renames >= 8  # 4 displaced + 1 stale + 4 moved in: every one was tried
-    assert (out / "report.md").read_text() == "new"
-
-
-def test_sigint_during_the_swap_waits_until_the_folder_is_whole(tmp_path, monkeypatch):
+def test_sigint_during_the_swap_waits_until_the_folder_is_whole(
+    tmp_path, monkeypatch, python_sigint
+):
     out = tmp_path / "paper"
     _paper_run(out, "old")
     real_rename = os.rename
@@ -213,13 +312,20 @@ def test_sigint_during_the_swap_waits_until_the_folder_is_whole(tmp_path, monkey
     assert _siblings(out) == []
 
 
-def test_deferred_sigint_delivers_the_signal_after_the_block():
+def test_deferred_sigint_delivers_the_signal_after_the_block(python_sigint):
     reached_end = False
     with pytest.raises(KeyboardInterrupt), outputs.deferred_sigint():
         os.kill(os.getpid(), signal.SIGINT)
         reached_end = True
     assert reached_end
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_deferred_sigint_keeps_an_ignored_sigint_ignored(python_sigint):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with outputs.deferred_sigint():
+        os.kill(os.getpid(), signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN  # nothing raised, nothing changed
 
 
 def test_provenance_header_says_what_produced_the_run():

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from interrupts import interruptible
 
 from experiments import UsageError
 from experiments.cli import main
@@ -599,7 +600,10 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes_identically(tmp_path):
     out, reference = tmp_path / "out", tmp_path / "reference"
     command = [sys.executable, "-m", "experiments.cli", "sweep", str(sweep), "--workers", "2"]
     process = subprocess.Popen(
-        [*command, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        interruptible([*command, "--out", str(out)]),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     deadline = time.monotonic() + 60
     while not (out / "parts").is_dir() or len(list((out / "parts").glob("*.parquet"))) < 2:

@@ -21,6 +21,7 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from interrupts import interruptible
 
 distributed = pytest.importorskip("distributed")  # the 'dist' and 'test' extras install it
 
@@ -193,7 +194,9 @@ def test_an_interrupted_dask_sweep_reruns_to_the_same_result(tmp_path, cluster):
     out = tmp_path / "dask"
     command = [sys.executable, "-m", "experiments.cli", "sweep", str(sweep), "--out", str(out)]
     command += ["--scheduler", local.scheduler_address]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        interruptible(command), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 60
     while not (out / "parts").is_dir() or not list((out / "parts").glob("*.parquet")):
         assert process.poll() is None and time.monotonic() < deadline, process.communicate()
