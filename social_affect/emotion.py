@@ -9,6 +9,18 @@ readout"):
 * arousal ``A = 2 H[Q(object | o_<=t)] / ln(S_object) - 1`` in [-1, 1];
 * ``r = hypot(V, A)``, ``theta = atan2(A, V) mod 360`` degrees;
 * eight half-open sectors ``[c - 22.5, c + 22.5)`` around the label centres below.
+
+Ranges. Own arousal lies in [-1, 1]; own valence in ``[-g, g]`` for a preference gap of g nats
+(g = 1 in the paper: [-1, 1]). A *felt* point under contagion keeps the agent's own radius
+``r`` and turns towards the seen direction, so each felt coordinate lies in ``[-r, r]``:
+felt arousal can exceed 1 in magnitude (up to about 3.9 at a preference of 5).
+
+The origin. A point with ``r < ORIGIN_RADIUS`` (exactly 0, or a rounding residue of a
+cancellation such as contagion at λ = 0.5 towards the opposite label) has no direction.
+:func:`polar` gives it ``theta = 0`` whatever the signs of its zeros, so its label is
+:data:`ORIGIN_LABEL` ("happy", the sector of theta = 0) by convention, not by feeling: the
+display space has the eight labels only. Read such rows (``radius`` < ``ORIGIN_RADIUS``) as
+neutral; the metrics count them in ``attrs["origin"]``.
 """
 
 from __future__ import annotations
@@ -31,6 +43,15 @@ SECTOR_WIDTH_DEG: float = 360.0 / len(LABELS)
 SECTOR_UPPER_EDGES_DEG: np.ndarray = np.array(
     [centre + SECTOR_WIDTH_DEG / 2.0 for _, centre in LABEL_CENTRES_DEG]
 )  # 22.5, 67.5, ..., 337.5: sector i is [edge[i-1], edge[i]), happy wraps around 0
+
+
+ORIGIN_RADIUS: float = 1e-12
+"""Radii below this are the origin: no direction, angle 0, :data:`ORIGIN_LABEL`.
+
+V and A are O(1) sums of a few terms, so a cancellation leaves a residue near 1e-16; any
+genuine reading lies far above 1e-12."""
+ORIGIN_LABEL: str = LABELS[0]
+"""The label of the origin by convention: that of theta = 0 ("happy"); see the module notes."""
 
 
 def log_softmax(x: np.ndarray) -> np.ndarray:
@@ -104,27 +125,49 @@ def arousal(entropy_nats: np.ndarray | float, num_states: int) -> np.ndarray:
 
 
 def polar(valence: np.ndarray, arousal_value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Radius ``hypot(V, A)`` and four-quadrant angle ``atan2(A, V) mod 360`` in degrees."""
+    """Radius ``hypot(V, A)`` and four-quadrant angle ``atan2(A, V) mod 360`` in degrees.
+
+    At the origin (``r < ORIGIN_RADIUS``) the angle is 0 by convention: atan2 would give 0 or
+    180 degrees by the signs of the zeros (``atan2(0, -0) = 180``), or any angle for a
+    rounding residue, so one point would read "happy" or "sad" by accident.
+    """
     valence = np.asarray(valence, dtype=float)
     arousal_value = np.asarray(arousal_value, dtype=float)
     radius = np.hypot(valence, arousal_value)
     angle = np.mod(np.degrees(np.arctan2(arousal_value, valence)), 360.0)
     # mod of a tiny negative angle rounds to exactly 360.0; keep the range half-open
-    angle = np.where(angle >= 360.0, 0.0, angle)
+    angle = np.where((angle >= 360.0) | (radius < ORIGIN_RADIUS), 0.0, angle)
     return radius, angle
 
 
-def label_index(angle_deg: np.ndarray | float) -> np.ndarray:
-    """Index into :data:`LABELS` of the half-open sector containing each angle."""
+def label_index(
+    angle_deg: np.ndarray | float, radius: np.ndarray | float | None = None
+) -> np.ndarray:
+    """Index into :data:`LABELS` of the half-open sector containing each angle.
+
+    Parameters
+    ----------
+    angle_deg : float or array
+        Angles in degrees (any finite value; taken mod 360).
+    radius : float or array, optional
+        The points' radii, broadcastable with the angles. Where ``radius < ORIGIN_RADIUS``
+        the label is :data:`ORIGIN_LABEL` whatever the angle (for angles that did not come
+        from :func:`polar`, which already gives the origin angle 0).
+    """
     angle = np.asarray(angle_deg, dtype=float)
     if not np.all(np.isfinite(angle)):
         raise ValueError(f"angles must be finite to have a label, got {angle_deg!r}")
+    if radius is not None:
+        radius = np.asarray(radius, dtype=float)
+        if np.any(np.isnan(radius)) or np.any(radius < 0):
+            raise ValueError(f"radii must be non-negative numbers, got {radius!r}")
+        angle = np.where(radius < ORIGIN_RADIUS, 0.0, angle)
     angle = np.mod(angle, 360.0)
     # compare against the exact sector edges: adding half a sector first would round
     # angles one ulp below an edge onto it
     return np.searchsorted(SECTOR_UPPER_EDGES_DEG, angle, side="right") % len(LABELS)
 
 
-def label_of(angle_deg: float) -> str:
-    """The circumplex label of one angle in degrees."""
-    return LABELS[int(label_index(angle_deg))]
+def label_of(angle_deg: float, radius: float | None = None) -> str:
+    """The circumplex label of one angle in degrees (:data:`ORIGIN_LABEL` at the origin)."""
+    return LABELS[int(label_index(angle_deg, radius))]

@@ -3,7 +3,19 @@
 One tidy row per (run, agent, t). :data:`CORE_COLUMNS` are every trace's; multi-agent runs
 add :data:`MULTI_AGENT_COLUMNS` (the condition, what the agent showed, its own readout before
 contagion, and what it saw of others as sparse parallel lists, empty — never null — when it
-saw nobody). Files are written to a temporary sibling and renamed into place, so a reader
+saw nobody).
+
+Ranges of the readout columns. ``own_arousal`` and a single agent's ``arousal`` lie in
+[-1, 1]; ``valence`` in [-g, g] for a preference gap of g nats ([-1, 1] in the paper). Under
+contagion ``valence``, ``arousal`` and ``label`` are the *felt* point, which keeps the
+agent's own radius ``r = hypot(V, A)`` while turning towards what it saw, so felt arousal
+lies in [-r, r] and can exceed 1 in magnitude (up to about 3.9 at a preference of 5); nothing
+clips it. ``angle_deg`` lies in [0, 360). A row with ``radius`` below
+:data:`social_affect.emotion.ORIGIN_RADIUS` is at the origin: no direction, ``angle_deg`` 0
+and the label "happy" by convention (:data:`social_affect.emotion.ORIGIN_LABEL`), to be read
+as neutral.
+
+Files are written to a temporary sibling and renamed into place, so a reader
 never sees a half-written file and an existing file is only replaced whole.
 """
 

@@ -287,6 +287,54 @@ def test_polar_round_trips_to_cartesian(valence, arousal):
     assert radius * math.sin(theta) == pytest.approx(arousal, abs=1e-12)
 
 
+# --- the origin -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("valence", "arousal"),
+    [
+        (0.0, 0.0),
+        (-0.0, 0.0),  # atan2(0, -0) is 180°: "sad"
+        (-0.0, -0.0),  # atan2(-0, -0) is -180°: "sad"
+        (0.0, -0.0),
+        (-2.7755575615628914e-17, -2.7755575615628914e-17),  # 225°: "depressed" by rounding
+        (3e-13, -4e-13),
+    ],
+)
+def test_the_origin_has_one_documented_label_whatever_its_zeros_or_rounding(valence, arousal):
+    radius, angle = emotion.polar(valence, arousal)
+    assert radius < emotion.ORIGIN_RADIUS
+    assert angle == 0.0
+    assert emotion.label_of(float(angle)) == emotion.ORIGIN_LABEL == "happy"
+
+
+def test_contagion_towards_the_opposite_label_lands_on_the_origin_label():
+    # own point at 45° (excited), one sender seen "depressed" (225°), λ = 0.5: the felt point
+    # cancels to a rounding residue of ~3e-17 whose atan2 angle is 225°
+    from social_affect.social import contagion_point
+
+    felt = contagion_point(0.3, 0.3, [emotion.LABELS.index("depressed")], 0.5)
+    assert 0.0 < math.hypot(*felt) < emotion.ORIGIN_RADIUS
+    _, angle = emotion.polar(*felt)
+    assert emotion.label_of(float(angle)) == emotion.ORIGIN_LABEL
+    # detection 1 on a revisit (V = 0, A > 0) while seeing "calm": exactly the origin
+    felt = contagion_point(0.0, 0.6, [emotion.LABELS.index("calm")], 0.5)
+    assert felt == (0.0, 0.0)
+    assert emotion.label_of(float(emotion.polar(*felt)[1])) == emotion.ORIGIN_LABEL
+
+
+def test_label_index_takes_the_radius_for_angles_not_from_polar():
+    angles = np.array([225.0, 225.0, 180.0])
+    radii = np.array([0.0, 0.5, 1e-13])
+    assert_array_equal(emotion.label_index(angles, radii), [0, 5, 0])
+    assert emotion.label_of(225.0, 0.0) == emotion.ORIGIN_LABEL
+    assert emotion.label_of(225.0, emotion.ORIGIN_RADIUS) == "depressed"  # the bound is open
+    with pytest.raises(ValueError, match="radii must be non-negative"):
+        emotion.label_index(10.0, -1.0)
+    with pytest.raises(ValueError, match="radii must be non-negative"):
+        emotion.label_index(10.0, float("nan"))
+
+
 # --- labels -------------------------------------------------------------------------------------
 
 

@@ -245,6 +245,25 @@ def test_every_sector_is_named_at_its_centre_and_the_axes_are_labelled():
     assert any(other.get_ylabel() == "t" for other in fig.axes if other is not ax)  # colourbar
 
 
+def test_felt_arousal_past_one_widens_the_axes_and_says_so():
+    # contagion keeps the own radius, so felt arousal can pass ±1 (about 3.9 at preference 5)
+    run = _run()
+    run.loc[2, ["valence", "arousal"]] = [0.4, -2.6]
+    _, ax = plt.subplots()
+    plotting.draw_circumplex(ax, run, number=False)
+    low, high = ax.get_ylim()
+    assert low < -2.6 and high > 2.6  # the point is inside the drawn frame, not clipped
+    assert min(ax.get_yticks()) <= -2 and max(ax.get_yticks()) >= 2  # ticks reach the data
+    assert "past ±1" in ax.get_ylabel() and "past ±1" in ax.get_xlabel()
+    with pytest.raises(ValueError, match=r"largest radius is 2\.63"):
+        plotting.draw_circumplex(plt.subplots()[1], run, rim=1.0, number=False)
+    # within ±1 the frame and the labels are the paper's
+    _, plain = plt.subplots()
+    plotting.draw_circumplex(plain, _run(), number=False)
+    assert plain.get_ylabel() == "arousal A"
+    assert list(plain.get_yticks()) == [-1.0, -0.5, 0.0, 0.5, 1.0]
+
+
 def test_printed_t_numbers_never_overlap_and_stay_inside_the_axes():
     fig, ax, notes = _drawn(_dense_run())
     renderer = fig.canvas.get_renderer()

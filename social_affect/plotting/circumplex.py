@@ -19,7 +19,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
-def circumplex_axes(ax: Axes, rim: float = 1.0, *, names: bool = True) -> None:
+def circumplex_axes(
+    ax: Axes, rim: float = 1.0, *, names: bool = True, past_one: bool = False
+) -> None:
     """Draw the circumplex frame on Cartesian axes: rings, sectors, names, axis labels.
 
     Parameters
@@ -30,6 +32,8 @@ def circumplex_axes(ax: Axes, rim: float = 1.0, *, names: bool = True) -> None:
         Radius of the outer circle (at least the largest radius to be plotted).
     names : bool
         Name each of the eight sectors at its centre, just outside the rim.
+    past_one : bool
+        Some plotted valence or arousal lies outside [-1, 1]: the axis labels say so.
     """
     edges = np.radians(SECTOR_UPPER_EDGES_DEG)
     for k, (_, centre) in enumerate(LABEL_CENTRES_DEG):
@@ -77,19 +81,41 @@ def circumplex_axes(ax: Axes, rim: float = 1.0, *, names: bool = True) -> None:
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_aspect("equal")
-    ticks = [-1.0, -0.5, 0.0, 0.5, 1.0]
-    ax.set_xticks(ticks)
-    ax.set_yticks(ticks)
+    ax.set_xticks(_ticks(rim))
+    ax.set_yticks(_ticks(rim))
     ax.tick_params(labelsize=7)
-    ax.set_xlabel("valence V")
-    ax.set_ylabel("arousal A")
+    # felt points keep the own radius under contagion and valence scales with the preference
+    # gap, so values past ±1 are real: say so where the reader looks, never clip them
+    ax.set_xlabel("valence V" + (" (past ±1)" if past_one else ""))
+    ax.set_ylabel("arousal A" + (" (past ±1: felt, at own radius)" if past_one else ""))
     for side in ("top", "right"):
         ax.spines[side].set_visible(False)
+
+
+def _ticks(rim: float) -> np.ndarray:
+    """Ticks every 0.5 (every 1 past a rim of 2) out to the rim: the data's range, not ±1."""
+    step = 0.5 if rim <= 2.0 else 1.0
+    top = np.floor(rim / step + 1e-9) * step
+    return np.arange(-top, top + step / 2, step)
 
 
 def _rim(*radii: np.ndarray) -> float:
     largest = max((float(np.max(r)) for r in radii if len(r)), default=1.0)
     return max(1.0, np.ceil(largest * 20.0) / 20.0)
+
+
+def _fit_rim(rim: float | None, *radii: np.ndarray) -> float:
+    """``rim``, or one that fits every point; a rim that would cut points off is refused."""
+    fitted = _rim(*radii)
+    if rim is None:
+        return fitted
+    largest = max((float(np.max(r)) for r in radii if len(r)), default=0.0)
+    if not rim >= largest:
+        raise ValueError(
+            f"rim = {rim} would leave points outside the circumplex: the largest radius is "
+            f"{largest:.3g} (felt points can pass 1 under contagion); pass rim >= it or None"
+        )
+    return float(rim)
 
 
 def _first_visible_t(run: pd.DataFrame) -> int | None:
@@ -141,9 +167,11 @@ def draw_circumplex(
         key = "run_id" if "run_id" in others else None
         groups = others.groupby(key, sort=True) if key else [(None, others)]
         other_runs = [g.sort_values("t")[["valence", "arousal"]].to_numpy() for _, g in groups]
-    if rim is None:
-        rim = _rim(np.hypot(xy[:, 0], xy[:, 1]), *(np.hypot(o[:, 0], o[:, 1]) for o in other_runs))
-    circumplex_axes(ax, rim)
+    rim = _fit_rim(
+        rim, np.hypot(xy[:, 0], xy[:, 1]), *(np.hypot(o[:, 0], o[:, 1]) for o in other_runs)
+    )
+    past_one = any(np.abs(p).max(initial=0.0) > 1.0 for p in (xy, *other_runs))
+    circumplex_axes(ax, rim, past_one=past_one)
     for path in other_runs:
         ax.plot(path[:, 0], path[:, 1], color="0.35", alpha=0.22, linewidth=0.8, zorder=1)
         ax.scatter(path[:, 0], path[:, 1], color="0.35", alpha=0.18, s=5, zorder=1, lw=0)

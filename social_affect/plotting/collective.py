@@ -14,7 +14,7 @@ from matplotlib.colors import to_rgba
 from ..emotion import LABELS
 from ..metrics import label_occupancy as label_counts
 from .canvas import finish, new_figure
-from .circumplex import _rim, circumplex_axes
+from .circumplex import _fit_rim, circumplex_axes
 from .style import LABEL_COLOURS, _wrapped
 from .tables import _one_run, _require_columns
 
@@ -46,9 +46,9 @@ def draw_collective_circumplex(
 
     Returns the (trail LineCollection, point scatter) pair so an animation can update them.
     """
-    if rim is None:
-        rim = _rim(np.hypot(run["valence"].to_numpy(), run["arousal"].to_numpy()))
-    circumplex_axes(ax, rim)
+    rim = _fit_rim(rim, np.hypot(run["valence"].to_numpy(), run["arousal"].to_numpy()))
+    past_one = bool(np.abs(run[["valence", "arousal"]].to_numpy(dtype=float)).max() > 1.0)
+    circumplex_axes(ax, rim, past_one=past_one)
     segments, rgba = _trail_segments(run, t, trail)
     lines = LineCollection(segments, colors=rgba, linewidths=1.2, zorder=2)
     ax.add_collection(lines)
