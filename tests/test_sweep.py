@@ -505,6 +505,66 @@ def test_a_folder_of_something_else_is_refused(tmp_path, small):
     assert sorted(os.listdir(out)) == ["notes.txt"]
 
 
+SWEEP_PROVENANCE = json.dumps({"package": "social-affect", "command": "sweep"})
+
+
+@pytest.mark.parametrize(
+    ("files", "force", "message"),
+    [
+        # an earlier sweep's folder (by its provenance) whose identity is gone
+        ({"provenance.json": SWEEP_PROVENANCE}, False, "holds parts but no sweep.json"),
+        # a folder of parts from anywhere, let in by --force
+        ({}, True, "holds parts but no sweep.json"),
+        ({"sweep.json": "[]"}, False, "holds list, not a sweep's identity"),
+        ({"sweep.json": '"count=2"'}, False, "holds str, not a sweep's identity"),
+        ({"sweep.json": "{}"}, False, "holds a different sweep"),
+        ({"sweep.json": "{not json"}, False, "cannot read"),
+        ({"sweep.json/": ""}, True, "sweep.json is not a file"),
+    ],
+)
+def test_parts_are_never_adopted_by_a_sweep_they_cannot_be_matched_to(
+    tmp_path, small, capsys, files, force, message
+):
+    out = tmp_path / "out"
+    (out / "parts").mkdir(parents=True)
+    stranger = out / "parts" / "count=2-plain-seed0.parquet"  # one of this sweep's names
+    stranger.write_bytes(b"some other run")
+    for name, text in files.items():
+        if name.endswith("/"):
+            (out / name).mkdir()
+        else:
+            (out / name).write_text(text)
+    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    with pytest.raises(UsageError, match=message):
+        run_sweep(small, out, workers=1, force=force, run=stand_in_run, progress=False)
+    argv = ["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "1"]
+    assert main([*argv, "--force"] if force else argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before
+    assert stranger.read_bytes() == b"some other run"
+
+
+def test_a_sweep_json_written_meanwhile_by_another_sweep_wins(tmp_path, small, monkeypatch):
+    # two sweeps starting into one new folder: whichever wrote sweep.json first owns it
+    import experiments.sweep.folder as folder
+
+    other = load_sweep(
+        sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.count" = [4]\n', name="other.toml")
+    )
+    real = folder._create_once
+
+    def first_the_other_sweep(identity, marker):
+        real(other.identity(), marker)
+        real(identity, marker)
+
+    monkeypatch.setattr(folder, "_create_once", first_the_other_sweep)
+    with pytest.raises(UsageError, match="holds a different sweep"):
+        run_sweep(small, tmp_path / "out", workers=1, run=stand_in_run, progress=False)
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text()) == other.identity()
+    assert list((tmp_path / "out" / "parts").iterdir()) == []
+
+
 def test_a_foreign_folder_needs_force_on_the_command_line(tmp_path, tiny, capsys):
     path = sweep_file(tmp_path, 'conditions = ["plain"]\nseeds = 1\n[grid]\n"agents.count" = [2]\n')
     out = tmp_path / "out"

@@ -40,7 +40,9 @@ def prepare_folder(
     """Check ``out`` and make it this sweep's folder (``sweep.json``, ``parts/``).
 
     A folder holding this sweep already is resumed; one holding another sweep is refused,
-    and so is one holding anything but an earlier sweep's outputs unless ``force``
+    as is one with parts but no readable ``sweep.json`` object (parts are never adopted by a
+    sweep they cannot be matched to), and so is one holding anything but an earlier sweep's
+    outputs unless ``force``
     (``--force``: the sweep's files are added beside the others, which are kept). With
     ``create=False`` only the checks run.
 
@@ -50,26 +52,12 @@ def prepare_folder(
         Naming the folder and what is wrong, before any task runs.
     """
     from experiments.outputs import check_output_dir
-    from social_affect.traces import write_json
 
     folder = check_output_dir(out, force=force, command="sweep")
     identity = sweep.identity()
     marker = folder / SWEEP_JSON
-    if marker.is_file():
-        try:
-            earlier = json.loads(marker.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-            raise UsageError(f"--out: cannot read {marker}: {error}") from None
-        difference = first_difference(
-            {k: v for k, v in earlier.items() if k not in NOT_COMPARED},
-            {k: v for k, v in identity.items() if k not in NOT_COMPARED},
-        )
-        if difference:
-            raise UsageError(
-                f"--out: {out} holds a different sweep ({earlier.get('sweep')!r}): "
-                f"{difference}. A changed sweep needs a new folder: give another --out "
-                "(or delete this one to start over)"
-            )
+    if os.path.lexists(marker):
+        _check_identity(marker, identity, out)
     elif (folder / PARTS).is_dir() and any((folder / PARTS).iterdir()):
         raise UsageError(
             f"--out: {out} holds parts but no {SWEEP_JSON}, so they cannot be matched to "
@@ -77,9 +65,57 @@ def prepare_folder(
         )
     if create:
         (folder / PARTS).mkdir(parents=True, exist_ok=True)
-        if not marker.is_file():
-            write_json(identity, marker)
+        if not os.path.lexists(marker):
+            _create_once(identity, marker)
+            # another sweep may have made it between the check above and here: the one on
+            # disk is the folder's identity, so it is compared again
+            _check_identity(marker, identity, out)
     return folder
+
+
+def _check_identity(marker: Path, identity: Mapping[str, Any], out: str | os.PathLike) -> None:
+    """Refuse ``out`` unless its ``sweep.json`` is this sweep's identity (names aside)."""
+    if not marker.is_file():
+        raise UsageError(f"--out: {marker} is not a file; give another --out")
+    try:
+        earlier = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise UsageError(f"--out: cannot read {marker}: {error}") from None
+    if not isinstance(earlier, dict):
+        raise UsageError(
+            f"--out: {marker} holds {type(earlier).__name__}, not a sweep's identity (a JSON "
+            "object), so its parts cannot be matched to this sweep; give another --out"
+        )
+    difference = first_difference(
+        {k: v for k, v in earlier.items() if k not in NOT_COMPARED},
+        {k: v for k, v in identity.items() if k not in NOT_COMPARED},
+    )
+    if difference:
+        raise UsageError(
+            f"--out: {out} holds a different sweep ({earlier.get('sweep')!r}): "
+            f"{difference}. A changed sweep needs a new folder: give another --out "
+            "(or delete this one to start over)"
+        )
+
+
+def _create_once(identity: Mapping[str, Any], marker: Path) -> None:
+    """Write ``sweep.json`` whole, unless it exists by then (two sweeps starting at once).
+
+    A hard link of a finished temporary file creates the name atomically and only if it is
+    missing; where the filesystem has no hard links the file is written atomically instead.
+    """
+    from social_affect.traces import write_json
+
+    temporary = marker.with_name(f".{marker.name}.{os.getpid()}.tmp")
+    write_json(identity, temporary)
+    try:
+        os.link(temporary, marker)
+    except FileExistsError:
+        pass
+    except OSError:  # no hard links here
+        os.replace(temporary, marker)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def first_difference(old: Any, new: Any, path: str = "") -> str | None:
