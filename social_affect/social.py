@@ -83,7 +83,7 @@ from . import emotion
 from .emotion import LABELS
 from .inference import check_prior
 from .model import visibility_likelihood
-from .planning import action_marginals, select_from_draw
+from .planning import action_marginals, best_control, select_from_draw
 from .scenarios import search_model
 from .spec import AgentSpec
 from .validation import require_int
@@ -99,6 +99,38 @@ LABEL_UNIT_VECTORS: np.ndarray = np.array(
      [-1.0, 0.0], [-_HALF, -_HALF], [0.0, -1.0], [_HALF, -_HALF]]
 )  # fmt: skip
 LABEL_UNIT_VECTORS.setflags(write=False)
+
+
+# |precision| up to this keeps every state of a remembered D positive in float64 (exp(-745)
+# is the last to round above 0), with room for 1e19 states in the normalisation
+SAFE_PRECISION = 700.0
+
+
+def check_prior_in_range(agent: AgentSpec, D: np.ndarray) -> None:
+    """Refuse a remembered prior that is exactly 0 somewhere when its agent has detection 1.
+
+    ``softmax(precision * onehot(k))`` is positive everywhere, but past ``|precision|`` of
+    about 745 float64 holds its small masses as 0. With detection 1 a sighting or a miss
+    rules states out exactly, and can rule out every state D keeps (seeing the object at a
+    node D holds at 0; missing it at the remembered node when D holds all else at 0), so the
+    step fails with "zero probability". Computing the first posterior from the logits would
+    not save the run: beliefs are carried as float64 probabilities, and the next step meets
+    the same zeros. Below detection 1 no observation rules a state out, and the prior works.
+
+    Raises
+    ------
+    ValueError
+        Saying where D is 0, why that fails, and what is allowed.
+    """
+    if agent.detection < 1.0 or agent.prior.kind != "remembered" or (D > 0).all():
+        return
+    prior = agent.prior
+    raise ValueError(
+        f"prior {{ remembered = {prior.remembered}, precision = {prior.precision:g} }} is "
+        f"exactly 0 at {int((D == 0).sum())} of {D.size} object states in float64 "
+        f"(exp(-{abs(prior.precision):g}) underflows), and with detection = 1 an observation "
+        f"there has zero probability: use |precision| <= {SAFE_PRECISION:g} or detection < 1"
+    )
 
 
 def _num_nodes(agent: AgentSpec, num_states: int) -> int:
@@ -210,6 +242,21 @@ class SocialStep:
     seen_label_prob: np.ndarray
 
 
+def _times_exp(weights: np.ndarray, log_factor: np.ndarray) -> np.ndarray:
+    """``weights * exp(log_factor)`` up to a constant, in log space (equation (3)).
+
+    The shift is the largest ``ln weights + log_factor`` over the states the weights allow
+    (> 0), so neither a long product of small likelihoods (hundreds of labels at small ε)
+    nor a large factor at a state the own outcome ruled out empties every state.
+    """
+    allowed = weights > 0
+    if not allowed.any():
+        return weights
+    logs = np.full(weights.size, -np.inf)
+    logs[allowed] = np.log(weights[allowed]) + log_factor[allowed]
+    return np.exp(logs - logs[allowed].max())
+
+
 def reference_step(
     world: World,
     agent: AgentSpec,
@@ -241,6 +288,7 @@ def reference_step(
         Passed to :func:`social_affect.planning.action_marginals`.
     """
     model = search_model(world, agent)
+    check_prior_in_range(agent, model.D[1])
     prior = check_prior(model, (np.eye(world.num_nodes)[node], prior))[1]
     if len(seen_labels) != len(seen_nodes):
         raise ValueError("seen_labels and seen_nodes must be parallel (the same length)")
@@ -248,11 +296,13 @@ def reference_step(
     standin = prior if agent.tom_standin == "self" else model.D[1]
     posterior = prior * outcome_likelihood(agent, prior.size, node)[outcome]
     probabilities = np.full(len(seen_labels), np.nan)
-    if agent.tom:
+    if agent.tom and len(seen_labels):
+        log_labels = np.zeros(prior.size)
         for j, (label, k) in enumerate(zip(seen_labels, seen_nodes, strict=True)):
             likelihood = tom_label_likelihood(agent, standin, int(label), int(k))
             probabilities[j] = empathic_accuracy(standin, likelihood)
-            posterior = posterior * likelihood
+            log_labels += np.log(likelihood)  # > 0: every P(ℓ | x, k) >= ε / K
+        posterior = _times_exp(posterior, log_labels)
     evidence = posterior.sum()
     if not evidence > 0:
         raise ValueError(f"observation at node {node} has zero probability under the prior")
@@ -269,7 +319,7 @@ def reference_step(
     qs = (np.eye(world.num_nodes)[node], posterior)
     marginal = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)[0]
     if agent.selection == "deterministic":
-        action = int(np.argmax(marginal))
+        action = best_control(marginal)
     else:
         action = select_from_draw(marginal, agent.alpha, draw)
     return SocialStep(

@@ -255,7 +255,7 @@ def test_contagion_in_the_step_moves_the_felt_point_not_the_beliefs():
         ({"tom_standin": "other"}, r"tom_standin must be one of 'self', 'prior', got 'other'"),
         ({"tom": 1}, r"tom must be True or False, got 1"),
         ({"selection": "greedy"}, r"selection must be one of 'stochastic', 'deterministic'"),
-        ({"horizon": 0}, r"horizon must be an integer >= 1, got 0"),
+        ({"horizon": 0}, r"horizon must be an integer (>= 1|in 1\.\.\d+), got 0"),
         ({"gamma": 0.0}, r"gamma must be a number > 0, got 0\.0"),
         ({"detection": 0.5}, r"detection must be a number in \(0\.5, 1\], got 0\.5"),
         ({"D": np.full(14, 2 / 14)}, r"D must be finite, non-negative and sum to 1"),

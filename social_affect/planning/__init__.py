@@ -9,7 +9,8 @@
   controllable factor is deterministic and known; :func:`recursion_blocker` says when it
   applies, and :func:`action_marginals` (:mod:`.dispatch`) picks it automatically.
 
-:func:`select_action` and :func:`select_from_draw` (:mod:`.selection`) choose the control.
+:func:`select_action` and :func:`select_from_draw` (:mod:`.selection`) choose the control;
+deterministic selection breaks ties within :data:`TIE_TOLERANCE` to the lowest control.
 """
 
 from .dispatch import PLANNERS, action_marginals
@@ -28,15 +29,24 @@ from .recursion import (
     recursive_log_marginals,
     recursive_marginals,
 )
-from .selection import select_action, select_from_draw
+from .selection import (
+    TIE_TOLERANCE,
+    best_control,
+    best_controls,
+    select_action,
+    select_from_draw,
+)
 from .tables import NodeTables, controllable_factor, node_tables, other_factor_beliefs
 
 __all__ = [
     "PLANNERS",
+    "TIE_TOLERANCE",
     "EfeTables",
     "NodeTables",
     "Scratch",
     "action_marginals",
+    "best_control",
+    "best_controls",
     "controllable_factor",
     "efe_tables",
     "enumerate_policies",

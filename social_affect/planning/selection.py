@@ -4,6 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 
+TIE_TOLERANCE = 1e-9
+"""Controls whose marginals are within this of the largest, relatively, are tied.
+
+Marginals that are equal in exact arithmetic (a symmetric world: on a 3 x 3 grid at node 7,
+going to 4, 6 or 8 is worth ``8 w + w_7`` each, summed in different orders) come out of the
+recursion a few ulps apart, and different evaluators (the dense, path-tree and log-space
+recursions, enumeration) round differently. Their relative rounding error is at most about
+``H (N + gamma max|g|) eps``: each of the H backward steps sums at most N positive terms, and
+each weight ``exp(-gamma (g - min g))`` carries gamma times the rounding of g. At H = 10,
+N = 10^4 and ``gamma max|g| = 10^3`` that is about 1e-11, so 1e-9 covers it a hundredfold;
+values closer than that are not told apart by the computation, and calling them tied costs
+nothing. Deterministic selection takes the lowest such control on every path
+(:func:`best_control`, :func:`best_controls`), so the paths agree whichever rounding won.
+"""
+
 
 def select_action(
     marginal: np.ndarray,
@@ -13,16 +28,34 @@ def select_action(
 ) -> int:
     """Choose a control from its marginal.
 
-    Deterministic: the most probable control, ties to the lowest index. Stochastic: a draw
+    Deterministic: the most probable control, ties (within :data:`TIE_TOLERANCE`) to the
+    lowest index (:func:`best_control`). Stochastic: a draw
     from ``softmax(alpha * ln marginal)`` using one ``rng.random()`` (inverse CDF, as in
     :func:`select_from_draw`).
     """
     marginal = _check_marginal(marginal)
     if deterministic:
-        return int(np.argmax(marginal))
+        return best_control(marginal)
     if not isinstance(rng, np.random.Generator):
         raise TypeError("stochastic selection needs rng=np.random.Generator")
     return select_from_draw(marginal, alpha, rng.random())
+
+
+def best_control(marginal: np.ndarray) -> int:
+    """The lowest control whose marginal is at least ``(1 - TIE_TOLERANCE)`` times the largest.
+
+    Parameters
+    ----------
+    marginal : np.ndarray, shape (U,)
+        Finite and non-negative, not all zero.
+    """
+    return int(best_controls(np.asarray(marginal, dtype=float)[None])[0])
+
+
+def best_controls(marginal: np.ndarray) -> np.ndarray:
+    """:func:`best_control` of each row of ``marginal`` (b, U); shape (b,), int64."""
+    top = marginal.max(axis=1, keepdims=True)
+    return np.argmax(marginal >= top * (1.0 - TIE_TOLERANCE), axis=1).astype(np.int64)
 
 
 def select_from_draw(marginal: np.ndarray, alpha: float, draw: float) -> int:

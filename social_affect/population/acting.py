@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planning import NodeTables, Scratch, plan_batch
+from ..planning import NodeTables, Scratch, best_controls, plan_batch
 from .groups import Group
 from .inference import _TINY
 
@@ -96,9 +96,10 @@ def select_actions(
 ) -> np.ndarray:
     """Row-wise :func:`social_affect.planning.select_action` from given uniform draws.
 
-    Deterministic rows take the argmax (ties to the lowest index); stochastic rows the first
-    control whose cumulative ``(m / max m) ** alpha`` exceeds ``draw`` times the total, exactly
-    as :func:`social_affect.planning.select_from_draw` does for one row.
+    Deterministic rows take :func:`social_affect.planning.best_controls` (the argmax, ties
+    within :data:`social_affect.planning.TIE_TOLERANCE` to the lowest index); stochastic rows
+    the first control whose cumulative ``(m / max m) ** alpha`` exceeds ``draw`` times the
+    total, exactly as :func:`social_affect.planning.select_from_draw` does for one row.
 
     Parameters
     ----------
@@ -111,7 +112,7 @@ def select_actions(
     -------
     np.ndarray, shape (b,), int64
     """
-    action = np.argmax(marginal, axis=1).astype(np.int64)
+    action = best_controls(marginal)
     stochastic = np.flatnonzero(~deterministic)
     if stochastic.size:
         scaled = marginal[stochastic] / marginal[stochastic].max(axis=1, keepdims=True)
@@ -174,7 +175,7 @@ def _select_batch(
     b, num_controls = marginal.shape
     action = np.empty(b, dtype=np.int64)
     if deterministic.any():
-        action[deterministic] = np.argmax(marginal[deterministic], axis=1)
+        action[deterministic] = best_controls(marginal[deterministic])
     generic = ~deterministic & failed  # marginals from the log path: no per-successor values
     if generic.any():
         rows = np.flatnonzero(generic)

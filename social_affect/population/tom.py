@@ -20,6 +20,10 @@ from .seen import Pairs
 # log-likelihood exponents beyond this are rescaled row by row before exp (e^600 * S stays
 # far below the float64 maximum, and e^-600 far above its smallest normal number)
 _SAFE_EXPONENT = 600.0
+# a row whose largest mass is below e^-100 could lose every state to factors of e^-600
+_TAME_ROW_MAX = float(np.exp(-100.0))
+# a complement ``present - b_k`` that would lose more bits than this is summed from its terms
+_CANCELLATION_BITS = 10
 
 
 def read_labels(
@@ -84,9 +88,11 @@ def theory_of_mind(
     unique_keys, inverse = _distinct_keys(r * n + k, g * n, scratch)
     r_u, k_u = np.divmod(unique_keys, n)
     b_k_u = standin[r_u, k_u]
+    rest_u, rest_blogb_u = _complements(standin[:, :n], r_u, k_u, present, sum_blogb)
     seen_u, unseen_u = _predicted_labels(
         b_k_u,
-        present[r_u],
+        rest_u,
+        rest_blogb_u,
         sum_blogb[r_u],
         b_absent[r_u],
         group.detection,
@@ -100,9 +106,7 @@ def theory_of_mind(
     at_k, elsewhere, absent_value = (np.take(table, cell_table) for table in values)
     # empathic accuracy of every (key, label), then of every seen label
     accuracy = (
-        b_k_u[:, None] * at_k
-        + (present[r_u] - b_k_u)[:, None] * elsewhere
-        + b_absent[r_u][:, None] * absent_value
+        b_k_u[:, None] * at_k + rest_u[:, None] * elsewhere + b_absent[r_u][:, None] * absent_value
     )
     cell = inverse * NUM_LABELS + shown
     np.take(accuracy.ravel(), cell, out=prob)
@@ -116,7 +120,43 @@ def theory_of_mind(
         if group.absent_state
         else np.zeros(g)
     )
-    _multiply_label_evidence(posterior, r_u, k_u, extra, absent_extra, n, group.absent_state)
+    may_be_tiny = 1.0 - group.detection < _TAME_ROW_MAX * group.num_states
+    _multiply_label_evidence(
+        posterior, r_u, k_u, extra, absent_extra, n, group.absent_state, may_be_tiny
+    )
+
+
+def _complements(
+    nodes: np.ndarray, r_u: np.ndarray, k_u: np.ndarray, present: np.ndarray, sum_blogb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``R = sum_{x present, x != k} b(x)`` and ``sum_{x present, x != k} b ln b`` per key.
+
+    By subtraction, ``R = present - b_k`` loses ``log2(present / R)`` bits: nothing is left
+    when b is sure of k (``1 - 1e-17`` is 1 in float64, though the other nodes hold 1e-17),
+    and a stand-in sure of k would then be read as if "not seen at k" left it sure of k. So
+    where the subtraction would lose more than :data:`_CANCELLATION_BITS` bits (only at a
+    row's most probable node, so at most one key per row) both sums are taken over their own
+    terms. Elsewhere ``R >= present / 2`` and the subtraction is exact to an ulp or two.
+
+    Parameters
+    ----------
+    nodes : np.ndarray, shape (g, N)
+        The stand-ins over the present states.
+    r_u, k_u : np.ndarray, shape (keys,), int
+        Each key's row and node.
+    present, sum_blogb : np.ndarray, shape (g,)
+        Each row's present mass and ``sum b ln b`` over its present states.
+    """
+    b_k = nodes[r_u, k_u]
+    rest = present[r_u] - b_k
+    rest_blogb = sum_blogb[r_u] - _xlogx(b_k)
+    lossy = np.flatnonzero(rest < present[r_u] * 2.0**-_CANCELLATION_BITS)
+    if lossy.size:
+        others = nodes[r_u[lossy]]  # a copy, one row per lossy key
+        others[np.arange(lossy.size), k_u[lossy]] = 0.0
+        rest[lossy] = others.sum(axis=1)
+        rest_blogb[lossy] = _xlogx(others).sum(axis=1)
+    return rest, rest_blogb
 
 
 def _distinct_keys(
@@ -160,31 +200,60 @@ def _multiply_label_evidence(
     absent_extra: np.ndarray,
     n: int,
     absent_state: bool,
+    may_be_tiny: bool,
 ) -> None:
     """Multiply ``exp(extra)`` in at each key (r_u, k_u) and ``exp(absent_extra)`` (g,) at
-    "absent", in place; rows whose exponents could overflow are shifted by their maximum."""
+    "absent", in place.
+
+    A row is multiplied as it is when every exponent is within :data:`_SAFE_EXPONENT` and
+    its largest mass is at least :data:`_TAME_ROW_MAX` (then its largest mass stays above
+    ``e^-700``: something survives). Any other row (tiny ε and many labels, or an own
+    outcome that left only tiny masses) is multiplied in log space by :func:`_log_multiply`.
+    A normalised prior times the own likelihood keeps at least ``min(p, 1 - p) / S`` at its
+    most probable state, so the largest masses are looked at only when ``may_be_tiny`` (set
+    when that bound is below :data:`_TAME_ROW_MAX`, in effect at p = 1).
+    """
     g, num_states = posterior.shape
     wild = np.zeros(g, dtype=bool)
     wild[r_u[np.abs(extra) > _SAFE_EXPONENT]] = True
     wild |= np.abs(absent_extra) > _SAFE_EXPONENT
-    if wild.any():  # rare (tiny ε, many labels): shift each such row's logs by its maximum
-        rows = np.flatnonzero(wild)
-        log_tom = np.zeros((rows.size, num_states))
+    if may_be_tiny:
+        wild |= posterior.max(axis=1) < _TAME_ROW_MAX
+    if not wild.any():
+        posterior.ravel()[r_u * num_states + k_u] *= np.exp(extra)
         if absent_state:
-            log_tom[:, n] = absent_extra[rows]
-        where = np.flatnonzero(wild[r_u])
-        slot = np.searchsorted(rows, r_u[where])
-        log_tom[slot, k_u[where]] = extra[where]
-        posterior[rows] *= np.exp(log_tom - log_tom.max(axis=1, keepdims=True))
-        tame = np.flatnonzero(~wild[r_u])
-        posterior.ravel()[r_u[tame] * num_states + k_u[tame]] *= np.exp(extra[tame])
-        if absent_state:
-            calm = ~wild
-            posterior[calm, n] *= np.exp(absent_extra[calm])
+            posterior[:, n] *= np.exp(absent_extra)
         return
-    posterior.ravel()[r_u * num_states + k_u] *= np.exp(extra)
+    rows = np.flatnonzero(wild)
+    log_tom = np.zeros((rows.size, num_states))
     if absent_state:
-        posterior[:, n] *= np.exp(absent_extra)
+        log_tom[:, n] = absent_extra[rows]
+    where = np.flatnonzero(wild[r_u])
+    log_tom[np.searchsorted(rows, r_u[where]), k_u[where]] = extra[where]
+    posterior[rows] = _log_multiply(posterior[rows], log_tom)
+    tame = np.flatnonzero(~wild[r_u])
+    posterior.ravel()[r_u[tame] * num_states + k_u[tame]] *= np.exp(extra[tame])
+    if absent_state:
+        calm = ~wild
+        posterior[calm, n] *= np.exp(absent_extra[calm])
+
+
+def _log_multiply(posterior: np.ndarray, log_factor: np.ndarray) -> np.ndarray:
+    """``posterior * exp(log_factor)`` (K, S) up to a constant per row, in log space.
+
+    Each row is shifted by its largest ``ln posterior + log_factor`` over the states its
+    posterior allows (> 0): a state the own outcome ruled out (log -inf) never sets the
+    shift, so a huge factor there (many labels saying "absent" to an agent that sees the
+    object) cannot push every allowed state below the float64 range. A row with no allowed
+    state stays 0 (its observation is impossible: :func:`.inference.normalise` says so).
+    """
+    with np.errstate(divide="ignore"):
+        log_post = np.log(posterior)
+    log_post += log_factor
+    top = log_post.max(axis=1, keepdims=True)
+    np.copyto(top, 0.0, where=~np.isfinite(top))
+    log_post -= top
+    return np.exp(log_post)
 
 
 def _xlogx(x: np.ndarray) -> np.ndarray:
@@ -195,7 +264,8 @@ def _xlogx(x: np.ndarray) -> np.ndarray:
 
 def _predicted_labels(
     b_k: np.ndarray,
-    present: np.ndarray,
+    rest: np.ndarray,
+    rest_blogb: np.ndarray,
     sum_blogb: np.ndarray,
     b_absent: np.ndarray,
     detection: float,
@@ -205,16 +275,18 @@ def _predicted_labels(
     """ℓ̂(seen, k) and ℓ̂(not seen, k) for every seen label, from per-observer sums.
 
     For an outcome whose likelihood is ``w_k`` at x = k, ``w_r`` at the other nodes and
-    ``w_a`` at "absent", ``b' = b w / Z`` with ``Z = w_k b_k + w_r R + w_a b_a`` and
-    ``R = present - b_k``, and
+    ``w_a`` at "absent", ``b' = b w / Z`` with ``Z = w_k b_k + w_r R + w_a b_a``,
+    ``R`` the present mass off k (``rest``), and
 
         H(b') = ln Z - (sum_x b w ln b + sum_x b w ln w) / Z,
 
-    where ``sum b w ln b = w_k b_k ln b_k + w_r (sum_present b ln b - b_k ln b_k)
-    + w_a b_a ln b_a`` and ``sum b w ln w = b_k w_k ln w_k + R w_r ln w_r + b_a w_a ln w_a``.
+    where ``sum b w ln b = w_k b_k ln b_k + w_r rest_blogb + w_a b_a ln b_a`` (``rest_blogb``
+    the sum of ``b ln b`` over the present states off k) and
+    ``sum b w ln w = b_k w_k ln w_k + R w_r ln w_r + b_a w_a ln w_a``. ``rest`` and
+    ``rest_blogb`` come from :func:`_complements`, accurate however sure b is of k;
+    ``sum_blogb`` is the sum over every present state.
     """
     p = detection
-    rest = present - b_k
     p_seen = p * b_k + (1.0 - p) * rest  # P(seen | k, b); "absent" is never seen
     p_unseen = (1.0 - p) * b_k + p * rest + b_absent
     expected = p_seen * log_c[0] + p_unseen * log_c[1]
@@ -225,7 +297,7 @@ def _predicted_labels(
         (0, (p, 1.0 - p, 0.0), p_seen),
         (1, (1.0 - p, p, 1.0), p_unseen),
     ):
-        weighted_log_b = w_k * xlogx_k + w_r * (sum_blogb - xlogx_k) + w_a * xlogx_absent
+        weighted_log_b = w_k * xlogx_k + w_r * rest_blogb + w_a * xlogx_absent
         weighted_log_w = (
             b_k * _xlogx(np.float64(w_k)) + rest * _xlogx(np.float64(w_r))
         ) + b_absent * _xlogx(np.float64(w_a))
