@@ -296,6 +296,7 @@ def reference_step(
     standin = prior if agent.tom_standin == "self" else model.D[1]
     posterior = prior * outcome_likelihood(agent, prior.size, node)[outcome]
     probabilities = np.full(len(seen_labels), np.nan)
+    allowed = posterior > 0
     if agent.tom and len(seen_labels):
         log_labels = np.zeros(prior.size)
         for j, (label, k) in enumerate(zip(seen_labels, seen_nodes, strict=True)):
@@ -307,6 +308,10 @@ def reference_step(
     if not evidence > 0:
         raise ValueError(f"observation at node {node} has zero probability under the prior")
     posterior = posterior / evidence
+    if agent.tom and len(seen_labels):
+        # labels never rule a state out: one they put past float64's range is held at its
+        # smallest normal number, as the batched step holds it (population.tom.keep_support)
+        posterior[allowed & (posterior == 0)] = np.finfo(float).tiny
     log_c = agent.log_c
     utility = float(log_c[outcome])
     p_visible = prior @ outcome_likelihood(agent, prior.size, node)[0]

@@ -138,6 +138,29 @@ def test_labels_past_the_rescaling_bound_against_an_own_sighting(count, detectio
     assert_log_close(q[q > 1e-300], ref.q_object[q > 1e-300], rtol=1e-8)
 
 
+def test_a_state_the_labels_put_past_the_float_range_can_still_be_seen_there_later():
+    # the run, two steps: first 1399 labels "missed at 0" put "absent" 821 nats above
+    # every node (float64 holds the nodes at 0), then the observer sees the object at node 1;
+    # labels never rule a state out, so in exact arithmetic that sighting is possible
+    world, agent, D, seen = _many_labels_case(1400, 0.55, 0.1)
+    pop = build_population(world, [agent] * 2)
+    seen = Seen(seen.observer, np.ones(seen.size, dtype=np.int64), seen.label, seen.node)
+    draws = np.full(2, 0.5)
+    first = population_step(
+        pop, initial_beliefs(pop), np.array([0, 0]), np.zeros(2, bool), seen, draws
+    )
+    ref = reference_step(world, agent, D, 0, False, seen.label, seen.node, 0.5)
+    q = first.q_object(0)
+    assert q[-1] == 1.0 and (q[:-1] > 0).all()
+    np.testing.assert_array_equal(q, ref.q_object)
+    second = population_step(
+        pop, first.beliefs, np.array([1, 0]), np.array([True, False]), Seen.empty(), draws
+    )
+    ref = reference_step(world, agent, ref.q_object, 1, True, [], [], 0.5)
+    np.testing.assert_allclose(second.q_object(0), ref.q_object, rtol=0, atol=1e-12)
+    assert second.q_object(0)[1] == second.q_object(0).max()
+
+
 def test_the_reference_multiplies_hundreds_of_tiny_likelihoods_in_log_space():
     # a label that neither outcome explains has likelihood epsilon / K at every state: 250 of
     # them at epsilon 1e-3 (1e-4 each) underflowed the plain product everywhere; they carry

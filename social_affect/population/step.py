@@ -19,7 +19,7 @@ from .contagion import felt_point
 from .groups import Beliefs, Group, Population
 from .inference import normalise, own_evidence, own_readout
 from .seen import Pairs, Seen, route_pairs
-from .tom import read_labels
+from .tom import keep_support, read_labels
 
 # the float fields of a PopulationStep, (b,) each, filled group by group
 _FLOAT_FIELDS = (
@@ -247,8 +247,12 @@ def _group_step(
     contagion_pairs, tom_pairs = pairs
     posterior = own_evidence(group, q, at, vis)
     if tom_pairs.size:
+        allowed = posterior > 0.0
         read_labels(group, q, posterior, tom_pairs, seen_label_prob, scratch)
-    normalise(posterior, idx, nodes, visible)
+        normalise(posterior, idx, nodes, visible)
+        keep_support(posterior, allowed)
+    else:
+        normalise(posterior, idx, nodes, visible)
     own = own_readout(group, q, posterior, at, vis, scratch)
     valence, arousal = own.valence, own.arousal
     if contagion_pairs.size and (group.contagion > 0).any():  # λ = 0 gives the own point

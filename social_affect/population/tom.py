@@ -14,7 +14,7 @@ from .. import emotion
 from ..planning import Scratch
 from ..social import NUM_LABELS
 from .groups import Group
-from .inference import entropy_rows
+from .inference import _TINY, entropy_rows
 from .seen import Pairs
 
 # log-likelihood exponents beyond this are rescaled row by row before exp (e^600 * S stays
@@ -120,10 +120,23 @@ def theory_of_mind(
         if group.absent_state
         else np.zeros(g)
     )
-    may_be_tiny = 1.0 - group.detection < _TAME_ROW_MAX * group.num_states
-    _multiply_label_evidence(
-        posterior, r_u, k_u, extra, absent_extra, n, group.absent_state, may_be_tiny
-    )
+    _multiply_label_evidence(posterior, r_u, k_u, extra, absent_extra, n, group.absent_state)
+
+
+def keep_support(posterior: np.ndarray, allowed: np.ndarray) -> None:
+    """Hold at the smallest normal number every state of the normalised ``posterior`` that
+    the labels took to 0 though the own evidence allowed it (``allowed``), in place.
+
+    Labels never rule a state out (every ``P(ℓ | x, k) >= ε / K > 0``), but hundreds of them
+    can put a state more than 745 nats down, where float64 holds 0; a later sighting there
+    would then have "zero probability" (all nodes under a certain "absent", say). Held at
+    2.2e-308 the state is 0 to every readout and planner, and a later observation can still
+    revive it as in exact arithmetic. :func:`social_affect.social.reference_step` does the
+    same. (Such a row sums to 1 within its ulp.)
+    """
+    lost = allowed & (posterior == 0.0)
+    if lost.any():
+        posterior[lost] = _TINY
 
 
 def _complements(
@@ -200,7 +213,6 @@ def _multiply_label_evidence(
     absent_extra: np.ndarray,
     n: int,
     absent_state: bool,
-    may_be_tiny: bool,
 ) -> None:
     """Multiply ``exp(extra)`` in at each key (r_u, k_u) and ``exp(absent_extra)`` (g,) at
     "absent", in place.
@@ -209,16 +221,14 @@ def _multiply_label_evidence(
     its largest mass is at least :data:`_TAME_ROW_MAX` (then its largest mass stays above
     ``e^-700``: something survives). Any other row (tiny ε and many labels, or an own
     outcome that left only tiny masses) is multiplied in log space by :func:`_log_multiply`.
-    A normalised prior times the own likelihood keeps at least ``min(p, 1 - p) / S`` at its
-    most probable state, so the largest masses are looked at only when ``may_be_tiny`` (set
-    when that bound is below :data:`_TAME_ROW_MAX`, in effect at p = 1).
+    (A row's largest mass can be that small after the own outcome: at p = 1, or when a
+    sighting rules out an "absent" that held nearly all of it.)
     """
     g, num_states = posterior.shape
     wild = np.zeros(g, dtype=bool)
     wild[r_u[np.abs(extra) > _SAFE_EXPONENT]] = True
     wild |= np.abs(absent_extra) > _SAFE_EXPONENT
-    if may_be_tiny:
-        wild |= posterior.max(axis=1) < _TAME_ROW_MAX
+    wild |= posterior.max(axis=1) < _TAME_ROW_MAX
     if not wild.any():
         posterior.ravel()[r_u * num_states + k_u] *= np.exp(extra)
         if absent_state:
