@@ -780,3 +780,197 @@ def test_summarise_clips_a_proportions_interval_to_what_it_can_take():
     assert mean + half > 1.0  # the unclipped interval does pass 1
     assert table.loc["time_to_find", "ci_low"] == 0.0
     assert table.loc["time_to_find", "ci_high"] == pytest.approx(0.125 + 2 * half)
+
+
+# --------------------------------------------------------------------------------------------
+# the adversary's cases: each test below fails with one small bug planted in the metrics
+
+
+def test_negative_steps_and_nodes_are_refused():
+    good = table(np.zeros((2, 3)), node=np.ones((2, 3), int))
+    with pytest.raises(ValueError, match="'t' must hold non-negative integers"):
+        M.centroid(good.assign(t=good["t"] - 1))
+    with pytest.raises(ValueError, match="'node' must hold non-negative integers"):
+        M.assortativity(good.assign(node=-good["node"]), edges=np.array([[0, 1]]))
+
+
+def test_a_seen_agent_one_past_the_largest_number_is_refused():
+    # two runs of agents 0 and 1: agent 2 (the number span) must not alias run r1's agent 0
+    seen = [[[2] for _ in range(4)], [[0] for _ in range(4)]]
+    first = table(np.zeros((2, 4)), seen_agents=seen, run="r0")
+    second = table(np.zeros((2, 4)), run="r1", seed=1)
+    with pytest.raises(ValueError, match="names agent 2, which has no rows in run 'r0'"):
+        M.cross_correlation(pd.concat([first, second], ignore_index=True))
+
+
+def _assortativity_case():
+    rng = np.random.default_rng(21)
+    nodes = rng.integers(0, 5, (7, 6))
+    labels = rng.integers(0, 3, (7, 6))
+    return table(np.zeros((7, 6)), node=nodes, label=labels)
+
+
+def test_assortativity_counts_a_duplicate_edge_once_and_ignores_self_loops():
+    traces = _assortativity_case()
+    edges = np.array([[0, 1], [1, 2], [2, 3], [3, 4]])
+    plain = M.assortativity(traces, edges=edges)
+    graph = nx.Graph(edges.tolist())
+    reference = M.assortativity(traces, edges=np.array(graph.edges))
+    pd.testing.assert_frame_equal(plain, reference)
+    twice = np.concatenate([edges, edges[:2], edges[2:3, ::-1]])  # repeated, one reversed
+    pd.testing.assert_frame_equal(M.assortativity(traces, edges=twice), plain)
+    loops = np.concatenate([edges, [[0, 0], [3, 3]]])  # agents on a node pair up once only
+    pd.testing.assert_frame_equal(M.assortativity(traces, edges=loops), plain)
+
+
+def test_negative_edges_are_refused():
+    with pytest.raises(ValueError, match="edges must hold non-negative node indices"):
+        M.assortativity(_assortativity_case(), edges=np.array([[0, 1], [-1, 2]]))
+
+
+def test_a_lagged_correlation_needs_the_documented_minimum_overlap():
+    # 4 steps: lag ±2 overlaps on 2 steps, where any two distinct points correlate ±1 exactly
+    rng = np.random.default_rng(3)
+    seen = [[[1] for _ in range(4)], [[0] for _ in range(4)]]
+    traces = table(rng.normal(size=(2, 4)), rng.normal(size=(2, 4)), seen_agents=seen)
+    out = M.cross_correlation(traces, max_lag=3)
+    assert M.MIN_OVERLAP == 3
+    short = out[out["n"] < M.MIN_OVERLAP]
+    assert set(short["lag"].abs()) == {2, 3}
+    assert short["correlation"].isna().all()
+    assert out.loc[out["n"] >= M.MIN_OVERLAP, "correlation"].notna().all()
+    assert "fewer than 3 overlapping steps" in out.attrs["undefined"]["correlation"]
+
+
+def test_an_agent_listed_as_seeing_itself_is_no_pair():
+    rng = np.random.default_rng(4)
+    seen = [[[0, 1] for _ in range(6)], [[1] for _ in range(6)], [[2] for _ in range(6)]]
+    out = M.cross_correlation(table(rng.normal(size=(3, 6)), seen_agents=seen), max_lag=1)
+    pairs = out[["agent_a", "agent_b", "sightings"]].drop_duplicates().values.tolist()
+    assert pairs == [["agent_0", "agent_1", 6]]
+    with pytest.raises(ValueError, match="needs agents that saw each other"):
+        M.cross_correlation(table(rng.normal(size=(2, 6)), seen_agents=[[[0]] * 6, [[1]] * 6]))
+
+
+def test_lead_lag_ties_take_the_smallest_lag_then_the_negative_one():
+    steps = 12
+    alternating = np.where(np.arange(steps) % 2 == 0, 0.5, -0.5)
+    seen = [[[1] for _ in range(steps)], [[0] for _ in range(steps)]]
+    # the same alternating series: ρ = 1 at lags 0, ±2, ±4: the smallest |k| is 0
+    same = table(np.stack([alternating, alternating]), seen_agents=seen)
+    # opposite: ρ = 1 at lags ±1, ±3: the negative one of the smallest |k|
+    opposite = table(np.stack([alternating, -alternating]), seen_agents=seen)
+    for traces, lag in ((same, 0), (opposite, -1)):
+        table_ = M.cross_correlation(traces, max_lag=4, variables=("valence",))
+        best = table_["correlation"].max()
+        ties = table_.loc[table_["correlation"] == best, "lag"].tolist()
+        assert len(ties) >= 2, ties  # the case really is a tie
+        out = M.lead_lag(traces, max_lag=4, variables=("valence",))
+        assert out["lag"].tolist() == [lag]
+
+
+def test_a_constant_series_left_with_rounding_residue_has_no_correlation():
+    # seven values of 0.7: the mean is not 0.7 in binary, so x - mean is ~1e-16, not 0
+    rng = np.random.default_rng(8)
+    seen = [[[1] for _ in range(7)], [[0] for _ in range(7)]]
+    v = np.stack([np.full(7, 0.7), rng.normal(size=7)])
+    assert np.any(v[0] - v[0].mean() != 0)
+    out = M.cross_correlation(table(v, seen_agents=seen), max_lag=0, variables=("valence",))
+    assert out["correlation"].isna().all()
+
+
+def test_a_correlation_never_passes_one_by_rounding():
+    # y = c x correlates exactly 1, but the sums round to 1.0000000000000002 for this x
+    x = [-0.4604265724722594, -0.9180529521276106, -0.9669447289429418, 0.6265404784005448,
+         0.8255111545554434, 0.21327155153435973, 0.4589931219679968, 0.08724998293084574,
+         0.8701448475755365, 0.6317071082430643]  # fmt: skip
+    x = np.array(x)
+    seen = [[[1] for _ in range(10)], [[0] for _ in range(10)]]
+    traces = table(np.stack([x, 0.10794165049342948 * x]), seen_agents=seen)
+    out = M.cross_correlation(traces, max_lag=0, variables=("valence",))
+    assert out["correlation"].iloc[0] == 1.0
+
+
+def test_a_negative_radius_is_refused_by_synchrony():
+    traces = angles_table(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="'radius' must be non-negative"):
+        M.synchrony(traces.assign(radius=-1.0))
+
+
+def test_bimodality_of_equal_values_with_rounding_residue_is_nan():
+    # seven agents at valence 0.7: m2 is ~1e-32 from rounding alone, and BC would be noise
+    v = np.full((7, 2), 0.7)
+    v[:, 1] = np.linspace(-1, 1, 7)
+    out = M.bimodality(table(v))
+    assert np.isnan(out["bimodality"].iloc[0])
+    assert np.isfinite(out["bimodality"].iloc[1])
+
+
+def test_a_seen_label_index_of_K_is_refused():
+    seen = [[[1], [1]], [[0], [0]]]
+    labels = [[[K], [0]], [[0], [0]]]
+    with pytest.raises(ValueError, match=r"seen_labels holds 8; label indices are 0\.\.7"):
+        M.contagion(table(np.zeros((2, 2)), seen_agents=seen, seen_labels=labels))
+
+
+def test_contagion_paired_refuses_two_baseline_runs_for_one_seed():
+    rng = np.random.default_rng(9)
+    parts = [
+        _contagion_table(0.0, 1, rng, agents=4, steps=10, run=run, condition=cond, seed=0)
+        for run, cond in (("b1", "baseline"), ("b2", "baseline"), ("c1", "contagion"))
+    ]
+    with pytest.raises(ValueError, match="more than one 'baseline' run"):
+        M.contagion_paired(pd.concat(parts, ignore_index=True))
+
+
+def test_found_must_be_boolean():
+    good = table(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="'found' must be boolean"):
+        M.agent_outcomes(good.assign(found=good["found"].astype(int)))
+
+
+def test_summarise_does_not_clip_felt_values_past_one():
+    # felt arousal keeps the own radius under contagion: a mean of 2 is a real value
+    runs = pd.DataFrame({"condition": "c", "final_arousal": [1.8, 2.0, 2.2, 2.4]})
+    out = M.summarise(runs, ["final_arousal"])
+    assert out["mean"].iloc[0] == pytest.approx(2.1)
+    assert out["ci_low"].iloc[0] < 2.1 < out["ci_high"].iloc[0]
+    assert out["ci_high"].iloc[0] > 2.4
+
+
+def test_the_label_metrics_count_the_rows_at_the_origin():
+    # agent 1 at the origin at t = 1 (contagion towards the opposite label, λ = 0.5)
+    v = np.array([[0.5, 0.5], [0.3, 0.0]])
+    a = np.array([[0.2, 0.2], [0.3, -0.0]])
+    traces = table(v, a, node=np.zeros((2, 2), int))
+    assert traces["label"].tolist() == ["happy", "happy", "excited", "happy"]
+    for out in (
+        M.label_occupancy(traces),
+        M.label_entropy(traces),
+        M.synchrony(traces),
+        M.step_metrics(traces),
+        M.run_outcomes(traces),
+        M.agent_outcomes(traces),
+        M.assortativity(traces, edges=np.array([[0, 1]])),
+    ):
+        assert out.attrs["origin"].startswith("1 of 4 rows at the origin"), out.attrs
+    assert "origin" not in M.label_entropy(table(v + 1.0, a)).attrs
+
+
+def test_interval_inputs_outside_their_ranges_are_refused():
+    runs = pd.DataFrame({"condition": "c", "success_rate": [0.2, 0.4, 0.6]})
+    for level in (0.0, 1.0, 1.5):
+        with pytest.raises(ValueError, match="level must lie in \\(0, 1\\)"):
+            M.summarise(runs, ["success_rate"], level=level)
+    for p in (0.0, 1.0, -0.5, 1.5):
+        with pytest.raises(ValueError, match="quantile probabilities must lie in \\(0, 1\\)"):
+            M.student_t_quantile(p, 5)
+    for dof in (0.0, -1.0):
+        with pytest.raises(ValueError, match="degrees of freedom must be positive"):
+            M.student_t_cdf(1.0, dof)
+    assert M.student_t_cdf(0.0, 3) == 0.5
+
+
+def test_a_metric_reporter_names_its_row_unit():
+    with pytest.raises(ValueError, match=r"Metric\.per must be step/agent/run/pair/condition"):
+        M.Metric(M.centroid, "d", "f", "r", per="steps")

@@ -19,6 +19,16 @@ Applicability and missing values
     many cells and the rule. :func:`step_metrics` drops the columns that do not apply and
     records the reasons in ``attrs["not_applicable"]``.
 
+The origin
+    A row with ``radius`` below :data:`social_affect.emotion.ORIGIN_RADIUS` (1e-12) has no
+    direction: its label is "happy" and its angle 0 by convention. The label and angle
+    metrics count it so and say how many such rows they met in ``attrs["origin"]``; the
+    radius-weighted synchrony gives it no weight.
+
+Ranges
+    Felt valence and arousal keep the agent's own radius under contagion, so they can pass
+    ±1 (docs/design.md, "Emotion readout"); no metric clips them.
+
 The registry :data:`METRICS` maps names to :class:`Metric` reporters (Mesa's DataCollector
 style): the function, a description, its formula, a reference and the unit of its rows.
 
@@ -35,7 +45,7 @@ Modules
 
 from __future__ import annotations
 
-from .correlation import MAX_LAG, MAX_PAIRS, cross_correlation, lead_lag
+from .correlation import MAX_LAG, MAX_PAIRS, MIN_OVERLAP, cross_correlation, lead_lag
 from .geometry import centroid, spread
 from .index import CHANCE, K, NotApplicable, with_condition
 from .influence import (
@@ -67,6 +77,7 @@ __all__ = [
     "MAX_PAIRS",
     "MEASURE_RANGES",
     "METRICS",
+    "MIN_OVERLAP",
     "OUTCOME_MEASURES",
     "K",
     "Metric",

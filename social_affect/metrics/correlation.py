@@ -14,6 +14,9 @@ MAX_LAG: int = 10
 """Default (and suggested) largest lag, in steps, of the lagged cross-correlation."""
 MAX_PAIRS: int = 100
 """Default cap on the number of agent pairs per run in the lagged cross-correlation."""
+MIN_OVERLAP: int = 3
+"""Fewest overlapping steps for a defined lagged correlation: on two steps any two distinct
+points correlate exactly ±1, which says nothing; below this the correlation is NaN."""
 
 
 def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -28,7 +31,7 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         sxx, syy = (dx * dx).sum(axis=1), (dy * dy).sum(axis=1)
         r = (dx * dy).sum(axis=1) / np.sqrt(sxx * syy)
     tol = 1e-24 * np.maximum(n, 1)
-    ok = (n >= 3) & (sxx > tol) & (syy > tol)
+    ok = (n >= MIN_OVERLAP) & (sxx > tol) & (syy > tol)
     return np.where(ok, np.clip(r, -1.0, 1.0), np.nan), n
 
 
@@ -79,7 +82,8 @@ def cross_correlation(
     at k > 0 means b follows a by k steps (a leads); k < 0 means b leads. Pairs: every
     unordered pair with at least one sighting (either saw the other, ``seen_agents``) in the
     run, the ``max_pairs`` with the most sightings per run (ties by agent number). NaN (with
-    ``n``) where fewer than 3 steps overlap or a series is constant there.
+    ``n``) where fewer than :data:`MIN_OVERLAP` = 3 steps overlap (on two steps any two
+    distinct points correlate ±1) or a series is constant there (up to rounding).
 
     Reference: Box, Jenkins & Reinsel 2008, "Time Series Analysis", 4th ed., Wiley, §11.1
     (the cross-correlation function); Boker, Rotondo, Xu & King 2002, "Windowed

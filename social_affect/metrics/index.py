@@ -15,7 +15,7 @@ from functools import cached_property
 import numpy as np
 import pandas as pd
 
-from ..emotion import LABELS
+from ..emotion import LABELS, ORIGIN_LABEL, ORIGIN_RADIUS
 
 K: int = len(LABELS)
 CHANCE: float = 1.0 / K
@@ -285,6 +285,23 @@ def _undefined(frame: pd.DataFrame, column: str, rule: str) -> pd.DataFrame:
     count = int(frame[column].isna().sum())
     if count:
         frame.attrs.setdefault("undefined", {})[column] = f"{count} of {len(frame)} NaN: {rule}"
+    return frame
+
+
+def _origin_note(frame: pd.DataFrame, traces: pd.DataFrame) -> pd.DataFrame:
+    """Count the rows at the origin in ``attrs["origin"]``: their label is a convention.
+
+    A point with ``radius < ORIGIN_RADIUS`` has no direction; it reads as
+    :data:`~social_affect.emotion.ORIGIN_LABEL` (and angle 0) by convention, so a label or
+    angle metric that counts it should say how many such rows it counted.
+    """
+    if "radius" in traces.columns:
+        count = int((traces["radius"].to_numpy(dtype=np.float64) < ORIGIN_RADIUS).sum())
+        if count:
+            frame.attrs["origin"] = (
+                f"{count} of {len(traces)} rows at the origin (radius < {ORIGIN_RADIUS:g}): "
+                f"no direction, counted as {ORIGIN_LABEL!r} at angle 0 by convention"
+            )
     return frame
 
 

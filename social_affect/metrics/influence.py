@@ -7,7 +7,16 @@ import math
 import numpy as np
 import pandas as pd
 
-from .index import CHANCE, K, NotApplicable, _Index, _lists, _not_applicable_runs, _run_keys
+from .index import (
+    CHANCE,
+    K,
+    NotApplicable,
+    _Index,
+    _lists,
+    _not_applicable_runs,
+    _origin_note,
+    _run_keys,
+)
 from .intervals import summarise
 
 BASELINE: str = "baseline"
@@ -72,7 +81,8 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
         p_unseen=p_unseen,
         excess=p_seen - p_unseen,
     )
-    return _not_applicable_runs(frame, n_seen > 0, "contagion", "seen labels (seen_labels)")
+    frame = _not_applicable_runs(frame, n_seen > 0, "contagion", "seen labels (seen_labels)")
+    return _origin_note(frame, traces)
 
 
 def contagion_paired(traces: pd.DataFrame, baseline: str = BASELINE) -> pd.DataFrame:

@@ -119,16 +119,18 @@ def _measure_ranges() -> dict[str, tuple[float, float]]:
     ranges = {f"{kind}_{label}": (0.0, 1.0) for kind in shares for label in LABELS}
     for name in ("success_rate", "group_found"):
         ranges[name] = (0.0, 1.0)
-    for name in ("final_valence", "final_arousal"):
-        ranges[name] = (-1.0, 1.0)
+    # final_valence and final_arousal have no fixed range: felt points keep the own radius
+    # under contagion (felt arousal reaches about 3.9 at preference 5) and valence scales with
+    # the preference gap, so clipping their intervals to [-1, 1] would cut true values
     for name in ("time_to_find", "group_time_to_find", "time_to_find_finders"):
         ranges[name] = (0.0, np.inf)  # a step count; the run length T bounds it too
     return ranges
 
 
 MEASURE_RANGES: dict[str, tuple[float, float]] = _measure_ranges()
-"""The values a summarised measure can take: proportions in [0, 1], valence and arousal in
-[−1, 1], times to find at least 0. :func:`summarise` clips its intervals to them."""
+"""The values a summarised measure can take: proportions in [0, 1], times to find at least 0.
+:func:`summarise` clips its intervals to them. Valence and arousal are not bounded here: a
+felt point can pass ±1 under contagion."""
 
 
 def summarise(

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import K, NotApplicable, _compact, _Index, _undefined
+from .index import K, NotApplicable, _compact, _Index, _origin_note, _undefined
 
 
 def _edge_arrays(edges: Any, num_nodes: int, metric: str) -> tuple[np.ndarray, np.ndarray, int]:
@@ -120,4 +120,5 @@ def assortativity(traces: pd.DataFrame, edges: Any = None) -> pd.DataFrame:
     """
     ix = _Index(traces, "assortativity")
     frame = ix.step_frame(agents=ix.agents_per_step, **_assortativity(ix, edges))
+    _origin_note(frame, traces)
     return _undefined(frame, "assortativity", "no neighbouring pair, or one label among pairs")

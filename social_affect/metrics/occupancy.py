@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS
-from .index import K, _Index
+from .index import K, _Index, _origin_note
 
 
 def _occupancy_counts(ix: _Index) -> np.ndarray:
@@ -43,7 +43,7 @@ def label_occupancy(traces: pd.DataFrame) -> pd.DataFrame:
             "fraction": (counts / ix.agents_per_step[:, None]).ravel(),
         }
     )
-    return frame
+    return _origin_note(frame, traces)
 
 
 def _label_entropy(ix: _Index) -> np.ndarray:
@@ -69,4 +69,5 @@ def label_entropy(traces: pd.DataFrame) -> pd.DataFrame:
     DataFrame per (run_id, t): ``condition``, ``run_id``, ``t``, ``agents``, ``label_entropy``.
     """
     ix = _Index(traces, "label_entropy")
-    return ix.step_frame(agents=ix.agents_per_step, label_entropy=_label_entropy(ix))
+    frame = ix.step_frame(agents=ix.agents_per_step, label_entropy=_label_entropy(ix))
+    return _origin_note(frame, traces)

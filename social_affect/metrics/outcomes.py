@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS
-from .index import _LABEL_INDEX, K, _Index, _require, _run_keys, _undefined
+from .index import _LABEL_INDEX, K, _Index, _origin_note, _require, _run_keys, _undefined
 from .intervals import summarise
 
 
@@ -27,7 +27,7 @@ def agent_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     DataFrame per (run, agent): ``condition``, ``run_id``, ``agent``, ``steps``, ``found``,
     ``time_to_find``, ``final_label``, ``final_valence``, ``final_arousal``.
     """
-    return _agent_outcomes(_Index(traces, "agent_outcomes"))
+    return _origin_note(_agent_outcomes(_Index(traces, "agent_outcomes")), traces)
 
 
 def _agent_outcomes(ix: _Index) -> pd.DataFrame:
@@ -114,6 +114,7 @@ def run_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
         frame[f"final_{name}"] = fractions[:, k]
     for k, name in enumerate(LABELS):
         frame[f"share_{name}"] = shares[:, k]
+    _origin_note(frame, traces)
     return _undefined(
         frame, "time_to_find_finders", "no agent of the run found the object (finders 0)"
     )

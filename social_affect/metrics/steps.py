@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from .geometry import _centroid, _spread
-from .index import NotApplicable, _Index, _undefined
+from .index import NotApplicable, _Index, _origin_note, _undefined
 from .mixing import _assortativity
 from .occupancy import _label_entropy
 from .polarisation import _bimodality
@@ -51,4 +51,4 @@ def step_metrics(traces: pd.DataFrame, edges: Any = None) -> pd.DataFrame:
     if "assortativity" in frame:
         _undefined(frame, "assortativity", "no neighbouring pair, or one label among pairs")
     frame.attrs["not_applicable"] = reasons
-    return frame
+    return _origin_note(frame, traces)

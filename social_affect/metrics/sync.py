@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .index import _group_sum, _Index
+from .index import _group_sum, _Index, _origin_note
 
 
 def _synchrony(ix: _Index) -> dict[str, np.ndarray]:
@@ -48,4 +48,4 @@ def synchrony(traces: pd.DataFrame) -> pd.DataFrame:
     ``synchrony_weighted``.
     """
     ix = _Index(traces, "synchrony")
-    return ix.step_frame(agents=ix.agents_per_step, **_synchrony(ix))
+    return _origin_note(ix.step_frame(agents=ix.agents_per_step, **_synchrony(ix)), traces)
