@@ -47,6 +47,13 @@ of the observer's own outcome ``o_t`` at its own node ``n_t``:
 
     q(x) ∝ prior(x) P(o_t | x, n_t) prod_{seen (ℓ, k)} P(ℓ | x, k).             (3)
 
+Numerically, (3) is a sum of logs shifted by its largest value over the states the own
+outcome allows (many labels can put "absent" hundreds of nats up for an agent that sees the
+object), and since every ``P(ℓ | x, k) >= ε / K > 0`` no state the own outcome allows is
+left at 0: one that falls past float64's range is held at its smallest normal number, so a
+later observation there stays possible, as in exact arithmetic. A remembered D that float64
+holds at 0 somewhere is refused at detection 1 (:func:`check_prior_in_range`).
+
 This posterior is the one the observer carries on and plans with (``q_object``, entropy,
 arousal, planning). Utility, expected utility and so the observer's own valence are
 unchanged: they concern its own outcome under its own prior.
