@@ -32,6 +32,14 @@ DISPLAYS: tuple[str, ...] = ("honest", "random", "none")
 """What an agent shows with each move: its felt label, a uniform random label, or nothing."""
 PRIOR_KINDS: tuple[str, ...] = ("uniform", "remembered", "given")
 """The forms of D: uniform, ``softmax(precision * onehot(remembered))``, or given values."""
+MAX_CERTAIN_PRECISION = 700.0
+"""Largest ``|precision|`` of a remembered prior at detection 1: ``exp(-700)`` ≈ 1e-304 is still
+a positive float64, ``exp(-746)`` is 0."""
+MAX_HORIZON = 100
+"""Longest planning horizon H, as ``paper --horizon`` allows: 100 moves look more than twice
+past the paper's longest run (44 rows). Each agent-step's planning costs O(H N (deg + 1))
+(the backward recursion: H levels, each a sum over every node's successors), so time grows
+linearly with H; without a bound a mistyped horizon would run for ever."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +75,9 @@ def _choice(choices: tuple[str, ...]) -> Setting:
 SETTINGS: dict[str, Setting] = {
     "detection": _number(lambda x: 0.5 < x <= 1.0, "a number in (0.5, 1]"),
     "preference": _number(lambda x: True, "a finite number"),
-    "horizon": Setting(lambda v: is_integer(v) and v >= 1, int, "an integer >= 1"),
+    "horizon": Setting(
+        lambda v: is_integer(v) and 1 <= v <= MAX_HORIZON, int, f"an integer in 1..{MAX_HORIZON}"
+    ),
     "gamma": _number(lambda x: x > 0, "a number > 0"),
     "alpha": _number(lambda x: x > 0, "a number > 0"),
     "selection": _choice(SELECTIONS),
@@ -274,6 +284,27 @@ class AgentSpec:
             raise ValueError(f"prior must be a Prior, got {type(self.prior).__name__}")
         for name in SETTINGS:
             object.__setattr__(self, name, setting(name, getattr(self, name)))
+        if self.prior_underflows():
+            raise ValueError(
+                f"prior precision must be within ±{MAX_CERTAIN_PRECISION:g} with detection = 1, "
+                f"got {self.prior.precision:g}: beyond it exp(-|precision|) underflows, D is "
+                "exactly 0 at some states and an observation there has zero probability (use "
+                "detection < 1 or a smaller precision)"
+            )
+
+    def prior_underflows(self) -> bool:
+        """Whether D holds an exact 0 that, at detection 1, makes an outcome impossible.
+
+        A remembered prior of ``|precision|`` past :data:`MAX_CERTAIN_PRECISION` stores
+        ``exp(-|precision|)`` as 0 in float64; with detection 1 a miss (or a sighting) there
+        then has zero probability and the first step fails. Below detection 1 no outcome
+        rules a state out, so such a prior still runs.
+        """
+        return (
+            self.detection == 1.0
+            and self.prior.kind == "remembered"
+            and abs(self.prior.precision) > MAX_CERTAIN_PRECISION
+        )
 
     @property
     def log_c(self) -> np.ndarray:
