@@ -113,7 +113,7 @@ def test_with_horizon_changes_only_the_horizon():
 
 
 def test_with_horizon_validates():
-    with pytest.raises(ValueError, match=r"horizon must be an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match=r"horizon must be an integer in 1\.\.100, got 0"):
         get_scenario("paper_s1").with_horizon(0)
 
 
@@ -148,7 +148,7 @@ def test_scenario_validation(changes, message):
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"horizon": -1}, r"horizon must be an integer >= 1, got -1"),
+        ({"horizon": -1}, r"horizon must be an integer in 1\.\.100, got -1"),
         ({"detection": 0.5}, r"detection must be a number in \(0\.5, 1\], got 0\.5"),
         ({"detection": 0.3}, r"detection must be a number in \(0\.5, 1\], got 0\.3"),
         ({"detection": 1.01}, r"detection must be a number in \(0\.5, 1\], got 1\.01"),
