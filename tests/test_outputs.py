@@ -292,6 +292,18 @@ def test_a_failed_take_back_keeps_the_old_files_and_names_where(tmp_path, monkey
     assert lost == [], "files of the old run lost"
 
 
+def test_a_folder_that_changed_hands_while_staging_is_not_swapped_into(tmp_path):
+    out = tmp_path / "paper"
+    _paper_run(out, "old")
+    with pytest.raises(UsageError, match="made by 'social-affect run'"):
+        with staged_output(out, command="paper") as stage:
+            (stage / "report.md").write_text("new")
+            # meanwhile another command took the folder over
+            (out / "provenance.json").write_text(json.dumps({**MARKER, "command": "run"}))
+    assert (out / "report.md").read_text() == "old"
+    assert _siblings(out) == []
+
+
 def test_sigint_during_the_swap_waits_until_the_folder_is_whole(
     tmp_path, monkeypatch, python_sigint
 ):
@@ -350,8 +362,13 @@ def test_provenance_header_says_what_produced_the_run():
 
 
 def test_git_commit_ignores_a_repository_the_package_merely_sits_in(tmp_path):
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "f").write_text("x")
+    subprocess.run([*git, "add", "pkg/f"], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "one"], check=True)  # a HEAD to be found
+    assert outputs.git_commit(tmp_path)["commit"]  # its own top level counts
     assert outputs.git_commit(tmp_path / "pkg") is None
 
 
