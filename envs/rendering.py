@@ -7,8 +7,9 @@ The image shows the graph (grey edges, white nodes numbered when there are at mo
 objects (gold stars) and the agents, each on a small ring around its node so that agents
 sharing a node stay visible. Two styles colour the agents:
 
-* ``"labels"``: by the label each displayed in the last step (a qualitative palette with a
-  legend; grey when nothing was shown);
+* ``"labels"``: by the label each displayed in the last step (the label colours of the
+  analysis figures, :data:`social_affect.plotting.LABEL_COLOURS`, with a legend; grey when
+  nothing was shown);
 * ``"names"``: one distinct colour per agent, with its name beside it (up to
   :data:`MAX_NAMED` agents; beyond that, colours only) and, when displays are on, the label it
   showed.
@@ -113,12 +114,16 @@ def node_positions(config: SocialSearchConfig, layout: str) -> np.ndarray:
 
 
 def label_colours() -> np.ndarray:
-    """RGBA per label index 0..K-1 (a qualitative palette) plus grey for "nothing shown"."""
-    from matplotlib import colormaps
+    """RGBA per label index 0..K-1, then grey for "nothing shown"; shape (K + 1, 4).
 
-    # tab10 without its grey (index 7), which is kept for "nothing shown".
-    colours = colormaps["tab10"](np.array([0, 1, 2, 3, 4, 5, 6, 8])[:NUM_LABELS])
-    return np.vstack([colours, [0.6, 0.6, 0.6, 1.0]])
+    The project's one palette (:data:`social_affect.plotting.LABEL_COLOURS`), so a label has
+    the same colour here as in the analysis figures.
+    """
+    from matplotlib.colors import to_rgba_array
+
+    from social_affect.plotting.style import LABEL_COLOURS, NOTHING_SHOWN
+
+    return to_rgba_array([LABEL_COLOURS[name] for name in LABELS[:NUM_LABELS]] + [NOTHING_SHOWN])
 
 
 def agent_colours(num_agents: int) -> np.ndarray:

@@ -563,7 +563,8 @@ FIGURES = [
 
 
 def test_every_figure_function_is_tested():
-    names = {n for n in plotting.__all__ if n.endswith("_figure") and n != "new_figure"}
+    drawing = set(plotting.__all__) - {"new_figure", "save_figure"}
+    names = {n for n in drawing if n.endswith("_figure")}
     assert len(names) == len(FIGURES) == 11
 
 

@@ -4,7 +4,9 @@ The only matplotlib user. Importing it chooses no backend and no function touche
 global state: every figure is a :class:`matplotlib.figure.Figure` on its own Agg canvas
 (:mod:`.canvas`), so the package works unchanged in a notebook, a script or a headless
 server. Every ``*_figure`` function returns the Figure when called without a ``path``, and
-with one writes the PNG there (atomically) and returns the path, as before. Every function
+with one writes the PNG there (atomically) and returns the path, as before;
+:func:`save_figure` writes a Figure as PNG, SVG and/or PDF at a chosen dpi, byte-identical
+from run to run (:mod:`.canvas`). Every function
 takes the tables the project writes (traces, per-step metrics), so any figure can be redrawn
 from a saved file.
 
@@ -33,7 +35,16 @@ from __future__ import annotations
 
 from ..emotion import LABELS
 from .animation import run_animation
-from .canvas import finish, new_figure, save_png
+from .canvas import (
+    DPI_RANGE,
+    FIGURE_FORMATS,
+    check_dpi,
+    finish,
+    new_figure,
+    parse_formats,
+    save_figure,
+    save_png,
+)
 from .circumplex import circumplex_axes, draw_circumplex, number_trajectories
 from .collective import (
     collective_circumplex_figure,
@@ -49,7 +60,13 @@ from .conditions import (
     mean_band,
     synchrony_figure,
 )
-from .graphs import draw_graph_snapshot, graph_figure, graph_layout, graph_snapshot_figure
+from .graphs import (
+    draw_graph_snapshot,
+    graph_figure,
+    graph_layout,
+    graph_snapshot_figure,
+    seen_object_nodes,
+)
 from .numbering import TLabel, place_t_labels, t_labels
 from .paper import (
     BELIEF_NORM_GAMMA,
@@ -58,17 +75,21 @@ from .paper import (
     circumplex_panels_figure,
     draw_beliefs,
 )
-from .style import LABEL_COLOURS, T_CMAP, T_FONTSIZE
+from .style import LABEL_COLOURS, NOTHING_SHOWN, T_CMAP, T_FONTSIZE
 
 __all__ = [
     "BELIEF_NORM_GAMMA",
+    "DPI_RANGE",
+    "FIGURE_FORMATS",
     "LABELS",
     "LABEL_COLOURS",
+    "NOTHING_SHOWN",
     "SYNCHRONY_PANELS",
     "T_CMAP",
     "T_FONTSIZE",
     "TLabel",
     "beliefs_figure",
+    "check_dpi",
     "circumplex_axes",
     "circumplex_figure",
     "circumplex_panels_figure",
@@ -89,9 +110,12 @@ __all__ = [
     "mean_band",
     "new_figure",
     "number_trajectories",
+    "parse_formats",
     "place_t_labels",
     "run_animation",
+    "save_figure",
     "save_png",
+    "seen_object_nodes",
     "synchrony_figure",
     "t_labels",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,13 @@ from matplotlib.animation import FuncAnimation
 from .canvas import new_figure, save_gif
 from .circumplex import _rim
 from .collective import _trail_segments, draw_collective_circumplex
-from .graphs import _agent_offsets, _edge_array, draw_graph_snapshot, graph_layout
+from .graphs import (
+    _agent_offsets,
+    _edge_array,
+    _object_nodes,
+    draw_graph_snapshot,
+    graph_layout,
+)
 from .style import LABEL_COLOURS, _wrapped
 from .tables import _one_run, _require_columns
 
@@ -28,6 +35,7 @@ def run_animation(
     max_frames: int = 60,
     dpi: int = 70,
     title: str = "",
+    object_nodes: int | Sequence[int] | None = None,
 ) -> Path:
     """An animated GIF of one run: the collective circumplex (and the graph when given).
 
@@ -41,6 +49,10 @@ def run_animation(
         (and ``node`` when drawing the graph).
     edges, num_nodes : optional
         The world graph; adds a panel with every agent on its node.
+    object_nodes : int or sequence of int, optional
+        Ringed in red on the graph panel; by default the nodes where an agent of the run saw
+        its object (:func:`.graphs.seen_object_nodes`: exact in these worlds, but an object
+        nobody saw is not marked); ``()`` for none.
     """
     run = _one_run(run, one_agent=False)
     _require_columns(run, ["t", "agent", "valence", "arousal", "label"], "the run")
@@ -63,8 +75,13 @@ def run_animation(
         gax = fig.add_subplot(grid[0, 1])
         edges = _edge_array(edges, num_nodes)
         positions = graph_layout(edges, num_nodes)
-        draw_graph_snapshot(gax, run[run["t"] == frames[0]], edges, num_nodes, positions)
+        objects = _object_nodes(run, object_nodes, num_nodes)
+        handle = draw_graph_snapshot(
+            gax, run[run["t"] == frames[0]], edges, num_nodes, positions, object_nodes=objects
+        )
         graph_points = gax.collections[-1]
+        if handle is not None:
+            gax.legend(handles=[handle], loc="lower right", fontsize=7, frameon=False)
     heading = fig.suptitle("", fontsize=10)
     by_t = {t: part.sort_values("agent", kind="stable") for t, part in run.groupby("t")}
 

@@ -1,4 +1,13 @@
-"""The world graph: a deterministic layout, the graph (Fig. 2a), agents on it at one t."""
+"""The world graph: a deterministic layout, the graph (Fig. 2a), agents on it at one t.
+
+The object's node. Fig. 2a, the snapshots and the animation mark it the same way (a red ring
+on a pale red node, :data:`OBJECT_EDGE` / :data:`OBJECT_FILL`). Traces of multi-agent runs do
+not store where the object is, so unless the caller names the node(s), they are read from
+the run (:func:`seen_object_nodes`): every node where some agent's ``visible`` was true.
+The world's visibility is exact (an agent sees its object exactly when on its node), so each
+such node is an object's node; an object nobody saw is not marked (pass ``object_nodes``, for
+instance ``provenance.json``'s ``world.object`` when it is a fixed node, to mark it anyway).
+"""
 
 from __future__ import annotations
 
@@ -16,8 +25,15 @@ from .style import LABEL_COLOURS, _label_legend, _wrapped
 from .tables import _one_run, _require_columns
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+OBJECT_EDGE = "red"
+"""Ring colour of the object's node (no label colour is this pure red)."""
+OBJECT_FILL = "#fde0e0"
+START_EDGE, START_FILL = "tab:blue", "#dbe9f6"
 
 
 def _edge_array(edges, num_nodes: int) -> np.ndarray:
@@ -159,6 +175,35 @@ def _draw_graph(
     ax.set_axis_off()
 
 
+def _mark_nodes(ax: Axes, xy: np.ndarray, size: float, edge: str, fill: str, name: str) -> Line2D:
+    """Ring the nodes at ``xy`` (shape (k, 2)) over the plain ones; their legend handle."""
+    ax.scatter(xy[:, 0], xy[:, 1], s=size, color=fill, edgecolors=edge, linewidths=2.4,
+               zorder=2.5)  # fmt: skip
+    return Line2D([], [], marker="o", linestyle="", markersize=9, color=fill,
+                  markeredgecolor=edge, markeredgewidth=2.0, label=name)  # fmt: skip
+
+
+def seen_object_nodes(run: pd.DataFrame) -> list[int]:
+    """The nodes where some agent of ``run`` saw its object (``visible``), sorted.
+
+    See the module notes: an object's node in a world of exact visibility; empty when the
+    run has no ``visible`` column or nobody saw anything.
+    """
+    if "visible" not in run or "node" not in run:
+        return []
+    return sorted({int(n) for n in run.loc[run["visible"].astype(bool), "node"]})
+
+
+def _object_nodes(run: pd.DataFrame, object_nodes, num_nodes: int) -> list[int]:
+    """``object_nodes`` checked (one node, several, or None: read from the run)."""
+    if object_nodes is None:
+        return seen_object_nodes(run)
+    nodes = np.atleast_1d(np.asarray(object_nodes, dtype=np.int64))
+    if nodes.size and (nodes.min() < 0 or nodes.max() >= num_nodes):
+        raise ValueError(f"object_nodes must be nodes in 0..{num_nodes - 1}, got {nodes.tolist()}")
+    return sorted(set(nodes.tolist()))
+
+
 def _node_size(num_nodes: int) -> float:
     return float(np.clip(6000.0 / num_nodes, 12.0, 420.0))
 
@@ -199,17 +244,12 @@ def graph_figure(
     _draw_graph(ax, positions, edges, node_size=size, numbers=num_nodes <= 60)
     handles = []
     for node, colour, fill, name in (
-        (start_node, "tab:blue", "#dbe9f6", "agent starts"),
-        (object_node, "red", "#fde0e0", "object"),
+        (start_node, START_EDGE, START_FILL, "agent starts"),
+        (object_node, OBJECT_EDGE, OBJECT_FILL, "object"),
     ):
         if node is None:
             continue
-        ax.scatter(*positions[node], s=size, color=fill, edgecolors=colour, linewidths=2.4,
-                   zorder=2.5)  # fmt: skip
-        handles.append(
-            Line2D([], [], marker="o", linestyle="", markersize=9, color=fill,
-                       markeredgecolor=colour, markeredgewidth=2.0, label=name)
-        )  # fmt: skip
+        handles.append(_mark_nodes(ax, positions[[node]], size, colour, fill, name))
     if handles:
         ax.legend(handles=handles, loc="upper right", fontsize=8, frameon=False)
     ax.set_title(_wrapped(title, 4.0, 10), fontsize=10)
@@ -237,17 +277,28 @@ def draw_graph_snapshot(
     edges,
     num_nodes: int,
     positions: np.ndarray | None = None,
-) -> None:
-    """Draw the graph and every agent at its node at one t, coloured by its label."""
+    object_nodes: Sequence[int] = (),
+) -> Line2D | None:
+    """Draw the graph, the object's node(s) ringed, and every agent at its node at one t,
+    coloured by its label.
+
+    Returns the object's legend handle (None without ``object_nodes``). The agents are the
+    axes' last collection, for an animation to move.
+    """
     edges = _edge_array(edges, num_nodes)
     positions = graph_layout(edges, num_nodes) if positions is None else positions
     _draw_graph(ax, positions, edges, node_size=_node_size(num_nodes), numbers=num_nodes <= 30)
+    handle = None
+    if len(object_nodes):
+        xy = positions[np.asarray(object_nodes, dtype=np.int64)]
+        handle = _mark_nodes(ax, xy, _node_size(num_nodes), OBJECT_EDGE, OBJECT_FILL, "object")
     step = step.sort_values("agent", kind="stable") if "agent" in step else step
     nodes = step["node"].to_numpy(dtype=np.int64)
     xy = positions[nodes] + _agent_offsets(nodes, 0.28)
     colours = [LABEL_COLOURS.get(str(label), "0.5") for label in step["label"]]
     ax.scatter(xy[:, 0], xy[:, 1], c=colours, s=max(8.0, _node_size(num_nodes) * 0.35),
                edgecolors="black", linewidths=0.5, zorder=5)  # fmt: skip
+    return handle
 
 
 def graph_snapshot_figure(
@@ -258,12 +309,15 @@ def graph_snapshot_figure(
     t: int | None = None,
     title: str = "",
     dpi: int = 100,
+    object_nodes: int | Sequence[int] | None = None,
 ) -> Figure | Path:
     """The graph at one step of one run, every agent on its node coloured by its label.
 
     ``t`` defaults to the run's last step. Agents sharing a node sit on a small ring round it;
-    a grid world is drawn as a grid (see :func:`graph_layout`). Returns the Figure, or with
-    a ``path`` the PNG written there.
+    a grid world is drawn as a grid (see :func:`graph_layout`). The object's node(s) are
+    ringed in red: ``object_nodes`` when given (``()`` for none), else the nodes where an
+    agent of the run saw its object (:func:`seen_object_nodes`, see the module notes).
+    Returns the Figure, or with a ``path`` the PNG written there.
     """
     run = _one_run(run, one_agent=False)
     _require_columns(run, ["t", "node", "label"], "the run")
@@ -271,10 +325,11 @@ def graph_snapshot_figure(
     step = run[run["t"] == t]
     if step.empty:
         raise ValueError(f"the run has no rows at t = {t} (t runs {run['t'].min()}..)")
+    objects = _object_nodes(run, object_nodes, num_nodes)
     fig = new_figure(figsize=(5.4, 4.6), layout="constrained")
     ax = fig.subplots()
-    draw_graph_snapshot(ax, step, edges, num_nodes)
-    _label_legend(ax, set(step["label"].astype(str)), loc="upper left",
-                  bbox_to_anchor=(1.0, 1.0))  # fmt: skip
+    handle = draw_graph_snapshot(ax, step, edges, num_nodes, object_nodes=objects)
+    _label_legend(ax, set(step["label"].astype(str)), extra=[handle] if handle else [],
+                  loc="upper left", bbox_to_anchor=(1.0, 1.0))  # fmt: skip
     ax.set_title(_wrapped(title or f"t = {t}", 4.4, 10), fontsize=10)
     return finish(fig, path, dpi)

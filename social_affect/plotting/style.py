@@ -1,4 +1,9 @@
-"""Shared styling: the label colours, the t colour map, titles that wrap, legends."""
+"""Shared styling: the label colours, the t colour map, titles that wrap, legends.
+
+:data:`LABEL_COLOURS` is the project's one palette of label colours: every figure here and
+the environment's ``rgb_array`` image (:func:`envs.rendering.label_colours`) take theirs from
+it, so a label has the same colour wherever it is drawn.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from matplotlib.lines import Line2D
 from ..emotion import LABELS
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.axes import Axes
 
 LABEL_COLOURS: dict[str, str] = {
@@ -25,6 +31,8 @@ LABEL_COLOURS: dict[str, str] = {
     "relaxed": "#2ca02c",
 }
 """One colour per label, hues running round the circumplex (warm = aroused, cool = calm)."""
+NOTHING_SHOWN = "#999999"
+"""Grey for an agent that shows no label (the environment's "not seen" display)."""
 
 T_CMAP = "viridis"
 T_FONTSIZE = 7.0
@@ -43,10 +51,13 @@ def _condition_colours(conditions: Sequence[str]) -> dict[str, tuple]:
     return {c: cmap(i % 10) for i, c in enumerate(conditions)}
 
 
-def _label_legend(ax: Axes, present: Sequence[str] = LABELS, **kwargs) -> None:
+def _label_legend(
+    ax: Axes, present: Sequence[str] = LABELS, extra: Sequence[Artist] = (), **kwargs
+) -> None:
+    """A legend of the labels in ``present`` (in :data:`LABELS` order), then ``extra``."""
     handles = [
         Line2D([], [], marker="o", linestyle="", color=LABEL_COLOURS[name], label=name,
                    markeredgecolor="black", markeredgewidth=0.4)
         for name in LABELS if name in present
     ]  # fmt: skip
-    ax.legend(handles=handles, fontsize=7, frameon=False, **kwargs)
+    ax.legend(handles=[*handles, *extra], fontsize=7, frameon=False, **kwargs)
