@@ -60,6 +60,7 @@ from .conditions import (
     mean_band,
     synchrony_figure,
 )
+from .dose import MAX_SERIES, dose_response_figure, series_chunks
 from .graphs import (
     draw_graph_snapshot,
     graph_figure,
@@ -76,6 +77,7 @@ from .paper import (
     draw_beliefs,
 )
 from .style import LABEL_COLOURS, NOTHING_SHOWN, T_CMAP, T_FONTSIZE
+from .survival import survival_figure
 
 __all__ = [
     "BELIEF_NORM_GAMMA",
@@ -83,6 +85,7 @@ __all__ = [
     "FIGURE_FORMATS",
     "LABELS",
     "LABEL_COLOURS",
+    "MAX_SERIES",
     "NOTHING_SHOWN",
     "SYNCHRONY_PANELS",
     "T_CMAP",
@@ -97,6 +100,7 @@ __all__ = [
     "condition_bands_figure",
     "condition_intervals_figure",
     "conditions_overview_figure",
+    "dose_response_figure",
     "draw_beliefs",
     "draw_circumplex",
     "draw_collective_circumplex",
@@ -116,6 +120,8 @@ __all__ = [
     "save_figure",
     "save_png",
     "seen_object_nodes",
+    "series_chunks",
+    "survival_figure",
     "synchrony_figure",
     "t_labels",
 ]
