@@ -26,7 +26,7 @@ NUMPY_CORE = {
 ALLOWED_THIRD_PARTY = {
     "worlds": {"numpy", "networkx"},
     "traces": {"numpy", "pandas", "pyarrow"},
-    "metrics": {"numpy", "pandas"},
+    "metrics": {"numpy", "pandas", "scipy"},
     "plotting": {"numpy", "matplotlib", "pandas"},
 }
 FIRST_PARTY = {"social_affect", "envs", "experiments"}

@@ -11,6 +11,7 @@ import networkx as nx
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from social_affect import metrics as M
 from social_affect.emotion import LABELS, label_index, polar
@@ -469,27 +470,6 @@ def test_empathic_accuracy_is_the_mean_probability_and_log_score():
 # task outcomes and intervals
 
 
-@pytest.mark.parametrize("p", [0.6, 0.9, 0.975, 0.995])
-def test_student_t_quantile_matches_closed_forms(p):
-    assert M.student_t_quantile(p, 1) == pytest.approx(math.tan(math.pi * (p - 0.5)), rel=1e-11)
-    assert M.student_t_quantile(p, 2) == pytest.approx(
-        (2 * p - 1) / math.sqrt(2 * p * (1 - p)), rel=1e-11
-    )
-    alpha = 4 * p * (1 - p)
-    q = math.cos(math.acos(math.sqrt(alpha)) / 3) / math.sqrt(alpha)
-    assert M.student_t_quantile(p, 4) == pytest.approx(2 * math.sqrt(q - 1), rel=1e-10)
-    assert M.student_t_quantile(1 - p, 4) == pytest.approx(-2 * math.sqrt(q - 1), rel=1e-10)
-
-
-def test_student_t_quantile_tends_to_the_normal_and_inverts_the_cdf():
-    assert M.student_t_quantile(0.975, 1e8) == pytest.approx(1.959963984540054, abs=1e-6)
-    for dof in (3, 7.5, 29, 1000):
-        assert M.student_t_cdf(float(M.student_t_quantile(0.975, dof)), dof) == pytest.approx(
-            0.975, abs=1e-13
-        )
-    assert np.isnan(M.student_t_quantile(0.975, 0))
-
-
 def test_task_outcomes_per_agent_run_and_condition():
     steps = 10
     parts = []
@@ -525,14 +505,18 @@ def test_task_outcomes_per_agent_run_and_condition():
     assert list(summary.index) == list(M.OUTCOME_MEASURES)
     success = summary.loc["success_rate"]
     values = np.array([0.5, 1.0, 0.0])
-    half = M.student_t_quantile(0.975, 2) * values.std(ddof=1) / math.sqrt(3)
+    # a fractional share: the t interval on the logit scale, slope 1/(p(1-p)) = 4 at p = 1/2
+    half = stats.t.ppf(0.975, 2) * 4 * values.std(ddof=1) / math.sqrt(3)
     assert success["n"] == 3
     assert success["mean"] == pytest.approx(0.5)
-    # a proportion's interval is clipped to [0, 1]
+    assert success["interval"] == "logit t"
     assert (success["ci_low"], success["ci_high"]) == pytest.approx(
-        (max(0.5 - half, 0.0), min(0.5 + half, 1.0))
+        (1 / (1 + math.exp(half)), 1 / (1 + math.exp(-half)))
     )
-    assert 0.5 + half > 1.0
+    assert summary.loc["group_found", "interval"] == "wilson"  # 0/1 per run: 2 of 3
+    assert summary.loc["group_found", "ci_low"] == pytest.approx(
+        stats.binomtest(2, 3).proportion_ci(method="wilson").low
+    )
     # censored measures count every seed; the finders-only one leaves out the seed nobody found
     assert summary.loc["time_to_find", "n"] == 3
     assert summary.loc["time_to_find", "mean"] == pytest.approx((6.5 + 3.5 + 10) / 3)
@@ -762,24 +746,34 @@ def test_probabilities_outside_the_unit_interval_are_rejected():
         M.empathic_accuracy(bad)
 
 
-def test_summarise_clips_a_proportions_interval_to_what_it_can_take():
+def test_summarise_keeps_intervals_inside_the_range_by_a_transform():
     runs = pd.DataFrame(
         {
             "condition": "a",
             "success_rate": [1.0, 1.0, 1.0, 0.75],
-            "spread": [1.0, 1.0, 1.0, 0.75],  # same numbers, no range: not clipped
+            "spread": [1.0, 1.0, 1.0, 0.75],  # same numbers, range [0, inf): log scale
             "time_to_find": [0.0, 0.0, 0.0, 0.5],  # a time is never negative
+            "centroid_valence": [1.0, 1.0, 1.0, 0.75],  # unbounded: plain t
         }
     )
-    table = M.summarise(runs, ["success_rate", "spread", "time_to_find"]).set_index("measure")
-    half = M.student_t_quantile(0.975, 3) * np.std(runs["success_rate"], ddof=1) / 2
-    mean = runs["success_rate"].mean()
-    assert table.loc["success_rate", "ci_high"] == 1.0
-    assert table.loc["success_rate", "ci_low"] == pytest.approx(mean - half)
-    assert table.loc["spread", "ci_high"] == pytest.approx(mean + half)
-    assert mean + half > 1.0  # the unclipped interval does pass 1
-    assert table.loc["time_to_find", "ci_low"] == 0.0
-    assert table.loc["time_to_find", "ci_high"] == pytest.approx(0.125 + 2 * half)
+    measures = ["success_rate", "spread", "time_to_find", "centroid_valence"]
+    table = M.summarise(runs, measures).set_index("measure")
+    q = stats.t.ppf(0.975, 3)
+    sd, mean = np.std(runs["success_rate"], ddof=1), runs["success_rate"].mean()
+    t_half = q * sd / 2
+    assert mean + t_half > 1.0  # the plain t interval does pass 1
+    assert table.loc["centroid_valence", "ci_high"] == pytest.approx(mean + t_half)
+    assert table.loc["centroid_valence", "interval"] == "t"
+    logit_half = t_half / (mean * (1 - mean))
+    logit = math.log(mean / (1 - mean))
+    assert table.loc["success_rate", "ci_high"] == pytest.approx(
+        1 / (1 + math.exp(-logit - logit_half))
+    )
+    assert table.loc["success_rate", "ci_high"] < 1.0
+    assert table.loc["spread", "ci_high"] == pytest.approx(mean * math.exp(t_half / mean))
+    assert table.loc["spread", "interval"] == "log t"
+    low = table.loc["time_to_find", "ci_low"]
+    assert 0.0 < low == pytest.approx(0.125 * math.exp(-q * 0.25 / 2 / 0.125))
 
 
 # --------------------------------------------------------------------------------------------
@@ -962,13 +956,12 @@ def test_interval_inputs_outside_their_ranges_are_refused():
     for level in (0.0, 1.0, 1.5):
         with pytest.raises(ValueError, match="level must lie in \\(0, 1\\)"):
             M.summarise(runs, ["success_rate"], level=level)
-    for p in (0.0, 1.0, -0.5, 1.5):
-        with pytest.raises(ValueError, match="quantile probabilities must lie in \\(0, 1\\)"):
-            M.student_t_quantile(p, 5)
-    for dof in (0.0, -1.0):
-        with pytest.raises(ValueError, match="degrees of freedom must be positive"):
-            M.student_t_cdf(1.0, dof)
-    assert M.student_t_cdf(0.0, 3) == 0.5
+        with pytest.raises(ValueError, match="level must lie in \\(0, 1\\)"):
+            M.mean_interval(0.5, 0.1, 5, level=level)
+    with pytest.raises(ValueError, match=r"success_rate = 1.5 lies outside its range \(0.0, 1.0\)"):
+        M.summarise(pd.DataFrame({"success_rate": [0.2, 1.5]}), ["success_rate"])
+    with pytest.raises(ValueError, match="method must be one of"):
+        M.summarise(runs, ["success_rate"], method="studentised")
 
 
 def test_a_metric_reporter_names_its_row_unit():

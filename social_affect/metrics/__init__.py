@@ -38,13 +38,16 @@ Modules
     :mod:`.sync` synchrony; :mod:`.polarisation` bimodality; :mod:`.mixing` assortativity;
     :mod:`.steps` every per-step metric in one table; :mod:`.correlation` lagged
     cross-correlation and lead-lag; :mod:`.influence` contagion and empathic accuracy;
-    :mod:`.outcomes` task outcomes; :mod:`.intervals` the Student-t intervals over seeds;
+    :mod:`.outcomes` task outcomes; :mod:`.intervals` intervals over seeds (Wilson,
+    transformed t, t, bootstrap); :mod:`.survival` Kaplan–Meier of the times to find;
+    :mod:`.comparisons` conditions against a reference, paired by seed, Holm-adjusted;
     :mod:`.registry` :data:`METRICS`. Every public name is importable from
     ``social_affect.metrics``; no submodule is named like a function.
 """
 
 from __future__ import annotations
 
+from .comparisons import compare_conditions, holm
 from .correlation import MAX_LAG, MAX_PAIRS, MIN_OVERLAP, cross_correlation, lead_lag
 from .geometry import centroid, spread
 from .index import CHANCE, K, NotApplicable, with_condition
@@ -57,10 +60,11 @@ from .influence import (
 )
 from .intervals import (
     MEASURE_RANGES,
-    student_t_cdf,
-    student_t_quantile,
+    PROPORTIONS,
+    mean_interval,
     summarise,
     t_half_width,
+    wilson_interval,
 )
 from .mixing import assortativity
 from .occupancy import label_entropy, label_occupancy
@@ -68,6 +72,7 @@ from .outcomes import OUTCOME_MEASURES, agent_outcomes, run_outcomes, task_outco
 from .polarisation import bimodality
 from .registry import METRICS, Metric
 from .steps import step_metrics
+from .survival import survival, survival_curve
 from .sync import synchrony
 
 __all__ = [
@@ -79,6 +84,7 @@ __all__ = [
     "METRICS",
     "MIN_OVERLAP",
     "OUTCOME_MEASURES",
+    "PROPORTIONS",
     "K",
     "Metric",
     "NotApplicable",
@@ -86,22 +92,26 @@ __all__ = [
     "assortativity",
     "bimodality",
     "centroid",
+    "compare_conditions",
     "contagion",
     "contagion_paired",
     "contagion_vs_baseline",
     "cross_correlation",
     "empathic_accuracy",
+    "holm",
     "label_entropy",
     "label_occupancy",
     "lead_lag",
+    "mean_interval",
     "run_outcomes",
     "spread",
     "step_metrics",
-    "student_t_cdf",
-    "student_t_quantile",
     "summarise",
+    "survival",
+    "survival_curve",
     "synchrony",
     "t_half_width",
     "task_outcomes",
+    "wilson_interval",
     "with_condition",
 ]
