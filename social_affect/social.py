@@ -81,7 +81,7 @@ edge (happy and excited seen once each: 22.5 degrees) is labelled as its roundin
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -264,6 +264,25 @@ def _times_exp(weights: np.ndarray, log_factor: np.ndarray) -> np.ndarray:
     return np.exp(logs - logs[allowed].max())
 
 
+def _tracked_evidence(
+    agent: AgentSpec,
+    D: np.ndarray,
+    prior: np.ndarray,
+    seen_labels: Sequence[int],
+    seen_nodes: Sequence[int],
+    seen_senders: Sequence[int] | None,
+    visits: Mapping[int, Mapping[int, int]] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The log factor of equation (4) over this step's labels, and each one's accuracy."""
+    from .tracked import tracked_log_likelihood  # tracked builds on this module
+
+    if seen_senders is None or len(seen_senders) != len(seen_labels):
+        raise ValueError("the tracked reader needs seen_senders, parallel to seen_labels")
+    readings = list(zip(seen_senders, seen_nodes, seen_labels, strict=True))
+    log_labels, per_label, _ = tracked_log_likelihood(agent, D, visits or {}, readings)
+    return log_labels, per_label @ prior
+
+
 def reference_step(
     world: World,
     agent: AgentSpec,
@@ -274,8 +293,13 @@ def reference_step(
     seen_nodes: Sequence[int],
     draw: float,
     planner: str = "auto",
+    seen_senders: Sequence[int] | None = None,
+    visits: Mapping[int, Mapping[int, int]] | None = None,
 ) -> SocialStep:
     """One agent's step with the social channel, plainly: equations (1)-(3), then contagion.
+
+    With ``tom_model = "tracked"`` the labels are read with equation (4) of
+    :mod:`social_affect.tracked` in place of (1) and the product of (3).
 
     Parameters
     ----------
@@ -293,6 +317,11 @@ def reference_step(
         The uniform draw in [0, 1) for stochastic selection.
     planner : str
         Passed to :func:`social_affect.planning.action_marginals`.
+    seen_senders : sequence of int, optional
+        Who showed each seen label (parallel to ``seen_labels``); the tracked reader needs it.
+    visits : mapping, optional
+        The tracked reader's record before this step, ``{sender: {node: visits seen}}``
+        (default: none yet); :func:`social_affect.tracked.record_visits` gives the next one.
     """
     model = search_model(world, agent)
     check_prior_in_range(agent, model.D[1])
@@ -304,7 +333,12 @@ def reference_step(
     posterior = prior * outcome_likelihood(agent, prior.size, node)[outcome]
     probabilities = np.full(len(seen_labels), np.nan)
     allowed = posterior > 0
-    if agent.tom and len(seen_labels):
+    if agent.tom and len(seen_labels) and agent.tom_model == "tracked":
+        log_labels, probabilities = _tracked_evidence(
+            agent, model.D[1], prior, seen_labels, seen_nodes, seen_senders, visits
+        )
+        posterior = _times_exp(posterior, log_labels)
+    elif agent.tom and len(seen_labels):
         log_labels = np.zeros(prior.size)
         for j, (label, k) in enumerate(zip(seen_labels, seen_nodes, strict=True)):
             likelihood = tom_label_likelihood(agent, standin, int(label), int(k))

@@ -28,6 +28,10 @@ SELECTIONS: tuple[str, ...] = ("stochastic", "deterministic")
 """Action selection: sample ``softmax(alpha ln marginal)``, or take the argmax."""
 STANDINS: tuple[str, ...] = ("self", "prior")
 """Whose belief a theory-of-mind observer simulates for the other: its own prior, or D."""
+TOM_MODELS: tuple[str, ...] = ("tracked", "like_me")
+"""How a theory-of-mind observer models the other's belief: tracked from the other's own
+visits (:mod:`social_affect.tracked`), or its own stand-in (equation (1) of
+:mod:`social_affect.social`)."""
 DISPLAYS: tuple[str, ...] = ("honest", "random", "none")
 """What an agent shows with each move: its felt label, a uniform random label, or nothing."""
 PRIOR_KINDS: tuple[str, ...] = ("uniform", "remembered", "given")
@@ -87,6 +91,7 @@ SETTINGS: dict[str, Setting] = {
         lambda x: 0.0 < x <= 1.0, "a number in (0, 1] (epsilon; 0 would make labels certain)"
     ),
     "tom_standin": _choice(STANDINS),
+    "tom_model": _choice(TOM_MODELS),
     "contagion": _number(lambda x: 0.0 <= x <= 1.0, "a number in [0, 1]"),
 }
 """The rule of every scalar field of :class:`AgentSpec` (the prior has its own checks)."""
@@ -257,7 +262,12 @@ class AgentSpec:
     tom_noise : float
         ε in (0, 1]: the chance that a shown label is uniform rather than the felt one.
     tom_standin : {"self", "prior"}
-        The other's belief the observer simulates: its own prior this step, or D.
+        The other's belief the like-me reader simulates: its own prior this step, or D.
+    tom_model : {"tracked", "like_me"}
+        How the observer models the other's belief: ``tracked``, from the other's own visits
+        that the observer saw (each sender's belief under each hypothesis of where the
+        object is, :mod:`social_affect.tracked`), or ``like_me``, the stand-in of
+        ``tom_standin`` (:mod:`social_affect.social`, equation (1)). Acts only with ``tom``.
     contagion : float
         λ in [0, 1]: the felt point is ``(1 - λ) own + λ seen``.
 
@@ -277,6 +287,7 @@ class AgentSpec:
     tom: bool = False
     tom_noise: float = 0.1
     tom_standin: str = "self"
+    tom_model: str = "tracked"
     contagion: float = 0.0
 
     def __post_init__(self) -> None:

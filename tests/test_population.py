@@ -20,6 +20,7 @@ from social_affect.population import (
 from social_affect.scenarios import search_model
 from social_affect.social import predicted_label, reference_step
 from social_affect.spec import AgentSpec, Prior
+from social_affect.tracked import record_visits
 from social_affect.worlds import grid_world, move_targets, paper_world, random_world, ring_world
 
 FIELDS = (
@@ -61,6 +62,7 @@ def mixed_agents(rng, world, count, social=False, one_group=False):
                 tom=social and i % 3 != 0,
                 tom_noise=float(rng.choice([0.1, 0.4, 1.0])),
                 tom_standin="prior" if i % 5 == 4 else "self",
+                tom_model="tracked" if i % 2 else "like_me",
                 contagion=float(rng.choice([0.0, 0.5, 1.0])) if social else 0.0,
             )
         )
@@ -152,6 +154,7 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
     assert (len(pop.groups) == 1) == one_group
     beliefs = initial_beliefs(pop)
     priors = [a.prior.vector(n) for a in agents]
+    visits = [{} for _ in agents]
     nodes = rng.integers(0, n, size=count)
     targets = move_targets(world.adjacency)
     checked_labels = 0
@@ -171,6 +174,8 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
                 seen.label[mine],
                 seen.node[mine],
                 float(draws[i]),
+                seen_senders=seen.sender[mine],
+                visits=visits[i],
             )
             np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
@@ -185,6 +190,10 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
                 assert np.isnan(batched.seen_label_prob[mine]).all() == (not agent.tom)
             checked_labels += int(mine.sum()) if agent.tom else 0
             priors[i] = ref.q_object
+            if agent.tom and agent.tom_model == "tracked":
+                readings = zip(seen.sender[mine], seen.node[mine], seen.label[mine], strict=True)
+                visits[i] = record_visits(visits[i], list(readings))
+                assert visits[i] == {j: batched.beliefs.visits.record(i, j, n) for j in visits[i]}
         beliefs = batched.beliefs
         nodes = targets[nodes, batched.action]
     assert checked_labels > 20
@@ -203,6 +212,7 @@ def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, s
     agents = mixed_agents(rng, world, count, social=True, one_group=True)
     pop = build_population(world, agents)
     beliefs, priors = initial_beliefs(pop), [a.prior.vector(n) for a in agents]
+    visits = [{} for _ in agents]
     nodes = rng.integers(0, n, size=count)
     for _ in range(3):
         visible = (nodes == 2) & (rng.random(count) < 0.9)
@@ -213,13 +223,16 @@ def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, s
             mine = seen.observer == i
             ref = reference_step(
                 world, agent, priors[i], int(nodes[i]), bool(visible[i]), seen.label[mine],
-                seen.node[mine], float(draws[i]),
+                seen.node[mine], float(draws[i]), seen_senders=seen.sender[mine],
+                visits=visits[i],
             )  # fmt: skip
             np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
             np.testing.assert_allclose(
                 batched.seen_label_prob[mine], ref.seen_label_prob, rtol=0, atol=1e-12
             )
             priors[i] = ref.q_object
+            readings = zip(seen.sender[mine], seen.node[mine], seen.label[mine], strict=True)
+            visits[i] = record_visits(visits[i], list(readings))
         beliefs = batched.beliefs
         nodes = move_targets(world.adjacency)[nodes, batched.action]
 
@@ -230,7 +243,10 @@ def test_many_labels_at_tiny_noise_keep_the_posterior_finite():
     world = paper_world()
     n = world.num_nodes
     uniform = np.full(n + 1, 1 / (n + 1))
-    params = spec(D=uniform, absent_state=True, detection=1 - 1e-6, tom=True, tom_noise=1e-6)
+    params = spec(
+        D=uniform, absent_state=True, detection=1 - 1e-6, tom=True, tom_noise=1e-6,
+        tom_model="like_me",
+    )  # fmt: skip
     agents = [params] * 61
     pop = build_population(world, agents)
     found = predicted_label(agents[0], uniform, 4, 0)
@@ -246,7 +262,7 @@ def test_many_labels_at_tiny_noise_keep_the_posterior_finite():
 def test_a_label_is_read_against_its_own_node_in_the_batch():
     world = paper_world()
     uniform = np.full(14, 1 / 14)
-    agents = [spec(D=uniform, absent_state=True, tom=True) for _ in range(3)]
+    agents = [spec(D=uniform, absent_state=True, tom=True, tom_model="like_me") for _ in range(3)]
     pop = build_population(world, agents)
     found = predicted_label(agents[0], uniform, 4, 0)
     missed = predicted_label(agents[0], uniform, 9, 1)

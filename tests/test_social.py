@@ -27,9 +27,11 @@ def uniform(absent=True):
 
 
 def spec(D=None, absent_state=True, **kwargs):
-    """An agent with D given (uniform over the object states when not)."""
+    """An agent with D given (uniform over the object states when not); these tests read
+    labels with the like-me reader of equation (1) unless told otherwise (the tracked one
+    has tests/test_tracked.py)."""
     prior = Prior(absent_state=absent_state) if D is None else Prior.given(D, absent_state)
-    return AgentSpec(prior=prior, **kwargs)
+    return AgentSpec(prior=prior, **{"tom_model": "like_me", **kwargs})
 
 
 def test_unit_vectors_are_the_label_centres():

@@ -18,6 +18,7 @@ from social_affect.spec import (
     SELECTIONS,
     SETTINGS,
     STANDINS,
+    TOM_MODELS,
     AgentSpec,
     Prior,
     plain_value,
@@ -53,6 +54,7 @@ BOUNDARIES: dict[str, tuple[list, list]] = {
         [0.0, 0, JUST_BELOW_ZERO, JUST_ABOVE_ONE, True, float("nan")],
     ),
     "tom_standin": (list(STANDINS), ["other", "Self", "", None]),
+    "tom_model": (list(TOM_MODELS), ["tracked ", "Tracked", "likeme", "", None, True]),
     "contagion": (
         [0.0, 0, 1.0, 1, 0.5],
         [JUST_BELOW_ZERO, JUST_ABOVE_ONE, True, False, float("nan"), "0.5"],
@@ -70,6 +72,7 @@ PLAIN_TYPES = {
     "tom": bool,
     "tom_noise": float,
     "tom_standin": str,
+    "tom_model": str,
     "contagion": float,
 }
 
@@ -306,6 +309,7 @@ def test_as_dict_has_every_field_in_order_with_plain_values():
         "tom": False,
         "tom_noise": 0.1,
         "tom_standin": "self",
+        "tom_model": "tracked",
         "contagion": 0.0,
     }
 

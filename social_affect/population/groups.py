@@ -40,7 +40,8 @@ class Group:
     D : np.ndarray, shape (g, S)
     gamma, alpha, tom_noise, contagion : np.ndarray, shape (g,), float
     horizon : np.ndarray, shape (g,), int64
-    deterministic, tom, standin_prior : np.ndarray, shape (g,), bool
+    deterministic, tom, standin_prior, tracked : np.ndarray, shape (g,), bool
+        ``tracked``: ``tom_model == "tracked"``.
     """
 
     agents: np.ndarray
@@ -58,6 +59,7 @@ class Group:
     tom_noise: np.ndarray
     standin_prior: np.ndarray
     contagion: np.ndarray
+    tracked: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +73,8 @@ class Population:
     groups : tuple of Group
     group_of, row_of : np.ndarray, shape (b,), int64
         Agent i is row ``row_of[i]`` of group ``group_of[i]``.
+    reads_tracked : np.ndarray, shape (b,), bool
+        Agents with theory of mind and ``tom_model = "tracked"`` (who keep visit records).
     """
 
     world: World
@@ -78,6 +82,7 @@ class Population:
     groups: tuple[Group, ...]
     group_of: np.ndarray
     row_of: np.ndarray
+    reads_tracked: np.ndarray
     _local: threading.local = field(default_factory=threading.local, repr=False)
 
     def __getstate__(self) -> dict:
@@ -107,11 +112,52 @@ class Population:
         return self.world.num_nodes
 
 
+# a visit key is ``(observer * SENDER_LIMIT + sender) * N + node``, in int64
+SENDER_LIMIT = 2**24
+
+
+@dataclass(frozen=True, eq=False)
+class Visits:
+    """The tracked readers' visit records (:mod:`social_affect.tracked`), population-wide.
+
+    Attributes
+    ----------
+    key : np.ndarray, shape (v,), int64
+        One per (observer, sender, node) with a visit seen, increasing:
+        ``(observer * SENDER_LIMIT + sender) * N + node``, observer a population row and
+        sender the caller's agent number, so one pair's records are contiguous.
+    count : np.ndarray, shape (v,), int64
+        How many labels the observer saw the sender feel at that node.
+    """
+
+    key: np.ndarray
+    count: np.ndarray
+
+    @classmethod
+    def empty(cls) -> Visits:
+        """No visit seen yet."""
+        return cls(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+
+    @staticmethod
+    def pair_base(observers: np.ndarray, senders: np.ndarray, n: int) -> np.ndarray:
+        """The key of each (observer, sender) pair's node 0, shape (m,)."""
+        return (observers.astype(np.int64) * SENDER_LIMIT + senders) * n
+
+    def record(self, observer: int, sender: int, n: int) -> dict[int, int]:
+        """One pair's record, ``{node: count}`` (a plain dict, for tests and references)."""
+        base = int(self.pair_base(np.array([observer]), np.array([sender]), n)[0])
+        lo, hi = np.searchsorted(self.key, [base, base + n])
+        nodes, counts = self.key[lo:hi] - base, self.count[lo:hi]
+        return {int(k): int(c) for k, c in zip(nodes, counts, strict=True)}
+
+
 @dataclass(frozen=True, eq=False)
 class Beliefs:
-    """Every agent's belief over the object factor, one ``(g, S)`` array per group."""
+    """Every agent's belief over the object factor, one ``(g, S)`` array per group, and the
+    tracked readers' visit records."""
 
     q: tuple[np.ndarray, ...]
+    visits: Visits = field(default_factory=Visits.empty)
 
 
 def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
@@ -169,10 +215,22 @@ def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
                 tom_noise=column("tom_noise", float),
                 standin_prior=np.array([a.tom_standin == "prior" for a in members_params]),
                 contagion=column("contagion", float),
+                tracked=np.array([a.tom_model == "tracked" for a in members_params]),
             )
         )
+    reads_tracked = np.array([a.tom and a.tom_model == "tracked" for a in agents])
+    if reads_tracked.any() and len(agents) * SENDER_LIMIT * n >= 2**62:
+        raise ValueError(
+            f"tracked theory of mind keys (observer, sender, node) in int64: {len(agents)} "
+            f'agents on {n} nodes is too many; use tom_model = "like_me"'
+        )
     return Population(
-        world=world, agents=agents, groups=tuple(groups), group_of=group_of, row_of=row_of
+        world=world,
+        agents=agents,
+        groups=tuple(groups),
+        group_of=group_of,
+        row_of=row_of,
+        reads_tracked=reads_tracked,
     )
 
 

@@ -115,6 +115,21 @@ class Pairs:
         """Each label, shape (m',)."""
         return self._take(self.seen.label)
 
+    @property
+    def senders(self) -> np.ndarray:
+        """Who showed each label, shape (m',)."""
+        return self._take(self.seen.sender)
+
+    def split(self, mask: np.ndarray) -> tuple[Pairs, Pairs]:
+        """These labels where ``mask`` (m',) is False, and where it is True."""
+        if mask.all():
+            return Pairs(self.seen, self.observer_row, _NO_PAIRS), self
+        index = np.arange(self.seen.size) if self.index is None else self.index
+        return (
+            Pairs(self.seen, self.observer_row, index[~mask]),
+            Pairs(self.seen, self.observer_row, index[mask]),
+        )
+
     def label_cells(self) -> np.ndarray:
         """``row * NUM_LABELS + label`` of each label: a cell of a (g, NUM_LABELS) table."""
         return self.rows * NUM_LABELS + self.labels

@@ -16,10 +16,11 @@ from .. import emotion
 from ..planning import Scratch
 from .acting import plan_and_select
 from .contagion import felt_point
-from .groups import Beliefs, Group, Population
+from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
 from .inference import normalise, own_evidence, own_readout
 from .seen import Pairs, Seen, route_pairs
 from .tom import keep_support, read_labels
+from .tracked import read_tracked, record_visits
 
 # the float fields of a PopulationStep, (b,) each, filled group by group
 _FLOAT_FIELDS = (
@@ -110,6 +111,11 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
             raise ValueError(f"Seen.sender must be agent numbers >= 0, got {seen.sender}")
         if seen.node.min() < 0 or seen.node.max() >= n:
             raise ValueError(f"Seen.node must lie in 0..{n - 1}, got {seen.node}")
+        if pop.reads_tracked.any() and seen.sender.max() >= SENDER_LIMIT:
+            raise ValueError(
+                f"Seen.sender must be below {SENDER_LIMIT} for tracked theory of mind, "
+                f"got {seen.sender.max()}"
+            )
     if not isinstance(beliefs, Beliefs) or len(beliefs.q) != len(pop.groups):
         raise ValueError("beliefs must come from initial_beliefs or a previous step's .beliefs")
     for group, q in zip(pop.groups, beliefs.q, strict=True):
@@ -192,7 +198,12 @@ def _population_step(
     posteriors = []
     for gi, (group, pairs) in enumerate(zip(pop.groups, route_pairs(pop, seen), strict=True)):
         posterior, fields, group_marginal = _group_step(
-            group, beliefs.q[gi], nodes, visible, draws, pairs, seen_label_prob, pop._scratch(gi)
+            group,
+            (beliefs.q[gi], beliefs.visits),
+            (nodes, visible, draws),
+            pairs,
+            seen_label_prob,
+            pop._scratch(gi),
         )
         posteriors.append(posterior)
         for name, value in fields.items():
@@ -205,17 +216,25 @@ def _population_step(
         **out,
         marginal=marginal,
         seen_label_prob=seen_label_prob,
-        beliefs=Beliefs(q=tuple(posteriors)),
+        beliefs=Beliefs(q=tuple(posteriors), visits=_next_visits(pop, beliefs, seen)),
         population=pop,
+    )
+
+
+def _next_visits(pop: Population, beliefs: Beliefs, seen: Seen) -> Visits:
+    """The tracked readers' visit records after this step's labels."""
+    if not seen.size or not pop.reads_tracked.any():
+        return beliefs.visits
+    keep = pop.reads_tracked[seen.observer]
+    return record_visits(
+        beliefs.visits, seen.observer[keep], seen.sender[keep], seen.node[keep], pop.num_nodes
     )
 
 
 def _group_step(
     group: Group,
-    q: np.ndarray,
-    nodes: np.ndarray,
-    visible: np.ndarray,
-    draws: np.ndarray,
+    state: tuple[np.ndarray, Visits],
+    inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
     pairs: tuple[Pairs, Pairs],
     seen_label_prob: np.ndarray,
     scratch: Scratch,
@@ -225,10 +244,11 @@ def _group_step(
     Parameters
     ----------
     group : Group
-    q : np.ndarray, shape (g, S)
-        The group's priors.
-    nodes, visible, draws : np.ndarray, shape (b,)
-        The population's, as :func:`population_step` takes them.
+    state : (np.ndarray, Visits)
+        The group's priors, shape (g, S), and the visit records before this step.
+    inputs : (np.ndarray, np.ndarray, np.ndarray)
+        nodes, visible, draws, shape (b,) each: the population's, as
+        :func:`population_step` takes them.
     pairs : (Pairs, Pairs)
         The labels the group reads for contagion and for theory of mind.
     seen_label_prob : np.ndarray, shape (m,)
@@ -242,13 +262,19 @@ def _group_step(
         The group's rows of the :class:`PopulationStep` fields over agents.
     marginal : np.ndarray, shape (g, N)
     """
+    q, visits = state
+    nodes, visible, draws = inputs
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
     contagion_pairs, tom_pairs = pairs
     posterior = own_evidence(group, q, at, vis)
     if tom_pairs.size:
         allowed = posterior > 0.0
-        read_labels(group, q, posterior, tom_pairs, seen_label_prob, scratch)
+        like_me, tracked = tom_pairs.split(group.tracked[tom_pairs.rows])
+        if like_me.size:
+            read_labels(group, q, posterior, like_me, seen_label_prob, scratch)
+        if tracked.size:
+            read_tracked(group, q, posterior, tracked, visits, seen_label_prob, scratch)
         normalise(posterior, idx, nodes, visible)
         keep_support(posterior, allowed)
     else:

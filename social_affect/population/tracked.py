@@ -1,0 +1,273 @@
+"""The batched tracked reader: equation (4) of :mod:`social_affect.tracked`, for a group.
+
+The visit records of every tracked (observer, sender) pair live in one sorted table
+(:class:`~.groups.Visits`): a row per (observer, sender, node) with a visit seen, so the
+state grows with the pairs actually seen, never with agents². A step gathers each seen
+label's record into a padded (m, V) block (V the most visited nodes of any seen sender,
+at most min(N, t)), and every belief b_j^x follows from per-label sums in O(1):
+
+* ``w(y) = D(y) ρ^{c_y}`` at the visited nodes, D elsewhere; the unvisited present mass
+  ``U = sum D`` over the present nodes off V and k, and ``sum D ln D`` there, come from each
+  row's totals by subtraction, or from their own terms where the subtraction would lose
+  more than ten bits (as :func:`.tom._complements` does);
+* the sums over V less one node u come from prefix and suffix sums along the padded rows
+  (no cancellation);
+* a class's belief is D reweighted on four parts (k, u, the other present states, "absent"),
+  so its predicted labels follow from :func:`.tom._predicted_labels` on the part sums.
+
+Labels are then combined per (observer, k) key as (4): the log display terms summed over the
+key's senders for each outcome, the outcome summed out per hypothesis. Each key's value is
+common to every present x except k and its senders' visited nodes, so only those (row, node)
+cells and "absent" are multiplied in, as in :mod:`.tom`. Cost per step: O(m V) for m labels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..planning import Scratch
+from ..social import NUM_LABELS
+from .groups import Group, Visits
+from .seen import Pairs
+from .tom import _distinct_keys, _multiply_label_evidence, _predicted_labels, _xlogx
+
+_CANCELLATION_BITS = 10
+
+
+def _records(visits: Visits, base: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each label's visit record, padded: nodes and counts, shape (m, V) (count 0 = none)."""
+    lo = np.searchsorted(visits.key, base)
+    hi = np.searchsorted(visits.key, base + n)
+    width = int((hi - lo).max(initial=0))
+    index = lo[:, None] + np.arange(width)
+    valid = index < hi[:, None]
+    index = np.where(valid, index, 0)
+    if visits.key.size == 0:
+        return np.zeros((base.size, 0), np.int64), np.zeros((base.size, 0), np.int64)
+    nodes = np.where(valid, visits.key[index] % n, 0)
+    counts = np.where(valid, visits.count[index], 0)
+    return nodes, counts
+
+
+def _exclusive_sums(values: np.ndarray) -> np.ndarray:
+    """``sum_{j' != j} values[:, j']`` for every j, from prefix and suffix sums, (m, V)."""
+    prefix = np.zeros_like(values)
+    suffix = np.zeros_like(values)
+    if values.shape[1] > 1:
+        prefix[:, 1:] = np.cumsum(values[:, :-1], axis=1)
+        suffix[:, :-1] = np.cumsum(values[:, :0:-1], axis=1)[:, ::-1]
+    return prefix + suffix
+
+
+def _unvisited(D_rows: np.ndarray, nodes: np.ndarray, counts: np.ndarray, k: np.ndarray):
+    """``U`` and ``sum D ln D`` over the present nodes off the record and k, shape (m,).
+
+    Parameters
+    ----------
+    D_rows : np.ndarray, shape (m, N)
+        Each label's observer's D over the present states (a view is fine: not written).
+    """
+    m = k.size
+    rows = np.arange(m)
+    present = D_rows.sum(axis=1)
+    d_v = np.where(counts > 0, D_rows[rows[:, None], nodes], 0.0)
+    k_visited = ((nodes == k[:, None]) & (counts > 0)).any(axis=1)
+    d_k = np.where(k_visited, 0.0, D_rows[rows, k])
+    mass = present - d_v.sum(axis=1) - d_k
+    blogb = _xlogx(D_rows).sum(axis=1) - _xlogx(d_v).sum(axis=1) - _xlogx(d_k)
+    lossy = np.flatnonzero(mass < present * 2.0**-_CANCELLATION_BITS)
+    if lossy.size:
+        rest = D_rows[lossy].copy()
+        hit = np.where(counts[lossy] > 0, nodes[lossy], k[lossy, None])
+        rest[np.arange(lossy.size)[:, None], hit] = 0.0
+        rest[np.arange(lossy.size), k[lossy]] = 0.0
+        mass[lossy] = rest.sum(axis=1)
+        blogb[lossy] = _xlogx(rest).sum(axis=1)
+    return mass, blogb
+
+
+def _normalised_parts(b_k, rest, rest_blogb, b_a):
+    """Normalise a belief given by its parts: (b_k, R, sum_R b ln b, b_absent) → the same,
+    plus the present ``sum b ln b``, for :func:`.tom._predicted_labels`."""
+    total = b_k + rest + b_a
+    log_total = np.log(total)
+    b_k, rest, b_a = b_k / total, rest / total, b_a / total
+    rest_blogb = rest_blogb / total - rest * log_total
+    return b_k, rest, rest_blogb, rest_blogb + _xlogx(b_k), b_a
+
+
+def _class_labels(group: Group, parts) -> tuple[np.ndarray, np.ndarray]:
+    """ℓ̂(seen, k) and ℓ̂(not seen, k) of beliefs given by unnormalised parts."""
+    b_k, rest, rest_blogb, sum_blogb, b_a = _normalised_parts(*parts)
+    return _predicted_labels(
+        b_k, rest, rest_blogb, sum_blogb, b_a, group.detection, group.log_c, group.num_states
+    )
+
+
+def _beliefs(group, D_rows, D_absent, nodes, counts, k):
+    """The parts of every class's belief: miss-all (m,), x = k (m,), x = u (m, V)."""
+    m = k.size
+    rows = np.arange(m)
+    p = group.detection
+    rho = (1.0 - p) / p
+    valid = counts > 0
+    at_k = valid & (nodes == k[:, None])
+    c_k = np.where(at_k, counts, 0).sum(axis=1)
+    d_k = D_rows[rows, k]
+    w_k = d_k * rho**c_k
+    off_k = valid & ~at_k
+    d_u = np.where(valid, D_rows[rows[:, None], nodes], 0.0)
+    w_v = np.where(off_k, d_u * rho ** np.where(off_k, counts, 0), 0.0)
+    unvisited, unvisited_blogb = _unvisited(D_rows, nodes, counts, k)
+    visited, visited_blogb = w_v.sum(axis=1), _xlogx(w_v).sum(axis=1)
+    zero = np.zeros(m)
+    # every miss is p at each present state off its node and 1 at "absent": p^C on the present
+    look = p ** counts.sum(axis=1)
+    rest = unvisited + visited
+    rest_blogb = unvisited_blogb + visited_blogb
+    miss_all = (look * w_k, look * rest, look * rest_blogb + _xlogx(look) * rest, D_absent)
+    scale = rho**c_k  # x = k in the record: seen c_k times at k
+    at_x_k = (d_k, scale * rest, scale * rest_blogb + _xlogx(scale) * rest, zero)
+    s_u = rho ** np.where(off_k, counts, 0)
+    others = unvisited[:, None] + _exclusive_sums(w_v)
+    others_blogb = unvisited_blogb[:, None] + _exclusive_sums(_xlogx(w_v))
+    at_u = (
+        s_u * w_k[:, None],
+        d_u + s_u * others,
+        _xlogx(d_u) + s_u * others_blogb + _xlogx(s_u) * others,
+        np.zeros_like(d_u),
+    )
+    return miss_all, at_x_k, at_u, c_k > 0, off_k
+
+
+def _display_logs(eps: np.ndarray, shown: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """``ln[(1 - ε) 1(ℓ = ℓ̂) + ε / K]`` elementwise (eps and labels broadcast to shown)."""
+    match = np.log(1.0 - eps + eps / NUM_LABELS)
+    return np.where(shown == labels, match, np.log(eps / NUM_LABELS))
+
+
+def _terms(group, rows, labels, classes):
+    """Log display terms of every class and outcome: miss-all and x = k (m, 2), x = u (m, V, 2)."""
+    miss_all, at_x_k, at_u, k_visited, off_k = classes
+    m = rows.size
+    width = off_k.shape[1]
+    flat_u = tuple(
+        np.where(off_k, part, np.broadcast_to(base[:, None], off_k.shape)).ravel()
+        for part, base in zip(at_u, miss_all, strict=True)
+    )
+    parts = tuple(
+        np.concatenate([a, b, c]) for a, b, c in zip(miss_all, at_x_k, flat_u, strict=True)
+    )
+    seen_label, unseen_label = _class_labels(group, parts)
+    eps = np.concatenate([group.tom_noise[rows]] * 2 + [np.repeat(group.tom_noise[rows], width)])
+    shown = np.concatenate([labels, labels, np.repeat(labels, width)])
+    logs = np.stack(
+        [_display_logs(eps, seen_label, shown), _display_logs(eps, unseen_label, shown)], axis=1
+    )
+    log_miss_all, log_k, log_u = logs[:m], logs[m : 2 * m], logs[2 * m :].reshape(m, width, 2)
+    log_k = np.where(k_visited[:, None], log_k, log_miss_all)
+    return log_miss_all, log_k, log_u
+
+
+def read_tracked(
+    group: Group,
+    q: np.ndarray,
+    posterior: np.ndarray,
+    pairs: Pairs,
+    visits: Visits,
+    seen_label_prob: np.ndarray,
+    scratch: Scratch,
+) -> None:
+    """Multiply equation (4) of the labels ``pairs`` into ``posterior`` (g, S), in place, and
+    write each label's empathic accuracy at its position in ``seen_label_prob``.
+
+    ``visits`` is the record before this step; ``q`` (g, S) the priors.
+    """
+    n = group.num_states - int(group.absent_state)
+    rows, k, labels = pairs.rows, pairs.nodes, pairs.labels
+    base = visits.pair_base(group.agents[rows], pairs.senders, n)
+    nodes, counts = _records(visits, base, n)
+    D_rows = group.D[rows, :n]
+    D_absent = group.D[rows, n] if group.absent_state else np.zeros(rows.size)
+    classes = _beliefs(group, D_rows, D_absent, nodes, counts, k)
+    log_miss_all, log_k, log_u = _terms(group, rows, labels, classes)
+    off_k = classes[4]
+    _accuracy(group, q, rows, k, nodes, off_k, (log_miss_all, log_k, log_u), pairs, seen_label_prob)
+    g = q.shape[0]
+    keys, inverse = _distinct_keys(rows * n + k, g * n, scratch)
+    key_row, key_node = np.divmod(keys, n)
+    base_logs = np.stack(
+        [np.bincount(inverse, weights=log_miss_all[:, o], minlength=keys.size) for o in (0, 1)]
+    )
+    # deviations from the miss-all class at k and at every visited node off k, per key
+    entry_key = np.concatenate([inverse, np.repeat(inverse, off_k.shape[1])[off_k.ravel()]])
+    entry_node = np.concatenate([k, nodes[off_k]])
+    deviation = np.concatenate(
+        [log_k - log_miss_all, (log_u - log_miss_all[:, None, :])[off_k]], axis=0
+    )
+    cells, cell_of = np.unique(entry_key * n + entry_node, return_inverse=True)
+    cell_key, cell_node = np.divmod(cells, n)
+    d = np.stack(
+        [np.bincount(cell_of, weights=deviation[:, o], minlength=cells.size) for o in (0, 1)]
+    )
+    p = group.detection
+    with np.errstate(divide="ignore"):
+        log_p, log_miss = np.log(p), np.log(1.0 - p)
+    generic = np.logaddexp(log_miss + base_logs[0], log_p + base_logs[1])  # x another node
+    on_k = cell_node == key_node[cell_key]
+    value = np.logaddexp(
+        np.where(on_k, log_p, log_miss) + base_logs[0, cell_key] + d[0],
+        np.where(on_k, log_miss, log_p) + base_logs[1, cell_key] + d[1],
+    )
+    extra_cells, extra_of = np.unique(key_row[cell_key] * n + cell_node, return_inverse=True)
+    extra = np.bincount(extra_of, weights=value - generic[cell_key], minlength=extra_cells.size)
+    r_u, k_u = np.divmod(extra_cells, n)
+    absent_extra = (
+        np.bincount(key_row, weights=base_logs[1] - generic, minlength=g)
+        if group.absent_state
+        else np.zeros(g)
+    )
+    _multiply_label_evidence(posterior, r_u, k_u, extra, absent_extra, n, group.absent_state)
+
+
+def _accuracy(group, q, rows, k, nodes, off_k, logs, pairs, seen_label_prob) -> None:
+    """Each label's ``sum_x prior(x) sum_o P(o | x, k) (display term)``."""
+    miss_all, at_k, at_u = (np.exp(a) for a in logs)
+    p = group.detection
+    n = group.num_states - int(group.absent_state)
+    m = rows.size
+    q_k = q[rows, k]
+    q_u = np.where(off_k, q[rows[:, None], nodes], 0.0)
+    q_absent = q[rows, n] if group.absent_state else np.zeros(m)
+    q_other = q[rows, :n].sum(axis=1) - q_k - q_u.sum(axis=1)
+    elsewhere = (1.0 - p) * miss_all[:, 0] + p * miss_all[:, 1]
+    accuracy = (
+        q_k * (p * at_k[:, 0] + (1.0 - p) * at_k[:, 1])
+        + (q_u * ((1.0 - p) * at_u[..., 0] + p * at_u[..., 1])).sum(axis=1)
+        + np.maximum(q_other, 0.0) * elsewhere
+        + q_absent * miss_all[:, 1]
+    )
+    if pairs.index is None:
+        seen_label_prob[:] = accuracy
+    else:
+        seen_label_prob[pairs.index] = accuracy
+
+
+def record_visits(
+    visits: Visits, observers: np.ndarray, senders: np.ndarray, nodes: np.ndarray, n: int
+) -> Visits:
+    """The record after a step: one more visit at each (observer, sender, node), (m,) each
+    (one label per (observer, sender) a step, so the keys are distinct)."""
+    if observers.size == 0:
+        return visits
+    new = np.sort(visits.pair_base(observers, senders, n) + nodes)
+    at = np.searchsorted(visits.key, new)
+    known = at < visits.key.size
+    known[known] = visits.key[at[known]] == new[known]
+    count = visits.count.copy()
+    count[at[known]] += 1
+    fresh = ~known
+    return Visits(
+        key=np.insert(visits.key, at[fresh], new[fresh]),
+        count=np.insert(count, at[fresh], 1),
+    )

@@ -1,0 +1,239 @@
+r"""The tracked reader (``tom_model = "tracked"``): reading a label against a model of the
+sender's own belief, one observer at a time (the plain reference).
+
+:mod:`social_affect.social` gives the setting and equation (1) of the like-me reader, which
+explains another's label with a stand-in for its belief (the observer's own, or D). For a
+searcher who has found the object that stand-in is wrong by construction: the like-me reader
+reads a finder's calm as "it did not see it". The tracked reader instead keeps, for every
+other agent j it has seen, a model of j's belief under each hypothesis x of where the object
+is. :mod:`social_affect.population.tracked` computes the same for a whole population.
+
+The model of j (level 1)
+------------------------
+j is a searcher with the observer's D, detection p and preference C (as in (1)), which
+updates only on its own outcomes: it is not modelled as reading others. The observer keeps
+the *visits* of j it saw: ``c_v``, how many labels of j it saw felt at node v (the visit
+record, V the nodes with ``c_v > 0``), updated after every step.
+
+Under hypothesis x, j's past outcome at each visit is the one x implies: seen iff v = x (the
+world is noiseless: visible iff on the object). j's belief before its current visit is then
+
+    b_j^x(y) ∝ D(y) prod_v P(o_v(x) | y, v)^{c_v},     o_v(x) = seen iff v = x,
+
+with P the agents' *model* likelihood (detection p). For a static object it depends on x
+only through which visited node x is, if any: with ``ρ = (1 - p) / p`` and
+``w(y) = D(y) ρ^{c_y}`` (``c_y = 0`` off V),
+
+* x not in V (an unvisited node, or "absent"): ``b(y) ∝ w(y)`` at present y, ``D(absent)``;
+* x = u in V: ``b(u) ∝ D(u)``, ``b(y) ∝ ρ^{c_u} w(y)`` at other present y, 0 at "absent",
+
+so a tracked agent has at most |V| + 1 distinct beliefs, not S.
+
+A label j showed was felt after its outcome o at node k, the current visit, whose outcome
+is marginalised as in (1) with the observer's model ``P(o | x, k)``. The predicted label
+``ℓ̂_j(x, o)`` is the readout of b_j^x after o at k (valence from U and EU under b_j^x,
+arousal from the entropy of the updated belief: exactly
+:func:`social_affect.social.predicted_label` with b_j^x as the stand-in). The senders whose
+labels the observer sees in one step felt them at the same moment, and the world shows
+everyone at k the same thing, so their current outcome at k is one shared event, and only
+their displays are read independently (each with its own ε):
+
+    P({ℓ_j} | x, k) = sum_o P(o | x, k) prod_{j at k} [(1 - ε) 1(ℓ_j = ℓ̂_j(x, o)) + ε / K].  (4)
+
+The posterior is (3) with (4) in place of the product of (1): one factor per node where
+labels were felt this step,
+
+    q(x) ∝ prior(x) P(o_t | x, n_t) prod_k P({ℓ_j} | x, k),
+
+computed in log space over the states the own outcome allows, support kept, as in (3). A
+label's empathic accuracy is its own marginal, ``sum_x prior(x) sum_o P(o | x, k)
+[(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K]``. After the step, each seen label adds one visit to its
+sender's record (``c_k += 1``).
+
+Evidence counted once
+---------------------
+* A label the model of j predicts whatever x is (the same ``ℓ̂_j`` under every x and
+  outcome) makes (4) flat in x: it moves nothing. A finder that stays on the object shows the
+  label its tracked belief under x = k predicts, and the likelihood ratio is that of one more
+  look, as the observer's own repeated looks count.
+* Several senders seen at one node in one step share one outcome: five who all missed the
+  object at k and all show the same label give at most ``P(o | x, k)`` of evidence about
+  "x = k" (about one miss, (1 - p) / p, for ε small), not its fifth power, while the like-me
+  reader multiplies five factors of (1). The tests build this case by hand.
+* What is *not* merged: the same sender's visits in different steps are separate looks (its
+  model outcome is drawn anew each step, as the observer's own), and senders at k in
+  different steps are separate looks too.
+
+What is exact, what is approximate
+----------------------------------
+Against the observer's generative model (x from its prior; every visit's outcome drawn with
+detection p; labels the readout of j's own-outcome belief, shown with ε noise), the
+posterior is a sum over j's outcome sequences. The tracked reader is exact:
+
+* at detection p = 1 for any run in which the observer saw j at every step (then every
+  outcome is the one x implies, and (4) sums over nothing that differs);
+* for any p on the first step the observer sees j (its belief is D and (4) is then (1) with
+  the stand-in D, for senders at different nodes).
+
+It approximates: at p < 1 past outcomes are taken as x implies, not summed over (the
+sequences in which j's detection failed earlier are dropped, each of weight ``1 - p`` or
+less); the shared outcome of (4) is a modelling choice (the exact sum over independent
+per-sender outcomes multiplies the labels' evidence); and when j is out of sight the
+observer does not know where j went: **j's record holds only the visits the observer saw,
+and nothing is assumed about the rest** (an unseen visit is as if j had not looked, so j is
+modelled as knowing less than it does). The tracked reader ignores ``tom_standin``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .social import NUM_LABELS, outcome_likelihood, predicted_label
+from .spec import AgentSpec
+from .validation import require_int
+
+Visits = Mapping[int, Mapping[int, int]]
+"""An observer's tracked state: sender → {node: visits seen there} (before this step)."""
+
+
+def tracked_belief(
+    agent: AgentSpec, D: np.ndarray, counts: Mapping[int, int], x: int
+) -> np.ndarray:
+    """b_j^x: j's belief before its current visit, under hypothesis x, shape (S,).
+
+    Parameters
+    ----------
+    agent : AgentSpec
+        The observer (its detection stands in for j's).
+    D : np.ndarray, shape (S,)
+        The common prior.
+    counts : mapping of int to int
+        j's visit record ``{v: c_v}`` (visits before the current one).
+    x : int
+        The hypothesis, an object state 0..S-1.
+    """
+    require_int("x", x, 0, D.size - 1)
+    with np.errstate(divide="ignore"):
+        log_b = np.log(D)
+        for v, c in counts.items():
+            outcome = 0 if v == x else 1
+            log_b = log_b + c * np.log(outcome_likelihood(agent, D.size, int(v))[outcome])
+    top = log_b.max()
+    b = np.exp(log_b - top)
+    return b / b.sum()
+
+
+def _display(agent: AgentSpec, label: int, shown: int) -> float:
+    """``(1 - ε) 1(ℓ = ℓ̂) + ε / K``."""
+    eps = agent.tom_noise
+    return (1.0 - eps) * (label == shown) + eps / NUM_LABELS
+
+
+def sender_terms(
+    agent: AgentSpec, D: np.ndarray, counts: Mapping[int, int], label: int, node: int
+) -> np.ndarray:
+    """``(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K`` for every (o, x), shape (2, S) (o: seen, not)."""
+    require_int("label", label, 0, NUM_LABELS - 1)
+    terms = np.empty((2, D.size))
+    for x in range(D.size):
+        belief = tracked_belief(agent, D, counts, x)
+        for outcome in (0, 1):
+            shown = predicted_label(agent, belief, node, outcome)
+            terms[outcome, x] = _display(agent, label, shown)
+    return terms
+
+
+def tracked_log_likelihood(
+    agent: AgentSpec,
+    D: np.ndarray,
+    visits: Visits,
+    readings: Sequence[tuple[int, int, int]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ln prod_k P({ℓ_j} | x, k)`` of one step's labels, equation (4), and each label's
+    likelihood and empathic-accuracy ingredients.
+
+    Parameters
+    ----------
+    agent : AgentSpec
+    D : np.ndarray, shape (S,)
+    visits : Visits
+        The record before this step.
+    readings : sequence of (sender, node, label)
+        The labels seen this step (one per sender) and where each was felt.
+
+    Returns
+    -------
+    log_factor : np.ndarray, shape (S,)
+        The log of the product over nodes of (4).
+    per_label : np.ndarray, shape (m, S)
+        Each label's own ``P(ℓ | x, k)`` (for its empathic accuracy).
+    nodes : np.ndarray, shape (m,)
+    """
+    S = D.size
+    senders = [int(j) for j, _, _ in readings]
+    if len(set(senders)) != len(senders):
+        raise ValueError(f"one label per sender per step, got senders {senders}")
+    log_factor = np.zeros(S)
+    per_label = np.empty((len(readings), S))
+    by_node: dict[int, list[np.ndarray]] = {}
+    for e, (j, k, label) in enumerate(readings):
+        terms = sender_terms(agent, D, visits.get(int(j), {}), int(label), int(k))
+        likelihood = outcome_likelihood(agent, S, int(k))
+        per_label[e] = (likelihood * terms).sum(axis=0)
+        by_node.setdefault(int(k), []).append(terms)
+    for k, terms in by_node.items():
+        likelihood = outcome_likelihood(agent, S, k)
+        with np.errstate(divide="ignore"):
+            logs = np.log(likelihood) + np.sum([np.log(t) for t in terms], axis=0)
+        log_factor += np.logaddexp(logs[0], logs[1])
+    return log_factor, per_label, np.array([k for _, k, _ in readings], dtype=np.int64)
+
+
+def record_visits(visits: Visits, readings: Sequence[tuple[int, int, int]]) -> dict:
+    """The record after a step: one more visit at k for each (sender, k, label) seen."""
+    out = {int(j): dict(c) for j, c in visits.items()}
+    for j, k, _ in readings:
+        counts = out.setdefault(int(j), {})
+        counts[int(k)] = counts.get(int(k), 0) + 1
+    return out
+
+
+def tracked_posterior(
+    agent: AgentSpec,
+    prior: np.ndarray,
+    sightings: Sequence[Sequence[tuple[int, int, int]]],
+    D: np.ndarray | None = None,
+) -> np.ndarray:
+    """The tracked reader's posterior over x from labels alone, step after step.
+
+    Parameters
+    ----------
+    agent : AgentSpec
+        The observer (detection, preference, ε; its prior's D unless ``D`` is given).
+    prior : np.ndarray, shape (S,)
+        The observer's belief over x before the first step.
+    sightings : sequence of steps, each a sequence of (sender, node, label)
+        What the observer saw at each step: each seen sender, the node where its label was
+        felt, and the label (an index into :data:`social_affect.emotion.LABELS`). The visit
+        record is built from these sightings (the visits the observer saw).
+    D : np.ndarray, shape (S,), optional
+        The senders' common prior (default: the observer's D).
+
+    Returns
+    -------
+    np.ndarray, shape (S,)
+        ``prior * prod_t prod_k P({ℓ_j} | x, k)`` normalised (no own outcomes).
+    """
+    prior = np.asarray(prior, dtype=float)
+    if D is None:
+        D = agent.prior.vector(prior.size - int(agent.prior.absent_state))
+    visits: dict = {}
+    log_q = np.log(prior, out=np.full(prior.size, -np.inf), where=prior > 0)
+    for readings in sightings:
+        log_factor, _, _ = tracked_log_likelihood(agent, D, visits, readings)
+        log_q = log_q + log_factor
+        visits = record_visits(visits, readings)
+    q = np.exp(log_q - log_q[np.isfinite(log_q)].max())
+    return q / q.sum()
