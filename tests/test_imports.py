@@ -20,6 +20,7 @@ NUMPY_CORE = {
     "validation",
     "social",
     "spec",
+    "tracked",
     "population",
     "__init__",
 }
