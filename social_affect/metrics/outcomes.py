@@ -135,20 +135,19 @@ OUTCOME_MEASURES: tuple[str, ...] = (
 
 
 def task_outcomes(traces: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
-    r"""Task outcomes per condition, each the mean over seeds (runs) with a t interval.
+    r"""Task outcomes per condition, each the mean over seeds (runs) with an interval.
 
     The measures of :func:`run_outcomes` (``group_found`` as a 0/1 success of the group),
-    summarised by :func:`summarise`: ``mean ± t_{0.975, n−1} sd / sqrt(n)`` over the n runs.
+    summarised by :func:`summarise` over the n runs; its ``interval`` column names the
+    method per row (Wilson for 0/1 shares, transformed t for bounded measures, t otherwise).
     ``time_to_find`` and ``group_time_to_find`` are censored at T, so every run counts;
     ``time_to_find_finders`` averages over the runs where someone found the object (``n``
     says how many) and is absent where no run did.
 
-    Reference: Student 1908, "The probable error of a mean", Biometrika 6:1-25.
-
     Returns
     -------
     DataFrame: ``condition`` (and ``cell`` in a sweep), ``measure``, ``n``, ``mean``, ``sd``,
-    ``ci_low``, ``ci_high``.
+    ``ci_low``, ``ci_high``, ``interval``.
     """
     runs = run_outcomes(traces)
     by = [c for c in ("condition", "cell") if c in runs.columns]
