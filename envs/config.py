@@ -53,8 +53,15 @@ import networkx as nx
 import numpy as np
 
 from social_affect.emotion import LABELS
-from social_affect.validation import require_int, require_number
-from social_affect.worlds import BUILDERS, World, build_world, paper_world, world_from_networkx
+from social_affect.validation import is_integer, require_int, require_number
+from social_affect.worlds import (
+    BUILDERS,
+    PAPER_EDGES,
+    World,
+    build_world,
+    paper_world,
+    world_from_networkx,
+)
 
 NUM_LABELS: int = len(LABELS)
 """K, the number of displayable emotion labels."""
@@ -72,6 +79,13 @@ ABSENT: str = "absent"
 SPREAD: str = "spread"
 """``start_nodes`` value: agent i starts at node ``i mod N``, as in experiment files."""
 PAPER_OBJECT_NODE = 5  # scenario 1's object
+WORLD_BYTES_PER_NODE_PAIR = 8
+"""Peak bytes per node pair (i, j) of building a world and this configuration: the world is
+dense in N (its (N, N) bool adjacency, a copy and its transpose while it is checked, the
+(N, N) move mask and the within-radius table), so a graph of N nodes needs ~8 N^2 bytes."""
+MAX_WORLD_BYTES = 16 * 2**30
+"""Most memory a world built from a builder name or a networkx graph may need (16 GiB: about
+46,000 nodes); a larger graph is refused before any array is allocated."""
 _INT_TYPES = (int, np.integer)
 
 
@@ -328,6 +342,55 @@ def _check_bool(name: str, value: Any) -> bool:
     return bool(value)
 
 
+def builder_num_nodes(builder: str, params: Mapping[str, Any] | None) -> int | None:
+    """The number of nodes the builder ``builder`` makes from ``params``, without building it.
+
+    None when the parameters do not say (a missing or mistyped one, an unknown builder): the
+    builder itself then says what is wrong.
+    """
+    params = params or {}
+    if builder == "paper":
+        return len({node for edge in PAPER_EDGES for node in edge})
+    if builder == "grid":
+        rows, cols = params.get("rows"), params.get("cols")
+        if is_integer(rows) and is_integer(cols) and rows > 0 and cols > 0:
+            return int(rows) * int(cols)
+        return None
+    if builder in ("ring", "random"):
+        n = params.get("n")
+        return int(n) if is_integer(n) and n > 0 else None
+    return None
+
+
+def format_bytes(size: float) -> str:
+    """``size`` bytes in binary units, to 2 significant digits (``"931 GiB"``)."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if size < 1024 or unit == "TiB":
+            return f"{size:.2g} {unit}" if size < 100 else f"{size:,.0f} {unit}"
+        size /= 1024
+    raise AssertionError("unreachable")
+
+
+def check_world_size(name: str, num_nodes: int) -> None:
+    """Refuse a world of ``num_nodes`` nodes whose dense tables exceed :data:`MAX_WORLD_BYTES`.
+
+    Raises
+    ------
+    ValueError
+        ``<name> builds a world of N nodes: its dense node-by-node tables need about X; the
+        limit is 16 GiB (about M nodes)``.
+    """
+    need = WORLD_BYTES_PER_NODE_PAIR * float(num_nodes) ** 2
+    if need > MAX_WORLD_BYTES:
+        most = int((MAX_WORLD_BYTES / WORLD_BYTES_PER_NODE_PAIR) ** 0.5)
+        raise ValueError(
+            f"{name} builds a world of {num_nodes:,} nodes: its dense node-by-node tables "
+            f"({WORLD_BYTES_PER_NODE_PAIR} bytes per node pair) need about "
+            f"{format_bytes(need)}; the limit is {format_bytes(MAX_WORLD_BYTES)} "
+            f"(about {most:,} nodes)"
+        )
+
+
 def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
     """The :class:`World` named by the ``graph`` and ``graph_params`` fields."""
     if isinstance(graph, World | nx.Graph):
@@ -338,6 +401,7 @@ def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
             )
         if isinstance(graph, World):
             return graph
+        check_world_size("graph", graph.number_of_nodes())
         try:
             return world_from_networkx(graph)
         except (ValueError, TypeError) as error:
@@ -350,6 +414,9 @@ def _resolve_world(graph: Any, params: Mapping[str, Any] | None) -> World:
     if graph not in BUILDERS:
         raise ValueError(f"graph: unknown builder {graph!r}; choose one of {sorted(BUILDERS)}")
     kwargs = dict(params or {})
+    nodes = builder_num_nodes(graph, kwargs)
+    if nodes is not None:
+        check_world_size(f"graph_params {kwargs!r} of {graph!r}", nodes)
     if graph == "random":
         if "rng" in kwargs:
             raise ValueError(
@@ -457,6 +524,7 @@ def _object_spec(world: World, value: Any, count: int) -> tuple[int | str | None
 __all__ = [
     "ABSENT",
     "DEFAULT",
+    "MAX_WORLD_BYTES",
     "NOT_SEEN",
     "NUM_LABELS",
     "OBJECT_MODES",
@@ -464,4 +532,7 @@ __all__ = [
     "RANDOM",
     "SPREAD",
     "SocialSearchConfig",
+    "builder_num_nodes",
+    "check_world_size",
+    "format_bytes",
 ]

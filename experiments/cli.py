@@ -7,7 +7,9 @@ from deep inside a library.
 
 Each subcommand lives in its own module and exposes ``command(args) -> int``. A command
 signals bad input by raising :class:`experiments.UsageError`; it is printed as one line and
-the process exits 2.
+the process exits 2. A bad argument (``--seeds two``, an unknown command) is the same: one
+line ``social-affect run: error: --seeds: invalid int value: 'two' (see social-affect run
+--help)``, without argparse's usage block, and exit 2.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ if _AS_PROGRAM and signal.getsignal(signal.SIGINT) is signal.default_int_handler
 import argparse  # noqa: E402  (after the handler, so Ctrl-C during these is quiet too)
 import importlib  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
+from typing import NoReturn  # noqa: E402
 
 from experiments import UsageError  # noqa: E402
 
@@ -47,6 +50,27 @@ COMMAND_MODULES: dict[str, str] = {
     "sweep": "experiments.sweep",
 }
 """Subcommand → module holding its ``command(args)``."""
+
+
+class ArgumentError(Exception):
+    """A bad command-line argument, as argparse words it, and the parser that met it."""
+
+    def __init__(self, prog: str, message: str) -> None:
+        super().__init__(message)
+        self.prog = prog
+        self.message = message
+
+    def line(self) -> str:
+        """The one line printed: ``<prog>: error: <message> (see <prog> --help)``."""
+        return f"{self.prog}: error: {self.message} (see {self.prog} --help)"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, with errors raised as :class:`ArgumentError` for :func:`main` to
+    print as one line, like every other usage error (argparse prints the usage block first)."""
+
+    def error(self, message: str) -> NoReturn:
+        raise ArgumentError(self.prog, message.removeprefix("argument "))
 
 
 def _version() -> str:
@@ -69,7 +93,7 @@ def _output_arguments(command: argparse.ArgumentParser, default: str | None, sho
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG,
         description="Active-inference search agents with a circumplex emotion readout.",
     )
@@ -83,6 +107,15 @@ def _parser() -> argparse.ArgumentParser:
         "--seeds", type=int, default=10, help="number of seeds, run as 0..N-1 (default 10)"
     )
     paper.add_argument("--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)")
+    paper.add_argument(
+        "--format",
+        default="png",
+        metavar="FORMATS",
+        help="figure formats, comma-separated, of png, svg, pdf (default png)",
+    )
+    paper.add_argument(
+        "--dpi", type=int, default=100, help="figure resolution, 20..1200 (default 100)"
+    )
     _output_arguments(paper, "outputs/paper", "outputs/paper")
 
     run = commands.add_parser(
@@ -149,6 +182,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(module.command(args))
     except UsageError as error:
         print(f"{PROG} {_command_of(argv)}: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except ArgumentError as error:
+        print(error.line(), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(INTERRUPTED, file=sys.stderr)

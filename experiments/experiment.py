@@ -23,8 +23,11 @@ An experiment file has up to four tables (keys equal the dataclass fields below)
     TOML form ``agents.tom = true``). Every condition runs at the same seeds; a file without
     conditions has one, ``default``.
 
-Plus optional top-level ``name`` (default: the file's stem) and ``description``. The two
-tables are checked by :mod:`experiments.sections`.
+Plus optional top-level ``name`` (default: the file's stem made a name,
+:func:`experiments.toml_source.name_from_stem`) and ``description``. The two tables are
+checked by :mod:`experiments.sections`. A file must set at least one of ``[world]``,
+``[agents]`` and ``[conditions]`` (an empty ``[world]`` runs every default on purpose): an
+empty file, or one with only a name, is refused rather than run as the defaults.
 
 :meth:`Experiment.resolve` applies base < condition < overrides (the same dotted keys; a
 sweep uses them for its grid cells) and validates the result. Every bad key, type or value
@@ -68,6 +71,8 @@ from social_affect.worlds import World
 
 DEFAULT_CONDITION = "default"
 TOP_LEVEL_KEYS: tuple[str, ...] = ("name", "description", "world", "agents", "conditions")
+SETTING_KEYS: tuple[str, ...] = ("world", "agents", "conditions")
+"""The top-level keys that say what to run; an experiment file must have one."""
 
 # --------------------------------------------------------------------------------------------
 # Frozen values
@@ -228,10 +233,18 @@ def load_experiment(source: str | os.PathLike) -> Experiment:
     Raises
     ------
     ValueError
-        For an unknown preset, a missing or unreadable file, invalid TOML, or a bad
-        experiment (see :func:`experiment_from_dict`).
+        For an unknown preset, a missing or unreadable file, invalid TOML, a file that sets
+        none of ``[world]``, ``[agents]`` and ``[conditions]``, or a bad experiment (see
+        :func:`experiment_from_dict`).
     """
     found = read_toml(source, "experiment")
+    if not any(key in found.data for key in SETTING_KEYS):
+        # an empty file is far likelier a slip (the wrong file, an unsaved one) than a wish to
+        # run every default, and running it would hide the slip behind plausible results
+        raise ValueError(
+            f"{found.where} sets none of [world], [agents] and [conditions], so it says "
+            "nothing about what to run; write them (an empty [world] table runs every default)"
+        )
     return experiment_from_dict(found.data, found.data.get("name", found.name))
 
 

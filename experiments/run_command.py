@@ -22,6 +22,9 @@ from experiments.simulation import run_tables
 from social_affect.emotion import LABELS
 from social_affect.traces import table_to_frame
 
+LONG_RUN_SECONDS = 60.0
+"""A ``run`` estimated (:func:`experiments.simulation.estimated_seconds`) to take longer says
+so, with the estimate, before it starts."""
 DEFAULT_SEEDS = 10
 MAX_SEEDS = 100_000
 """Most seeds one ``run`` takes (``--seeds``), per condition: 100,000 seeds of ``empathy``'s
@@ -304,8 +307,41 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
     return experiment, resolved, list(range(seeds)), out
 
 
+def duration_text(seconds: float) -> str:
+    """``seconds`` in the unit a person plans with: ``"3 min"``, ``"5.2 h"``, ``"41 days"``."""
+    if seconds < 2 * 3600:
+        return f"{max(1, round(seconds / 60))} min"
+    if seconds < 3 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:,.0f} days"
+
+
+def long_run_warning(resolved: Sequence[ResolvedExperiment], seeds: Sequence[int]) -> str | None:
+    """The line printed before a run estimated to take over :data:`LONG_RUN_SECONDS`, or None.
+
+    The estimate is :func:`experiments.simulation.estimated_seconds` of each condition, times
+    the seeds: rough (a factor of about 3), for one core.
+    """
+    from experiments.simulation import estimated_seconds
+
+    each = [estimated_seconds(r) for r in resolved]
+    total = len(seeds) * sum(each)
+    if total <= LONG_RUN_SECONDS:
+        return None
+    slowest = resolved[int(np.argmax(each))]
+    runs = len(seeds) * len(resolved)
+    horizon = max(a.horizon for a in slowest.agent_specs)
+    return (
+        f"{runs:,} run{'s' * (runs != 1)}, the longest {slowest.num_agents:,} agents on "
+        f"{slowest.num_nodes:,} nodes at horizon {horizon} for {slowest.world.steps:,} steps: "
+        f"expect about {duration_text(total)} on one core (Ctrl-C stops cleanly)"
+    )
+
+
 def command(args: Any) -> int:
     """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
+    import sys
+
     import pyarrow.parquet as pq
 
     from experiments.outputs import check_output_dir, staged_output
@@ -313,6 +349,9 @@ def command(args: Any) -> int:
 
     experiment, resolved, seeds, out = plan(args)
     check_output_dir(out, force=args.force, command="run")
+    warning = long_run_warning(resolved, seeds)
+    if warning is not None:
+        print(f"social-affect run: {warning}", file=sys.stderr, flush=True)
     small, rows = [], 0
     with staged_output(out, force=args.force, command="run") as stage:
         # Runs are appended to the staged Parquet file as they finish, so memory holds one
@@ -351,6 +390,8 @@ __all__ = [
     "SUMMARY_COLUMNS",
     "check_censoring",
     "command",
+    "duration_text",
+    "long_run_warning",
     "plan",
     "provenance",
     "run_measures",

@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from envs.config import OBSERVE_MODES, SocialSearchConfig
+from envs.config import OBSERVE_MODES, SocialSearchConfig, builder_num_nodes, format_bytes
 from experiments.toml_source import bad as _bad
 from experiments.toml_source import show
 from social_affect.spec import FIELDS, SETTINGS, AgentSpec, Prior, plain_value
@@ -34,6 +34,18 @@ count: 10,000 agents at one node took 22 s and 5.7 GB for two steps on one core.
 MAX_STEPS = 100_000
 """Most rows per run (``world.steps``): over 3,000 times the presets' 30; a run's time and
 trace rows grow linearly with it."""
+MAX_RUN_BYTES = 16 * 2**30
+"""Most memory one run may be estimated to need (:func:`run_bytes`): 16 GiB, about 13,300
+nodes for one group of agents. A larger run is refused before anything is built."""
+
+# Peak bytes of one run, per dense unit (see run_bytes): measured with tracemalloc (the peak
+# of run_table) on rings of 50..4,000 nodes with 1..4,000 agents in 1..12 groups, rounded up.
+RUN_BYTES_PER_NODE_PAIR = 40
+RUN_BYTES_PER_NODE_PAIR_AND_GROUP = 57
+RUN_BYTES_PER_AGENT_NODE = 100
+RUN_BYTES_PER_AGENT_NODE_AND_STEP = 5
+RUN_BYTES_PER_AGENT_PAIR = 16
+RUN_BYTES_PER_AGENT_PAIR_SEEN = 130
 
 
 AGENT_FIELDS: tuple[str, ...] = FIELDS
@@ -252,6 +264,7 @@ def parse_sections(
     each = _parse_each(where("agents.each"), agents_table.get("each", []), count, num_nodes)
     agents = AgentsConfig(**base, count=count, each=each)
     _check_agents(world, agents, origins)
+    _check_run_bytes(world, agents, num_nodes, where)
     return world, agents
 
 
@@ -273,6 +286,9 @@ def _parse_graph(
     params = w.get("graph_params", {})
     if not isinstance(params, Mapping):
         raise _bad(where("world.graph_params"), params, "a table of the builder's parameters")
+    nodes = builder_num_nodes(graph, params)
+    if nodes is not None:  # before the world is built: it is dense in N itself
+        _check_graph_bytes(where("world.graph_params"), params, nodes, groups=1, agent_part=0.0)
     try:
         num_nodes = SocialSearchConfig(graph=graph, graph_params=dict(params)).num_nodes
     except ValueError as error:
@@ -410,3 +426,88 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, origins: Mapping[str
                 prior,
                 "world.object",
             )
+
+
+# --------------------------------------------------------------------------------------------
+# Memory
+# --------------------------------------------------------------------------------------------
+
+
+def run_bytes(
+    num_nodes: int, agents: int, groups: int, horizon: int, labels_seen: bool
+) -> tuple[float, float]:
+    """One run's peak memory, estimated in bytes: the graph's part and the agents' part.
+
+    What is dense, and so what the estimate counts:
+
+    * per node pair (i, j), ``40 + 57 * groups`` bytes: the world and the environment's
+      tables (the (N, N) adjacency, move mask and within-radius table) and, for each group of
+      agents that plans alike (one distinct detection, preference and absent state, as
+      :func:`social_affect.population.build_population` groups them), its planning tables:
+      the (N, N) next-node and transition-count tables and the (2, N, S) likelihood, (N, S)
+      entropy and utility (S = N or N + 1). The (N, N, N) transition tensor B of the
+      single-agent model is never built by the runner;
+    * per agent and node, ``100 + 5 H`` bytes: its belief and its planning arrays;
+    * per pair of agents, 16 bytes (who is who), or 130 where agents see each other's labels
+      (the seen pairs, their probabilities and the theory-of-mind terms).
+
+    The constants are peaks measured with tracemalloc (``RUN_BYTES_*``), rounded up.
+    """
+    n, b = float(num_nodes), float(agents)
+    per_pair = RUN_BYTES_PER_NODE_PAIR + RUN_BYTES_PER_NODE_PAIR_AND_GROUP * groups
+    per_agent_node = RUN_BYTES_PER_AGENT_NODE + RUN_BYTES_PER_AGENT_NODE_AND_STEP * horizon
+    per_agent_pair = RUN_BYTES_PER_AGENT_PAIR_SEEN if labels_seen else RUN_BYTES_PER_AGENT_PAIR
+    return per_pair * n * n, per_agent_node * b * n + per_agent_pair * b * b
+
+
+def planning_groups(agents: AgentsConfig) -> int:
+    """How many sets of planning tables a run builds: one per distinct (detection,
+    preference, absent state), the key :func:`social_affect.population.build_population`
+    groups agents by."""
+    return len({(a.detection, a.preference, a.prior.absent_state) for a in agents.agents()})
+
+
+def _check_graph_bytes(
+    path: str, params: Mapping[str, Any], num_nodes: int, groups: int, agent_part: float
+) -> None:
+    """Refuse a graph whose run would need more than :data:`MAX_RUN_BYTES`, naming ``path``."""
+    graph_part, _ = run_bytes(num_nodes, 0, groups, 0, False)
+    if graph_part + agent_part <= MAX_RUN_BYTES:
+        return
+    per_pair = RUN_BYTES_PER_NODE_PAIR + RUN_BYTES_PER_NODE_PAIR_AND_GROUP * groups
+    most = int((max(MAX_RUN_BYTES - agent_part, 0.0) / per_pair) ** 0.5)
+    tables = (
+        f"{groups} groups of agents that plan with their own tables (each distinct detection, "
+        "preference and absent state)"
+        if groups > 1
+        else "one group of agents"
+    )
+    raise ValueError(
+        f"{path} = {show(dict(params))}: a run on its {num_nodes:,} nodes needs about "
+        f"{format_bytes(graph_part + agent_part)} (dense node-by-node tables, {per_pair} bytes "
+        f"per node pair for the world and {tables}); the limit is "
+        f"{format_bytes(MAX_RUN_BYTES)} (a graph of at most about {most:,} nodes here)"
+    )
+
+
+def _check_run_bytes(
+    world: WorldConfig, agents: AgentsConfig, num_nodes: int, where: Callable[[str], str]
+) -> None:
+    """Refuse a run estimated (:func:`run_bytes`) to need more than :data:`MAX_RUN_BYTES`,
+    naming the key that makes it large: the graph, or the number of agents."""
+    configs = agents.agents()
+    groups = planning_groups(agents)
+    labels_seen = world.observe_others != "none" and all(a.display != "none" for a in configs)
+    horizon = max(a.horizon for a in configs)
+    graph_part, agent_part = run_bytes(num_nodes, agents.count, groups, horizon, labels_seen)
+    if graph_part + agent_part <= MAX_RUN_BYTES:
+        return
+    if graph_part >= agent_part:
+        path = where("world.graph_params")
+        _check_graph_bytes(path, world.graph_params, num_nodes, groups, agent_part)
+    seeing = ", each seeing the others' labels" if labels_seen else ""
+    raise ValueError(
+        f"{where('agents.count')} = {agents.count}: a run of {agents.count:,} agents on "
+        f"{num_nodes:,} nodes (horizon {horizon}{seeing}) needs about "
+        f"{format_bytes(graph_part + agent_part)}; the limit is {format_bytes(MAX_RUN_BYTES)}"
+    )

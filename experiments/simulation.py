@@ -57,6 +57,7 @@ from envs.social_search import (
     step_world,
 )
 from experiments.experiment import ResolvedExperiment
+from experiments.sections import planning_groups
 from social_affect.emotion import LABELS
 from social_affect.population import (
     Seen,
@@ -75,6 +76,12 @@ from social_affect.traces import (
 )
 
 DRIVERS: tuple[str, ...] = ("engine", "pettingzoo")
+# A run's rough single-core cost (estimated_seconds), measured on rings and grids of 13..4,000
+# nodes with 1..4,000 agents; within a factor of about 3 there.
+SECONDS_PER_NODE_PAIR_AND_GROUP = 7e-7
+SECONDS_PER_STEP = 5e-3
+SECONDS_PER_PLANNING_UNIT = 5e-8
+SECONDS_PER_AGENT_PAIR_STEP = 1e-7
 HONEST, RANDOM, NONE = 0, 1, 2
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 _LABEL_NAMES = np.array(LABELS, dtype=object)
@@ -103,7 +110,8 @@ class SocialPolicy:
     Call :meth:`act` once per observation, t = 0, 1, ...: with the observations of ``reset``
     and then of every ``step``. It returns an action for each controlled agent present in the
     observations; pass the env only those still live (``env.agents``). :meth:`traces` gives
-    the rows recorded so far.
+    the rows recorded so far. With ``terminate_on_find`` an agent's rows end at its find (the
+    row of its first sighting), also for one that starts on the object.
     """
 
     def __init__(
@@ -312,9 +320,17 @@ class _TraceLog:
             return np.stack([s[name] for s in self.steps], axis=1)
 
         present = stack("present")
-        keep = present.ravel()
         visible = stack("visible")
         found = np.logical_or.accumulate(visible, axis=1)
+        keep = present
+        if experiment.world.terminate_on_find:
+            # An agent's trace ends at its find. A reset cannot end an agent, so the env ends
+            # one that starts on its object in step 1, and that step still brings it an
+            # observation (t = 1): past the find, so not a row.
+            found_before = np.zeros_like(found)
+            found_before[:, 1:] = found[:, :-1]
+            keep = keep & ~found_before
+        keep = keep.ravel()
         names = np.repeat(np.array(policy.names, dtype=object), steps)  # (b * T,) row names
         t_of = np.tile(np.arange(steps, dtype=np.int64), b)
         name, condition = experiment.name, experiment.condition
@@ -443,6 +459,44 @@ def drive_pettingzoo(policy: SocialPolicy, env: Any = None) -> SocialPolicy:
     return policy
 
 
+def estimated_seconds(experiment: ResolvedExperiment) -> float:
+    """A rough single-core estimate of one run's wall time, from N, H, the agents and T.
+
+    Building each planning group's tables costs O(N^2); each step then costs a fixed
+    overhead, the planning of every agent and, where agents see each other's labels, the
+    label pairs (a share ``s`` of the b^2 pairs, :func:`_share_seen`). An agent's planning is
+    the backward recursion: H levels, each a sum over every node's successors (its neighbours
+    and itself), so O(H N (deg + 1)) per agent-step, with deg the mean degree. Hence, with
+    the ``SECONDS_*`` constants,
+
+    ``groups N^2 c_tables + T (c_step + c_plan N (deg + 1) sum_i H_i + c_pairs s b^2)``.
+    """
+    graph = experiment.graph
+    n = float(graph.num_nodes)
+    degree = float(graph.adjacency.sum()) / n
+    specs = experiment.agent_specs
+    agents = float(len(specs))
+    per_step = (
+        SECONDS_PER_STEP
+        + SECONDS_PER_PLANNING_UNIT * n * (degree + 1.0) * sum(a.horizon for a in specs)
+        + SECONDS_PER_AGENT_PAIR_STEP * agents * agents * _share_seen(experiment, n, degree)
+    )
+    tables = SECONDS_PER_NODE_PAIR_AND_GROUP * planning_groups(experiment.agents) * n * n
+    return tables + experiment.world.steps * per_step
+
+
+def _share_seen(experiment: ResolvedExperiment, n: float, degree: float) -> float:
+    """The share of agent pairs that exchange labels, roughly: all of them for "everyone",
+    else those within ``radius`` hops (``(deg + 1)^radius`` of N nodes) when agents spread."""
+    world = experiment.world
+    if not experiment.displays or world.observe_others == "none":
+        return 0.0
+    if world.observe_others == "everyone":
+        return 1.0
+    radius = world.radius if world.observe_others == "radius" else 0
+    return min(1.0, (degree + 1.0) ** radius / n)
+
+
 def run_table(experiment: ResolvedExperiment, seed: int, *, driver: str = "engine") -> pa.Table:
     """:func:`run_one` as an Arrow table (cheaper to gather and write for many runs)."""
     from threadpoolctl import threadpool_limits
@@ -511,6 +565,7 @@ __all__ = [
     "drive_engine",
     "drive_pettingzoo",
     "engine_seen",
+    "estimated_seconds",
     "run_one",
     "run_table",
     "run_tables",

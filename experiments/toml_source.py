@@ -2,7 +2,8 @@
 
 One reader for both kinds of file (:mod:`experiments.experiment`, :mod:`experiments.sweep`):
 a preset by name from ``experiments/presets`` or a file by path, parsed into a plain dict
-with the name it goes by unless it names itself (:func:`read_toml`); that name and the
+with the name it goes by unless it names itself (:func:`read_toml`; a file's stem made a name
+by :func:`name_from_stem`); that name and the
 description checked (:func:`name_and_description`); the shipped presets of each kind
 (:func:`preset_names`); nested or dotted override tables flattened to ``{"a.b.c": value}``
 (:func:`flatten`) and their keys checked (:func:`check_dotted`); and a value written as TOML
@@ -31,6 +32,7 @@ ANY_KEY = "<key>"
 """In a pattern of :func:`check_dotted`, a part that any one key matches."""
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 """What a file's (or a condition's) name may be: letters, digits, '_' and '-', alnum first."""
+_NOT_IN_NAME = re.compile(r"[^A-Za-z0-9_-]+")
 
 
 # --------------------------------------------------------------------------------------------
@@ -73,7 +75,8 @@ class TomlSource:
     data : dict
         The file's tables, as ``tomllib`` reads them.
     name : str
-        The name it goes by unless ``data`` names itself: the preset's name or the file's stem.
+        The name it goes by unless ``data`` names itself: the preset's name, or the file's
+        stem made a name (:func:`name_from_stem`: ``my experiment.toml`` is ``my_experiment``).
     where : str
         ``preset <name>`` or the file's path, to lead error messages.
     folder : Path or None
@@ -103,6 +106,17 @@ def preset_names(kind: str) -> tuple[str, ...]:
     return tuple(sorted(stem for stem in stems if preset_kind(stem) == kind))
 
 
+def name_from_stem(stem: str) -> str:
+    """The name a file without a ``name`` key goes by: its stem, made a :data:`NAME`.
+
+    Each run of characters a name may not hold becomes one ``_``; then any ``_`` or ``-``
+    at either end goes (``"my experiment (2)"`` → ``"my_experiment_2"``). ``""`` when no
+    letter or digit is left. A name only labels outputs (the folder, ``scenario`` and
+    ``run_id``), so a file name with a space is no reason to refuse the file.
+    """
+    return _NOT_IN_NAME.sub("_", stem).strip("_-")
+
+
 def read_toml(source: str | os.PathLike, kind: str) -> TomlSource:
     """A preset of ``kind`` by name, or a TOML file by path, parsed.
 
@@ -111,8 +125,9 @@ def read_toml(source: str | os.PathLike, kind: str) -> TomlSource:
     Raises
     ------
     ValueError
-        For an unknown preset, a missing or unreadable file, or invalid TOML; the message
-        names the kind (``unknown sweep preset 'x'``, ``no experiment file at ...``).
+        For an unknown preset, a missing or unreadable file, invalid TOML, or a file with no
+        ``name`` key whose file name gives none; the message names the kind (``unknown sweep
+        preset 'x'``, ``no experiment file at ...``).
     """
     text_source = os.fspath(source)
     is_file = os.sep in text_source or text_source.endswith(".toml") or Path(text_source).is_file()
@@ -134,11 +149,16 @@ def read_toml(source: str | os.PathLike, kind: str) -> TomlSource:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as error:
             raise ValueError(f"cannot read {kind} file {path}: {error}") from None
-        name, where, folder = path.stem, str(path), path.parent
+        name, where, folder = name_from_stem(path.stem), str(path), path.parent
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ValueError(f"{where} is not valid TOML: {error}") from None
+    if not name and "name" not in data:
+        raise ValueError(
+            f"{where}: the file name {Path(where).stem!r} has no letter or digit to name the "
+            f'{kind} by; add a name, e.g. name = "my_{kind}"'
+        )
     return TomlSource(data, name, where, folder)
 
 
@@ -252,6 +272,7 @@ __all__ = [
     "check_dotted",
     "flatten",
     "name_and_description",
+    "name_from_stem",
     "preset_kind",
     "preset_names",
     "read_toml",

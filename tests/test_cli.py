@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from interrupts import interruptible
 
@@ -81,10 +82,58 @@ def test_a_foreign_folder_needs_force(tmp_path, capsys, monkeypatch):
 
 
 def test_unknown_command_is_an_argparse_error(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        main(["dance"])
-    assert exit_info.value.code == 2
-    assert "invalid choice" in capsys.readouterr().err
+    assert main(["dance"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect: error: command: invalid choice: 'dance'"), err
+    assert err.count("\n") == 1, err
+
+
+@pytest.mark.parametrize(
+    ("args", "line"),
+    [
+        (
+            ["run", "empathy", "--seeds", "two"],
+            "social-affect run: error: --seeds: invalid int value: 'two' "
+            "(see social-affect run --help)",
+        ),
+        (
+            ["paper", "--horizon=4.5"],
+            "social-affect paper: error: --horizon: invalid int value: '4.5' "
+            "(see social-affect paper --help)",
+        ),
+        (
+            ["run"],
+            "social-affect run: error: the following arguments are required: PRESET_OR_FILE "
+            "(see social-affect run --help)",
+        ),
+        (
+            ["sweep", "contagion_sweep", "--wrokers", "2"],
+            "social-affect: error: unrecognized arguments: --wrokers 2 (see social-affect --help)",
+        ),
+        (
+            [],
+            "social-affect: error: the following arguments are required: command "
+            "(see social-affect --help)",
+        ),
+    ],
+)
+def test_every_argument_error_is_one_line_and_exit_2(capsys, args, line):
+    assert main(args) == 2
+    captured = capsys.readouterr()
+    assert captured.err == line + "\n" and captured.out == ""
+
+
+def test_an_argument_error_from_the_program_is_one_line_and_exit_2():
+    result = subprocess.run(
+        [*_program(), "run", "empathy", "--seeds", "two"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [
+        "social-affect run: error: --seeds: invalid int value: 'two' (see social-affect run --help)"
+    ]
 
 
 def test_version(capsys):
@@ -290,3 +339,105 @@ def test_the_help_states_the_limits_the_code_enforces(capsys):
         main(["run", "--help"])
     shown = " ".join(capsys.readouterr().out.split())
     assert f"at most {MAX_SEEDS:,})" in shown and f"agents.count (1..{MAX_AGENTS:,})" in shown
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("horizon = 2", "horizon = 1000000000"), "agents.horizon = 1000000000 is not allowed: "),
+        (
+            ('graph = "paper"', 'graph = "ring"\ngraph_params = { n = 1000000 }'),
+            "world.graph_params = { n = 1000000 }: a run on its 1,000,000 nodes needs about ",
+        ),
+    ],
+)
+def test_run_refuses_a_huge_horizon_or_graph_in_one_line(tmp_path, capsys, change, message):
+    experiment = tmp_path / "huge.toml"
+    experiment.write_text(TINY_RUN.replace(*change).replace("object = 5", "object = 0"))
+    assert main(["run", str(experiment), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect run: error: " + message), err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
+def test_a_long_run_says_how_long_before_it_starts(tmp_path, capsys, monkeypatch):
+    from experiments import run_command
+    from experiments.experiment import load_experiment
+
+    def no_runs(*args, **kwargs):
+        raise RuntimeError("no run in this test")
+
+    monkeypatch.setattr(run_command, "run_tables", no_runs)
+    experiment = tmp_path / "long.toml"
+    experiment.write_text(
+        TINY_RUN.replace('graph = "paper"', 'graph = "ring"\ngraph_params = { n = 2000 }')
+        .replace("steps = 3", "steps = 300")
+        .replace("count = 2", "count = 50")
+        .replace("horizon = 2", "horizon = 100")
+    )
+    with pytest.raises(RuntimeError, match="no run in this test"):
+        main(["run", str(experiment), "--seeds", "3", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert err.startswith(
+        "social-affect run: 3 runs, the longest 50 agents on 2,000 nodes at horizon 100 for "
+        "300 steps: expect about "
+    ), err
+    # the presets are quick: no warning
+    empathy = load_experiment("empathy")
+    resolved = [empathy.resolve(c) for c in empathy.condition_names]
+    assert run_command.long_run_warning(resolved, range(10)) is None
+
+
+def test_estimated_time_grows_with_horizon_steps_agents_and_nodes():
+    from experiments.experiment import experiment_from_dict
+    from experiments.simulation import estimated_seconds
+
+    def estimate(n=200, steps=30, count=5, horizon=4):
+        data = {
+            "world": {"graph": "ring", "graph_params": {"n": n}, "steps": steps, "object": 0},
+            "agents": {"count": count, "horizon": horizon},
+        }
+        return estimated_seconds(experiment_from_dict(data, "x").resolve("default"))
+
+    base = estimate()
+    for bigger in (estimate(steps=60), estimate(count=10), estimate(horizon=8), estimate(n=400)):
+        assert bigger > base
+    # the planning part is linear in the horizon: H = 100 costs 25 x H = 4's, less overheads
+    fixed = estimate(horizon=1) - (estimate(horizon=2) - estimate(horizon=1))
+    assert estimate(horizon=100) - fixed == pytest.approx(25 * (base - fixed))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "sets none of [world], [agents] and [conditions]"),
+        ('name = "x"\ndescription = "only a name"\n', "sets none of [world], [agents]"),
+    ],
+)
+def test_an_empty_experiment_file_is_refused(tmp_path, capsys, text, message):
+    experiment = tmp_path / "empty.toml"
+    experiment.write_text(text)
+    assert main(["run", str(experiment), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"social-affect run: error: {experiment} {message}"), err
+    assert err.count("\n") == 1 and not (tmp_path / "out").exists()
+
+
+def test_an_empty_world_table_runs_the_defaults_on_purpose(tmp_path, capsys):
+    experiment = tmp_path / "defaults.toml"
+    experiment.write_text("[world]\n")
+    assert main(["run", str(experiment), "--seeds", "1", "--out", str(tmp_path / "out")]) == 0
+    assert "(1 condition x 1 seed)" in capsys.readouterr().out
+
+
+def test_a_file_name_that_is_no_name_gives_the_run_a_valid_one(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    Path("my experiment (2).toml").write_text(TINY_RUN.replace('name = "tiny"', ""))
+    assert main(["run", "my experiment (2).toml", "--seeds", "1"]) == 0
+    assert "to outputs/my_experiment_2/" in capsys.readouterr().out
+    traces = pd.read_parquet(tmp_path / "outputs" / "my_experiment_2" / "traces.parquet")
+    assert set(traces["scenario"]) == {"my_experiment_2"}
+    Path("---.toml").write_text(TINY_RUN.replace('name = "tiny"', ""))
+    assert main(["run", "./---.toml", "--seeds", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "the file name '---' has no letter or digit" in err and "add a name" in err, err

@@ -194,8 +194,13 @@ BAD = [
         {"conditions": {"c": {"agents.tomm": True}}},
         ["conditions.c: unknown key 'agents.tomm'", "agents.tom"],
     ),
-    ({"agents": {"horizon": "4"}}, ['agents.horizon = "4"', "an integer >= 1"]),
-    ({"agents": {"horizon": 2.0}}, ["agents.horizon = 2.0", "an integer >= 1"]),
+    ({"agents": {"horizon": "4"}}, ['agents.horizon = "4"', "an integer in 1..100"]),
+    ({"agents": {"horizon": 2.0}}, ["agents.horizon = 2.0", "an integer in 1..100"]),
+    ({"agents": {"horizon": 10**9}}, ["agents.horizon = 1000000000", "an integer in 1..100"]),
+    (
+        {"agents": {"each": [{"index": 1, "horizon": 101}]}},
+        ["agents.each[0].horizon = 101", "an integer in 1..100"],
+    ),
     ({"agents": {"detection": True}}, ["agents.detection = true", "(0.5, 1]"]),
     ({"agents": {"tom": 1}}, ["agents.tom = 1", "true or false"]),
     ({"world": {"observe_locations": "yes"}}, ['world.observe_locations = "yes"', "true or false"]),
@@ -254,6 +259,26 @@ BAD = [
     ({"world": {"start": 13}}, ["world.start = 13", "an integer in 0..12"]),
     ({"world": {"start": "centre"}}, ['world.start = "centre"', 'a list of nodes or "spread"']),
     ({"world": {"object": 20}}, ["world.object = 20", '"random" or "absent"']),
+    # the first index past the graph, and the first below it (N is "absent" in the engine)
+    ({"world": {"object": 13}}, ["world.object = 13", "a node in 0..12"]),
+    ({"world": {"object": -1}}, ["world.object = -1", "a node in 0..12"]),
+    ({"world": {"start": -1}}, ["world.start = -1", "an integer in 0..12"]),
+    ({"world": {"start": [0, 13, 1]}}, ["world.start[1] = 13", "an integer in 0..12"]),
+    (
+        {"world": {"graph": "ring", "graph_params": {"n": 10**6}}},
+        ["world.graph_params = { n = 1000000 }: a run on its 1,000,000 nodes needs about"],
+    ),
+    (
+        {"world": {"graph": "grid", "graph_params": {"rows": 1000, "cols": 1000}}},
+        ["world.graph_params = { rows = 1000, cols = 1000 }", "the limit is 16 GiB"],
+    ),
+    (
+        {
+            "world": {"graph": "ring", "graph_params": {"n": 6}, "object": 5},
+            "conditions": {"big": {"world.graph_params.n": 10**6}},
+        },
+        ["conditions.big: world.graph_params = { n = 1000000 }", "the limit is 16 GiB"],
+    ),
     ({"world": {"object": "gone"}}, ['world.object = "gone"', '"random", "absent"']),
     ({"world": {"graph": "torus"}}, ['world.graph = "torus"', '"grid"']),
     (
@@ -341,6 +366,88 @@ def test_the_largest_count_and_steps_are_accepted():
     assert (r.num_agents, r.world.steps) == (MAX_AGENTS, MAX_STEPS)
     with pytest.raises(ValueError, match=rf"agents.count = {MAX_AGENTS + 1} is not allowed"):
         _experiment(agents={"count": MAX_AGENTS + 1})
+
+
+def test_the_horizon_bound_is_paper_horizons():
+    # one bound for every way of giving a horizon: the paper command's and the files'
+    from experiments.paper import MAX_HORIZON as PAPER_MAX_HORIZON
+    from social_affect.spec import MAX_HORIZON
+
+    assert MAX_HORIZON == PAPER_MAX_HORIZON
+    r = _experiment(agents={"horizon": MAX_HORIZON}).resolve(DEFAULT_CONDITION)
+    assert r.agents.horizon == MAX_HORIZON
+    with pytest.raises(ValueError, match=rf"agents.horizon = {MAX_HORIZON + 1} is not allowed"):
+        _experiment(agents={"horizon": MAX_HORIZON + 1})
+
+
+def test_a_huge_graph_is_refused_with_its_estimate_before_anything_is_built():
+    import tracemalloc
+
+    from experiments.sections import MAX_RUN_BYTES, run_bytes
+
+    tracemalloc.start()
+    try:
+        with pytest.raises(ValueError) as caught:
+            _experiment(world={"graph": "ring", "graph_params": {"n": 10**6}})
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20, peak  # the 931 GiB adjacency was never asked for
+    need = sum(run_bytes(10**6, 0, 1, 0, False))
+    assert need > MAX_RUN_BYTES
+    assert f"needs about {need / 2**40:,.0f} TiB" in str(caught.value), str(caught.value)
+
+
+def test_the_memory_estimate_counts_each_planning_group_and_the_agents():
+    from experiments.sections import MAX_RUN_BYTES, planning_groups, run_bytes
+    from social_affect.population import build_population
+
+    # one group for 5,000 nodes fits; twelve groups (each their own detection) do not
+    ring = {"graph": "ring", "graph_params": {"n": 5000}, "object": 0, "start": 0}
+    assert (
+        sum(run_bytes(5000, 12, 1, 4, True)) < MAX_RUN_BYTES < sum(run_bytes(5000, 12, 12, 4, True))
+    )
+    each = [{"index": i, "detection": 0.95 - 0.03 * i} for i in range(12)]
+    with pytest.raises(ValueError, match=r"world.graph_params = \{ n = 5000 \}.*12 groups"):
+        _experiment(world=ring, agents={"count": 12, "each": each})
+    # the agents' part: 10,000 agents that all see each other on 5,000 nodes
+    with pytest.raises(ValueError, match=r"^agents.count = 10000: a run of 10,000 agents on 5,000"):
+        _experiment(world={**ring, "observe_others": "everyone"}, agents={"count": MAX_AGENTS})
+    # the group count is the population's own
+    small = _experiment(
+        agents={
+            "count": 4,
+            "each": [
+                {"index": 1, "detection": 0.9},
+                {"index": 2, "preference": 2.0},
+                {"index": 3, "prior": "uniform_no_absent", "horizon": 2},
+            ],
+        }
+    ).resolve(DEFAULT_CONDITION)
+    population = build_population(small.graph, small.agent_specs)
+    assert planning_groups(small.agents) == len(population.groups) == 4
+
+
+def test_the_memory_estimate_bounds_a_measured_run():
+    # tracemalloc's peak of a small run lies under the estimate, and within a factor of 2
+    import tracemalloc
+
+    from experiments.sections import run_bytes
+    from experiments.simulation import run_table
+
+    each = [{"index": 1, "detection": 0.8}]
+    resolved = _experiment(
+        world={"graph": "ring", "graph_params": {"n": 600}, "observe_others": "everyone"},
+        agents={"count": 40, "each": each, "tom": True},
+    ).resolve(DEFAULT_CONDITION, {"world.steps": 2})
+    tracemalloc.start()
+    try:
+        run_table(resolved, 0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    estimate = sum(run_bytes(600, 40, 2, 4, True))
+    assert peak <= estimate <= 2 * peak, (peak, estimate)
 
 
 def test_every_agent_field_is_a_key():

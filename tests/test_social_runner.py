@@ -173,6 +173,8 @@ def test_property_drivers_agree_and_seen_lists_follow_the_senders(data, seed):
     assert_same_tables(engine, run_table(resolved, seed, driver="pettingzoo"))
     frame = run_one(resolved, seed)
     assert frame["found"].tolist() == frame.groupby("agent")["visible"].cummax().tolist()
+    if resolved.world.terminate_on_find:
+        _assert_traces_end_at_the_find(frame, resolved.world.steps)
     rows = frame.set_index(["agent", "t"])
     for row in frame.itertuples(index=False):
         for j, label, node in zip(row.seen_agents, row.seen_labels, row.seen_nodes, strict=True):
@@ -183,17 +185,34 @@ def test_property_drivers_agree_and_seen_lists_follow_the_senders(data, seed):
     assert np.isfinite(q).all() and (q >= 0).all()
 
 
-def test_terminated_agents_stop_at_their_find():
+def _assert_traces_end_at_the_find(frame: pd.DataFrame, steps: int) -> None:
+    """Every agent's last row is its first sighting, or T - 1 for one that never finds."""
+    for _, rows in frame.groupby("agent"):
+        sightings = rows.loc[rows["visible"], "t"]
+        assert rows["t"].tolist() == list(range(rows["t"].max() + 1))
+        assert rows["t"].max() == (sightings.min() if len(sightings) else steps - 1)
+
+
+@pytest.mark.parametrize("driver", ["engine", "pettingzoo"])
+def test_terminated_agents_stop_at_their_find(driver):
     data = _small()
     data["world"].update(terminate_on_find=True, object=4, steps=12)
-    frame = run_one(_resolve(data), 0)
-    # agent_1 starts on the object: it sees it at t = 0 and acts once more (its last row t = 1)
+    frame = run_one(_resolve(data), 0, driver=driver)
+    # agent_1 starts on the object: its trace is the one row of its find, as the docs say
     agent_1 = frame[frame["agent"] == "agent_1"]
-    assert agent_1["t"].tolist() == [0, 1]
-    for _, rows in frame.groupby("agent"):
-        if rows["found"].any():
-            first = rows.loc[rows["visible"], "t"].min()
-            assert rows["t"].max() == first + (first == 0)
+    assert agent_1["t"].tolist() == [0] and agent_1["visible"].tolist() == [True]
+    assert (frame["agent"] != "agent_1").sum() > 2  # the others search on
+    _assert_traces_end_at_the_find(frame, 12)
+    # its label, shown with the move the env still makes in step 1, is seen at t = 1
+    shown = frame.loc[frame["agent"] == "agent_1", "display"].iloc[0]
+    at_1 = frame[(frame["t"] == 1) & (frame["agent"] != "agent_1")]
+    from_1 = [
+        label
+        for r in at_1.itertuples()
+        for agent, label in zip(r.seen_agents, r.seen_labels, strict=True)
+        if agent == 1
+    ]
+    assert from_1 and all(label == shown for label in from_1)  # seed 0: both neighbours see it
 
 
 def test_same_seed_identical_traces_different_seed_different():

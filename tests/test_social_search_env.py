@@ -672,6 +672,19 @@ def test_the_aec_form_rejects_a_bad_action_when_it_is_given_and_stays_usable():
     ("config", "field"),
     [
         ({"start_nodes": 99}, "start_nodes"),
+        (
+            {"start_nodes": N_PAPER},
+            r"start_nodes = 13 is not allowed: expected a node index in 0\.\.12",
+        ),
+        ({"start_nodes": -1}, r"start_nodes = -1 is not allowed"),
+        (
+            {"object_nodes": N_PAPER},
+            r"object_nodes = 13 is not allowed: expected a node index in 0\.\.12",
+        ),
+        ({"object_nodes": -1}, r"object_nodes = -1 is not allowed"),
+        ({"graph": "ring", "graph_params": {"n": 10**6}}, r"1,000,000 nodes.*the limit is 16 GiB"),
+        ({"graph": "grid", "graph_params": {"rows": 10**3, "cols": 10**3}}, r"limit is 16 GiB"),
+        ({"graph": nx.empty_graph(50_000)}, r"^graph builds a world of 50,000 nodes"),
         ({"num_agents": 2, "start_nodes": [0, 1, 2]}, "start_nodes"),
         ({"num_agents": 0}, "num_agents"),
         ({"num_agents": 2.0}, "num_agents"),

@@ -14,6 +14,7 @@ from social_affect.emotion import log_softmax
 from social_affect.spec import (
     DISPLAYS,
     FIELDS,
+    MAX_HORIZON,
     PRIOR_KINDS,
     SELECTIONS,
     SETTINGS,
@@ -41,8 +42,8 @@ BOUNDARIES: dict[str, tuple[list, list]] = {
         [float("inf"), float("-inf"), float("nan"), True, "1"],
     ),
     "horizon": (
-        [1, 12, np.int64(3)],
-        [0, -1, True, False, np.bool_(True), 1.0, 2.5, "4", None],
+        [1, 12, np.int64(3), MAX_HORIZON],
+        [0, -1, MAX_HORIZON + 1, 10**9, True, False, np.bool_(True), 1.0, 2.5, "4", None],
     ),
     "gamma": ([TINY, 16.0, 1, np.float64(1e300)], [0.0, -1.0, float("inf"), float("nan"), True]),
     "alpha": ([TINY, 16.0, 1, np.float64(1e300)], [0.0, -1.0, float("inf"), float("nan"), True]),
@@ -110,9 +111,10 @@ def test_a_setting_refuses_values_just_outside(name, value):
         ("detection", 0.5, "detection must be a number in (0.5, 1], got 0.5"),
         ("detection", 1.01, "detection must be a number in (0.5, 1], got 1.01"),
         ("preference", float("inf"), "preference must be a finite number, got inf"),
-        ("horizon", 0, "horizon must be an integer >= 1, got 0"),
-        ("horizon", True, "horizon must be an integer >= 1, got True"),
-        ("horizon", 2.0, "horizon must be an integer >= 1, got 2.0"),
+        ("horizon", 0, "horizon must be an integer in 1..100, got 0"),
+        ("horizon", True, "horizon must be an integer in 1..100, got True"),
+        ("horizon", 2.0, "horizon must be an integer in 1..100, got 2.0"),
+        ("horizon", 10**9, "horizon must be an integer in 1..100, got 1000000000"),
         ("gamma", 0.0, "gamma must be a number > 0, got 0.0"),
         ("alpha", -1.0, "alpha must be a number > 0, got -1.0"),
         (
