@@ -12,7 +12,7 @@ import pytest
 
 from experiments import analyse
 from experiments.cli import main
-from social_affect.emotion import label_of
+from social_affect.emotion import LABELS, label_of
 from social_affect.traces import traces_frame, write_json, write_traces
 
 GRID_2x3 = [[0, 1], [1, 2], [3, 4], [4, 5], [0, 3], [1, 4], [2, 5]]
@@ -101,13 +101,25 @@ def _kuramoto(traces: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out, columns=["run_id", "t", "R", "R_w"])
 
 
+def _command(argv, **options):
+    """``social-affect analyse ARGV`` with the analyse options given as attributes (the
+    command reads --reference, --per-cell, --format, --dpi from its arguments)."""
+    from experiments.cli import _parser
+
+    args = _parser().parse_args(["analyse", *argv])
+    for name, value in options.items():
+        setattr(args, name, value)
+    return analyse.command(args)
+
+
 @pytest.fixture(scope="module")
 def analysed(tmp_path_factory):
-    """One multi-agent run folder analysed through the CLI into its default folder."""
+    """One multi-agent run folder analysed through the command (with its per-cell figures,
+    the GIF among them) into its default folder."""
     root = tmp_path_factory.mktemp("analyse")
     traces = _traces()
     run = _run_folder(root / "run", traces)
-    assert main(["analyse", str(run)]) == 0
+    assert _command([str(run)], per_cell=True) == 0
     return traces, run / "analysis"
 
 
@@ -206,7 +218,7 @@ def test_single_agent_traces_list_collective_metrics_as_not_applicable(tmp_path)
 
 def test_a_sweep_folder_is_analysed_cell_by_cell_and_compared(tmp_path):
     sweep = _sweep_folder(tmp_path / "sweep")
-    assert main(["analyse", str(sweep)]) == 0
+    assert _command([str(sweep)], per_cell=True) == 0
     out = tmp_path / "sweep-analysis"  # beside the sweep: its only Parquet files are its parts
     assert not (sweep / "analysis").exists()
     assert sorted(p.relative_to(sweep).parts[0] for p in sweep.rglob("*.parquet")) == ["parts"] * 8
@@ -311,3 +323,119 @@ def test_wide_summary_reads_mean_and_interval_per_group():
         "a": {"x": "0.123 [0.1, 0.15]", "y": "2 [1.5, 2.5] n=7"},
         "b": {"x": "-1.5 [-2, -1]", "y": "3 n=1"},
     }
+
+
+# --------------------------------------------------------------------------------------------
+# comparisons, the reference, contacts, per-cell figures (issue 17)
+
+FIRST_FIND = {"fast": [1, 2, 1, 3], "slow": [3, 5, 3, 7]}  # agent_0's first find, seeds 0..3
+
+
+def _timed(num_steps=10):
+    """Two conditions whose true paired difference in the time to find is known: agent_0
+    first finds at FIRST_FIND[condition][seed], the other agents never (censored at T)."""
+    traces = _traces(num_agents=3, num_steps=num_steps, conditions=("fast", "slow"),
+                     seeds=(0, 1, 2, 3), name="timed")  # fmt: skip
+    first = traces.apply(lambda r: FIRST_FIND[r["condition"]][r["seed"]], axis=1)
+    traces["found"] = (traces["agent"] == "agent_0") & (traces["t"] >= first)
+    return traces
+
+
+def test_the_comparison_table_recovers_a_known_paired_difference(tmp_path):
+    run = _run_folder(tmp_path / "run", _timed())
+    assert _command([str(run)], reference="fast") == 0
+    table = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
+    d = np.subtract(FIRST_FIND["slow"], FIRST_FIND["fast"]).astype(float)  # 2, 3, 2, 4
+    row = table.loc["group_time_to_find"]
+    assert (row["condition"], row["reference"], row["n_pairs"]) == ("slow", "fast", 4)
+    assert row["difference"] == pytest.approx(d.mean())
+    assert row["reference_mean"] == pytest.approx(np.mean(FIRST_FIND["fast"]))
+    assert d.min() <= row["ci_low"] <= d.mean() <= row["ci_high"] <= d.max()
+    assert row["effect_kind"] == "d_z"
+    assert row["effect"] == pytest.approx(d.mean() / d.std(ddof=1))
+    # every difference positive: of the 2^4 sign flips only all-plus and all-minus reach it
+    assert row["p_value"] == pytest.approx(2 / 16)
+    # the agent mean: agent_0's time and two agents censored at T = 10, over three agents
+    assert table.loc["time_to_find", "difference"] == pytest.approx(d.mean() / 3)
+    assert table.loc["success_rate", "effect_kind"] == "risk difference"
+    assert table.loc["success_rate", "difference"] == pytest.approx(0.0)
+    assert table["p_holm"].between(table["p_value"] - 1e-12, 1).all()
+    html = (run / "analysis" / "report.html").read_text(encoding="utf-8")
+    assert "Conditions against the reference" in html and "Holm" in html
+
+
+def test_the_reference_flips_the_comparison_and_defaults_to_the_first_condition(tmp_path):
+    run = _run_folder(tmp_path / "run", _timed())
+    assert _command([str(run)]) == 0  # no baseline: the first condition, fast
+    first = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
+    assert set(first["reference"]) == {"fast"}
+    assert _command([str(run)], reference="slow") == 0
+    flipped = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
+    assert set(flipped["condition"]) == {"fast"}
+    assert flipped.loc["group_time_to_find", "difference"] == pytest.approx(
+        -first.loc["group_time_to_find", "difference"]
+    )
+
+
+def test_an_unknown_reference_is_a_usage_error_naming_the_conditions(tmp_path):
+    from experiments import UsageError
+
+    run = _run_folder(tmp_path / "run", _timed())
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    with pytest.raises(UsageError, match=r"--reference 'nope' is not a condition.*fast, slow"):
+        _command([str(run)], reference="nope")
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+
+
+def test_contacts_hold_one_row_per_entry_of_the_seen_lists(analysed):
+    traces, out = analysed
+    contacts = pd.read_parquet(out / "contacts.parquet")
+    assert list(contacts.columns) == ["run", "t", "observer", "sender", "label", "node"]
+    expected = sorted(
+        (row.run_id, row.t, row.agent, f"agent_{a}", LABELS[k], n)
+        for row in traces.itertuples()
+        for a, k, n in zip(row.seen_agents, row.seen_labels, row.seen_nodes, strict=True)
+    )
+    assert len(expected) > 0
+    got = sorted(contacts.itertuples(index=False, name=None))
+    assert [tuple(g) for g in got] == expected
+
+
+def test_per_cell_figures_and_gifs_are_opt_in(tmp_path):
+    sweep = _sweep_folder(tmp_path / "sweep")
+    out = tmp_path / "out"
+    assert _command([str(sweep), "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert "survival.png" in names and "compare_time_to_find.png" in names
+    assert not any(n.endswith(".gif") or n.startswith("radius=") for n in names), names
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert html.count("<img ") == len([n for n in names if n.endswith(".png")])
+
+
+def test_report_says_what_each_condition_changes(tmp_path):
+    run = _run_folder(tmp_path / "run", _traces(conditions=("baseline", "tom"), seeds=(0,)))
+    provenance = json.loads((run / "provenance.json").read_text())
+    agents = {"count": 4, "tom": False, "contagion": 0.0}
+    provenance["conditions"] = {
+        "baseline": {"name": "demo", "agents": agents},
+        "tom": {"name": "demo", "agents": {**agents, "tom": True}},
+    }
+    write_json(provenance, run / "provenance.json")
+    assert _command([str(run)]) == 0
+    html = (run / "analysis" / "report.html").read_text(encoding="utf-8")
+    assert "agents.tom = true" in html and "agents.count = 4" not in html
+    assert "Reference condition: baseline" in html
+
+
+def test_figures_in_several_formats(tmp_path):
+    run = _run_folder(tmp_path / "run", _timed())
+    assert _command([str(run)], format="svg,png", dpi=50) == 0
+    out = run / "analysis"
+    assert (out / "survival.svg").is_file() and (out / "survival.png").is_file()
+    from PIL import Image
+
+    with Image.open(out / "survival.png") as image:
+        small = image.size
+    assert _command([str(run)], format="png", dpi=100) == 0
+    with Image.open(out / "survival.png") as image:
+        assert image.size[0] == pytest.approx(2 * small[0], abs=2)

@@ -66,7 +66,7 @@ def page(tmp_path_factory, browser):
                run / "provenance.json")  # fmt: skip
     out = root / "out"
     out.mkdir()
-    analyse.analyse([run], out, progress=False)
+    analyse.analyse([run], out, progress=False, per_cell=True)  # the GIF too
     return out / "report.html"
 
 

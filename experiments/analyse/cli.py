@@ -3,6 +3,7 @@ provenance into one folder (staged beside it and swapped in together)."""
 
 from __future__ import annotations
 
+import io
 import os
 import sys
 from collections.abc import Sequence
@@ -13,10 +14,11 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from experiments import UsageError
-from experiments.analyse import html
+from experiments.analyse import design, html
 from experiments.analyse.figures import FigureJob, figure_jobs
-from experiments.analyse.groups import groups_of
+from experiments.analyse.groups import groups_of, key_columns
 from experiments.analyse.report import build_report
+from experiments.analyse.results import compute_results
 from experiments.analyse.sources import PROVENANCE, Source, default_out, load_source
 from experiments.analyse.tables import Tables, compute_tables
 from experiments.outputs import check_output_dir, provenance_header, staged_output
@@ -47,43 +49,91 @@ def _write_tables(tables: Tables, folder: Path) -> list[str]:
 
 
 def _draw(
-    jobs: Sequence[FigureJob], folder: Path, progress: bool | None
-) -> list[tuple[FigureJob, bytes]]:
-    """Draw every figure into ``folder``; each job with its file's bytes (for embedding)."""
-    drawn = []
+    jobs: Sequence[FigureJob],
+    folder: Path,
+    progress: bool | None,
+    formats: Sequence[str] = ("png",),
+    dpi: int = 100,
+) -> tuple[list[tuple[FigureJob, bytes]], list[str]]:
+    """Draw every figure into ``folder`` in each format; each job with the bytes the report
+    embeds (PNG, else SVG, else a PNG made in memory only), and the names written."""
+    from social_affect.plotting import save_figure
+
+    drawn, names = [], []
     show = sys.stderr.isatty() if progress is None else progress
     for job in tqdm(jobs, desc="figures", unit="fig", disable=not show):
         path = folder / job.file
-        job.draw(path)
-        drawn.append((job, path.read_bytes()))
-    return drawn
+        if path.suffix == ".gif":
+            job.draw(path)
+            drawn.append((job, path.read_bytes()))
+            names.append(job.file)
+            continue
+        fig = job.draw(None)
+        written = save_figure(fig, path, formats, dpi)
+        names += [w.name for w in written]
+        embedded = [w for w in written if w.suffix in (".png", ".svg")]
+        if embedded:
+            drawn.append((job, embedded[0].read_bytes()))
+        else:
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format="png", dpi=dpi)
+            drawn.append((job, buffer.getvalue()))
+    return drawn, names
 
 
 def analyse(
-    sources: Sequence[Source | str | os.PathLike], folder: Path, progress: bool | None = None
+    sources: Sequence[Source | str | os.PathLike],
+    folder: Path,
+    progress: bool | None = None,
+    *,
+    reference: str | None = None,
+    per_cell: bool = False,
+    formats: Sequence[str] = ("png",),
+    dpi: int = 100,
 ) -> dict[str, Any]:
     """Analyse the sources (or paths) and write every output but provenance into ``folder``.
+
+    Parameters
+    ----------
+    reference : str, optional
+        The condition every other is compared with (default: ``baseline`` if a condition
+        has that name, else the first condition); a name no run has is a UsageError.
+    per_cell : bool
+        Also draw every group's own figures (a sweep's cells, several sources) and the GIFs.
+    formats, dpi
+        The figure files: any of png, svg, pdf, at ``dpi``.
 
     Returns
     -------
     dict
-        ``files`` (names written), ``sources``, ``groups``, ``not_applicable``.
+        ``files`` (names written), ``sources``, ``groups``, ``not_applicable``, ``reference``.
     """
     sources = [s if isinstance(s, Source) else load_source(s) for s in sources]
     folder = Path(folder)
     groups = groups_of(sources)
+    chosen = design.choose_reference(groups, reference)  # before any work
+    keys = key_columns(groups)
     tables = compute_tables(groups)
+    fields = design.swept_fields(sources)
+    found = compute_results(
+        tables, groups, keys, chosen, fields, design.reference_values(sources, fields)
+    )
     files = _write_tables(tables, folder)
-    drawn = _draw(figure_jobs(groups, tables), folder, progress)
-    files += [job.file for job, _ in drawn]
+    for name, frame in found.frames.items():
+        files += _write_frame(frame, folder, name)
+    jobs = figure_jobs(groups, tables, found, per_cell=per_cell)
+    drawn, names = _draw(jobs, folder, progress, formats, dpi)
+    files += names
     files.append("report.html")
-    report = build_report(sources, groups, tables, drawn, sorted(files))
+    changes = design.condition_changes(sources, chosen)
+    report = build_report(sources, groups, tables, drawn, sorted(files), found, chosen, changes)
     write_text(html.render(report), folder / "report.html")
     return {
         "files": files,
         "sources": sources,
         "groups": groups,
         "not_applicable": tables.not_applicable,
+        "reference": chosen,
     }
 
 
@@ -107,20 +157,40 @@ def provenance(sources: Sequence[Source], files: Sequence[str]) -> dict[str, Any
     }
 
 
+def _options(args) -> dict[str, Any]:
+    """``--reference``, ``--per-cell``, ``--format`` and ``--dpi``, checked (absent: defaults)."""
+    from social_affect.plotting.canvas import check_dpi, parse_formats
+
+    try:
+        formats = parse_formats(getattr(args, "format", None) or "png")
+        dpi = check_dpi(getattr(args, "dpi", None) or 100)
+    except ValueError as error:
+        raise UsageError(f"--format/--dpi: {error}") from None
+    return {
+        "reference": getattr(args, "reference", None),
+        "per_cell": bool(getattr(args, "per_cell", False)),
+        "formats": formats,
+        "dpi": dpi,
+    }
+
+
 def command(args) -> int:
     """``social-affect analyse``: read every PATH, check the folder, then analyse."""
     paths = list(args.paths)
+    options = _options(args)
     out = Path(args.out) if args.out is not None else default_out(paths)
     sources = [load_source(p) for p in paths]  # every input is read and checked first
+    design.choose_reference(groups_of(sources), options["reference"])
     check_output_dir(out, force=args.force, command="analyse")
     inputs = {s.path.resolve() for s in sources}
     if out.resolve() in inputs:
         raise UsageError(f"--out: {out} is one of the PATHs being analysed")
     with staged_output(out, force=args.force, command="analyse") as stage:
-        result = analyse(sources, stage)
+        result = analyse(sources, stage, **options)
         write_json(provenance(sources, result["files"]), stage / PROVENANCE)
     print(f"analysed {len(result['groups'])} group(s) into {out}:")
-    print(f"  {len(result['files'])} files; open {out / 'report.html'}")
+    print(f"  {len(result['files'])} files; reference condition {result['reference']!r}")
+    print(f"  open {out / 'report.html'}")
     if result["not_applicable"]:
         print(f"  {len(result['not_applicable'])} metric(s) do not apply (listed in the report)")
     return 0

@@ -1,9 +1,15 @@
 """Which figures the analysis report shows, and how each is drawn (not yet drawn).
 
-Per group (at most :data:`MAX_GROUP_FIGURES`): the graph, synchrony, the per-step metrics by
-condition, label occupancy, the outcomes per condition, each condition's circumplex (and,
-with several agents, a graph snapshot) and one animated run. With several groups, the
-comparison figures follow.
+Always: the Kaplan–Meier curves of the time to find and, for a sweep, one dose–response
+figure per swept field. One group (a run folder): its figures (the graph, synchrony, the
+per-step metrics by condition, label occupancy, the outcomes per condition, each condition's
+circumplex and, with several agents, a graph snapshot). Several groups (sweep cells, sources):
+the time to the first find side by side; with ``per_cell`` also the per-step metrics side by
+side and each group's own figures (at most :data:`MAX_GROUP_FIGURES`). The animated GIF is
+drawn only with ``per_cell``.
+
+No figure overlays more than :data:`social_affect.plotting.dose.MAX_SERIES` series (colours):
+beyond that the series are split over several figures (``…_part2``).
 """
 
 from __future__ import annotations
@@ -26,6 +32,8 @@ MAX_CONDITION_FIGURES = 8
 MAX_GROUP_FIGURES = 6
 """Groups (sweep cells, sources) drawn in detail; all of them enter the comparisons."""
 GIF_MAX_FRAMES = 45
+MAX_SERIES = 8
+"""Most series a figure overlays (one colour each); more are split over several figures."""
 
 
 @dataclass
@@ -63,11 +71,14 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", text).strip("_") or "all"
 
 
-def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
-    """Every figure of the report, in order (not yet drawn)."""
+def figure_jobs(
+    groups: Sequence[Group], tables: Tables, results: Any = None, per_cell: bool = False
+) -> list[FigureJob]:
+    """Every figure of the report, in order (not yet drawn); see the module notes."""
     keys = key_columns(groups)
     jobs: list[FigureJob] = []
-    for group in groups[:MAX_GROUP_FIGURES]:
+    detailed = per_cell or (len(groups) == 1 and groups[0].cell is None)
+    for group in groups[:MAX_GROUP_FIGURES] if detailed else ():
         view = _GroupView(
             prefix=f"{_slug(group.name)}_" if group.name else "",
             section=group.name or "Figures",
@@ -76,13 +87,70 @@ def figure_jobs(groups: Sequence[Group], tables: Tables) -> list[FigureJob]:
             runs=rows_of(tables.frames.get("run_outcomes"), group, keys),
             graph=group.graph,
         )
-        jobs += _group_jobs(view)
+        jobs += _group_jobs(view, animate=per_cell)
+    frames = {} if results is None else results.frames
+    jobs += _survival_jobs(frames.get("survival_curve"), keys)
+    jobs += _dose_jobs(frames.get("dose_response"))
     if len(groups) > 1 and "steps" in tables.frames:
-        jobs += _comparison_jobs(tables, keys)
+        jobs += _comparison_jobs(tables, keys, bands=per_cell)
     return jobs
 
 
-def _group_jobs(view: _GroupView) -> list[FigureJob]:
+def _chunks(names: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """Series in runs of :data:`MAX_SERIES`, each with its file suffix ("" for the first)."""
+    unique = list(dict.fromkeys(names))
+    runs = [unique[i : i + MAX_SERIES] for i in range(0, len(unique), MAX_SERIES)] or [[]]
+    return [("" if k == 0 else f"_part{k + 1}", run) for k, run in enumerate(runs)]
+
+
+def _survival_jobs(curves: pd.DataFrame | None, keys: Sequence[str]) -> list[FigureJob]:
+    if curves is None or curves.empty:
+        return []
+    facet = [k for k in ("source", "cell") if k in keys]
+    jobs = []
+    for suffix, names in _chunks(curves["condition"].astype(str)):
+        part = curves[curves["condition"].astype(str).isin(names)]
+        jobs.append(
+            FigureJob(
+                f"survival{suffix}.png",
+                "Kaplan–Meier: agents still searching" + (f" ({suffix[1:]})" if suffix else ""),
+                "The share of agents that have not yet found the object at each t "
+                "(Kaplan–Meier, censored at T), with its pointwise 95 % log-log band"
+                + (", one panel per group" if facet else "")
+                + "; medians and restricted means in survival.csv.",
+                lambda p, c=part, f=facet: _plotting().survival_figure(c, p, facet=f),
+                wide=bool(facet),
+                section="Time to find",
+            )
+        )
+    return jobs
+
+
+def _dose_jobs(dose: pd.DataFrame | None) -> list[FigureJob]:
+    if dose is None or dose.empty:
+        return []
+    jobs = []
+    for parameter, table in dose.groupby("parameter", sort=False):
+        for suffix, names in _chunks(table["series"].astype(str)):
+            part = table[table["series"].astype(str).isin(names)]
+            jobs.append(
+                FigureJob(
+                    f"dose_{_slug(str(parameter))}{suffix}.png",
+                    f"Dose–response: each headline measure against {parameter}",
+                    "Mean over seeds at each swept value with its interval (the method per "
+                    "row in dose_response.csv), one column per condition, one line per "
+                    "value of the other swept fields.",
+                    lambda p, t=part, name=str(parameter): _plotting().dose_response_figure(
+                        t, name, p
+                    ),
+                    wide=True,
+                    section="Dose–response",
+                )
+            )
+    return jobs
+
+
+def _group_jobs(view: _GroupView, animate: bool) -> list[FigureJob]:
     """One group's figures, in the report's order."""
     jobs = [
         *_graph_job(view),
@@ -96,7 +164,8 @@ def _group_jobs(view: _GroupView) -> list[FigureJob]:
     conditions = _conditions(view.traces)
     for condition in conditions[:MAX_CONDITION_FIGURES]:
         jobs += _condition_jobs(view, condition, multi)
-    jobs.append(_animation_job(view, conditions[0]))
+    if animate:
+        jobs.append(_animation_job(view, conditions[0]))
     return jobs
 
 
@@ -137,17 +206,20 @@ def _bands_job(view: _GroupView) -> list[FigureJob]:
     columns = [c for c in columns if steps[c].notna().any()]
     if not columns:
         return []
-    return [
-        FigureJob(
-            f"{view.prefix}conditions.png",
-            "Per-step metrics by condition",
+    return _split_jobs(
+        steps,
+        f"{view.prefix}conditions",
+        "Per-step metrics by condition",
+        lambda file, title, part: FigureJob(
+            file,
+            title,
             "Mean over runs (seeds) at each t with a 95 % Student-t band, one panel per "
             "metric of steps.csv.",
-            lambda p, s=steps, c=columns: _plotting().condition_bands_figure(s, c, p),
+            lambda p: _plotting().condition_bands_figure(part, columns, p),
             wide=True,
             section=view.section,
-        )
-    ]
+        ),
+    )
 
 
 def _occupancy_job(view: _GroupView) -> FigureJob:
@@ -327,23 +399,42 @@ def _series(frame: pd.DataFrame, keys: Sequence[str]) -> pd.DataFrame:
     return frame.assign(condition=label)
 
 
-def _comparison_jobs(tables: Tables, keys: Sequence[str]) -> list[FigureJob]:
-    """Every group side by side: the per-step metrics, and the time to the first find."""
+def _split_jobs(frame: pd.DataFrame, stem: str, title: str, make) -> list[FigureJob]:
+    """One job per run of at most :data:`MAX_SERIES` conditions of ``frame``: ``make(file,
+    title, part)`` each, the files ``stem.png``, ``stem_part2.png``, …"""
+    label = frame["condition"].astype(str)
+    chunks = _chunks(label)
+    return [
+        make(
+            f"{stem}{suffix}.png",
+            title + (f" ({k + 1} of {len(chunks)})" if len(chunks) > 1 else ""),
+            frame[label.isin(names)],
+        )
+        for k, (suffix, names) in enumerate(chunks)
+    ]
+
+
+def _comparison_jobs(tables: Tables, keys: Sequence[str], bands: bool) -> list[FigureJob]:
+    """Every group side by side: the time to the first find, and (``bands``: with
+    ``per_cell``, as they are the slowest to draw) the per-step metrics over time."""
     section = "Comparison"
     jobs = []
     steps = _series(tables.frames["steps"], keys)
     columns = [c for c in BAND_COLUMNS if c in steps and steps[c].notna().any()]
-    if columns:
-        jobs.append(
-            FigureJob(
-                "compare_conditions.png",
-                "Per-step metrics, every group and condition",
+    if columns and bands:
+        jobs += _split_jobs(
+            steps,
+            "compare_conditions",
+            "Per-step metrics, every group and condition",
+            lambda file, title, part: FigureJob(
+                file,
+                title,
                 "Mean over seeds at each t with 95 % Student-t bands; series named "
-                "group · condition.",
-                lambda p: _plotting().condition_bands_figure(steps, columns, p),
+                f"group · condition (at most {MAX_SERIES} a figure).",
+                lambda p: _plotting().condition_bands_figure(part, columns, p),
                 wide=True,
                 section=section,
-            )
+            ),
         )
     runs = tables.frames.get("run_outcomes")
     if (
@@ -351,17 +442,21 @@ def _comparison_jobs(tables: Tables, keys: Sequence[str]) -> list[FigureJob]:
         and "group_time_to_find" in runs
         and runs["group_time_to_find"].notna().any()
     ):
-        series = _series(runs, keys)
-        jobs.append(
-            FigureJob(
-                "compare_time_to_find.png",
-                "Time to the group's first find, every group and condition",
-                "One dot per run; black: mean and 95 % Student-t interval over seeds.",
+        jobs += _split_jobs(
+            _series(runs, keys),
+            "compare_time_to_find",
+            "Time to the group's first find, every group and condition",
+            lambda file, title, part: FigureJob(
+                file,
+                title,
+                "One dot per run; black: mean and 95 % Student-t interval over seeds (a "
+                "plain mean with T for a run without a find; see survival.csv for "
+                "Kaplan–Meier).",
                 lambda p: _plotting().condition_intervals_figure(
-                    series, "group_time_to_find", p, ylabel="time to first find"
+                    part, "group_time_to_find", p, ylabel="time to first find"
                 ),
                 wide=True,
                 section=section,
-            )
+            ),
         )
     return jobs

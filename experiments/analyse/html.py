@@ -48,8 +48,10 @@ class Figure:
 
     @property
     def mime(self) -> str:
-        """``image/gif`` or ``image/png``, from the bytes themselves."""
-        return "image/gif" if self.data[:6] in (b"GIF87a", b"GIF89a") else "image/png"
+        """``image/gif``, ``image/svg+xml`` or ``image/png``, from the bytes themselves."""
+        if self.data[:6] in (b"GIF87a", b"GIF89a"):
+            return "image/gif"
+        return "image/svg+xml" if self.data.lstrip()[:5] in (b"<?xml", b"<svg ") else "image/png"
 
     @property
     def data_uri(self) -> str:

@@ -31,6 +31,11 @@ BAND_COLUMNS = tuple(c for c in STEP_COLUMNS if c not in COUNT_COLUMNS)
 """The per-step metrics drawn as bands over time and averaged in the summary table."""
 
 
+PAIRED_METRICS = ("contagion_paired", "contagion_vs_baseline")
+"""Registry metrics that need a reference: analyse computes them against ``--reference``
+(:mod:`experiments.analyse.results`), not against the registry's default."""
+
+
 @dataclass
 class Tables:
     """The metric tables of every group, concatenated, and what did not apply where."""
@@ -40,37 +45,106 @@ class Tables:
     undefined: dict[str, dict[str, str]] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class _Batch:
+    """Groups computed in one pass: a source's cells together (a cell key tells them apart),
+    or, for the graph metrics, the cells of one source that share a graph."""
+
+    where: str
+    groups: tuple[Group, ...]
+    traces: pd.DataFrame
+    edges: object  # (E, 2) array or None
+
+
+def _batches(groups: Sequence[Group], by_graph: bool) -> list[_Batch]:
+    """The groups by source (and, with ``by_graph``, by identical graph), in group order."""
+    buckets: dict[tuple, list[Group]] = {}
+    for group in groups:
+        graph = group.graph
+        shape = None if graph is None else (graph.num_nodes, graph.edges.tobytes())
+        buckets.setdefault((group.source, shape if by_graph else None), []).append(group)
+    batches = []
+    for members in buckets.values():
+        traces = (
+            members[0].traces
+            if len(members) == 1
+            else pd.concat([g.traces for g in members], ignore_index=True)
+        )
+        graph = members[0].graph
+        where = members[0].name or "all runs" if len(members) == 1 else members[0].source
+        edges = None if graph is None or not by_graph else graph.edges
+        batches.append(_Batch(where or "all runs", tuple(members), traces, edges))
+    return batches
+
+
 def compute_tables(groups: Sequence[Group]) -> Tables:
-    """Every metric of the registry over every group; ValueError → not applicable."""
+    """Every metric of the registry over every group; ValueError → not applicable.
+
+    Each metric runs once per source (a sweep's cells in one pass, told apart by their
+    ``cell`` column), the graph metrics once per distinct graph; only where that one pass
+    does not apply is the metric tried cell by cell, to say where it applies.
+    """
     keys = key_columns(groups)
     pieces: dict[str, list[pd.DataFrame]] = {}
     result = Tables()
 
-    def keep(name: str, frame: pd.DataFrame, group: Group) -> None:
-        pieces.setdefault(name, []).append(tag(frame, group, keys))
+    def keep(name: str, frame: pd.DataFrame, batch: _Batch) -> None:
+        if "cell" in keys and "cell" not in frame and len(batch.groups) > 1:
+            frame = _with_cells(frame, batch.traces)  # a table that keeps no cell column
+        pieces.setdefault(name, []).append(tag(frame, batch.groups[0], keys))
         for column, why in (frame.attrs.get("undefined") or {}).items():
-            where = f"{group.name}: " if group.name else ""
+            where = f"{batch.where}: " if len(groups) > 1 else ""
             result.undefined.setdefault(name, {})[column] = f"{where}{why}"
 
-    for group in groups:
-        where = group.name or "all runs"
-        edges = None if group.graph is None else group.graph.edges
-        steps = metrics.step_metrics(group.traces, edges=edges)
-        keep("steps", steps, group)
+    def attempt(name: str, function, batch: _Batch) -> None:
+        try:
+            keep(name, function(batch.traces, edges=batch.edges), batch)
+        except ValueError as error:
+            if len(batch.groups) == 1:
+                result.not_applicable.append((name, batch.where, str(error)))
+                return
+            for group in batch.groups:  # where does it apply, then?
+                attempt(name, function, _batches([group], batch.edges is not None)[0])
+
+    def step_table(batch: _Batch) -> None:
+        steps = metrics.step_metrics(batch.traces, edges=batch.edges)
         reasons = dict(steps.attrs.get("not_applicable") or {})
-        if group.graph is None and "assortativity" not in steps:
+        if reasons and len(batch.groups) > 1:  # a column may apply to some cells: see which
+            for group in batch.groups:
+                step_table(_batches([group], batch.edges is not None)[0])
+            return
+        keep("steps", steps, batch)
+        if batch.edges is None and "assortativity" not in steps:
             reasons.setdefault("assortativity", "no graph: provenance.json gives no world.edges")
         for column, why in reasons.items():
-            result.not_applicable.append((f"steps.{column}", where, why))
+            result.not_applicable.append((f"steps.{column}", batch.where, why))
+
+    for batch in _batches(groups, by_graph=True):
+        step_table(batch)
         for name, metric in metrics.METRICS.items():
+            if metric.needs_edges and metric.per != "step":
+                attempt(name, metric, batch)
+    for batch in _batches(groups, by_graph=False):
+        for name, metric in metrics.METRICS.items():
+            if metric.needs_edges or name in PAIRED_METRICS:
+                continue  # graph metrics above; the paired ones against --reference
             if metric.per == "step" and name != "label_occupancy":
                 continue  # in steps already
-            try:
-                frame = metric(group.traces, edges=edges)
-            except ValueError as error:
-                result.not_applicable.append((name, where, str(error)))
-                continue
-            keep(name, frame, group)
+            attempt(name, metric, batch)
+    _combine(pieces, result)
+    return result
+
+
+def _with_cells(frame: pd.DataFrame, traces: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` with each row's ``cell``, looked up by its ``run_id`` (attrs kept)."""
+    cells = traces.drop_duplicates("run_id").set_index("run_id")["cell"]
+    out = frame.assign(cell=frame["run_id"].map(cells).to_numpy())
+    out.attrs = dict(frame.attrs)
+    return out
+
+
+def _combine(pieces: dict[str, list[pd.DataFrame]], result: Tables) -> None:
+    """Concatenate each metric's pieces; note the step columns some groups lack."""
     for name, frames in pieces.items():
         combined = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
         combined.attrs = {"undefined": result.undefined.get(name, {})}
@@ -84,4 +158,3 @@ def compute_tables(groups: Sequence[Group]) -> Tables:
                 column, "NaN where the metric does not apply (see the not-applicable list)"
             )
         steps.attrs = {"undefined": result.undefined.get("steps", {})}
-    return result

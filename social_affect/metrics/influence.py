@@ -1,8 +1,10 @@
-"""Per run: contagion as excess adoption (against the baseline), empathic accuracy."""
+"""Per run: contagion as excess adoption (against a reference condition), empathic accuracy;
+and the pairing of any per-run value with a reference run at the same seed."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,6 +22,7 @@ from .index import (
 from .intervals import summarise
 
 BASELINE: str = "baseline"
+"""The reference condition's name when none is given and a condition has it."""
 
 
 def contagion(traces: pd.DataFrame) -> pd.DataFrame:
@@ -33,7 +36,7 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     probability s, else a uniform label", with d distinct labels seen in every row, the
     excess is exactly s/d (s when one label is seen). Independent labels give 0 — up to a
     common cause (everyone alert while no one has found anything), which is why
-    :func:`contagion_vs_baseline` pairs it with the baseline condition. Runs where no label
+    :func:`contagion_paired` pairs it with a reference condition. Runs where no label
     was ever seen are left out (``attrs["not_applicable"]``).
 
     Reference: excess (relative) adoption over baseline exposure, as in Christakis & Fowler
@@ -85,13 +88,87 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     return _origin_note(frame, traces)
 
 
-def contagion_paired(traces: pd.DataFrame, baseline: str = BASELINE) -> pd.DataFrame:
-    r"""Excess adoption of each condition minus the baseline condition's, seed by seed.
+def reference_of(conditions: Sequence[str], reference: str | None = None) -> str:
+    """The reference condition: ``reference`` if given, else ``"baseline"`` if among the
+    conditions, else the first of them (in order of appearance).
 
-    ``Δ_s = excess(condition, s) − excess(baseline, s)`` for every seed s run under both, in
-    the same experiment (``scenario``, and ``cell`` in a sweep). Common causes that align
-    labels without anyone reading anyone (the baseline sees labels but ignores them) cancel
-    in Δ; what remains is contagion.
+    Raises
+    ------
+    ValueError
+        When ``reference`` is not one of ``conditions`` (naming them), or there are none.
+    """
+    names = list(dict.fromkeys(str(c) for c in conditions))
+    if not names:
+        raise ValueError("a reference condition needs at least one condition")
+    if reference is None:
+        return BASELINE if BASELINE in names else names[0]
+    if reference not in names:
+        raise ValueError(f"reference {reference!r} is not a condition; the conditions are {names}")
+    return reference
+
+
+def paired_against(
+    per_run: pd.DataFrame,
+    value: str,
+    reference: str,
+    *,
+    key: str = "condition",
+    match: Sequence[str] = ("scenario", "cell", "seed"),
+    what: str = "paired",
+) -> pd.DataFrame:
+    r"""Each run's ``value`` minus the reference run's at the same ``match`` keys.
+
+    ``Δ = value(key = k, match) − value(key = reference, match)`` for every run whose
+    ``key`` is not the reference and that has a reference run with equal ``match`` values
+    (the seed, and the experiment: ``scenario`` and, in a sweep, ``cell``). ``key`` is
+    usually ``condition``; a sweep pairs cells by a swept value instead (``key`` that
+    value's column, ``match`` the other values, the condition and the seed).
+
+    Returns
+    -------
+    DataFrame per paired run: ``key``, ``reference``, the ``match`` columns present,
+    ``run_id``, ``reference_run_id``, ``value``, ``reference_<value>``, ``difference``;
+    unpaired runs counted in ``attrs["not_applicable"]``.
+    """
+    if "seed" not in per_run.columns:
+        raise NotApplicable(f"{what} needs the 'seed' column to pair runs")
+    keys = [c for c in match if c in per_run.columns and c != key]
+    levels = per_run[key].astype(str)
+    if reference not in set(levels):
+        raise NotApplicable(
+            f"{what} needs a {reference!r} {key}; the table has {sorted(set(levels))}"
+        )
+    base = per_run[levels == reference][[*keys, "run_id", value]]
+    if base.duplicated(keys).any():
+        raise ValueError(f"{what}: more than one {reference!r} run for some {keys}")
+    ref_value = f"reference_{value}"
+    base = base.rename(columns={"run_id": "reference_run_id", value: ref_value})
+    others = per_run[levels != reference][[key, *keys, "run_id", value]]
+    if others.empty:
+        raise NotApplicable(f"{what} needs a {key} besides {reference!r}")
+    paired = others.merge(base, on=keys, how="inner")
+    if paired.empty:
+        raise NotApplicable(f"{what}: no seed was run under both {reference!r} and another {key}")
+    paired.insert(1, "reference", reference)
+    paired["difference"] = paired[value] - paired[ref_value]
+    unmatched = len(others) - len(paired)
+    if unmatched:
+        paired.attrs["not_applicable"] = {
+            "unpaired runs": f"{unmatched} runs have no {reference!r} run at the same {keys}"
+        }
+    columns = [key, "reference", *keys, "run_id", "reference_run_id", value, ref_value]
+    return paired[[*columns, "difference"]].reset_index(drop=True)
+
+
+def contagion_paired(traces: pd.DataFrame, reference: str | None = None) -> pd.DataFrame:
+    r"""Excess adoption of each condition minus the reference condition's, seed by seed.
+
+    ``Δ_s = excess(condition, s) − excess(reference, s)`` for every seed s run under both, in
+    the same experiment (``scenario``, and ``cell`` in a sweep); the reference is
+    :func:`reference_of` (``"baseline"`` if there is one, else the first condition). Common
+    causes that align labels without anyone reading anyone (a reference that sees labels
+    but ignores them) cancel in Δ; what remains is contagion. :func:`paired_against` pairs
+    any per-run value the same way (a sweep's cells by a swept value).
 
     Reference: the paired (matched) design of a treatment/control comparison at equal random
     seeds (common random numbers): Law 2015, "Simulation Modeling and Analysis", 5th ed.,
@@ -99,68 +176,30 @@ def contagion_paired(traces: pd.DataFrame, baseline: str = BASELINE) -> pd.DataF
 
     Returns
     -------
-    DataFrame per (condition, seed): ``condition``, ``baseline``, ``scenario``, [``cell``],
-    ``seed``, ``run_id``, ``baseline_run_id``, ``excess``, ``baseline_excess``,
+    DataFrame per (condition, seed): ``condition``, ``reference``, ``scenario``, [``cell``],
+    ``seed``, ``run_id``, ``reference_run_id``, ``excess``, ``reference_excess``,
     ``difference``.
     """
     per_run = contagion(traces)
-    if "seed" not in per_run.columns:
-        raise NotApplicable("contagion_paired needs the 'seed' column to pair runs")
-    conditions = per_run["condition"].unique().tolist()
-    if baseline not in conditions:
-        raise NotApplicable(
-            f"contagion_paired needs a {baseline!r} condition; the table has {conditions}"
-        )
-    keys = [c for c in ("scenario", "cell", "seed") if c in per_run.columns]
-    base = per_run[per_run["condition"] == baseline][[*keys, "run_id", "excess"]]
-    if base.duplicated(keys).any():
-        raise ValueError(f"contagion_paired: more than one {baseline!r} run for some {keys}")
-    base = base.rename(columns={"run_id": "baseline_run_id", "excess": "baseline_excess"})
-    others = per_run[per_run["condition"] != baseline][["condition", *keys, "run_id", "excess"]]
-    if others.empty:
-        raise NotApplicable(f"contagion_paired needs a condition besides {baseline!r}")
-    paired = others.merge(base, on=keys, how="inner")
-    if paired.empty:
-        raise NotApplicable(
-            f"contagion_paired: no seed was run under both {baseline!r} and another condition"
-        )
-    paired.insert(1, "baseline", baseline)
-    paired["difference"] = paired["excess"] - paired["baseline_excess"]
-    unmatched = len(others) - len(paired)
-    if unmatched:
-        paired.attrs["not_applicable"] = {
-            "unpaired runs": f"{unmatched} runs have no {baseline!r} run at the same seed"
-        }
-    columns = [
-        "condition",
-        "baseline",
-        *keys,
-        "run_id",
-        "baseline_run_id",
-        "excess",
-        "baseline_excess",
-        "difference",
-    ]
-    return paired[columns].reset_index(drop=True)
+    reference = reference_of(per_run["condition"], reference)
+    return paired_against(per_run, "excess", reference, what="contagion_paired")
 
 
-def contagion_vs_baseline(traces: pd.DataFrame, baseline: str = BASELINE) -> pd.DataFrame:
-    r"""Contagion beyond a common cause: the mean paired difference with a 95% t interval.
+def contagion_vs_baseline(traces: pd.DataFrame, reference: str | None = None) -> pd.DataFrame:
+    r"""Contagion beyond a common cause: the mean paired difference against the reference.
 
-    ``mean_s Δ_s ± t_{0.975, n−1} sd(Δ) / sqrt(n)`` over the n seeds of
+    ``mean_s Δ_s`` with :func:`summarise`'s interval over the n seeds of
     :func:`contagion_paired`; also the conditions' own mean excesses.
-
-    Reference: Student 1908, Biometrika 6:1-25 (paired t interval).
 
     Returns
     -------
-    DataFrame per condition (and cell): ``condition``, ``baseline``, [``cell``], ``measure``
-    (``difference``, ``excess``, ``baseline_excess``), ``n``, ``mean``, ``sd``, ``ci_low``,
-    ``ci_high``.
+    DataFrame per condition (and cell): ``condition``, ``reference``, [``cell``], ``measure``
+    (``difference``, ``excess``, ``reference_excess``), ``n``, ``mean``, ``sd``, ``ci_low``,
+    ``ci_high`` (and the columns :func:`summarise` adds).
     """
-    paired = contagion_paired(traces, baseline)
-    by = [c for c in ("condition", "baseline", "cell") if c in paired.columns]
-    return summarise(paired, ["difference", "excess", "baseline_excess"], by=by)
+    paired = contagion_paired(traces, reference)
+    by = [c for c in ("condition", "reference", "cell") if c in paired.columns]
+    return summarise(paired, ["difference", "excess", "reference_excess"], by=by)
 
 
 def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
