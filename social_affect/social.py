@@ -271,15 +271,16 @@ def _tracked_evidence(
     seen_labels: Sequence[int],
     seen_nodes: Sequence[int],
     seen_senders: Sequence[int] | None,
-    visits: Mapping[int, Mapping[int, int]] | None,
+    state: tuple[Mapping[int, Mapping[int, int]] | None, Mapping[int, int] | None],
 ) -> tuple[np.ndarray, np.ndarray]:
     """The log factor of equation (4) over this step's labels, and each one's accuracy."""
     from .tracked import tracked_log_likelihood  # tracked builds on this module
 
     if seen_senders is None or len(seen_senders) != len(seen_labels):
         raise ValueError("the tracked reader needs seen_senders, parallel to seen_labels")
+    visits, unseen = state
     readings = list(zip(seen_senders, seen_nodes, seen_labels, strict=True))
-    log_labels, per_label, _ = tracked_log_likelihood(agent, D, visits or {}, readings)
+    log_labels, per_label, _ = tracked_log_likelihood(agent, D, visits or {}, readings, unseen)
     return log_labels, per_label @ prior
 
 
@@ -295,6 +296,7 @@ def reference_step(
     planner: str = "auto",
     seen_senders: Sequence[int] | None = None,
     visits: Mapping[int, Mapping[int, int]] | None = None,
+    unseen: Mapping[int, int] | None = None,
 ) -> SocialStep:
     """One agent's step with the social channel, plainly: equations (1)-(3), then contagion.
 
@@ -322,6 +324,9 @@ def reference_step(
     visits : mapping, optional
         The tracked reader's record before this step, ``{sender: {node: visits seen}}``
         (default: none yet); :func:`social_affect.tracked.record_visits` gives the next one.
+    unseen : mapping, optional
+        ``{sender: g}``, the steps since the observer last saw each sender
+        (:func:`social_affect.tracked.unseen_steps`; default 0).
     """
     model = search_model(world, agent)
     check_prior_in_range(agent, model.D[1])
@@ -335,7 +340,7 @@ def reference_step(
     allowed = posterior > 0
     if agent.tom and len(seen_labels) and agent.tom_model == "tracked":
         log_labels, probabilities = _tracked_evidence(
-            agent, model.D[1], prior, seen_labels, seen_nodes, seen_senders, visits
+            agent, model.D[1], prior, seen_labels, seen_nodes, seen_senders, (visits, unseen)
         )
         posterior = _times_exp(posterior, log_labels)
     elif agent.tom and len(seen_labels):

@@ -132,16 +132,34 @@ def _display(agent: AgentSpec, label: int, shown: int) -> float:
 
 
 def sender_terms(
-    agent: AgentSpec, D: np.ndarray, counts: Mapping[int, int], label: int, node: int
+    agent: AgentSpec,
+    D: np.ndarray,
+    counts: Mapping[int, int],
+    label: int,
+    node: int,
+    unseen: int = 0,
 ) -> np.ndarray:
-    """``(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K`` for every (o, x), shape (2, S) (o: seen, not)."""
+    """``(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K`` for every (o, x), shape (2, S) (o: seen, not).
+
+    At x = k (``node``) the term is averaged over the dwell d = 0..``unseen``: j's record
+    with d more visits at k (the unseen steps it may have spent there, having found it).
+    """
     require_int("label", label, 0, NUM_LABELS - 1)
+    require_int("unseen", unseen, 0)
     terms = np.empty((2, D.size))
     for x in range(D.size):
-        belief = tracked_belief(agent, D, counts, x)
-        for outcome in (0, 1):
-            shown = predicted_label(agent, belief, node, outcome)
-            terms[outcome, x] = _display(agent, label, shown)
+        dwells = range(unseen + 1) if x == node else (0,)
+        total = np.zeros(2)
+        for d in dwells:
+            record = dict(counts)
+            if d:
+                record[node] = record.get(node, 0) + d
+            belief = tracked_belief(agent, D, record, x)
+            for outcome in (0, 1):
+                total[outcome] += _display(
+                    agent, label, predicted_label(agent, belief, node, outcome)
+                )
+        terms[:, x] = total / len(dwells)
     return terms
 
 
@@ -150,6 +168,7 @@ def tracked_log_likelihood(
     D: np.ndarray,
     visits: Visits,
     readings: Sequence[tuple[int, int, int]],
+    unseen: Mapping[int, int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``ln prod_k P({ℓ_j} | x, k)`` of one step's labels, equation (4), and each label's
     likelihood and empathic-accuracy ingredients.
@@ -162,6 +181,9 @@ def tracked_log_likelihood(
         The record before this step.
     readings : sequence of (sender, node, label)
         The labels seen this step (one per sender) and where each was felt.
+    unseen : mapping of int to int, optional
+        Each sender's g, the steps since the observer last saw it (default: 0 for all;
+        :func:`unseen_steps`).
 
     Returns
     -------
@@ -179,7 +201,8 @@ def tracked_log_likelihood(
     per_label = np.empty((len(readings), S))
     by_node: dict[int, list[np.ndarray]] = {}
     for e, (j, k, label) in enumerate(readings):
-        terms = sender_terms(agent, D, visits.get(int(j), {}), int(label), int(k))
+        gap = 0 if unseen is None else int(unseen.get(int(j), 0))
+        terms = sender_terms(agent, D, visits.get(int(j), {}), int(label), int(k), gap)
         likelihood = outcome_likelihood(agent, S, int(k))
         per_label[e] = (likelihood * terms).sum(axis=0)
         by_node.setdefault(int(k), []).append(terms)
@@ -189,6 +212,12 @@ def tracked_log_likelihood(
             logs = np.log(likelihood) + np.sum([np.log(t) for t in terms], axis=0)
         log_factor += np.logaddexp(logs[0], logs[1])
     return log_factor, per_label, np.array([k for _, k, _ in readings], dtype=np.int64)
+
+
+def unseen_steps(last: Mapping[int, int], senders: Sequence[int], t: int) -> dict[int, int]:
+    """Each sender's ``g = max(0, t - last - 1)`` at step t (``last`` the step the observer
+    last saw it, 0 if never: labels come from step 1 on)."""
+    return {int(j): max(0, t - int(last.get(int(j), 0)) - 1) for j in senders}
 
 
 def record_visits(visits: Visits, readings: Sequence[tuple[int, int, int]]) -> dict:
@@ -215,9 +244,11 @@ def tracked_posterior(
     prior : np.ndarray, shape (S,)
         The observer's belief over x before the first step.
     sightings : sequence of steps, each a sequence of (sender, node, label)
-        What the observer saw at each step: each seen sender, the node where its label was
-        felt, and the label (an index into :data:`social_affect.emotion.LABELS`). The visit
-        record is built from these sightings (the visits the observer saw).
+        What the observer saw at steps 1, 2, ...: each seen sender, the node where its label
+        was felt (at the step before), and the label (an index into
+        :data:`social_affect.emotion.LABELS`); an empty step is a step with nobody seen.
+        The visit record is built from these sightings (the visits the observer saw), and a
+        sender missing from a step is out of sight then.
     D : np.ndarray, shape (S,), optional
         The senders' common prior (default: the observer's D).
 
@@ -230,10 +261,13 @@ def tracked_posterior(
     if D is None:
         D = agent.prior.vector(prior.size - int(agent.prior.absent_state))
     visits: dict = {}
+    last: dict[int, int] = {}
     log_q = np.log(prior, out=np.full(prior.size, -np.inf), where=prior > 0)
-    for readings in sightings:
-        log_factor, _, _ = tracked_log_likelihood(agent, D, visits, readings)
+    for t, readings in enumerate(sightings, start=1):
+        unseen = unseen_steps(last, [j for j, _, _ in readings], t)
+        log_factor, _, _ = tracked_log_likelihood(agent, D, visits, readings, unseen)
         log_q = log_q + log_factor
         visits = record_visits(visits, readings)
+        last.update({int(j): t for j, _, _ in readings})
     q = np.exp(log_q - log_q[np.isfinite(log_q)].max())
     return q / q.sum()

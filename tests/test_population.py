@@ -20,7 +20,7 @@ from social_affect.population import (
 from social_affect.scenarios import search_model
 from social_affect.social import predicted_label, reference_step
 from social_affect.spec import AgentSpec, Prior
-from social_affect.tracked import record_visits
+from social_affect.tracked import record_visits, unseen_steps
 from social_affect.worlds import grid_world, move_targets, paper_world, random_world, ring_world
 
 FIELDS = (
@@ -77,6 +77,23 @@ def random_seen(rng, count, n, density=0.5):
     observer, sender = np.array(chosen).T
     m = observer.size
     return Seen(observer, sender, rng.integers(0, 8, size=m), rng.integers(0, n, size=m))
+
+
+class Records:
+    """The plain tracked readers' state for the reference, one observer each."""
+
+    def __init__(self, count):
+        self.visits = [{} for _ in range(count)]
+        self.last = [{} for _ in range(count)]
+
+    def kwargs(self, i, senders, t):
+        unseen = unseen_steps(self.last[i], senders, t)
+        return {"seen_senders": senders, "visits": self.visits[i], "unseen": unseen}
+
+    def update(self, i, seen, mine, t):
+        readings = zip(seen.sender[mine], seen.node[mine], seen.label[mine], strict=True)
+        self.visits[i] = record_visits(self.visits[i], list(readings))
+        self.last[i].update({int(j): t for j in seen.sender[mine]})
 
 
 def worlds():
@@ -154,11 +171,11 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
     assert (len(pop.groups) == 1) == one_group
     beliefs = initial_beliefs(pop)
     priors = [a.prior.vector(n) for a in agents]
-    visits = [{} for _ in agents]
+    records = Records(count)
     nodes = rng.integers(0, n, size=count)
     targets = move_targets(world.adjacency)
     checked_labels = 0
-    for _ in range(steps):
+    for t in range(steps):
         visible = (nodes == 2) & (rng.random(count) < 0.9)
         seen = random_seen(rng, count, n, density=0.6)
         draws = rng.random(count)
@@ -174,8 +191,7 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
                 seen.label[mine],
                 seen.node[mine],
                 float(draws[i]),
-                seen_senders=seen.sender[mine],
-                visits=visits[i],
+                **records.kwargs(i, seen.sender[mine], t),
             )
             np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
             np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
@@ -191,9 +207,9 @@ def test_batched_equals_the_social_reference_with_tom_and_contagion(world_index,
             checked_labels += int(mine.sum()) if agent.tom else 0
             priors[i] = ref.q_object
             if agent.tom and agent.tom_model == "tracked":
-                readings = zip(seen.sender[mine], seen.node[mine], seen.label[mine], strict=True)
-                visits[i] = record_visits(visits[i], list(readings))
-                assert visits[i] == {j: batched.beliefs.visits.record(i, j, n) for j in visits[i]}
+                records.update(i, seen, mine, t)
+                mine_now = records.visits[i]
+                assert mine_now == {j: batched.beliefs.visits.record(i, j, n) for j in mine_now}
         beliefs = batched.beliefs
         nodes = targets[nodes, batched.action]
     assert checked_labels > 20
@@ -212,9 +228,9 @@ def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, s
     agents = mixed_agents(rng, world, count, social=True, one_group=True)
     pop = build_population(world, agents)
     beliefs, priors = initial_beliefs(pop), [a.prior.vector(n) for a in agents]
-    visits = [{} for _ in agents]
+    records = Records(count)
     nodes = rng.integers(0, n, size=count)
-    for _ in range(3):
+    for t in range(3):
         visible = (nodes == 2) & (rng.random(count) < 0.9)
         seen = random_seen(rng, count, n, density=0.8)
         draws = rng.random(count)
@@ -223,16 +239,14 @@ def test_rows_with_large_label_log_likelihoods_are_rescaled_alone(monkeypatch, s
             mine = seen.observer == i
             ref = reference_step(
                 world, agent, priors[i], int(nodes[i]), bool(visible[i]), seen.label[mine],
-                seen.node[mine], float(draws[i]), seen_senders=seen.sender[mine],
-                visits=visits[i],
+                seen.node[mine], float(draws[i]), **records.kwargs(i, seen.sender[mine], t),
             )  # fmt: skip
             np.testing.assert_allclose(batched.q_object(i), ref.q_object, rtol=0, atol=1e-12)
             np.testing.assert_allclose(
                 batched.seen_label_prob[mine], ref.seen_label_prob, rtol=0, atol=1e-12
             )
             priors[i] = ref.q_object
-            readings = zip(seen.sender[mine], seen.node[mine], seen.label[mine], strict=True)
-            visits[i] = record_visits(visits[i], list(readings))
+            records.update(i, seen, mine, t)
         beliefs = batched.beliefs
         nodes = move_targets(world.adjacency)[nodes, batched.action]
 

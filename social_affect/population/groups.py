@@ -128,15 +128,19 @@ class Visits:
         sender the caller's agent number, so one pair's records are contiguous.
     count : np.ndarray, shape (v,), int64
         How many labels the observer saw the sender feel at that node.
+    last : np.ndarray, shape (v,), int64
+        The step (population steps counted from 0) at which it last saw one there.
     """
 
     key: np.ndarray
     count: np.ndarray
+    last: np.ndarray
 
     @classmethod
     def empty(cls) -> Visits:
         """No visit seen yet."""
-        return cls(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        none = np.zeros(0, dtype=np.int64)
+        return cls(none, none, none)
 
     @staticmethod
     def pair_base(observers: np.ndarray, senders: np.ndarray, n: int) -> np.ndarray:
@@ -158,6 +162,8 @@ class Beliefs:
 
     q: tuple[np.ndarray, ...]
     visits: Visits = field(default_factory=Visits.empty)
+    t: int = 0
+    """How many steps led to these beliefs (0 for :func:`initial_beliefs`)."""
 
 
 def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:

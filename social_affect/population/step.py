@@ -199,7 +199,7 @@ def _population_step(
     for gi, (group, pairs) in enumerate(zip(pop.groups, route_pairs(pop, seen), strict=True)):
         posterior, fields, group_marginal = _group_step(
             group,
-            (beliefs.q[gi], beliefs.visits),
+            (beliefs.q[gi], beliefs.visits, beliefs.t),
             (nodes, visible, draws),
             pairs,
             seen_label_prob,
@@ -216,7 +216,9 @@ def _population_step(
         **out,
         marginal=marginal,
         seen_label_prob=seen_label_prob,
-        beliefs=Beliefs(q=tuple(posteriors), visits=_next_visits(pop, beliefs, seen)),
+        beliefs=Beliefs(
+            q=tuple(posteriors), visits=_next_visits(pop, beliefs, seen), t=beliefs.t + 1
+        ),
         population=pop,
     )
 
@@ -227,13 +229,18 @@ def _next_visits(pop: Population, beliefs: Beliefs, seen: Seen) -> Visits:
         return beliefs.visits
     keep = pop.reads_tracked[seen.observer]
     return record_visits(
-        beliefs.visits, seen.observer[keep], seen.sender[keep], seen.node[keep], pop.num_nodes
+        beliefs.visits,
+        seen.observer[keep],
+        seen.sender[keep],
+        seen.node[keep],
+        pop.num_nodes,
+        beliefs.t,
     )
 
 
 def _group_step(
     group: Group,
-    state: tuple[np.ndarray, Visits],
+    state: tuple[np.ndarray, Visits, int],
     inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
     pairs: tuple[Pairs, Pairs],
     seen_label_prob: np.ndarray,
@@ -244,8 +251,8 @@ def _group_step(
     Parameters
     ----------
     group : Group
-    state : (np.ndarray, Visits)
-        The group's priors, shape (g, S), and the visit records before this step.
+    state : (np.ndarray, Visits, int)
+        The group's priors, shape (g, S), the visit records before this step, and t.
     inputs : (np.ndarray, np.ndarray, np.ndarray)
         nodes, visible, draws, shape (b,) each: the population's, as
         :func:`population_step` takes them.
@@ -262,7 +269,7 @@ def _group_step(
         The group's rows of the :class:`PopulationStep` fields over agents.
     marginal : np.ndarray, shape (g, N)
     """
-    q, visits = state
+    q, visits, t = state
     nodes, visible, draws = inputs
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
@@ -274,7 +281,7 @@ def _group_step(
         if like_me.size:
             read_labels(group, q, posterior, like_me, seen_label_prob, scratch)
         if tracked.size:
-            read_tracked(group, q, posterior, tracked, visits, seen_label_prob, scratch)
+            read_tracked(group, q, posterior, tracked, visits, t, seen_label_prob, scratch)
         normalise(posterior, idx, nodes, visible)
         keep_support(posterior, allowed)
     else:

@@ -34,8 +34,9 @@ from .tom import _distinct_keys, _multiply_label_evidence, _predicted_labels, _x
 _CANCELLATION_BITS = 10
 
 
-def _records(visits: Visits, base: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each label's visit record, padded: nodes and counts, shape (m, V) (count 0 = none)."""
+def _records(visits: Visits, base: np.ndarray, n: int, t: int) -> tuple[np.ndarray, ...]:
+    """Each label's visit record, padded: nodes and counts, shape (m, V) (count 0 = none),
+    and the steps since the observer last saw the sender, (m,) (see :func:`unseen_steps`)."""
     lo = np.searchsorted(visits.key, base)
     hi = np.searchsorted(visits.key, base + n)
     width = int((hi - lo).max(initial=0))
@@ -43,10 +44,19 @@ def _records(visits: Visits, base: np.ndarray, n: int) -> tuple[np.ndarray, np.n
     valid = index < hi[:, None]
     index = np.where(valid, index, 0)
     if visits.key.size == 0:
-        return np.zeros((base.size, 0), np.int64), np.zeros((base.size, 0), np.int64)
+        none = np.zeros((base.size, 0), np.int64)
+        return none, none, unseen_steps(np.zeros(base.size, np.int64), t)
     nodes = np.where(valid, visits.key[index] % n, 0)
     counts = np.where(valid, visits.count[index], 0)
-    return nodes, counts
+    last = np.where(valid, visits.last[index], 0).max(axis=1, initial=0)
+    return nodes, counts, unseen_steps(last, t)
+
+
+def unseen_steps(last: np.ndarray, t: int) -> np.ndarray:
+    """``g = max(0, t - last - 1)``: the steps since the observer last saw the sender, at
+    step t; ``last`` is the step of its last sighting, 0 for a sender never seen (labels come
+    from step 1 on, felt at step 0)."""
+    return np.maximum(t - last - 1, 0)
 
 
 def _exclusive_sums(values: np.ndarray) -> np.ndarray:
@@ -104,8 +114,9 @@ def _class_labels(group: Group, parts) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def _beliefs(group, D_rows, D_absent, nodes, counts, k):
-    """The parts of every class's belief: miss-all (m,), x = k (m,), x = u (m, V)."""
+def _beliefs(group, D_rows, D_absent, nodes, counts, k, unseen):
+    """The parts of every class's belief: miss-all (m,), x = k (one per label and dwell
+    d = 0..g, label by label), x = u (m, V); and which label each x = k part belongs to."""
     m = k.size
     rows = np.arange(m)
     p = group.detection
@@ -126,8 +137,32 @@ def _beliefs(group, D_rows, D_absent, nodes, counts, k):
     rest = unvisited + visited
     rest_blogb = unvisited_blogb + visited_blogb
     miss_all = (look * w_k, look * rest, look * rest_blogb + _xlogx(look) * rest, D_absent)
-    scale = rho**c_k  # x = k in the record: seen c_k times at k
-    at_x_k = (d_k, scale * rest, scale * rest_blogb + _xlogx(scale) * rest, zero)
+    # at p = 1 without "absent", misses at every node leave nothing: that class then holds
+    # no state x (every node is visited), and any finite stand-in keeps the sums finite
+    empty = (miss_all[0] + miss_all[1] + miss_all[3]) == 0
+    if empty.any():
+        miss_all = tuple(
+            np.where(empty, value, part)
+            for part, value in zip(miss_all, (1.0, 0.0, 0.0, 0.0), strict=True)
+        )
+    # x = k: seen c_k times at k, plus d = 0..g unseen steps there (a finder stays)
+    of = np.repeat(rows, unseen + 1)
+    first = np.cumsum(unseen + 1) - (unseen + 1)
+    sightings = c_k[of] + np.arange(of.size) - first[of]
+    scale = rho**sightings
+    at_x_k = tuple(
+        np.where(sightings > 0, part, base[of])
+        for part, base in zip(
+            (
+                d_k[of],
+                scale * rest[of],
+                scale * rest_blogb[of] + _xlogx(scale) * rest[of],
+                zero[of],
+            ),
+            miss_all,
+            strict=True,
+        )
+    )
     s_u = rho ** np.where(off_k, counts, 0)
     others = unvisited[:, None] + _exclusive_sums(w_v)
     others_blogb = unvisited_blogb[:, None] + _exclusive_sums(_xlogx(w_v))
@@ -137,7 +172,7 @@ def _beliefs(group, D_rows, D_absent, nodes, counts, k):
         _xlogx(d_u) + s_u * others_blogb + _xlogx(s_u) * others,
         np.zeros_like(d_u),
     )
-    return miss_all, at_x_k, at_u, c_k > 0, off_k
+    return miss_all, at_x_k, at_u, of, off_k
 
 
 def _display_logs(eps: np.ndarray, shown: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -148,8 +183,8 @@ def _display_logs(eps: np.ndarray, shown: np.ndarray, labels: np.ndarray) -> np.
 
 def _terms(group, rows, labels, classes):
     """Log display terms of every class and outcome: miss-all and x = k (m, 2), x = u (m, V, 2)."""
-    miss_all, at_x_k, at_u, k_visited, off_k = classes
-    m = rows.size
+    miss_all, at_x_k, at_u, of, off_k = classes
+    m, dwells = rows.size, of.size
     width = off_k.shape[1]
     flat_u = tuple(
         np.where(off_k, part, np.broadcast_to(base[:, None], off_k.shape)).ravel()
@@ -159,13 +194,20 @@ def _terms(group, rows, labels, classes):
         np.concatenate([a, b, c]) for a, b, c in zip(miss_all, at_x_k, flat_u, strict=True)
     )
     seen_label, unseen_label = _class_labels(group, parts)
-    eps = np.concatenate([group.tom_noise[rows]] * 2 + [np.repeat(group.tom_noise[rows], width)])
-    shown = np.concatenate([labels, labels, np.repeat(labels, width)])
+    noise = group.tom_noise[rows]
+    eps = np.concatenate([noise, noise[of], np.repeat(noise, width)])
+    shown = np.concatenate([labels, labels[of], np.repeat(labels, width)])
     logs = np.stack(
         [_display_logs(eps, seen_label, shown), _display_logs(eps, unseen_label, shown)], axis=1
     )
-    log_miss_all, log_k, log_u = logs[:m], logs[m : 2 * m], logs[2 * m :].reshape(m, width, 2)
-    log_k = np.where(k_visited[:, None], log_k, log_miss_all)
+    log_miss_all, log_u = logs[:m], logs[m + dwells :].reshape(m, width, 2)
+    # x = k: the display term averaged over the dwell d, uniform on 0..g
+    terms_k = np.exp(logs[m : m + dwells])
+    per_label = np.bincount(of, minlength=m)
+    log_k = np.log(
+        np.stack([np.bincount(of, weights=terms_k[:, o], minlength=m) for o in (0, 1)], axis=1)
+        / per_label[:, None]
+    )
     return log_miss_all, log_k, log_u
 
 
@@ -175,21 +217,23 @@ def read_tracked(
     posterior: np.ndarray,
     pairs: Pairs,
     visits: Visits,
+    t: int,
     seen_label_prob: np.ndarray,
     scratch: Scratch,
 ) -> None:
     """Multiply equation (4) of the labels ``pairs`` into ``posterior`` (g, S), in place, and
     write each label's empathic accuracy at its position in ``seen_label_prob``.
 
-    ``visits`` is the record before this step; ``q`` (g, S) the priors.
+    ``visits`` is the record before this step t (the count of steps before it); ``q``
+    (g, S) the priors.
     """
     n = group.num_states - int(group.absent_state)
     rows, k, labels = pairs.rows, pairs.nodes, pairs.labels
     base = visits.pair_base(group.agents[rows], pairs.senders, n)
-    nodes, counts = _records(visits, base, n)
+    nodes, counts, unseen = _records(visits, base, n, t)
     D_rows = group.D[rows, :n]
     D_absent = group.D[rows, n] if group.absent_state else np.zeros(rows.size)
-    classes = _beliefs(group, D_rows, D_absent, nodes, counts, k)
+    classes = _beliefs(group, D_rows, D_absent, nodes, counts, k, unseen)
     log_miss_all, log_k, log_u = _terms(group, rows, labels, classes)
     off_k = classes[4]
     _accuracy(group, q, rows, k, nodes, off_k, (log_miss_all, log_k, log_u), pairs, seen_label_prob)
@@ -254,20 +298,27 @@ def _accuracy(group, q, rows, k, nodes, off_k, logs, pairs, seen_label_prob) -> 
 
 
 def record_visits(
-    visits: Visits, observers: np.ndarray, senders: np.ndarray, nodes: np.ndarray, n: int
+    visits: Visits,
+    observers: np.ndarray,
+    senders: np.ndarray,
+    nodes: np.ndarray,
+    n: int,
+    t: int,
 ) -> Visits:
-    """The record after a step: one more visit at each (observer, sender, node), (m,) each
-    (one label per (observer, sender) a step, so the keys are distinct)."""
+    """The record after step t: one more visit at each (observer, sender, node), (m,) each
+    (one label per (observer, sender) a step, so the keys are distinct), last seen at t."""
     if observers.size == 0:
         return visits
     new = np.sort(visits.pair_base(observers, senders, n) + nodes)
     at = np.searchsorted(visits.key, new)
     known = at < visits.key.size
     known[known] = visits.key[at[known]] == new[known]
-    count = visits.count.copy()
+    count, last = visits.count.copy(), visits.last.copy()
     count[at[known]] += 1
+    last[at[known]] = t
     fresh = ~known
     return Visits(
         key=np.insert(visits.key, at[fresh], new[fresh]),
         count=np.insert(count, at[fresh], 1),
+        last=np.insert(last, at[fresh], t),
     )
