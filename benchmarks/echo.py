@@ -4,8 +4,9 @@ For each condition of ``echo`` (no_tom, like_me, tracked) at the same seeds, thr
 :func:`experiments.api.run`: at each t, the wrong answer's mass of an agent is
 ``max_{y != truth} q_t(y)`` (its confidence in a false answer; the truth is the object's
 node, or the absent state with ``--absent``), averaged over the agents of a run; printed is
-its mean over runs with a 95% t interval at a few times, and the share of agents that found
-the object. The figure plots the same means with their bands over t.
+its mean over runs with a 95% t interval at a few times and at its peak, its mean over t,
+and the share of agents that found the object. The figure plots the same means with their
+bands over t.
 
 Run: ``python benchmarks/echo.py [--seeds 20] [--absent] [--figure outputs/echo.png]``
 (the README's figure: ``python benchmarks/echo.py --seeds 20 --figure docs/echo.png``).
@@ -94,7 +95,12 @@ def main(argv: list[str] | None = None) -> None:
             for t in TIMES
             if t in curve.index
         )
-        print(f"  {condition:>8}: {cells}; agents found {found[condition]:.1%}")
+        peak = int(curve["mean"].idxmax())
+        print(
+            f"  {condition:>8}: {cells}; peak {curve.loc[peak, 'mean']:.3f}"
+            f"±{curve.loc[peak, 'half']:.3f} at t={peak}; mean over t {curve['mean'].mean():.3f}; "
+            f"agents found {found[condition]:.1%}"
+        )
     args.figure.parent.mkdir(parents=True, exist_ok=True)
     title = f"echo ({where}), {args.seeds} seeds, mean and 95% band"
     figure(curves, title).savefig(args.figure)
