@@ -490,21 +490,23 @@ def _as_reader(agent: AgentSpec, tom_model: str) -> AgentSpec:
 def tracked_reader(case: Case) -> np.ndarray:
     """The tracked reader (``tom_model = "tracked"``), as I14-T1's
     :func:`social_affect.social.reference_step` runs it: each step with the senders of the
-    labels and its record of their visits (:func:`social_affect.tracked.record_visits`, the
-    visits it saw, each label's felt node). Shape (S,).
+    labels, its record of their visits (:func:`social_affect.tracked.record_visits`, the
+    visits it saw, each label's felt node) and the steps since it last saw each
+    (:func:`social_affect.tracked.unseen_steps`). Shape (S,).
 
     Raises NotImplementedError while social_affect has no tracked reference.
     """
     try:
-        from social_affect.tracked import record_visits
+        from social_affect.tracked import record_visits, unseen_steps
     except ImportError:
         raise NotImplementedError("social_affect.tracked is not there yet") from None
-    if "seen_senders" not in inspect.signature(reference_step).parameters:
-        raise NotImplementedError("reference_step takes no seen_senders yet")
+    if "unseen" not in inspect.signature(reference_step).parameters:
+        raise NotImplementedError("reference_step takes no seen_senders and unseen yet")
     agent = _as_reader(case.agent, "tracked")
-    belief, visits = case.prior, {}
+    belief, visits, last = case.prior, {}, {}
     for t in range(case.steps):
         seen = case.sightings[t]
+        senders = [s.sender for s in seen]
         step = reference_step(
             case.world,
             agent,
@@ -514,10 +516,12 @@ def tracked_reader(case: Case) -> np.ndarray:
             [s.label for s in seen],
             [s.felt_node for s in seen],
             draw=0.5,
-            seen_senders=[s.sender for s in seen],
+            seen_senders=senders,
             visits=visits,
+            unseen=unseen_steps(last, senders, t),
         )
         visits = record_visits(visits, [(s.sender, s.felt_node, s.label) for s in seen])
+        last.update({sender: t for sender in senders})
         belief = step.q_object
     return belief
 
