@@ -507,3 +507,88 @@ def test_a_foreign_folder_is_refused_before_any_run(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match="--force"):
         paper.reproduce(seeds=1, out=tmp_path)
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+# --- figure formats and resolution ---------------------------------------------------------
+
+
+def _s3_only(real):
+    """``write_figures`` on S3's runs only (the graph and S3's two figures): a quick stand-in
+    that passes the figure options on."""
+    return lambda traces, folder, **options: real(
+        traces[traces["scenario"] == "paper_s3"], folder, **options
+    )
+
+
+def test_figures_in_every_format_are_byte_identical_on_a_rerun(reproduced, tmp_path):
+    out, _ = reproduced
+    traces = read_traces(out / "traces.parquet")
+    s3 = traces[traces["scenario"] == "paper_s3"]
+    written = {}
+    for name in ("a", "b"):
+        paths = paper.write_figures(s3, tmp_path / name, formats=("svg", "pdf", "png"), dpi=60)
+        written[name] = paths
+    stems = ["paper_fig2_graph", "paper_s3_circumplex", "paper_s3_beliefs"]
+    assert [p.name for p in written["a"]] == [
+        f"{stem}.{fmt}" for stem in stems for fmt in ("svg", "pdf", "png")
+    ]
+    for first, again in zip(written["a"], written["b"], strict=True):
+        assert first.read_bytes() == again.read_bytes(), first.name
+    # 60 dpi: 0.6 of the default PNG's pixels a side (the default's own bytes are unchanged:
+    # compared with an earlier checkout's run, see the closing notes of issue 17)
+    small = mpimg_shape(tmp_path / "a" / "paper_s3_beliefs.png")
+    full = mpimg_shape(out / "paper_s3_beliefs.png")
+    assert small == (round(full[0] * 0.6), round(full[1] * 0.6))
+
+
+def mpimg_shape(path: Path) -> tuple[int, int]:
+    import matplotlib.image as mpimg
+
+    return mpimg.imread(path).shape[:2]
+
+
+def test_the_paper_command_writes_the_formats_asked_for(reproduced, tmp_path, monkeypatch, capsys):
+    from experiments.cli import main
+
+    out, _ = reproduced
+    traces = read_traces(out / "traces.parquet")
+    monkeypatch.setattr(paper, "run_all", lambda seeds, horizon, progress=None: traces)
+    monkeypatch.setattr(paper, "write_figures", _s3_only(paper.write_figures))
+    target = tmp_path / "vector"
+    argv = ["paper", "--seeds", "2", "--format", "svg,png", "--dpi", "50", "--out", str(target)]
+    assert main(argv) == 0
+    names = {p.name for p in target.iterdir()}
+    for stem in ("paper_fig2_graph", "paper_s3_circumplex", "paper_s3_beliefs"):
+        assert {f"{stem}.svg", f"{stem}.png"} <= names
+    assert mpimg_shape(target / "paper_s3_beliefs.png") == tuple(
+        round(n * 0.5) for n in mpimg_shape(out / "paper_s3_beliefs.png")
+    )
+    assert "wrote 9 files" in capsys.readouterr().out  # 3 figures x 2 formats, 3 others
+    outputs = paper.reproduce(seeds=2, out=target, formats="png,svg", dpi=50, progress=False)
+    assert outputs["paper_fig2_graph"] == target / "paper_fig2_graph.png"
+    assert outputs["paper_fig2_graph.svg"] == target / "paper_fig2_graph.svg"
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--format", "png,gif"], "--format: figure formats must be one or more of png, svg, pdf"),
+        (["--format", ""], "--format: figure formats must be one or more of png, svg, pdf"),
+        (["--dpi", "0"], "--dpi: dpi must be an integer in 20..1200, got 0"),
+        (["--dpi", "9000"], "--dpi: dpi must be an integer in 20..1200, got 9000"),
+    ],
+)
+def test_bad_figure_flags_exit_2_with_one_line_before_any_run(
+    tmp_path, monkeypatch, capsys, flags, message
+):
+    from experiments.cli import main
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("runs started before the figure flags were checked")
+
+    monkeypatch.setattr(paper, "run_all", refuse)
+    assert main(["paper", *flags, "--out", str(tmp_path / "never")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("social-affect paper: error: ") and message in err
+    assert err.count("\n") == 1
+    assert not (tmp_path / "never").exists()

@@ -11,9 +11,11 @@ Outputs (staged beside ``out`` and swapped in together, see :mod:`experiments.ou
 * figures: ``paper_fig2_graph.png`` (the graph), ``paper_fig4_s1_s3.png`` and
   ``paper_fig5_s4_s5.png`` (the paper's side-by-side circumplex panels),
   ``paper_s<k>_circumplex.png`` (each scenario's representative seed, the other seeds faint
-  behind) and ``paper_s3_beliefs.png`` (Fig. 3).
+  behind) and ``paper_s3_beliefs.png`` (Fig. 3); PNG at 100 dpi unless ``--format``
+  (``png,svg,pdf``, any of them) and ``--dpi`` ask otherwise, each format beside the others.
 
-Every file but ``provenance.json`` is a function of (seeds, horizon), byte for byte.
+Every file but ``provenance.json`` is a function of (seeds, horizon, formats, dpi), byte for
+byte (SVG and PDF too: no dates, fixed ids; :func:`social_affect.plotting.save_figure`).
 
 Modules, in the order a run uses them:
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from experiments import UsageError
 from experiments.outputs import provenance_header, staged_output
 from experiments.paper.criteria import evaluate
+from experiments.paper.figures import DEFAULT_DPI
 from experiments.paper.report import report_markdown
 from experiments.paper.running import check_inputs, estimated_seconds
 from social_affect.scenarios import PAPER_SCENARIOS, scenario_model
@@ -56,32 +57,69 @@ def reproduce(
     progress: bool | None = None,
     force: bool = False,
     argv: Sequence[str] | None = None,
+    formats: str | Sequence[str] = ("png",),
+    dpi: int = DEFAULT_DPI,
 ) -> dict[str, Path]:
     """Run the paper reproduction and write every output into ``out``.
 
-    The folder is checked before any run, the outputs are staged beside it and swapped in
-    together (:func:`experiments.outputs.staged_output`).
+    The inputs (``formats``, ``dpi`` included) and the folder are checked before any run; the
+    outputs are staged beside it and swapped in together
+    (:func:`experiments.outputs.staged_output`).
+
+    Parameters
+    ----------
+    formats : str or sequence of str
+        The figures' formats, any of :data:`social_affect.plotting.FIGURE_FORMATS`
+        (``"png,svg"`` or a sequence).
+    dpi : int
+        The figures' resolution, in :data:`social_affect.plotting.DPI_RANGE`.
 
     Returns
     -------
     dict
-        Output name → final path.
+        Output name → final path. The name is the file's stem; a figure written in several
+        formats has its first format under its stem and the others under their file names
+        (``paper_fig2_graph``, ``paper_fig2_graph.svg``).
     """
     # run_all and write_figures are looked up on the package, where tests stand in for them
     from experiments import paper
+    from social_affect.plotting import check_dpi, parse_formats
 
     check_inputs(seeds, horizon)
+    formats, dpi = parse_formats(formats), check_dpi(dpi)
+    # passed only when asked for, so a stand-in taking (traces, out) still serves the default
+    options = {} if (formats, dpi) == (("png",), DEFAULT_DPI) else {"formats": formats, "dpi": dpi}
     with staged_output(out, force=force, command="paper") as stage:
         traces = paper.run_all(seeds, horizon, progress=progress)
         table = evaluate(traces)
         written = [
             write_traces(traces, stage / "traces.parquet"),
             write_text(report_markdown(traces, table, horizon), stage / "report.md"),
-            *paper.write_figures(traces, stage),
+            *paper.write_figures(traces, stage, **options),
             write_json(provenance(seeds, horizon, "env", argv), stage / "provenance.json"),
         ]
     final = Path(out)
-    return {path.stem: final / path.name for path in written}
+    names: dict[str, Path] = {}
+    for path in written:
+        names[path.name if path.stem in names else path.stem] = final / path.name
+    return names
+
+
+def figure_options(args) -> tuple[tuple[str, ...], int]:
+    """``--format`` and ``--dpi`` checked: (formats, dpi), or a one-line :class:`UsageError`
+    naming the flag and what it allows."""
+    from social_affect.plotting import check_dpi, parse_formats
+
+    fmt = getattr(args, "format", None)
+    dpi = getattr(args, "dpi", None)
+    try:
+        formats = parse_formats("png" if fmt is None else fmt)
+    except ValueError as error:
+        raise UsageError(f"--format: {error}") from None
+    try:
+        return formats, check_dpi(DEFAULT_DPI if dpi is None else dpi)
+    except ValueError as error:
+        raise UsageError(f"--dpi: {error}") from None
 
 
 def command(args) -> int:
@@ -90,6 +128,7 @@ def command(args) -> int:
         check_inputs(args.seeds, args.horizon)
     except ValueError as error:
         raise UsageError(str(error)) from None
+    formats, dpi = figure_options(args)
     estimate = estimated_seconds(args.seeds, args.horizon)
     if estimate > 30:
         print(
@@ -99,7 +138,12 @@ def command(args) -> int:
         )
     started = time.perf_counter()
     outputs = reproduce(
-        seeds=args.seeds, horizon=args.horizon, out=args.out, force=getattr(args, "force", False)
+        seeds=args.seeds,
+        horizon=args.horizon,
+        out=args.out,
+        force=getattr(args, "force", False),
+        formats=formats,
+        dpi=dpi,
     )
     print(f"wrote {len(outputs)} files to {args.out} in {time.perf_counter() - started:.1f} s:")
     for path in outputs.values():

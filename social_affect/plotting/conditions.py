@@ -1,4 +1,12 @@
-"""Conditions compared: means over runs with Student-t bands and intervals, an overview."""
+"""Conditions compared: means over runs with Student-t bands and intervals, an overview.
+
+A colour names one series within a figure. Up to :data:`.dose.MAX_SERIES` (8) conditions are
+overlaid in a panel, each in its own colour, with a legend. More are faceted
+(:func:`_small_multiples`): each condition gets its own strip of a metric's panel, named on
+the left, its mean and band in black on the panel's one value range, so no colour has to
+stand for two of them; the dots of :func:`condition_intervals_figure`, named by their place
+on the x axis, are then one grey.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +22,7 @@ import pandas as pd
 from ..emotion import LABELS
 from ..metrics import t_half_width
 from .canvas import finish, new_figure
+from .dose import MAX_SERIES
 from .style import LABEL_COLOURS, _condition_colours, _wrapped
 from .tables import _conditions, _require_columns
 
@@ -135,6 +144,9 @@ def condition_bands_figure(
     if table.empty:
         raise ValueError("cannot plot an empty metric table")
     conditions = list(dict.fromkeys(_conditions(table)))
+    if len(conditions) > MAX_SERIES:
+        panels = [(c, titles[k] if titles else c) for k, c in enumerate(columns)]
+        return finish(_small_multiples(table, panels, conditions, title), path, dpi)
     colours = _condition_colours(conditions)
     fig, axes = _condition_grid(_BANDS_GRID, len(columns), len(conditions), title)
     for k, column in enumerate(columns):
@@ -147,6 +159,93 @@ def condition_bands_figure(
         ax.set_axis_off()
     _legend_and_title(fig, axes.flat[0], title, _BANDS_GRID.panel[0] * axes.shape[1])
     return finish(fig, path, dpi)
+
+
+_STRIP_HEIGHT = 0.3  # inches per condition in a faceted panel
+_STRIP_FILL = 0.8  # of a strip's height the values use: a gap keeps strips apart
+_STRIP_PANEL_WIDTH = 3.0
+_STRIP_COLS = 4
+
+
+def _strip_range(bands: pd.DataFrame, unit: bool) -> tuple[float, float]:
+    """One value range for all strips of a metric: [0, 1] for R, else the bands' span."""
+    if unit:
+        return 0.0, 1.0
+    values = bands[["low", "high", "mean"]].to_numpy(dtype=float)
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return 0.0, 1.0
+    low, high = float(values.min()), float(values.max())
+    return (low, high) if high > low else (low - 0.5, high + 0.5)
+
+
+def _draw_strips(ax: Axes, bands: pd.DataFrame, conditions: Sequence[str], span) -> None:
+    """Each condition's mean (black) and band in its own strip, the first on top.
+
+    A strip's floor is the bottom of ``span``, drawn as a faint line; values are clipped to
+    ``span`` so that a band never reaches into the next strip.
+    """
+    low, high = span
+    scale = _STRIP_FILL / (high - low)
+    for i, condition in enumerate(conditions):
+        base = len(conditions) - 1 - i
+        part = bands[bands["condition"] == condition].sort_values("t")
+        t = part["t"].to_numpy(dtype=float)
+
+        def y(column: str, base=base, part=part) -> np.ndarray:
+            return base + (np.clip(part[column].to_numpy(dtype=float), low, high) - low) * scale
+
+        ax.axhline(base, color="0.85", linewidth=0.5, zorder=1)
+        ax.fill_between(t, y("low"), y("high"), color="black", alpha=0.15, linewidth=0,
+                        zorder=2)  # fmt: skip
+        ax.plot(t, y("mean"), color="black", linewidth=1.0, zorder=3)
+    ax.set_ylim(-0.15, len(conditions) - 1 + _STRIP_FILL + 0.15)
+
+
+def _small_multiples(
+    table: pd.DataFrame,
+    panels: Sequence[tuple[str, str]],
+    conditions: Sequence[str],
+    title: str,
+    unit: Sequence[str] = (),
+) -> Figure:
+    """More conditions than can be overlaid: one panel per metric, one strip per condition.
+
+    Each strip holds one condition's mean over runs (black) and its 95 % band against t,
+    all strips of a panel on one value range, printed in its title (a metric whose column
+    starts with one of ``unit`` on [0, 1], as R is). Strips rather than a grid of axes:
+    matplotlib spends a tenth of a second on each axes, which is seconds on a sweep's grid.
+    """
+    n, ncols = len(conditions), min(_STRIP_COLS, len(panels))
+    nrows = -(-len(panels) // ncols)
+    left = float(np.clip(0.06 * max(len(c) for c in conditions) + 0.2, 0.6, 3.2))
+    panel_height = _STRIP_HEIGHT * n + 0.2
+    top = 0.1 + (0.4 if title else 0.0)
+    width = _STRIP_PANEL_WIDTH * ncols + left + 0.2
+    height = (panel_height + 0.75) * nrows + top
+    fig = new_figure(figsize=(width, height))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    fig.subplots_adjust(left=left / width, right=1 - 0.2 / width, bottom=0.4 / height,
+                        top=1 - (top + 0.35) / height, hspace=0.75 / panel_height,
+                        wspace=0.08)  # fmt: skip
+    ticks = np.arange(n)[::-1] + _STRIP_FILL / 2
+    for k, (column, name) in enumerate(panels):
+        ax = axes.flat[k]
+        bands = mean_band(table, column)
+        span = _strip_range(bands, column.startswith(tuple(unit)) and bool(unit))
+        _draw_strips(ax, bands, conditions, span)
+        ax.set_yticks(ticks, conditions if k % ncols == 0 else [], fontsize=6)
+        ax.tick_params(axis="y", length=0)
+        ax.tick_params(axis="x", labelsize=7)
+        ax.set_xlabel("t", fontsize=7, labelpad=1)
+        ax.set_title(f"{name}\neach strip {span[0]:.3g} to {span[1]:.3g}", fontsize=8,
+                     y=1.0, pad=3)  # fmt: skip
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_axis_off()
+    if title:
+        fig.suptitle(_wrapped(title, width - 0.4, 11), fontsize=11, y=1 - 0.08 / height,
+                     va="top")  # fmt: skip
+    return fig
 
 
 SYNCHRONY_PANELS: tuple[tuple[str, str], ...] = (
@@ -176,6 +275,9 @@ def synchrony_figure(
             f"synchrony_figure needs at least one of the columns {[c for c, _ in SYNCHRONY_PANELS]}"
         )
     conditions = list(dict.fromkeys(_conditions(steps)))
+    if len(conditions) > MAX_SERIES:
+        fig = _small_multiples(steps, panels, conditions, title, unit=("synchrony",))
+        return finish(fig, path, dpi)
     colours = _condition_colours(conditions)
     fig, axes = _condition_grid(_SYNCHRONY_GRID, len(panels), len(conditions), title)
     for ax, (column, name) in zip(axes.flat, panels, strict=False):
@@ -213,6 +315,8 @@ def condition_intervals_figure(
         raise ValueError(f"no finite values of {column!r} to plot")
     conditions = list(dict.fromkeys(frame["condition"]))
     colours = _condition_colours(conditions)
+    if len(conditions) > MAX_SERIES:  # named by the x axis; colours would repeat past 10
+        colours = dict.fromkeys(conditions, "0.45")
     fig = new_figure(figsize=(max(3.5, 1.1 * len(conditions) + 1.8), 3.4), layout="constrained")
     ax = fig.subplots()
     for k, condition in enumerate(conditions):
@@ -249,6 +353,11 @@ def conditions_overview_figure(
     condition, in the order the conditions first appear in ``runs``. Returns the Figure, or
     with a ``path`` the PNG written there (:func:`.canvas.finish`).
     """
+    if len(measures) > MAX_SERIES:
+        raise ValueError(
+            f"conditions_overview_figure overlays at most {MAX_SERIES} measures (one colour "
+            f"each), got {len(measures)}; draw them in several figures"
+        )
     _require_columns(runs, [m for m, _ in measures], "the run table")
     _require_columns(traces, ["label"], "the traces")
     run_conditions = _conditions(runs)

@@ -47,6 +47,8 @@ def _wrapped(title: str, fig_width_in: float, fontsize: float) -> str:
 
 
 def _condition_colours(conditions: Sequence[str]) -> dict[str, tuple]:
+    """tab10's colours in order: distinct up to 10, so callers overlay at most
+    :data:`.dose.MAX_SERIES` (8) series and facet the rest."""
     cmap = matplotlib.colormaps["tab10"]
     return {c: cmap(i % 10) for i, c in enumerate(conditions)}
 
