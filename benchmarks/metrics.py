@@ -15,6 +15,12 @@ process's peak resident set size (the table itself included), from ``resource.ge
 
 Run: ``python benchmarks/metrics.py [--agents 1000] [--steps 1000] [--side 32] [--repeats 3]``
 Last line: ``metrics over <rows> rows: X s, Y MB peak``.
+
+``--analyse`` instead runs the ``contagion_sweep`` preset into a temporary folder (a local
+pool, as ``social-affect sweep`` does), times it, then times ``social-affect analyse`` of it
+(default options: no per-cell figures, PNG) in the same process, and prints
+``analyse contagion_sweep: X s (sweep itself Y s)``. Both are wall-clock times of one call
+each, so they share whatever else the machine is doing.
 """
 
 from __future__ import annotations
@@ -160,6 +166,27 @@ def run_all(traces, relabelled, edges, repeats: int = 1) -> list[tuple[str, floa
     return timings
 
 
+def analyse_against_sweep() -> tuple[float, float]:
+    """Seconds to run the contagion_sweep preset into a temporary folder, then to analyse it."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from experiments.cli import main as cli
+
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    with tempfile.TemporaryDirectory() as folder:
+        sweep, out = Path(folder) / "sweep", Path(folder) / "analysis"
+        start = time.perf_counter()
+        if cli(["sweep", "contagion_sweep", "--out", str(sweep)]) != 0:
+            raise SystemExit("the sweep failed")
+        swept = time.perf_counter() - start
+        start = time.perf_counter()
+        if cli(["analyse", str(sweep), "--out", str(out)]) != 0:
+            raise SystemExit("analyse failed")
+        return time.perf_counter() - start, swept
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, default=1000)
@@ -167,7 +194,14 @@ def main() -> None:
     parser.add_argument("--side", type=int, default=32, help="grid side (nodes = side²)")
     parser.add_argument("--repeats", type=int, default=3, help="calls per metric (best kept)")
     parser.add_argument("--traced", action="store_true", help="also trace allocations")
+    parser.add_argument(
+        "--analyse", action="store_true", help="time analyse of contagion_sweep against the sweep"
+    )
     args = parser.parse_args()
+    if args.analyse:
+        analysed, swept = analyse_against_sweep()
+        print(f"analyse contagion_sweep: {analysed:.1f} s (sweep itself {swept:.1f} s)")
+        return
 
     start = time.perf_counter()
     traces = synthetic_traces(args.agents, args.steps, args.side)

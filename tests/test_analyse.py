@@ -406,7 +406,7 @@ def test_per_cell_figures_and_gifs_are_opt_in(tmp_path):
     out = tmp_path / "out"
     assert _command([str(sweep), "--out", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
-    assert "survival.png" in names and "compare_time_to_find.png" in names
+    assert {"survival.png", "comparisons.csv", "contacts.parquet"} <= names
     assert not any(n.endswith(".gif") or n.startswith("radius=") for n in names), names
     html = (out / "report.html").read_text(encoding="utf-8")
     assert html.count("<img ") == len([n for n in names if n.endswith(".png")])

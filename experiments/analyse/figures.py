@@ -4,8 +4,8 @@ Always: the Kaplan–Meier curves of the time to find and, for a sweep, one dose
 figure per swept field. One group (a run folder): its figures (the graph, synchrony, the
 per-step metrics by condition, label occupancy, the outcomes per condition, each condition's
 circumplex and, with several agents, a graph snapshot). Several groups (sweep cells, sources):
-the time to the first find side by side; with ``per_cell`` also the per-step metrics side by
-side and each group's own figures (at most :data:`MAX_GROUP_FIGURES`). The animated GIF is
+with ``per_cell``, the time to the first find and the per-step metrics side by side and
+each group's own figures (at most :data:`MAX_GROUP_FIGURES`). The animated GIF is
 drawn only with ``per_cell``.
 
 No figure overlays more than :data:`social_affect.plotting.dose.MAX_SERIES` series (colours):
@@ -415,8 +415,8 @@ def _split_jobs(frame: pd.DataFrame, stem: str, title: str, make) -> list[Figure
 
 
 def _comparison_jobs(tables: Tables, keys: Sequence[str], bands: bool) -> list[FigureJob]:
-    """Every group side by side: the time to the first find, and (``bands``: with
-    ``per_cell``, as they are the slowest to draw) the per-step metrics over time."""
+    """Every group side by side: the time to the first find and the per-step metrics over
+    time (``bands``: only with ``per_cell``, as they are slow to draw)."""
     section = "Comparison"
     jobs = []
     steps = _series(tables.frames["steps"], keys)
@@ -438,7 +438,8 @@ def _comparison_jobs(tables: Tables, keys: Sequence[str], bands: bool) -> list[F
         )
     runs = tables.frames.get("run_outcomes")
     if (
-        runs is not None
+        bands  # the survival and dose-response figures cover it by default
+        and runs is not None
         and "group_time_to_find" in runs
         and runs["group_time_to_find"].notna().any()
     ):

@@ -97,9 +97,11 @@ def comparisons(runs: pd.DataFrame, keys: Sequence[str], reference: str, out: Re
         if reference not in conditions or len(conditions) < 2:
             out.notes.append(("comparisons", where, f"needs {reference!r} and another condition"))
             continue
+        measures = measures_of(part)
+        slim = part[["condition", "seed", *measures]]  # the columns compared, nothing else
         table = metrics.compare_conditions(
-            part.assign(condition=part["condition"].astype(str)),
-            measures_of(part),
+            slim.assign(condition=slim["condition"].astype(str)),
+            measures,
             reference,
             seed=SEED,
         )
