@@ -15,8 +15,16 @@ preferences give ``ln P(o | C) = log_softmax(C)`` with ``C = [preference, 0]``.
 
 Theory of mind (cognitive empathy)
 ----------------------------------
-Another agent displays a label ℓ (one of the K = 8 circumplex labels) that it felt at node
-k. The observer explains ℓ by simulating the other's readout: *had* the other seen outcome o
+Two readers explain another's label, chosen by ``tom_model``. The default, ``"tracked"``,
+keeps a model of each sender's own belief from the visits the observer saw it make
+(equation (4), derived in :mod:`social_affect.tracked`); ``"like_me"``, below, uses a
+stand-in for it, and is kept as the naive model to compare with. For a searcher who has
+found the object the stand-in is wrong by construction: its calm reads as "it did not see
+it" (issue 14), which the tracked reader does not do.
+
+The like-me reader. Another agent displays a label ℓ (one of the K = 8 circumplex labels)
+that it felt at node k. The observer explains ℓ by simulating the other's readout: *had* the
+other seen outcome o
 at k, with a belief b before it, its readout would have been
 
     b'(x) = b(x) P(o | x, k) / P(o | k, b),     P(o | k, b) = sum_x b(x) P(o | x, k),
@@ -58,8 +66,9 @@ This posterior is the one the observer carries on and plans with (``q_object``, 
 arousal, planning). Utility, expected utility and so the observer's own valence are
 unchanged: they concern its own outcome under its own prior.
 
-Limits, as such: the labels are treated as independent given x, so a fact shared by several
-senders (or repeated by one over several steps) is counted each time it is shown; planning
+Limits of the like-me reader, as such: the labels are treated as independent given x, so a
+fact shared by several senders (or repeated by one over several steps) is counted each time
+it is shown (the tracked reader shares one outcome among the senders at a node); planning
 keeps to the observer's own modalities (it does not value the information others' labels
 will bring); the other's own contagion and display policy are not modelled (a ``random``
 displayer is read as an honest one, and averages out only through ε).

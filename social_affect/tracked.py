@@ -40,6 +40,33 @@ their displays are read independently (each with its own ε):
 
     P({ℓ_j} | x, k) = sum_o P(o | x, k) prod_{j at k} [(1 - ε) 1(ℓ_j = ℓ̂_j(x, o)) + ε / K].  (4)
 
+Out of sight
+------------
+The observer does not know where j went while it could not see it. Its record holds the
+visits it saw, and nothing is assumed about the others, with one exception where it matters
+most: a searcher that has found the object stays on it. So under x = k only, j may have sat
+at k for any d = 0..g of the g steps since the observer last saw it (a sender never seen
+counts from step 0), and the display term at x = k is averaged over d, uniformly (each d is
+the record with d more visits at k). Under every other x, j is taken to have just arrived.
+A finder seen calm at the object after a gap is so read as "it has been seeing it here",
+which is what the like-me reader gets wrong. With j seen at every step, g = 0 and the rule
+does nothing.
+
+A finder stays
+--------------
+Labels alone leave one misreading: under x = u, for u a node j visited earlier, j saw the
+object at u, so its belief is sure of u and a miss elsewhere is calm. A searcher calm for
+any reason (its own reading of others, say) would then be read as a finder of some node it
+passed, and readers reading readers would chase those nodes. But a searcher who has seen
+the object, preferring to see it, stays on it; that j is seen at k, away from u, is itself
+evidence against x = u. The tracked reader takes the simplest action model for it: each
+step j is seen at k with u in its record, x = u (u != k) gets a factor ``η =``
+:data:`FINDER_LEAVES` = 0.05 (a choice, not derived from j's planner), in (4) as a factor of
+j's display term under both outcomes. ``finder_leaves = 1`` in the reference functions reads
+labels alone.
+
+Posterior
+---------
 The posterior is (3) with (4) in place of the product of (1): one factor per node where
 labels were felt this step,
 
@@ -67,21 +94,26 @@ Evidence counted once
 What is exact, what is approximate
 ----------------------------------
 Against the observer's generative model (x from its prior; every visit's outcome drawn with
-detection p; labels the readout of j's own-outcome belief, shown with ε noise), the
-posterior is a sum over j's outcome sequences. The tracked reader is exact:
+detection p; labels the readout of j's own-outcome belief, shown with ε noise; j's path
+given, and, with η, the finder's action model above), the posterior is a sum over j's
+outcome sequences. The tracked reader is exact:
 
 * at detection p = 1 for any run in which the observer saw j at every step (then every
-  outcome is the one x implies, and (4) sums over nothing that differs);
+  outcome is the one x implies, (4) sums over nothing that differs, and g = 0), j not
+  reading others (no ToM, no contagion);
 * for any p on the first step the observer sees j (its belief is D and (4) is then (1) with
   the stand-in D, for senders at different nodes).
 
 It approximates: at p < 1 past outcomes are taken as x implies, not summed over (the
 sequences in which j's detection failed earlier are dropped, each of weight ``1 - p`` or
 less); the shared outcome of (4) is a modelling choice (the exact sum over independent
-per-sender outcomes multiplies the labels' evidence); and when j is out of sight the
-observer does not know where j went: **j's record holds only the visits the observer saw,
-and nothing is assumed about the rest** (an unseen visit is as if j had not looked, so j is
-modelled as knowing less than it does). The tracked reader ignores ``tom_standin``.
+per-sender outcomes multiplies the labels' evidence); and when j is out of sight, **j's
+record holds only the visits the observer saw, and nothing is assumed about the rest**,
+beyond the dwell at k above (an unseen visit elsewhere is as if j had not looked, so j is
+modelled as knowing less than it does; the uniform dwell is a choice, not j's action
+model). j is level 1: a sender whose feelings come from reading others (its own ToM or
+contagion) is read as if they came from its own outcomes. The tracked reader ignores
+``tom_standin``.
 """
 
 from __future__ import annotations
@@ -93,6 +125,9 @@ import numpy as np
 from .social import NUM_LABELS, outcome_likelihood, predicted_label
 from .spec import AgentSpec
 from .validation import require_int
+
+FINDER_LEAVES = 0.05
+"""η: the chance, per step, that a searcher who has seen the object at u is seen elsewhere."""
 
 Visits = Mapping[int, Mapping[int, int]]
 """An observer's tracked state: sender → {node: visits seen there} (before this step)."""
@@ -138,8 +173,10 @@ def sender_terms(
     label: int,
     node: int,
     unseen: int = 0,
+    finder_leaves: float = FINDER_LEAVES,
 ) -> np.ndarray:
-    """``(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K`` for every (o, x), shape (2, S) (o: seen, not).
+    """``(1 - ε) 1(ℓ = ℓ̂_j(x, o)) + ε / K`` for every (o, x), shape (2, S) (o: seen, not),
+    times η at every x in j's record other than k (``finder_leaves``; 1 leaves it out).
 
     At x = k (``node``) the term is averaged over the dwell d = 0..``unseen``: j's record
     with d more visits at k (the unseen steps it may have spent there, having found it).
@@ -160,6 +197,8 @@ def sender_terms(
                     agent, label, predicted_label(agent, belief, node, outcome)
                 )
         terms[:, x] = total / len(dwells)
+        if x != node and counts.get(x, 0) > 0:
+            terms[:, x] *= finder_leaves  # j saw it at x, and is seen at k all the same
     return terms
 
 
@@ -169,6 +208,7 @@ def tracked_log_likelihood(
     visits: Visits,
     readings: Sequence[tuple[int, int, int]],
     unseen: Mapping[int, int] | None = None,
+    finder_leaves: float = FINDER_LEAVES,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``ln prod_k P({ℓ_j} | x, k)`` of one step's labels, equation (4), and each label's
     likelihood and empathic-accuracy ingredients.
@@ -184,6 +224,8 @@ def tracked_log_likelihood(
     unseen : mapping of int to int, optional
         Each sender's g, the steps since the observer last saw it (default: 0 for all;
         :func:`unseen_steps`).
+    finder_leaves : float
+        η (1: labels alone, no action model).
 
     Returns
     -------
@@ -202,7 +244,8 @@ def tracked_log_likelihood(
     by_node: dict[int, list[np.ndarray]] = {}
     for e, (j, k, label) in enumerate(readings):
         gap = 0 if unseen is None else int(unseen.get(int(j), 0))
-        terms = sender_terms(agent, D, visits.get(int(j), {}), int(label), int(k), gap)
+        record = visits.get(int(j), {})
+        terms = sender_terms(agent, D, record, int(label), int(k), gap, finder_leaves)
         likelihood = outcome_likelihood(agent, S, int(k))
         per_label[e] = (likelihood * terms).sum(axis=0)
         by_node.setdefault(int(k), []).append(terms)
@@ -234,6 +277,7 @@ def tracked_posterior(
     prior: np.ndarray,
     sightings: Sequence[Sequence[tuple[int, int, int]]],
     D: np.ndarray | None = None,
+    finder_leaves: float = FINDER_LEAVES,
 ) -> np.ndarray:
     """The tracked reader's posterior over x from labels alone, step after step.
 
@@ -251,6 +295,9 @@ def tracked_posterior(
         sender missing from a step is out of sight then.
     D : np.ndarray, shape (S,), optional
         The senders' common prior (default: the observer's D).
+    finder_leaves : float
+        η, the finder's action model (default :data:`FINDER_LEAVES`, as the population step
+        uses); 1 reads the labels alone, the setting of the exactness claims.
 
     Returns
     -------
@@ -265,7 +312,7 @@ def tracked_posterior(
     log_q = np.log(prior, out=np.full(prior.size, -np.inf), where=prior > 0)
     for t, readings in enumerate(sightings, start=1):
         unseen = unseen_steps(last, [j for j, _, _ in readings], t)
-        log_factor, _, _ = tracked_log_likelihood(agent, D, visits, readings, unseen)
+        log_factor, _, _ = tracked_log_likelihood(agent, D, visits, readings, unseen, finder_leaves)
         log_q = log_q + log_factor
         visits = record_visits(visits, readings)
         last.update({int(j): t for j, _, _ in readings})

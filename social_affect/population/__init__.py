@@ -27,7 +27,8 @@ per group and thread); what a step returns is always fresh.
 
 Modules: :mod:`.groups` (Population, Group, Beliefs, build_population), :mod:`.tables`,
 :mod:`.seen` (Seen, which labels each group reads), :mod:`.inference` (own evidence and
-readout), :mod:`.tom`, :mod:`.contagion`, :mod:`.acting` (planning and selection) and
+readout), :mod:`.tom` (the like-me reader), :mod:`.tracked` (the tracked reader, whose visit
+records ride in :class:`Beliefs`), :mod:`.contagion`, :mod:`.acting` (planning and selection) and
 :mod:`.step` (population_step, composing them).
 
 Arrays: ``b`` agents, ``N`` nodes, ``S`` object states of a group (N or N + 1), ``m`` seen

@@ -13,7 +13,9 @@ at most min(N, t)), and every belief b_j^x follows from per-label sums in O(1):
 * the sums over V less one node u come from prefix and suffix sums along the padded rows
   (no cancellation);
 * a class's belief is D reweighted on four parts (k, u, the other present states, "absent"),
-  so its predicted labels follow from :func:`.tom._predicted_labels` on the part sums.
+  so its predicted labels follow from :func:`.tom._predicted_labels` on the part sums;
+* x = k is one part per dwell d = 0..g (the gap rule), averaged per label; x = u off k takes
+  the finder's factor η (:data:`social_affect.tracked.FINDER_LEAVES`).
 
 Labels are then combined per (observer, k) key as (4): the log display terms summed over the
 key's senders for each outcome, the outcome summed out per hypothesis. Each key's value is
@@ -27,6 +29,7 @@ import numpy as np
 
 from ..planning import Scratch
 from ..social import NUM_LABELS
+from ..tracked import FINDER_LEAVES
 from .groups import Group, Visits
 from .seen import Pairs
 from .tom import _distinct_keys, _multiply_label_evidence, _predicted_labels, _xlogx
@@ -200,7 +203,9 @@ def _terms(group, rows, labels, classes):
     logs = np.stack(
         [_display_logs(eps, seen_label, shown), _display_logs(eps, unseen_label, shown)], axis=1
     )
-    log_miss_all, log_u = logs[:m], logs[m + dwells :].reshape(m, width, 2)
+    log_miss_all = logs[:m]
+    # x = u in the record, off k: j saw it at u and is seen at k all the same (a finder stays)
+    log_u = logs[m + dwells :].reshape(m, width, 2) + np.log(FINDER_LEAVES)
     # x = k: the display term averaged over the dwell d, uniform on 0..g
     terms_k = np.exp(logs[m : m + dwells])
     per_label = np.bincount(of, minlength=m)
