@@ -84,7 +84,14 @@ class OutputSet:
 OUTPUTS: dict[str, OutputSet] = {
     "paper": OutputSet(
         required=("traces.parquet", "report.md"),
-        patterns=(PROVENANCE, "traces.parquet", "report.md", "paper_*.png"),
+        patterns=(
+            PROVENANCE,
+            "traces.parquet",
+            "report.md",
+            "paper_*.png",
+            "paper_*.svg",
+            "paper_*.pdf",
+        ),
     ),
     "run": OutputSet(
         required=("traces.parquet", "summary.md"),
@@ -92,7 +99,17 @@ OUTPUTS: dict[str, OutputSet] = {
     ),
     "analyse": OutputSet(
         required=("report.html",),
-        patterns=(PROVENANCE, "report.html", "*.csv", "*.parquet", "*.png", "*.gif", "*.md"),
+        patterns=(
+            PROVENANCE,
+            "report.html",
+            "*.csv",
+            "*.parquet",
+            "*.png",
+            "*.svg",
+            "*.pdf",
+            "*.gif",
+            "*.md",
+        ),
     ),
     "sweep": OutputSet(
         required=("sweep.json",),

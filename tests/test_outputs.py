@@ -389,3 +389,20 @@ def test_provenance_leaves_first_and_arrives_last(tmp_path, monkeypatch):
     arriving = [name for parent, name in order if parent != "paper"]
     assert leaving[0] == "provenance.json" and arriving[-1] == "provenance.json"
     assert len(arriving) == 4
+
+
+@pytest.mark.parametrize(
+    ("command", "name"),
+    [
+        ("paper", "paper_fig2_graph.svg"),
+        ("paper", "paper_s3_beliefs.pdf"),
+        ("analyse", "synchrony.svg"),
+        ("analyse", "survival.pdf"),
+    ],
+)
+def test_vector_figures_are_the_commands_own_outputs(command, name):
+    # a rerun must recognise (and replace) the SVG/PDF figures an earlier --format wrote
+    from experiments.outputs import OUTPUTS
+
+    assert OUTPUTS[command].matches(name)
+    assert not OUTPUTS["run"].matches(name)
