@@ -92,6 +92,18 @@ def _output_arguments(command: argparse.ArgumentParser, default: str | None, sho
     )
 
 
+def _figure_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--format",
+        default="png",
+        metavar="FORMATS",
+        help="figure formats, comma-separated, of png, svg, pdf (default png)",
+    )
+    parser.add_argument(
+        "--dpi", type=int, default=100, help="figure resolution, 20..1200 (default 100)"
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -107,15 +119,7 @@ def _parser() -> argparse.ArgumentParser:
         "--seeds", type=int, default=10, help="number of seeds, run as 0..N-1 (default 10)"
     )
     paper.add_argument("--horizon", type=int, default=4, help="planning horizon H >= 1 (default 4)")
-    paper.add_argument(
-        "--format",
-        default="png",
-        metavar="FORMATS",
-        help="figure formats, comma-separated, of png, svg, pdf (default png)",
-    )
-    paper.add_argument(
-        "--dpi", type=int, default=100, help="figure resolution, 20..1200 (default 100)"
-    )
+    _figure_arguments(paper)
     _output_arguments(paper, "outputs/paper", "outputs/paper")
 
     run = commands.add_parser(
@@ -140,6 +144,18 @@ def _parser() -> argparse.ArgumentParser:
     analyse.add_argument(
         "paths", nargs="+", metavar="PATH", help="a traces file, a run folder or a sweep folder"
     )
+    analyse.add_argument(
+        "--reference",
+        default=None,
+        metavar="CONDITION",
+        help="compare every condition with this one (default: baseline, else the first)",
+    )
+    analyse.add_argument(
+        "--per-cell",
+        action="store_true",
+        help="also draw each sweep cell's or source's own figures and the animated GIFs",
+    )
+    _figure_arguments(analyse)
     _output_arguments(analyse, None, "PATH/analysis")
 
     sweep = commands.add_parser(
