@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS
-from ..metrics import t_half_width
+from ..metrics import MEASURE_RANGES, mean_interval
 from .canvas import finish, new_figure
 from .dose import MAX_SERIES
 from .style import LABEL_COLOURS, _condition_colours, _wrapped
@@ -32,22 +32,30 @@ if TYPE_CHECKING:
 
 
 def mean_band(table: pd.DataFrame, column: str, x: str = "t") -> pd.DataFrame:
-    """Mean of ``column`` over runs at each (condition, x), with a 95 % Student-t band.
+    """Mean of ``column`` over runs at each (condition, x), with a 95 % band.
 
-    Columns: ``condition``, ``x``, ``mean``, ``low``, ``high``, ``n`` (runs). With one run the
-    band is the line itself (no spread to estimate). The half-width is
-    :func:`social_affect.metrics.t_half_width`, as in :func:`social_affect.metrics.summarise`
-    (unclipped here: the band follows the line).
+    Columns: ``condition``, ``x``, ``mean``, ``low``, ``high``, ``n`` (runs). The band is
+    :func:`social_affect.metrics.mean_interval` within the measure's range
+    (:data:`social_affect.metrics.MEASURE_RANGES`), the interval the tables beside the figure
+    report, so figure and table agree; with one run it is the line itself.
     """
     frame = pd.DataFrame(
         {"condition": _conditions(table), x: table[x], "value": table[column].astype(float)}
     )
     stats = frame.groupby(["condition", x], sort=False)["value"].agg(["mean", "std", "count"])
-    half = t_half_width(stats["std"], stats["count"]).fillna(0.0)
+    low, high = _interval(stats["mean"], stats["std"], stats["count"], column)
     out = stats.reset_index().rename(columns={"count": "n"})
-    out["low"] = (stats["mean"] - half).to_numpy()
-    out["high"] = (stats["mean"] + half).to_numpy()
+    out["low"], out["high"] = low, high
     return out[["condition", x, "mean", "low", "high", "n"]]
+
+
+def _interval(mean, sd, n, column: str) -> tuple[np.ndarray, np.ndarray]:
+    """The 95 % interval of a mean of ``column`` in its range; the mean itself where the
+    spread cannot be estimated (one run)."""
+    lower, upper = MEASURE_RANGES.get(column, (-np.inf, np.inf))
+    mean = np.asarray(mean, dtype=float)
+    low, high = mean_interval(mean, np.nan_to_num(np.asarray(sd, float)), n, 0.95, lower, upper)
+    return np.where(np.isnan(low), mean, low), np.where(np.isnan(high), mean, high)
 
 
 def _band_panel(ax: Axes, table: pd.DataFrame, column: str, colours, linestyle="-", name=None):
@@ -324,8 +332,10 @@ def condition_intervals_figure(
         jitter = (np.arange(len(v)) / max(len(v) - 1, 1) - 0.5) * 0.3
         ax.scatter(k + jitter, v, color=colours[condition], alpha=0.45, s=12, lw=0)
         mean = v.mean()
-        half = float(t_half_width(v.std(ddof=1), len(v))) if len(v) > 1 else 0.0
-        ax.errorbar(k + 0.3, mean, yerr=half, color="black", capsize=4, marker="o", ms=4)
+        sd = v.std(ddof=1) if len(v) > 1 else 0.0
+        low, high = _interval([mean], [sd], [len(v)], column)
+        yerr = [[mean - low[0]], [high[0] - mean]]
+        ax.errorbar(k + 0.3, mean, yerr=yerr, color="black", capsize=4, marker="o", ms=4)
     ax.set_xticks(range(len(conditions)))
     ax.set_xticklabels(conditions, rotation=20 if len(conditions) > 3 else 0, fontsize=8)
     ax.set_ylabel(ylabel or column, fontsize=8)
@@ -379,11 +389,12 @@ def conditions_overview_figure(
         values = runs[column].astype(float)
         stats = values.groupby(run_conditions, sort=False).agg(["mean", "std", "count"])
         stats = stats.reindex(conditions)
-        half = t_half_width(stats["std"], stats["count"])
+        low, high = _interval(stats["mean"], stats["std"], stats["count"], column)
+        mean = stats["mean"].to_numpy()
         left.errorbar(
-            stats["mean"],
+            mean,
             rows + offset,
-            xerr=half.fillna(0.0),
+            xerr=[mean - low, high - mean],
             fmt=markers[k % len(markers)],
             capsize=3,
             ms=5,
