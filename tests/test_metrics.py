@@ -422,14 +422,21 @@ def test_contagion_is_paired_with_the_baseline_at_the_same_seeds():
     paired = M.contagion_paired(traces)
     assert sorted(paired["seed"]) == [0, 1, 2, 3, 4]
     assert "1 runs have no 'baseline' run" in paired.attrs["not_applicable"]["unpaired runs"]
-    np.testing.assert_allclose(paired["difference"], paired["excess"] - paired["baseline_excess"])
+    np.testing.assert_allclose(paired["difference"], paired["excess"] - paired["reference_excess"])
     summary = M.contagion_vs_baseline(traces).set_index("measure")
     diff = summary.loc["difference"]
     assert diff["n"] == 5
     assert diff["ci_low"] < 0.5 < diff["ci_high"]
     assert diff["ci_low"] > 0.3  # far from 0: contagion, not a common cause
-    with pytest.raises(ValueError, match="needs a 'baseline' condition"):
+    with pytest.raises(ValueError, match="needs a condition besides 'contagion'"):
         M.contagion_vs_baseline(traces[traces["condition"] != "baseline"])
+    # any condition may be the reference: against "contagion" itself the excess is the other way
+    reverse = M.contagion_paired(traces, reference="contagion")
+    assert set(reverse["condition"]) == {"baseline"}
+    np.testing.assert_allclose(
+        np.sort(reverse["difference"].to_numpy()),
+        np.sort(-paired["difference"].to_numpy()),
+    )
 
 
 def test_contagion_needs_seen_labels():
