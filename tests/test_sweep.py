@@ -690,3 +690,41 @@ def test_ctrl_c_stops_cleanly_and_the_rerun_completes_identically(tmp_path):
     for task in load_sweep(sweep).tasks():  # the same worker function, in this process
         assert run_task(task, str(reference / "parts"))["status"] == "ok"
     assert read_parts(out) == read_parts(reference)
+
+
+# --- the scheduler address -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("scheduler", "message"),
+    [
+        ("notanaddress", "--scheduler 'notanaddress' is not a scheduler address: missing port"),
+        ("tcp://127.0.0.1:notaport", "--scheduler 'tcp://127.0.0.1:notaport' is not a scheduler"),
+        ("foo://127.0.0.1:1", "unknown address scheme 'foo'"),
+        ("tls://127.0.0.1:1", "cannot reach a Dask scheduler at 'tls://127.0.0.1:1': TLS expects"),
+        ("bad.json", "'bad.json' (address 'notanaddress') is not a scheduler address"),
+        ("half.json", 'half.json is not a scheduler file: expected JSON with an "address"'),
+    ],
+)
+def test_a_malformed_scheduler_address_exits_2_at_once(tmp_path, tiny, scheduler, message):
+    """The process ends: a Client that failed in its constructor kept it alive for twice the
+    connect timeout (here 30 s, Dask's default, so a regression outlasts the 50 s limit)."""
+    pytest.importorskip("distributed")
+    sweep = sweep_file(tmp_path, "seeds = 1\n[grid]\n\"agents.count\" = [2]\n")
+    (tmp_path / "bad.json").write_text(json.dumps({"address": "notanaddress"}))
+    (tmp_path / "half.json").write_text('{"addr')
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "30s"}
+    command = [sys.executable, "-m", "experiments.cli", "sweep", str(sweep)]
+    result = subprocess.run(
+        [*command, "--scheduler", scheduler, "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=50,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("social-affect sweep: error: "), lines
+    assert message in lines[0], lines[0]
+    assert not (tmp_path / "out").exists()

@@ -216,12 +216,15 @@ def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
     if by_file and not scheduler_file.is_file():
         raise UsageError(f"--scheduler: no scheduler file at {address}")
     join = f"--scheduler-file {address}" if by_file else address
+    target = _address_in_file(scheduler_file, address) if by_file else address
+    # A Client whose constructor fails keeps the process alive in its finaliser for up to
+    # twice the connect timeout, so every failure Dask can meet connecting is met first
+    # without one: the address parsed, then one plain connection opened and closed.
+    _check_address(target, address)
+    _probe(target, address)
     try:
-        if by_file:
-            client = Client(scheduler_file=str(scheduler_file), set_as_default=False)
-        else:
-            client = Client(address, set_as_default=False)
-    except (OSError, TimeoutError, ValueError, KeyError) as error:
+        client = Client(target, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, KeyError, TypeError) as error:
         raise UsageError(
             f"--scheduler: cannot reach a Dask scheduler at {address!r}: {error}"
         ) from None
@@ -237,6 +240,81 @@ def connect(address: str, *, workers: int | None = None) -> Iterator[Any]:
         yield client
     finally:
         client.close()
+
+
+def _address_in_file(path: Path, given: str) -> str:
+    """The address in a scheduler file (``{"address": "tcp://..."}``, as ``dask scheduler
+    --scheduler-file`` writes it), read a few times in case the scheduler is still writing."""
+    import json
+    import time
+
+    for _ in range(10):
+        try:
+            found = json.loads(path.read_text(encoding="utf-8"))
+            if isinstance(found, dict) and isinstance(found.get("address"), str):
+                return found["address"]
+        except (OSError, UnicodeDecodeError, ValueError):
+            pass
+        time.sleep(0.05)
+    raise UsageError(
+        f"--scheduler: {given} is not a scheduler file: expected JSON with an "
+        '"address", as dask scheduler --scheduler-file writes'
+    )
+
+
+def _check_address(address: str, given: str) -> None:
+    """Refuse an address Dask cannot parse (scheme, then host and port), with Dask's own
+    functions, so that no client is made for it.
+
+    Raises
+    ------
+    experiments.UsageError
+        ``--scheduler 'x' is not a scheduler address: <why>; expected tcp://HOST:PORT or ...``.
+    """
+    from distributed.comm import get_address_host_port, parse_address
+    from distributed.comm.registry import get_backend
+
+    try:
+        scheme, _ = parse_address(address)
+        get_backend(scheme)
+        get_address_host_port(address)
+    except (ValueError, TypeError, ImportError) as error:
+        shown = repr(given) if address == given else f"{given!r} (address {address!r})"
+        raise UsageError(
+            f"--scheduler {shown} is not a scheduler address: {error}; expected "
+            "tcp://HOST:PORT or the JSON file of dask scheduler --scheduler-file"
+        ) from None
+
+
+def _probe(address: str, given: str) -> None:
+    """Open one connection to ``address`` and close it, as a client would (its security
+    settings, the connect timeout), without making a client.
+
+    Raises
+    ------
+    experiments.UsageError
+        ``--scheduler: cannot reach a Dask scheduler at '<given>': <why>``.
+    """
+    import asyncio
+
+    import dask.config
+    from dask.utils import parse_timedelta
+    from distributed.comm import connect as open_comm
+    from distributed.security import Security
+
+    timeout = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), "s")
+    arguments = Security().get_connection_args("client")
+
+    async def once() -> None:
+        comm = await open_comm(address, timeout=timeout, **arguments)
+        await comm.close()
+
+    try:
+        asyncio.run(once())
+    except (OSError, TimeoutError, ValueError, TypeError) as error:
+        raise UsageError(
+            f"--scheduler: cannot reach a Dask scheduler at {given!r}: {error}"
+        ) from None
 
 
 def cpu_count() -> int:
