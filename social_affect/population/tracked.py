@@ -185,27 +185,26 @@ def _display_logs(eps: np.ndarray, shown: np.ndarray, labels: np.ndarray) -> np.
 
 
 def _terms(group, rows, labels, classes):
-    """Log display terms of every class and outcome: miss-all and x = k (m, 2), x = u (m, V, 2)."""
+    """Log display terms of every class and outcome: miss-all and x = k (m, 2), x = u (m, V, 2)
+    (x = u only where it is in the record off k; elsewhere 0, never read)."""
     miss_all, at_x_k, at_u, of, off_k = classes
     m, dwells = rows.size, of.size
-    width = off_k.shape[1]
-    flat_u = tuple(
-        np.where(off_k, part, np.broadcast_to(base[:, None], off_k.shape)).ravel()
-        for part, base in zip(at_u, miss_all, strict=True)
-    )
+    label_of_u = np.nonzero(off_k)[0]  # only the record's own nodes, not the padding
+    flat_u = tuple(part[off_k] for part in at_u)
     parts = tuple(
         np.concatenate([a, b, c]) for a, b, c in zip(miss_all, at_x_k, flat_u, strict=True)
     )
     seen_label, unseen_label = _class_labels(group, parts)
     noise = group.tom_noise[rows]
-    eps = np.concatenate([noise, noise[of], np.repeat(noise, width)])
-    shown = np.concatenate([labels, labels[of], np.repeat(labels, width)])
+    eps = np.concatenate([noise, noise[of], noise[label_of_u]])
+    shown = np.concatenate([labels, labels[of], labels[label_of_u]])
     logs = np.stack(
         [_display_logs(eps, seen_label, shown), _display_logs(eps, unseen_label, shown)], axis=1
     )
     log_miss_all = logs[:m]
     # x = u in the record, off k: j saw it at u and is seen at k all the same (a finder stays)
-    log_u = logs[m + dwells :].reshape(m, width, 2) + np.log(FINDER_LEAVES)
+    log_u = np.zeros((*off_k.shape, 2))
+    log_u[off_k] = logs[m + dwells :] + np.log(FINDER_LEAVES)
     # x = k: the display term averaged over the dwell d, uniform on 0..g
     terms_k = np.exp(logs[m : m + dwells])
     per_label = np.bincount(of, minlength=m)
