@@ -60,7 +60,8 @@ outcome allows (many labels can put "absent" hundreds of nats up for an agent th
 object), and since every ``P(ℓ | x, k) >= ε / K > 0`` no state the own outcome allows is
 left at 0: one that falls past float64's range is held at its smallest normal number, so a
 later observation there stays possible, as in exact arithmetic. A remembered D that float64
-holds at 0 somewhere is refused at detection 1 (:func:`check_prior_in_range`).
+would hold at 0 somewhere is refused at detection 1 when the agent is made
+(:meth:`social_affect.spec.AgentSpec.prior_underflows`).
 
 This posterior is the one the observer carries on and plans with (``q_object``, entropy,
 arousal, planning). Utility, expected utility and so the observer's own valence are
@@ -119,36 +120,6 @@ LABEL_UNIT_VECTORS.setflags(write=False)
 
 # |precision| up to this keeps every state of a remembered D positive in float64 (exp(-745)
 # is the last to round above 0), with room for 1e19 states in the normalisation
-SAFE_PRECISION = 700.0
-
-
-def check_prior_in_range(agent: AgentSpec, D: np.ndarray) -> None:
-    """Refuse a remembered prior that is exactly 0 somewhere when its agent has detection 1.
-
-    ``softmax(precision * onehot(k))`` is positive everywhere, but past ``|precision|`` of
-    about 745 float64 holds its small masses as 0. With detection 1 a sighting or a miss
-    rules states out exactly, and can rule out every state D keeps (seeing the object at a
-    node D holds at 0; missing it at the remembered node when D holds all else at 0), so the
-    step fails with "zero probability". Computing the first posterior from the logits would
-    not save the run: beliefs are carried as float64 probabilities, and the next step meets
-    the same zeros. Below detection 1 no observation rules a state out, and the prior works.
-
-    Raises
-    ------
-    ValueError
-        Saying where D is 0, why that fails, and what is allowed.
-    """
-    if agent.detection < 1.0 or agent.prior.kind != "remembered" or (D > 0).all():
-        return
-    prior = agent.prior
-    raise ValueError(
-        f"prior {{ remembered = {prior.remembered}, precision = {prior.precision:g} }} is "
-        f"exactly 0 at {int((D == 0).sum())} of {D.size} object states in float64 "
-        f"(exp(-{abs(prior.precision):g}) underflows), and with detection = 1 an observation "
-        f"there has zero probability: use |precision| <= {SAFE_PRECISION:g} or detection < 1"
-    )
-
-
 def _num_nodes(agent: AgentSpec, num_states: int) -> int:
     return num_states - int(agent.prior.absent_state)
 
@@ -338,7 +309,6 @@ def reference_step(
         (:func:`social_affect.tracked.unseen_steps`; default 0).
     """
     model = search_model(world, agent)
-    check_prior_in_range(agent, model.D[1])
     prior = check_prior(model, (np.eye(world.num_nodes)[node], prior))[1]
     if len(seen_labels) != len(seen_nodes):
         raise ValueError("seen_labels and seen_nodes must be parallel (the same length)")

@@ -268,6 +268,11 @@ class AgentSpec:
         that the observer saw (each sender's belief under each hypothesis of where the
         object is, :mod:`social_affect.tracked`), or ``like_me``, the stand-in of
         ``tom_standin`` (:mod:`social_affect.social`, equation (1)). Acts only with ``tom``.
+        The default stays ``like_me`` until the tracked reader meets its checks (it is exact
+        where its docstring says, but loses to ``like_me`` against the exact posterior when
+        senders go out of sight, and grows confident of a wrong node when senders themselves
+        read others and the object is absent: ``benchmarks/tom_exact.py``,
+        ``benchmarks/echo.py``).
     contagion : float
         λ in [0, 1]: the felt point is ``(1 - λ) own + λ seen``.
 
@@ -287,7 +292,7 @@ class AgentSpec:
     tom: bool = False
     tom_noise: float = 0.1
     tom_standin: str = "self"
-    tom_model: str = "tracked"
+    tom_model: str = "like_me"
     contagion: float = 0.0
 
     def __post_init__(self) -> None:

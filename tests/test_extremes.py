@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from experiments.experiment import experiment_from_dict
 from social_affect.agent import agent_step
 from social_affect.planning import TIE_TOLERANCE, select_action
 from social_affect.population import Seen, build_population, initial_beliefs, population_step
@@ -302,15 +303,23 @@ def test_fuzzed_deterministic_steps_choose_the_same_control_batched_and_one_by_o
 
 @pytest.mark.parametrize("precision", [1000.0, -1000.0])
 def test_a_remembered_prior_that_underflows_at_detection_one_is_refused(precision):
-    world = paper_world()
-    agent = AgentSpec(
-        prior=Prior(kind="remembered", remembered=6, precision=precision), detection=1.0
-    )
-    with pytest.raises(ValueError, match=r"agent 1: .*exactly 0 .*detection = 1") as error:
-        build_population(world, [AgentSpec(), agent])
-    assert "\n" not in str(error.value) and "700" in str(error.value)
-    with pytest.raises(ValueError, match="exactly 0"):
-        reference_step(world, agent, agent.prior.vector(world.num_nodes), 0, True, [], [], 0.5)
+    # exp(-1000) is 0 in float64: at detection 1 the first outcome could have zero probability
+    prior = Prior(kind="remembered", remembered=6, precision=precision)
+    with pytest.raises(ValueError, match=r"prior precision must be within ±700 with detection = 1"):
+        AgentSpec(prior=prior, detection=1.0)
+    assert AgentSpec(prior=prior, detection=0.95).prior_underflows() is False
+    with pytest.raises(ValueError, match=r"prior precision must be within ±700") as error:
+        experiment_from_dict(
+            {
+                "world": {"graph": "paper", "object": 0, "start": 0},
+                "agents": {
+                    "detection": 1.0,
+                    "prior": {"remembered": 6, "precision": precision},
+                },
+            },
+            "underflow",
+        )
+    assert "\n" not in str(error.value)
 
 
 @pytest.mark.parametrize(

@@ -123,7 +123,7 @@ def test_batched_tracked_reader_equals_the_reference(detection, absent_state):
     for i in range(5):
         D = rng.dirichlet(np.full(5 + absent_state, float(rng.choice([0.5, 5.0]))))
         if detection == 1.0:
-            D = 0.5 * D + 0.5 / D.size  # no state near float64's 0 (check_prior_in_range)
+            D = 0.5 * D + 0.5 / D.size  # no state near float64's 0
         agents.append(
             AgentSpec(
                 prior=Prior.given(D, absent_state), detection=detection, tom=i != 4,
@@ -136,7 +136,7 @@ def test_batched_tracked_reader_equals_the_reference(detection, absent_state):
 
 def test_records_hold_only_the_pairs_seen_by_tracked_readers():
     world = ring_world(6)
-    agents = [AgentSpec(tom=True), AgentSpec(tom=True, tom_model="like_me"), AgentSpec()]
+    agents = [AgentSpec(tom=True, tom_model="tracked"), AgentSpec(tom=True), AgentSpec()]
     pop = build_population(world, agents)
     seen = Seen(
         np.array([0, 0, 1, 2]), np.array([1, 2, 0, 0]), np.zeros(4, int), np.array([3, 3, 1, 4])

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning import NodeTables, Scratch
-from ..social import check_prior_in_range
 from ..spec import AgentSpec
 from ..worlds import World
 from .tables import group_tables
@@ -173,9 +172,8 @@ def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
     ------
     ValueError
         If there are no agents, one is not an :class:`AgentSpec`, or its prior does not fit
-        the world (a remembered node outside it, given values of another length, or a D
-        that float64 holds at 0 somewhere at detection 1, see
-        :func:`social_affect.social.check_prior_in_range`), naming the agent.
+        the world (a remembered node outside it, given values of another length), naming the
+        agent.
     """
     agents = tuple(agents)
     if not agents:
@@ -188,7 +186,6 @@ def build_population(world: World, agents: Sequence[AgentSpec]) -> Population:
             raise ValueError(f"agent {i} must be an AgentSpec, got {type(spec).__name__}")
         try:
             priors.append(spec.prior.vector(n))
-            check_prior_in_range(spec, priors[-1])
         except ValueError as error:
             raise ValueError(f"agent {i}: {error}") from None
         keys.setdefault((spec.detection, spec.preference, spec.prior.absent_state), []).append(i)
