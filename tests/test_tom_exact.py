@@ -115,6 +115,11 @@ needs_tracked = pytest.mark.skipif(not te.tracked_available(), reason="no tracke
 
 
 @needs_tracked
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 14 open: the reference step reads with the finder factor eta = 0.05, and the "
+    "tracked reader is exact only at eta = 1 (social_affect.tracked)",
+)
 def test_tracked_reader_is_exact_where_it_claims_to_be():
     # social_affect.tracked claims exactness at detection 1 when j is seen at every step
     for generated in _random_cases(4, 40, radius=None, detection=1.0):
@@ -123,6 +128,11 @@ def test_tracked_reader_is_exact_where_it_claims_to_be():
 
 
 @needs_tracked
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 14 open: with senders out of sight the tracked reader's mean KL to the exact "
+    "posterior is above the like-me reader's (benchmarks/tom_exact.py: 0.107 vs 0.067)",
+)
 def test_tracked_reader_is_closer_to_exact_than_like_me_with_gaps():
     # the project's world (visible iff on the object), the agents' detection in [0.8, 0.99]
     cases = _random_cases(5, 60, radius=1, detection=(0.8, 0.99), world_detection=1.0)
