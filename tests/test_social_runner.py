@@ -405,7 +405,10 @@ def test_run_measures_censor_unfound_agents_at_T():
     row = summary.loc["group_time_to_find"]
     assert row["mean"] == 2.5 and row["n"] == 2
     half = 12.706204736174707 * np.std([1, 4], ddof=1) / np.sqrt(2)
-    assert row["ci_high"] == pytest.approx(2.5 + half, rel=1e-9)
+    assert row["interval"] == "log t"
+    assert row["ci_high"] == pytest.approx(2.5 * np.exp(half / 2.5), rel=1e-9)
+    assert row["ci_low"] == pytest.approx(2.5 * np.exp(-half / 2.5), rel=1e-9)
+    assert summary.loc["group_found", "interval"] == "wilson"
 
 
 def test_run_measures_an_agent_leaving_on_its_find_and_a_wrong_T():
@@ -500,7 +503,16 @@ def test_command_writes_traces_provenance_and_summaries(tmp_path, capsys):
     assert provenance["conditions"]["a"]["agents"]["tom"] is False
 
     summary = pd.read_csv(out / "summary.csv")
-    assert list(summary.columns) == ["condition", "measure", "n", "mean", "sd", "ci_low", "ci_high"]
+    assert list(summary.columns) == [
+        "condition",
+        "measure",
+        "n",
+        "mean",
+        "sd",
+        "ci_low",
+        "ci_high",
+        "interval",
+    ]
     assert set(summary["condition"]) == {"a", "b"}
     assert (summary["n"] == 3).all()
     for measure in ("time_to_find", "group_time_to_find", "success_rate", "group_found"):
