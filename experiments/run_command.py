@@ -107,7 +107,8 @@ def run_measures(frame: pd.DataFrame, steps: Mapping[str, int] | None = None) ->
 
 
 def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
-    """Each measure per condition: mean over seeds with a Student-t 95% interval.
+    """Each measure per condition: mean over seeds with a 95% interval
+    (:func:`social_affect.metrics.summarise`).
 
     Returns
     -------
@@ -163,7 +164,8 @@ def summary_markdown(
         f"T = {first.world.steps} steps per run, seeds {seeds[0]}..{seeds[-1]} "
         f"({len(seeds)} per condition, the same for every condition).",
         "",
-        "Each cell: the mean over seeds [Student-t 95% interval]. Times are steps t (rows) "
+        "Each cell: the mean over seeds [95% interval: Wilson for 0/1 measures, t on the "
+        "log or logit scale for bounded ones, t otherwise]. Times are steps t (rows) "
         "of the first sighting, with unfound agents (or groups) censored at T.",
         "",
         "## Task",

@@ -8,7 +8,7 @@ docs/design.md ("The search task and the agent's model") gives the values.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -55,7 +55,7 @@ class SearchScenario:
     num_steps: int
     start_node: int = 0
     object_node: int | None = 5
-    agent: AgentSpec = AgentSpec()
+    agent: AgentSpec = field(default_factory=AgentSpec)
     paper_narrative: str = ""
 
     def __post_init__(self) -> None:

@@ -69,5 +69,5 @@ def test_a_long_function_is_caught():
     body = "\n".join(f"    x{i} = {i}" for i in range(FUNCTION_LINES))
     source = f'def f():\n    """Docs\n\n    more docs\n    """\n{body}\n'
     assert long_functions(source) == [("f", FUNCTION_LINES + 1)]
-    shorter = f'def f():\n    """Docs."""\n' + "\n".join(body.splitlines()[1:]) + "\n"
+    shorter = 'def f():\n    """Docs."""\n' + "\n".join(body.splitlines()[1:]) + "\n"
     assert long_functions(shorter) == []

@@ -193,7 +193,7 @@ def _synchrony_job(view: _GroupView) -> list[FigureJob]:
             "Synchrony and the group centroid over time",
             "Kuramoto R of the agents' angles, unweighted and radius-weighted; the "
             "centroid's valence and arousal. Lines: mean over runs; bands: 95 % "
-            "Student-t intervals over seeds.",
+            "intervals over seeds.",
             lambda p, s=view.steps: _plotting().synchrony_figure(s, p),
             section=view.section,
         )
@@ -213,8 +213,7 @@ def _bands_job(view: _GroupView) -> list[FigureJob]:
         lambda file, title, part: FigureJob(
             file,
             title,
-            "Mean over runs (seeds) at each t with a 95 % Student-t band, one panel per "
-            "metric of steps.csv.",
+            "Mean over runs (seeds) at each t with a 95 % band, one panel per metric of steps.csv.",
             lambda p: _plotting().condition_bands_figure(part, columns, p),
             wide=True,
             section=view.section,
@@ -243,7 +242,7 @@ def _overview_job(view: _GroupView) -> list[FigureJob]:
             f"{view.prefix}conditions_overview.png",
             "Time to find and label occupancy per condition",
             "Left: mean time to find per agent and for the group (its first find), "
-            "with 95 % Student-t intervals over seeds. Right: the share of all "
+            "with 95 % intervals over seeds. Right: the share of all "
             "agent-steps spent in each label.",
             lambda p, r=runs, tr=view.traces: _plotting().conditions_overview_figure(r, tr, p),
             wide=True,
@@ -271,7 +270,7 @@ def _interval_jobs(view: _GroupView) -> list[FigureJob]:
         FigureJob(
             f"{view.prefix}{measure}.png",
             what.capitalize(),
-            f"One dot per run; black: mean and 95 % Student-t interval over seeds.{note}",
+            f"One dot per run; black: mean and 95 % interval over seeds.{note}",
             lambda p, r=runs, m=measure, w=what: _plotting().condition_intervals_figure(
                 r, m, p, ylabel=w
             ),
@@ -429,7 +428,7 @@ def _comparison_jobs(tables: Tables, keys: Sequence[str], bands: bool) -> list[F
             lambda file, title, part: FigureJob(
                 file,
                 title,
-                "Mean over seeds at each t with 95 % Student-t bands; series named "
+                "Mean over seeds at each t with 95 % bands; series named "
                 f"group · condition (at most {MAX_SERIES} a figure).",
                 lambda p: _plotting().condition_bands_figure(part, columns, p),
                 wide=True,
@@ -450,7 +449,7 @@ def _comparison_jobs(tables: Tables, keys: Sequence[str], bands: bool) -> list[F
             lambda file, title, part: FigureJob(
                 file,
                 title,
-                "One dot per run; black: mean and 95 % Student-t interval over seeds (a "
+                "One dot per run; black: mean and 95 % interval over seeds (a "
                 "plain mean with T for a run without a find; see survival.csv for "
                 "Kaplan–Meier).",
                 lambda p: _plotting().condition_intervals_figure(

@@ -65,7 +65,7 @@ def _summary_tables(tables: Tables, keys: Sequence[str]) -> list[html.Table]:
                     "Per-step metrics, averaged over t",
                     "Each run's mean over its steps; then the mean over runs (seeds) "
                     "[95 % interval, its method in the interval column: a bootstrap over "
-                    "seeds for a bounded measure, Student-t otherwise].",
+                    "seeds for a bounded measure, t otherwise].",
                     max_rows=60,
                     files=("steps.csv", "steps.parquet"),
                 )

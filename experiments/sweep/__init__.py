@@ -68,7 +68,7 @@ parts already written; a different sweep into the same folder is refused, naming
 difference. ``provenance.json`` adds versions, the command line and times, and per cell its
 overrides, resolved conditions and world (``cells.<cell>.world.edges``). At the end
 ``summary.csv`` holds, per (cell, condition) and measure, the mean over the seeds done with
-a Student-t 95% interval, and ``summary.md`` the main measures as one table.
+a 95% interval, and ``summary.md`` the main measures as one table.
 
 The package
 -----------

@@ -4,7 +4,7 @@ A run's measures are :func:`social_affect.metrics.run_outcomes`' (the ``analyse`
 and the ``run`` command's), under its names, taken from the parts on disk once the tasks
 are done: one call measures many runs, where one call per run would cost more than a small
 run itself. ``summary.csv`` holds, per (cell, condition) and measure, the mean over the
-seeds done with a Student-t 95% interval, and ``summary.md`` the main measures as one table.
+seeds done with a 95% interval, and ``summary.md`` the main measures as one table.
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ def summarise(sweep: Sweep, folder: Path) -> Any:
 
     Each run's measures come from its part (:func:`part_outcomes`). Columns: ``cell``,
     ``condition``, the swept fields, ``measure``, ``n`` (seeds), ``mean``, ``sd``,
-    ``ci_low``, ``ci_high`` (a Student-t 95% interval over seeds).
+    ``ci_low``, ``ci_high`` (a 95% interval over seeds, as
+    :func:`social_affect.metrics.summarise` gives it).
     """
     import pandas as pd
 
@@ -125,7 +126,8 @@ def summary_markdown(summary: Any, sweep: Sweep, failures: Sequence[Mapping[str,
         + ", ".join(f"`{f}`" for f in sweep.fields)
         + ".",
         "",
-        "Each value is the mean over seeds [Student-t 95% interval]. Times are the step t of "
+        "Each value is the mean over seeds [95% interval: Wilson for 0/1 measures, t on the "
+        "log or logit scale for bounded ones, t otherwise]. Times are the step t of "
         "the first sighting, with unfound agents (or groups) censored at T; *agent* averages "
         "over agents, *group* is the first find by anyone. `summary.csv` holds every "
         "measure, including the share of time in each label and of last labels.",

@@ -20,7 +20,7 @@ Collective figures (:mod:`.collective`, :mod:`.graphs`, :mod:`.animation`)
 Conditions compared (:mod:`.conditions`)
     :func:`synchrony_figure`, :func:`condition_bands_figure`,
     :func:`condition_intervals_figure`, :func:`conditions_overview_figure`; their bands and
-    error bars are the Student-t intervals of :func:`social_affect.metrics.t_half_width`.
+    error bars are the intervals of :func:`social_affect.metrics.mean_interval`.
 Drawing on your own axes
     :func:`circumplex_axes` and :func:`draw_circumplex` (:mod:`.circumplex`, numbered by
     :mod:`.numbering`), :func:`draw_beliefs`, :func:`draw_graph_snapshot`,

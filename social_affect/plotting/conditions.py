@@ -1,4 +1,4 @@
-"""Conditions compared: means over runs with Student-t bands and intervals, an overview.
+"""Conditions compared: means over runs with the tables' 95 % bands and intervals; an overview.
 
 A colour names one series within a figure. Up to :data:`.dose.MAX_SERIES` (8) conditions are
 overlaid in a panel, each in its own colour, with a legend. More are faceted
@@ -271,7 +271,7 @@ def synchrony_figure(
 
     ``steps`` is the per-step metric table (``synchrony``, ``synchrony_weighted``,
     ``centroid_valence``, ``centroid_arousal``); each condition is its mean over runs with a
-    95 % Student-t band. Panels whose column is absent are left out. Returns the Figure, or
+    95 % band. Panels whose column is absent are left out. Returns the Figure, or
     with a ``path`` the PNG written there.
     """
     if steps.empty:
@@ -358,7 +358,7 @@ def conditions_overview_figure(
     """Time to find and label occupancy per condition, side by side.
 
     Left: for each condition and each ``(column, name)`` of ``measures`` (one value per run in
-    ``runs``), the mean over runs with its 95 % Student-t interval. Right: the share of all
+    ``runs``), the mean over runs with its 95 % interval. Right: the share of all
     rows of ``traces`` (every agent at every t) spent in each label, one stacked bar per
     condition, in the order the conditions first appear in ``runs``. Returns the Figure, or
     with a ``path`` the PNG written there (:func:`.canvas.finish`).
