@@ -34,10 +34,16 @@ sweep uses them for its grid cells) and validates the result. Every bad key, typ
 raises a ``ValueError`` naming the key path (prefixed with ``conditions.<name>`` or
 ``overrides`` when the value came from there), the value and what is allowed. All conditions
 are resolved once when the experiment is built, so a bad condition fails before any run.
+
+:meth:`Experiment.changes` says what a condition changes against the base, as dotted
+``key = value`` (:func:`setting_changes` of the two resolved experiments, written by
+:func:`changes_text`): the ``run`` command's ``summary.md`` and the ``analyse`` report (which
+compares resolved experiments read from ``provenance.json``) use the same two functions.
 """
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -206,12 +212,108 @@ class Experiment:
                 f"unknown condition {condition!r} of experiment {self.name!r}; "
                 f"conditions: {', '.join(self.conditions)}"
             )
+        return self._resolved(condition, self.conditions[condition], overrides)
+
+    def changes(self, condition: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """What ``condition`` changes against the base: dotted key → its value there.
+
+        Both the condition and the base (the file's ``[world]`` and ``[agents]`` alone) are
+        resolved with ``overrides`` and compared by :func:`setting_changes`, so a condition
+        that sets a value the base already has changes nothing, and a run-wide override
+        (``--agents``) is no condition's change. Should the overrides fit the condition but
+        not the base alone (a per-agent ``start`` list the condition replaces), the base is
+        taken as written.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`resolve`.
+        """
+        resolved = self.resolve(condition, overrides)
+        try:
+            base = self._resolved(condition, {}, overrides)
+        except ValueError:
+            base = self._resolved(condition, {}, None)
+        return setting_changes(resolved.as_dict(), base.as_dict())
+
+    def _resolved(
+        self, condition: str, table: Mapping[str, Any], overrides: Mapping[str, Any] | None
+    ) -> ResolvedExperiment:
         origins: dict[str, str] = {}
-        data = _apply(self.base, self.conditions[condition], f"conditions.{condition}", origins)
+        data = _apply(self.base, table, f"conditions.{condition}", origins)
         if overrides:
             data = _apply(data, _flatten_overrides(overrides, "overrides"), "overrides", origins)
         world, agents = parse_sections(data, origins)
         return ResolvedExperiment(self.name, condition, self.description, world, agents)
+
+
+# --------------------------------------------------------------------------------------------
+# What a condition changes
+# --------------------------------------------------------------------------------------------
+
+
+class _Unset:
+    """The value :func:`setting_changes` gives a key the compared block lacks."""
+
+    def __repr__(self) -> str:
+        return "UNSET"
+
+
+UNSET: Any = _Unset()
+"""A key of the base that the compared block does not have (e.g. provenance of an older
+version); :func:`changes_text` writes it ``key unset``."""
+_NOT_SETTINGS = ("name", "description")
+
+
+def _dotted(block: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as dotted key → leaf value (lists are leaves)."""
+    if isinstance(block, Mapping):
+        out: dict[str, Any] = {}
+        for key, value in block.items():
+            out.update(_dotted(value, f"{prefix}{key}."))
+        return out
+    return {prefix.rstrip("."): block}
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def setting_changes(block: Mapping[str, Any], base: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings where one resolved experiment differs from another.
+
+    Parameters
+    ----------
+    block, base : mapping
+        :meth:`ResolvedExperiment.as_dict` of each (or as read back from
+        ``provenance.json``); ``name`` and ``description`` are not settings.
+
+    Returns
+    -------
+    dict
+        Dotted key (``agents.tom``, ``world.graph_params.rows``) → ``block``'s value, for
+        every key whose value differs from ``base``'s as JSON text (so ``1`` and ``1.0``
+        differ, and lists compare whole), then every key of ``base`` that ``block`` lacks →
+        :data:`UNSET`; in ``block``'s key order. Empty when they agree.
+    """
+    values, reference = _dotted(block), _dotted(base)
+    changed: dict[str, Any] = {
+        key: value
+        for key, value in values.items()
+        if key not in _NOT_SETTINGS
+        and (key not in reference or _json(reference[key]) != _json(value))
+    }
+    changed.update({key: UNSET for key in reference if key not in values})
+    return changed
+
+
+def changes_text(changes: Mapping[str, Any]) -> str:
+    """``key = value, ...`` (values as JSON: ``agents.tom = true``), ``key unset`` for
+    :data:`UNSET`; empty for no changes."""
+    return ", ".join(
+        f"{key} unset" if value is UNSET else f"{key} = {_json(value)}"
+        for key, value in changes.items()
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -345,13 +447,16 @@ __all__ = [
     "DISPLAYS",
     "MAX_AGENTS",
     "MAX_STEPS",
+    "UNSET",
     "AgentOverride",
     "AgentsConfig",
     "Experiment",
     "Prior",
     "ResolvedExperiment",
     "WorldConfig",
+    "changes_text",
     "experiment_from_dict",
     "load_experiment",
     "preset_names",
+    "setting_changes",
 ]

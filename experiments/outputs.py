@@ -31,7 +31,11 @@ Rules
   so Ctrl-C leaves the folder either the old run or the new one. ``provenance.json`` leaves
   first and arrives last: a swap cut short by a hard kill (SIGKILL, power loss) leaves a
   folder without one, recognisably incomplete. Entries that are not outputs of the command
-  (a user's notes, an ``analysis/`` subfolder) are never touched.
+  (a user's notes) are never touched, with one exception: a folder the command made loses,
+  with its old outputs, the subfolders made from them (:attr:`OutputSet.derived`: a ``run``
+  folder's ``analysis/``) when :func:`made_by` says social-affect made them, since they
+  describe traces that are gone; the caller is told which (``removed``) to say so. An
+  ``analysis/`` of a ``--force``d foreign folder, or one a person made, stays.
 * Only ``provenance.json`` may hold times, the command line or paths; every other file must
   be a function of the command's inputs, byte for byte. :func:`provenance_header` gives the
   fields every command's provenance shares.
@@ -71,10 +75,15 @@ class OutputSet:
         Names every complete output folder of the command holds.
     patterns : tuple of str
         ``fnmatch`` patterns of every top-level name the command may write.
+    derived : tuple of str
+        Subfolders another social-affect command makes from these outputs by default
+        (``analyse``'s ``PATH/analysis``): a new run into a folder this command made removes
+        them, as they describe the outputs it replaces.
     """
 
     required: tuple[str, ...]
     patterns: tuple[str, ...]
+    derived: tuple[str, ...] = ()
 
     def matches(self, name: str) -> bool:
         """Whether a top-level entry name is one of the command's outputs."""
@@ -96,6 +105,7 @@ OUTPUTS: dict[str, OutputSet] = {
     "run": OutputSet(
         required=("traces.parquet", "summary.md"),
         patterns=(PROVENANCE, "traces.parquet", "summary.md", "summary.csv", "*.png"),
+        derived=("analysis",),
     ),
     "analyse": OutputSet(
         required=("report.html",),
@@ -274,14 +284,20 @@ def _usual_mode(path: Path) -> None:
 
 @contextmanager
 def staged_output(
-    out: str | os.PathLike, *, force: bool = False, command: str, option: str = "--out"
+    out: str | os.PathLike,
+    *,
+    force: bool = False,
+    command: str,
+    option: str = "--out",
+    removed: list[str] | None = None,
 ) -> Iterator[Path]:
     """Stage a command's outputs beside ``out`` and swap them in together at the end.
 
     Yields the staging folder; write every output there under its final name (files or
     subfolders). If the block raises (including KeyboardInterrupt), the staging folder is
     removed and ``out`` is left exactly as it was. The checks of :func:`check_output_dir` run
-    on entry and again just before the swap.
+    on entry and again just before the swap. ``removed``, if given, receives the names of the
+    derived subfolders (:attr:`OutputSet.derived`) the swap removed, once it succeeded.
     """
     target = check_output_dir(out, force=force, command=command, option=option)
     try:
@@ -292,20 +308,28 @@ def staged_output(
         yield stage
         with deferred_sigint():
             check_output_dir(out, force=force, command=command, option=option)
-            _swap_in(stage, target, _output_set(command), made_by(target) == command)
+            gone = _swap_in(stage, target, _output_set(command), made_by(target) == command)
+            if removed is not None:
+                removed.extend(gone)
     finally:
         with deferred_sigint():
             shutil.rmtree(stage, ignore_errors=True)
 
 
-def _swap_in(stage: Path, target: Path, outputs: OutputSet, ours: bool) -> None:
+def _swap_in(stage: Path, target: Path, outputs: OutputSet, ours: bool) -> list[str]:
+    """Move the staged files into ``target``; the derived subfolders removed, by name."""
     _usual_mode(stage)
     if not target.exists() or (target.is_dir() and not os.listdir(target)):
         os.replace(stage, target)  # one rename (onto a missing or empty folder)
-        return
+        return []
     new = sorted(os.listdir(stage), key=lambda n: (n == PROVENANCE, n))  # provenance last
     existing = set(os.listdir(target))
-    stale = sorted(n for n in existing - set(new) if ours and outputs.matches(n))
+    derived = sorted(
+        n
+        for n in existing - set(new)
+        if ours and n in outputs.derived and (target / n).is_dir() and made_by(target / n)
+    )
+    stale = sorted(n for n in existing - set(new) if ours and outputs.matches(n)) + derived
     displaced = sorted((n for n in existing & set(new)), key=lambda n: (n != PROVENANCE, n))
     displaced += stale  # provenance.json leaves first
     backup = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
@@ -321,6 +345,7 @@ def _swap_in(stage: Path, target: Path, outputs: OutputSet, ours: bool) -> None:
         _take_back(done, backup, target, error)
         raise
     shutil.rmtree(backup, ignore_errors=True)
+    return derived
 
 
 def _take_back(

@@ -4,7 +4,10 @@ The command checks its inputs (:func:`plan`), runs each (condition, seed) with
 :func:`experiments.simulation.run_table`, appending the traces to ``traces.parquet`` as they
 finish, and writes ``summary.md`` / ``summary.csv`` (the task measures and label shares of
 :func:`social_affect.metrics.run_outcomes`, under its names, summarised over seeds by
-:func:`social_affect.metrics.summarise`) and ``provenance.json``.
+:func:`social_affect.metrics.summarise`, after a table of what each condition changes against
+the base experiment) and ``provenance.json``. A rerun into a folder an earlier ``run`` made
+removes the ``analysis/`` that ``analyse`` made there from the traces it replaces, and says
+so (:func:`experiments.outputs.staged_output`).
 """
 
 from __future__ import annotations
@@ -148,10 +151,40 @@ def _cell_reader(summary: pd.DataFrame) -> Callable[..., str]:
     return cell
 
 
+def conditions_markdown(
+    experiment: Experiment,
+    resolved: Sequence[ResolvedExperiment],
+    overrides: Mapping[str, Any] | None = None,
+) -> list[str]:
+    """summary.md's lines saying what each condition changes against the base experiment
+    (:meth:`experiments.experiment.Experiment.changes` with the run's ``overrides``)."""
+    from experiments.experiment import changes_text
+
+    lines = [
+        "## Conditions",
+        "",
+        "What each condition changes against the base experiment (the file's [world] and "
+        "[agents] tables), as key = value.",
+        "",
+        "| condition | changes |",
+        "|---|---|",
+    ]
+    for r in resolved:
+        text = changes_text(experiment.changes(r.condition, overrides)) or "the base"
+        cell = text.replace("|", "\\|")  # a '|' in a value would end the table cell
+        lines.append(f"| {r.condition} | {cell} |")
+    return [*lines, ""]
+
+
 def summary_markdown(
-    summary: pd.DataFrame, experiment: Experiment, resolved: Sequence[ResolvedExperiment], seeds
+    summary: pd.DataFrame,
+    experiment: Experiment,
+    resolved: Sequence[ResolvedExperiment],
+    seeds,
+    overrides: Mapping[str, Any] | None = None,
 ) -> str:
-    """summary.md: the task table and the label tables, one row per condition."""
+    """summary.md: what each condition changes, the task table and the label tables, one
+    row per condition (``overrides``: the run-wide ones the conditions were resolved with)."""
     seeds = list(seeds)
     cell = _cell_reader(summary)
     first = resolved[0]
@@ -168,6 +201,7 @@ def summary_markdown(
         "log or logit scale for bounded ones, t otherwise]. Times are steps t (rows) "
         "of the first sighting, with unfound agents (or groups) censored at T.",
         "",
+        *conditions_markdown(experiment, resolved, overrides),
         "## Task",
         "",
         "| condition | time to find (agent) | time to find (group) | success (agent) "
@@ -219,7 +253,10 @@ def _console_table(summary: pd.DataFrame, resolved: Sequence[ResolvedExperiment]
     for r in resolved:
         cells = [cell(r.condition, measure, percent) for _, measure, percent in columns]
         lines.append(f"{r.condition:<{width}}" + "".join(f"{c:>26}" for c in cells))
-    lines.append("(mean over seeds [Student-t 95% interval]; unfound censored at T)")
+    lines.append(
+        "(mean over seeds [95% interval: Wilson for success, t on the log scale for times]; "
+        "unfound censored at T)"
+    )
     return "\n".join(lines)
 
 
@@ -295,11 +332,7 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
                 f"{experiment.name} has: {', '.join(experiment.condition_names)}"
             )
         names = list(dict.fromkeys(names))
-    overrides: dict[str, Any] = {}
-    if args.agents is not None:
-        if isinstance(args.agents, bool) or not isinstance(args.agents, int) or args.agents < 1:
-            raise UsageError(f"--agents must be an integer >= 1, got {args.agents!r}")
-        overrides["agents.count"] = args.agents
+    overrides = run_overrides(args)
     try:
         resolved = [experiment.resolve(name, overrides) for name in names]
     except ValueError as error:
@@ -307,6 +340,18 @@ def plan(args: Any) -> tuple[Experiment, list[ResolvedExperiment], list[int], Pa
         raise UsageError(message) from None
     out = Path(args.out) if args.out is not None else Path("outputs") / experiment.name
     return experiment, resolved, list(range(seeds)), out
+
+
+def run_overrides(args: Any) -> dict[str, Any]:
+    """The dotted overrides ``run`` applies to every condition: ``--agents`` as
+    ``agents.count``; UsageError for a bad value."""
+    from experiments import UsageError
+
+    if args.agents is None:
+        return {}
+    if isinstance(args.agents, bool) or not isinstance(args.agents, int) or args.agents < 1:
+        raise UsageError(f"--agents must be an integer >= 1, got {args.agents!r}")
+    return {"agents.count": args.agents}
 
 
 def duration_text(seconds: float) -> str:
@@ -354,8 +399,8 @@ def command(args: Any) -> int:
     warning = long_run_warning(resolved, seeds)
     if warning is not None:
         print(f"social-affect run: {warning}", file=sys.stderr, flush=True)
-    small, rows = [], 0
-    with staged_output(out, force=args.force, command="run") as stage:
+    small, rows, removed = [], 0, []
+    with staged_output(out, force=args.force, command="run", removed=removed) as stage:
         # Runs are appended to the staged Parquet file as they finish, so memory holds one
         # run's trace at a time; the folder only changes when every file is complete.
         writer = None
@@ -373,13 +418,17 @@ def command(args: Any) -> int:
         frame = table_to_frame(pa.concat_tables(small))
         summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
         summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
-        write_text(summary_markdown(summary, experiment, resolved, seeds), stage / "summary.md")
+        markdown = summary_markdown(summary, experiment, resolved, seeds, run_overrides(args))
+        write_text(markdown, stage / "summary.md")
         write_json(provenance(experiment, resolved, seeds), stage / "provenance.json")
     conditions = f"{len(resolved)} condition{'s' * (len(resolved) != 1)}"
     seed_count = f"{len(seeds)} seed{'s' * (len(seeds) != 1)}"
+    stale = "".join(
+        f"; removed {name}/, made from the traces this run replaced" for name in removed
+    )
     print(
         f"wrote {rows:,} trace rows ({conditions} x {seed_count}) to {out}/: "
-        "traces.parquet, summary.md, summary.csv, provenance.json"
+        f"traces.parquet, summary.md, summary.csv, provenance.json{stale}"
     )
     print(_console_table(summary, resolved))
     return 0
@@ -392,11 +441,13 @@ __all__ = [
     "SUMMARY_COLUMNS",
     "check_censoring",
     "command",
+    "conditions_markdown",
     "duration_text",
     "long_run_warning",
     "plan",
     "provenance",
     "run_measures",
+    "run_overrides",
     "summary_markdown",
     "summary_table",
     "world_block",

@@ -406,3 +406,77 @@ def test_vector_figures_are_the_commands_own_outputs(command, name):
 
     assert OUTPUTS[command].matches(name)
     assert not OUTPUTS["run"].matches(name)
+
+
+# ---- derived folders: a run folder's analysis/ --------------------------------------------
+
+RUN_MARKER = {"package": "social-affect", "command": "run"}
+
+
+def _run_outputs(folder: Path, traces: bytes, force: bool = False) -> list[str]:
+    removed: list[str] = []
+    with staged_output(folder, force=force, command="run", removed=removed) as stage:
+        (stage / "traces.parquet").write_bytes(traces)
+        (stage / "summary.md").write_text(traces.decode())
+        (stage / "provenance.json").write_text(json.dumps(RUN_MARKER))
+    return removed
+
+
+def _analysis(folder: Path, made: bool = True) -> None:
+    (folder / "analysis").mkdir()
+    (folder / "analysis" / "report.html").write_text("40 runs")
+    if made:
+        marker = {"package": "social-affect", "command": "analyse"}
+        (folder / "analysis" / "provenance.json").write_text(json.dumps(marker))
+    else:  # a file analyse never writes: made_by cannot take the folder for analyse's
+        (folder / "analysis" / "thoughts.txt").write_text("mine")
+
+
+def test_a_rerun_removes_the_analysis_of_the_traces_it_replaces(tmp_path):
+    out = tmp_path / "run"
+    assert _run_outputs(out, b"old") == []  # a fresh folder: nothing removed
+    _analysis(out)
+    (out / "notes.txt").write_text("mine")
+    assert _run_outputs(out, b"new") == ["analysis"]
+    assert sorted(os.listdir(out)) == ["notes.txt", "provenance.json", "summary.md",
+                                       "traces.parquet"]  # fmt: skip
+    assert (out / "traces.parquet").read_bytes() == b"new"
+    assert _siblings(out) == []  # the backup holding the old analysis/ is gone too
+
+
+@pytest.mark.parametrize("made", [False, True])
+def test_an_analysis_folder_the_run_did_not_make_stays(tmp_path, made):
+    # a person's own analysis/ (no social-affect provenance) in a run folder, or an
+    # analyse-made one in a foreign folder written with --force, is not this run's to remove
+    out = tmp_path / "run"
+    if made:
+        out.mkdir()
+        (out / "traces.parquet").write_bytes(b"someone's")
+        (out / "report.md").write_text("someone's")
+    else:
+        _run_outputs(out, b"old")
+    _analysis(out, made=made)
+    assert _run_outputs(out, b"new", force=made) == []
+    assert (out / "analysis" / "report.html").read_text() == "40 runs"
+
+
+def test_a_failed_swap_puts_the_analysis_back(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    _run_outputs(out, b"old")
+    _analysis(out)
+    before = _snapshot(out)
+    real = os.rename
+
+    def rename(source, destination):
+        if Path(source).name == "provenance.json" and Path(source).parent.name.startswith(
+            ".run.stage-"
+        ):  # the last move in: the old files, analysis/ among them, are all out by now
+            raise OSError(errno.ENOSPC, "No space left on device (injected)")
+        return real(source, destination)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OSError, match="injected"):
+        _run_outputs(out, b"new")
+    monkeypatch.undo()
+    assert _snapshot(out) == before
+    assert _siblings(out) == []

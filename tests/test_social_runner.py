@@ -644,3 +644,76 @@ def test_a_random_displayers_labels_say_nothing_about_where_the_object_is():
     random_away = _reader_belief_at_5("random", 11, seeds)
     np.testing.assert_allclose(random_here, random_away, rtol=0, atol=1e-15)
     assert random_here.std() > 0  # the labels did move the belief
+
+
+def test_summary_says_what_each_condition_changes_against_the_base(tmp_path):
+    out = tmp_path / "empathy"
+    args = _args(experiment="empathy", seeds=1, conditions="baseline,tom,tom_contagion")
+    assert command(types.SimpleNamespace(**{**vars(args), "out": str(out)})) == 0
+    text = (out / "summary.md").read_text()
+    conditions = text.split("## Conditions")[1].split("## Task")[0]
+    rows = {
+        line.split(" | ")[0].strip("| "): line.split(" | ")[1].strip("| ")
+        for line in conditions.splitlines()
+        if line.startswith("| ") and "---" not in line and "changes |" not in line
+    }
+    assert rows == {
+        "baseline": "the base",
+        "tom": "agents.tom = true",
+        "tom_contagion": "agents.tom = true, agents.contagion = 0.5",
+    }
+    # the tables agree with the provenance the analyse report reads its differences from
+    resolved = json.loads((out / "provenance.json").read_text())["conditions"]
+    assert resolved["tom"]["agents"]["tom"] is True
+    assert resolved["baseline"]["agents"]["tom"] is False
+
+
+def test_what_a_condition_changes_is_what_differs_once_resolved():
+    data = _small(tom=False)
+    data["conditions"] = {
+        "same": {"agents.tom": False},  # sets what the base has: no change
+        "noisy": {"agents.tom_noise": 0.3, "world.graph_params.rows": 4},
+        "spread": {"world.start": "spread"},
+    }
+    experiment = experiment_from_dict(data, "t")
+    assert experiment.changes("same") == {}
+    assert experiment.changes("noisy") == {"world.graph_params.rows": 4, "agents.tom_noise": 0.3}
+    # --agents applies to every condition, so it is no condition's change ...
+    assert experiment.changes("noisy", {"agents.count": 3}) == experiment.changes("noisy")
+    # ... unless the base cannot take it (its start list has one node per agent): then the
+    # base as written is the reference, and the count is a change against it
+    assert experiment.changes("spread", {"agents.count": 5}) == {
+        "world.start": "spread",
+        "agents.count": 5,
+    }
+    from experiments.experiment import UNSET, changes_text, setting_changes
+
+    old = {"name": "x", "agents": {"tom": False, "gone": 1}, "world": {"start": [0, 1]}}
+    new = {"name": "y", "agents": {"tom": True}, "world": {"start": [0, 2]}}
+    assert setting_changes(new, old) == {
+        "agents.tom": True,
+        "world.start": [0, 2],
+        "agents.gone": UNSET,
+    }
+    assert changes_text(setting_changes(new, old)) == (
+        "agents.tom = true, world.start = [0, 2], agents.gone unset"
+    )
+
+
+def test_a_rerun_removes_the_analysis_of_the_old_traces(tmp_path, capsys):
+    source = tmp_path / "tiny.toml"
+    source.write_text(TINY)
+    out = tmp_path / "out"
+    assert command(_args(experiment=str(source), seeds=3, out=str(out))) == 0
+    assert "removed" not in capsys.readouterr().out  # a fresh folder: nothing to remove
+    assert cli.main(["analyse", str(out)]) == 0
+    assert (out / "analysis" / "report.html").is_file()
+    capsys.readouterr()
+    assert command(_args(experiment=str(source), seeds=2, out=str(out))) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("wrote 48 trace rows") and "removed analysis/" in first
+    assert not (out / "analysis").exists()
+    assert sorted(read_traces(out / "traces.parquet")["seed"].unique()) == [0, 1]
+    # a rerun with no analysis to remove says nothing of one
+    assert command(_args(experiment=str(source), seeds=1, out=str(out))) == 0
+    assert "removed" not in capsys.readouterr().out

@@ -19,6 +19,7 @@ import pandas as pd
 from experiments import UsageError
 from experiments.analyse.groups import Group
 from experiments.analyse.sources import Source
+from experiments.experiment import changes_text, setting_changes
 from social_affect.metrics.influence import reference_of
 
 
@@ -81,33 +82,19 @@ def reference_values(sources: Sequence[Source], fields: Sequence[str]) -> dict[s
     return out
 
 
-def _flat(block: Any, prefix: str = "") -> dict[str, str]:
-    """A nested mapping as dotted key → the value as JSON text (so lists compare too)."""
-    if isinstance(block, Mapping):
-        out: dict[str, str] = {}
-        for key, value in block.items():
-            out.update(_flat(value, f"{prefix}{key}."))
-        return out
-    return {prefix.rstrip("."): json.dumps(block, sort_keys=True, default=str)}
-
-
 def _differences(resolved: Mapping[str, Any], reference: str) -> list[tuple[str, str]]:
     """Each condition's ``key = value`` where its resolved experiment differs from the
-    reference's (the reference: "the reference"); the name and description left out."""
-    flat = {name: _flat(block) for name, block in resolved.items() if isinstance(block, Mapping)}
-    base = flat.get(reference) or next(iter(flat.values()), {})
+    reference's (the reference: "the reference"), by
+    :func:`experiments.experiment.setting_changes` (the name and description left out)."""
+    blocks = {name: block for name, block in resolved.items() if isinstance(block, Mapping)}
+    base = blocks.get(reference) or next(iter(blocks.values()), {})
     rows = []
-    for name, values in flat.items():
-        changed = [
-            f"{key} = {value}"
-            for key, value in values.items()
-            if key not in ("name", "description") and base.get(key) != value
-        ]
-        gone = [f"{key} unset" for key in base if key not in values]
+    for name, block in blocks.items():
         if name == reference:
             rows.append((name, "the reference"))
         else:
-            rows.append((name, ", ".join(changed + gone) or "nothing (same as the reference)"))
+            text = changes_text(setting_changes(block, base))
+            rows.append((name, text or "nothing (same as the reference)"))
     return rows
 
 
