@@ -44,6 +44,8 @@ RUN_MEASURES: tuple[tuple[str, str], ...] = (
     ("success_rate", "success rate, per agent (share of agents that found the object)"),
     ("group_found", "success, group (any agent found the object)"),
 )
+TIME_MEASURES: tuple[str, ...] = ("time_to_find", "group_time_to_find")
+"""The run measures that are step counts in [0, T] (an unfound agent counts T)."""
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "run_id",
     "condition",
@@ -109,19 +111,31 @@ def run_measures(frame: pd.DataFrame, steps: Mapping[str, int] | None = None) ->
     return runs[["condition", "seed", *(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]]
 
 
-def summary_table(runs: pd.DataFrame, conditions: Sequence[str]) -> pd.DataFrame:
+def summary_table(
+    runs: pd.DataFrame, conditions: Sequence[str], steps: Mapping[str, int] | None = None
+) -> pd.DataFrame:
     """Each measure per condition: mean over seeds with a 95% interval
     (:func:`social_affect.metrics.summarise`).
+
+    With ``steps`` (rows per run T of each condition), a time to find lies in [0, T] (an
+    unfound agent counts T), so its interval is taken within that range too, never past T.
 
     Returns
     -------
     DataFrame with ``condition``, ``measure``, ``n`` (seeds), ``mean``, ``sd``, ``ci_low``,
-    ``ci_high``; conditions in the given order.
+    ``ci_high``, ``interval``; conditions in the given order.
     """
-    from social_affect.metrics import summarise
+    from social_affect.metrics import MEASURE_RANGES, summarise
 
     measures = [*(m for m, _ in RUN_MEASURES), *_LABEL_MEASURES]
-    table = summarise(runs, measures, by=("condition",), level=0.95)
+    parts = []
+    for condition in conditions:
+        ranges = dict(MEASURE_RANGES)
+        if steps is not None:
+            ranges.update({m: (0.0, float(steps[condition])) for m in TIME_MEASURES})
+        part = runs[runs["condition"] == condition]
+        parts.append(summarise(part, measures, by=("condition",), level=0.95, ranges=ranges))
+    table = pd.concat(parts, ignore_index=True)
     order = {c: k for k, c in enumerate(conditions)}
     table = table.sort_values(
         ["condition", "measure"],
@@ -416,7 +430,7 @@ def command(args: Any) -> int:
                 writer.close()
         steps = {r.condition: r.world.steps for r in resolved}
         frame = table_to_frame(pa.concat_tables(small))
-        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved])
+        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved], steps)
         summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
         markdown = summary_markdown(summary, experiment, resolved, seeds, run_overrides(args))
         write_text(markdown, stage / "summary.md")

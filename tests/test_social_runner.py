@@ -717,3 +717,17 @@ def test_a_rerun_removes_the_analysis_of_the_old_traces(tmp_path, capsys):
     # a rerun with no analysis to remove says nothing of one
     assert command(_args(experiment=str(source), seeds=1, out=str(out))) == 0
     assert "removed" not in capsys.readouterr().out
+
+
+def test_time_intervals_stay_within_T_when_T_is_known():
+    # seed 0: agent_0 finds at t = 1, agent_1 never (T = 4); seed 1: neither; seed 2: both at 3
+    frame = _summary_rows({0: {"agent_0": 1}, 1: {}, 2: {"agent_0": 3, "agent_1": 3}})
+    runs = run_measures(frame, {"c": 4}).reset_index(drop=True)
+    unbounded = summary_table(runs, ["c"]).set_index("measure")
+    bounded = summary_table(runs, ["c"], steps={"c": 4}).set_index("measure")
+    for measure in ("time_to_find", "group_time_to_find"):
+        assert unbounded.loc[measure, "ci_high"] > 4  # the log scale alone passes T here
+        assert 0 <= bounded.loc[measure, "ci_low"] <= bounded.loc[measure, "mean"]
+        assert bounded.loc[measure, "mean"] <= bounded.loc[measure, "ci_high"] <= 4
+        assert bounded.loc[measure, "interval"] == "logit t"
+    assert bounded.loc["success_rate", "ci_high"] == unbounded.loc["success_rate", "ci_high"]

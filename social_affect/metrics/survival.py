@@ -30,6 +30,7 @@ References: Kaplan & Meier 1958, JASA 53:457-481; Brookmeyer & Crowley 1982, Bio
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -67,7 +68,10 @@ def _fit(time: np.ndarray, found: np.ndarray, level: float):
         return t, ones, ones, ones
     data = stats.CensoredData(uncensored=time[found], right=time[~found])
     sf = stats.ecdf(data).sf
-    band = sf.confidence_interval(level, method="log-log")
+    with warnings.catch_warnings():
+        # scipy warns where the log-log band is undefined (S = 1 or 0); handled just below
+        warnings.filterwarnings("ignore", "The confidence interval is undefined", RuntimeWarning)
+        band = sf.confidence_interval(level, method="log-log")
     # log-log is undefined where S = 1 or 0 (scipy gives NaN); the band is the point there
     low = np.where(np.isnan(band.low.probabilities), sf.probabilities, band.low.probabilities)
     high = np.where(np.isnan(band.high.probabilities), sf.probabilities, band.high.probabilities)
