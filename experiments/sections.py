@@ -46,6 +46,8 @@ RUN_BYTES_PER_AGENT_NODE = 100
 RUN_BYTES_PER_AGENT_NODE_AND_STEP = 5
 RUN_BYTES_PER_AGENT_PAIR = 16
 RUN_BYTES_PER_AGENT_PAIR_SEEN = 130
+RUN_BYTES_PER_TOM_PAIR = 300
+RUN_BYTES_PER_TOM_PAIR_AND_NODE = 18
 
 
 AGENT_FIELDS: tuple[str, ...] = FIELDS
@@ -434,7 +436,12 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, origins: Mapping[str
 
 
 def run_bytes(
-    num_nodes: int, agents: int, groups: int, horizon: int, labels_seen: bool
+    num_nodes: int,
+    agents: int,
+    groups: int,
+    horizon: int,
+    labels_seen: bool,
+    tom_agents: int = 0,
 ) -> tuple[float, float]:
     """One run's peak memory, estimated in bytes: the graph's part and the agents' part.
 
@@ -449,15 +456,23 @@ def run_bytes(
       single-agent model is never built by the runner;
     * per agent and node, ``100 + 5 H`` bytes: its belief and its planning arrays;
     * per pair of agents, 16 bytes (who is who), or 130 where agents see each other's labels
-      (the seen pairs, their probabilities and the theory-of-mind terms).
+      (the seen pairs and their probabilities);
+    * per pair of an observer reading labels with the ``tracked`` theory of mind and another
+      agent whose labels it sees, ``300 + 18 N`` bytes: its record of that sender, node by
+      node (the ``like_me`` reader keeps none).
 
-    The constants are peaks measured with tracemalloc (``RUN_BYTES_*``), rounded up.
+    Where agents see each other, every pair is counted: they may all stand together (every
+    agent starts at node 0 by default). The constants are peaks measured with tracemalloc
+    (``RUN_BYTES_*``), rounded up.
     """
     n, b = float(num_nodes), float(agents)
     per_pair = RUN_BYTES_PER_NODE_PAIR + RUN_BYTES_PER_NODE_PAIR_AND_GROUP * groups
     per_agent_node = RUN_BYTES_PER_AGENT_NODE + RUN_BYTES_PER_AGENT_NODE_AND_STEP * horizon
     per_agent_pair = RUN_BYTES_PER_AGENT_PAIR_SEEN if labels_seen else RUN_BYTES_PER_AGENT_PAIR
-    return per_pair * n * n, per_agent_node * b * n + per_agent_pair * b * b
+    per_tom_pair = RUN_BYTES_PER_TOM_PAIR + RUN_BYTES_PER_TOM_PAIR_AND_NODE * n
+    tom_pairs = float(tom_agents) * max(b - 1.0, 0.0) if labels_seen else 0.0
+    agent_part = per_agent_node * b * n + per_agent_pair * b * b + per_tom_pair * tom_pairs
+    return per_pair * n * n, agent_part
 
 
 def planning_groups(agents: AgentsConfig) -> int:
@@ -499,13 +514,15 @@ def _check_run_bytes(
     groups = planning_groups(agents)
     labels_seen = world.observe_others != "none" and all(a.display != "none" for a in configs)
     horizon = max(a.horizon for a in configs)
-    graph_part, agent_part = run_bytes(num_nodes, agents.count, groups, horizon, labels_seen)
+    tom = sum(a.tom and a.tom_model == "tracked" for a in configs)
+    graph_part, agent_part = run_bytes(num_nodes, agents.count, groups, horizon, labels_seen, tom)
     if graph_part + agent_part <= MAX_RUN_BYTES:
         return
     if graph_part >= agent_part:
         path = where("world.graph_params")
         _check_graph_bytes(path, world.graph_params, num_nodes, groups, agent_part)
     seeing = ", each seeing the others' labels" if labels_seen else ""
+    seeing += f", {tom:,} tracking each sender's record" if tom and labels_seen else ""
     raise ValueError(
         f"{where('agents.count')} = {agents.count}: a run of {agents.count:,} agents on "
         f"{num_nodes:,} nodes (horizon {horizon}{seeing}) needs about "

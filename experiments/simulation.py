@@ -82,6 +82,8 @@ SECONDS_PER_NODE_PAIR_AND_GROUP = 7e-7
 SECONDS_PER_STEP = 5e-3
 SECONDS_PER_PLANNING_UNIT = 5e-8
 SECONDS_PER_AGENT_PAIR_STEP = 1e-7
+SECONDS_PER_TOM_PAIR_STEP = 1.8e-6
+SECONDS_PER_TOM_PAIR_NODE_STEP = 2.5e-8
 HONEST, RANDOM, NONE = 0, 1, 2
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 _LABEL_NAMES = np.array(LABELS, dtype=object)
@@ -464,22 +466,28 @@ def estimated_seconds(experiment: ResolvedExperiment) -> float:
 
     Building each planning group's tables costs O(N^2); each step then costs a fixed
     overhead, the planning of every agent and, where agents see each other's labels, the
-    label pairs (a share ``s`` of the b^2 pairs, :func:`_share_seen`). An agent's planning is
+    label pairs (a share ``s`` of the b^2 pairs, :func:`_share_seen`), each read by a
+    ``tracked`` theory-of-mind observer at O(N) (its record of the sender). An agent's planning is
     the backward recursion: H levels, each a sum over every node's successors (its neighbours
     and itself), so O(H N (deg + 1)) per agent-step, with deg the mean degree. Hence, with
     the ``SECONDS_*`` constants,
 
-    ``groups N^2 c_tables + T (c_step + c_plan N (deg + 1) sum_i H_i + c_pairs s b^2)``.
+    ``groups N^2 c_tables + T (c_step + c_plan N (deg + 1) sum_i H_i + c_pairs s b^2
+    + (c_tom + c_tom_node N) s b_tom (b - 1))``, b_tom the ``tracked`` readers.
     """
     graph = experiment.graph
     n = float(graph.num_nodes)
     degree = float(graph.adjacency.sum()) / n
     specs = experiment.agent_specs
     agents = float(len(specs))
+    seen = _share_seen(experiment, n, degree)
+    trackers = sum(a.tom and a.tom_model == "tracked" for a in specs)
+    tom_pairs = trackers * max(agents - 1.0, 0.0) * seen
     per_step = (
         SECONDS_PER_STEP
         + SECONDS_PER_PLANNING_UNIT * n * (degree + 1.0) * sum(a.horizon for a in specs)
-        + SECONDS_PER_AGENT_PAIR_STEP * agents * agents * _share_seen(experiment, n, degree)
+        + SECONDS_PER_AGENT_PAIR_STEP * agents * agents * seen
+        + (SECONDS_PER_TOM_PAIR_STEP + SECONDS_PER_TOM_PAIR_NODE_STEP * n) * tom_pairs
     )
     tables = SECONDS_PER_NODE_PAIR_AND_GROUP * planning_groups(experiment.agents) * n * n
     return tables + experiment.world.steps * per_step

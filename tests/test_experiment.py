@@ -428,7 +428,8 @@ def test_the_memory_estimate_counts_each_planning_group_and_the_agents():
     assert planning_groups(small.agents) == len(population.groups) == 4
 
 
-def test_the_memory_estimate_bounds_a_measured_run():
+@pytest.mark.parametrize(("model", "trackers"), [("tracked", 40), ("like_me", 0)])
+def test_the_memory_estimate_bounds_a_measured_run(model, trackers):
     # tracemalloc's peak of a small run lies under the estimate, and within a factor of 2
     import tracemalloc
 
@@ -438,7 +439,7 @@ def test_the_memory_estimate_bounds_a_measured_run():
     each = [{"index": 1, "detection": 0.8}]
     resolved = _experiment(
         world={"graph": "ring", "graph_params": {"n": 600}, "observe_others": "everyone"},
-        agents={"count": 40, "each": each, "tom": True},
+        agents={"count": 40, "each": each, "tom": True, "tom_model": model},
     ).resolve(DEFAULT_CONDITION, {"world.steps": 2})
     tracemalloc.start()
     try:
@@ -446,7 +447,7 @@ def test_the_memory_estimate_bounds_a_measured_run():
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    estimate = sum(run_bytes(600, 40, 2, 4, True))
+    estimate = sum(run_bytes(600, 40, 2, 4, True, tom_agents=trackers))
     assert peak <= estimate <= 2 * peak, (peak, estimate)
 
 
@@ -537,3 +538,105 @@ def test_an_empty_graph_params_override_sets_an_empty_table():
         experiment.resolve(DEFAULT_CONDITION, {"world": {"graph_params": {}}})
     resolved = experiment.resolve(DEFAULT_CONDITION, {"world": {"graph_params": {"n": 7}}})
     assert resolved.num_nodes == 7
+
+
+# ---- cases a planted off-by-one or skipped check would pass without (issue 13) ---------------
+
+
+@pytest.mark.parametrize(
+    ("sections", "expected"),
+    [
+        ({"world": {"start": [0, 1, 2, 3]}}, ["world.start = [0, 1, 2, 3] has 4 entries for 3"]),
+        ({"agents": {"prior": [1 / 12] * 12}}, ["agents.prior = [", "a list of 13 or 14"]),
+        ({"agents": {"prior": [1 / 15] * 15}}, ["agents.prior = [", "a list of 13 or 14"]),
+        ({"description": 3}, ["description = 3 is not allowed: expected a string"]),
+        ({"name": "_x"}, ['name = "_x" is not allowed']),
+        ({"name": "-x"}, ['name = "-x" is not allowed']),
+        ({"conditions": {"-c": {}}}, ["conditions.-c: condition names are letters"]),
+        ({"world": {"graph_params": 3}}, ["world.graph_params = 3 is not allowed: expected a"]),
+        ({"agents": {"each": {"index": 0}}}, ["agents.each = { index = 0 } is not allowed"]),
+        ({"agents": {"each": [3]}}, ["agents.each[0] = 3 is not allowed: expected a table"]),
+        (
+            {"agents": {"prior": {"remembered": 4, "precision": "high"}}},
+            ['agents.prior.precision = "high" is not allowed: expected a finite number'],
+        ),
+        ({"conditions": {"c": {"foo.steps": 3}}}, ["conditions.c: unknown key 'foo.steps'"]),
+        ({"conditions": {"c": {"agents.steps": 3}}}, ["conditions.c: unknown key 'agents.steps'"]),
+    ],
+)
+def test_more_bad_experiments(sections, expected):
+    with pytest.raises(ValueError) as caught:
+        _experiment(**sections)
+    message = str(caught.value)
+    assert "\n" not in message
+    for part in expected:
+        assert part in message, message
+
+
+def test_a_base_error_is_one_even_where_every_condition_overrides_it():
+    with pytest.raises(ValueError, match=r"^agents\.count = 0 is not allowed"):
+        _experiment(agents={"count": 0}, conditions={"a": {"agents.count": 2}})
+
+
+def test_a_list_prior_has_the_absent_state_exactly_when_it_has_n_plus_one_values():
+    for length, absent in ((13, False), (14, True)):
+        r = _experiment(agents={"prior": [1 / length] * length}).resolve(DEFAULT_CONDITION)
+        assert r.agent_specs[0].prior.absent_state is absent
+        assert r.agent_specs[0].prior.num_states(13) == length
+
+
+def test_a_condition_may_set_a_table_valued_setting_in_nested_form():
+    # agents.prior = { remembered = 4 } is one value, not the keys agents.prior.remembered
+    experiment = _experiment(conditions={"c": {"agents": {"prior": {"remembered": 4}}}})
+    prior = experiment.resolve("c").agent_specs[0].prior
+    assert (prior.kind, prior.remembered) == ("remembered", 4)
+
+
+def test_a_relative_toml_name_is_a_file_not_a_preset(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match=r"^no experiment file at missing\.toml$"):
+        load_experiment("missing.toml")
+
+
+@pytest.mark.parametrize(
+    ("stem", "name"),
+    [
+        ("my experiment", "my_experiment"),
+        ("my experiment (2)", "my_experiment_2"),
+        ("-x-", "x"),
+        ("_x_", "x"),
+        ("a.b", "a_b"),
+        ("ok-name_1", "ok-name_1"),
+        ("été", "t"),
+        ("---", ""),
+    ],
+)
+def test_a_file_stem_is_made_a_name(stem, name):
+    made = toml_source.name_from_stem(stem)
+    assert made == name
+    assert made == "" or toml_source.NAME.match(made)
+
+
+def test_a_file_named_with_a_space_goes_by_a_valid_name(tmp_path):
+    path = tmp_path / "my experiment.toml"
+    path.write_text("[world]\nsteps = 3\n")
+    assert load_experiment(path).name == "my_experiment"
+    path.write_text('name = "given"\n[world]\nsteps = 3\n')
+    assert load_experiment(path).name == "given"  # a name in the file wins
+    nameless = tmp_path / "---.toml"
+    nameless.write_text("[world]\nsteps = 3\n")
+    with pytest.raises(ValueError, match=r"the file name '---' has no letter or digit"):
+        load_experiment(nameless)
+    nameless.write_text('name = "fine"\n[world]\nsteps = 3\n')
+    assert load_experiment(nameless).name == "fine"
+
+
+@pytest.mark.parametrize("text", ["", "\n# a comment\n", 'name = "x"\ndescription = "y"\n'])
+def test_an_empty_experiment_file_is_refused(tmp_path, text):
+    path = tmp_path / "empty.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=r"sets none of \[world\], \[agents\] and \[conditions\]"):
+        load_experiment(path)
+    for table in ("[world]\n", "[agents]\n", "[conditions.a]\n"):
+        path.write_text(text + table)  # any one of them says what to run
+        assert load_experiment(path).condition_names

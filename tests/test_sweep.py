@@ -710,7 +710,7 @@ def test_a_malformed_scheduler_address_exits_2_at_once(tmp_path, tiny, scheduler
     """The process ends: a Client that failed in its constructor kept it alive for twice the
     connect timeout (here 30 s, Dask's default, so a regression outlasts the 50 s limit)."""
     pytest.importorskip("distributed")
-    sweep = sweep_file(tmp_path, "seeds = 1\n[grid]\n\"agents.count\" = [2]\n")
+    sweep = sweep_file(tmp_path, 'seeds = 1\n[grid]\n"agents.count" = [2]\n')
     (tmp_path / "bad.json").write_text(json.dumps({"address": "notanaddress"}))
     (tmp_path / "half.json").write_text('{"addr')
     env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "30s"}
