@@ -7,15 +7,13 @@ from tqdm.auto import tqdm
 
 from experiments.runner import run_scenario
 from social_affect.scenarios import PAPER_SCENARIOS
+from social_affect.spec import MAX_HORIZON
 from social_affect.traces import traces_frame
 from social_affect.validation import require_int
 
 MAX_SEEDS = 1000
 """Most seeds one ``paper`` run takes: 1000 seeds are 870,000 trace rows and about two minutes
 at horizon 4; more is a sweep's job."""
-MAX_HORIZON = 100
-"""Longest planning horizon: 100 moves look more than twice past the longest run (44 rows);
-each step's planning cost grows linearly with the horizon."""
 SECONDS_PER_SEED = 0.1
 SECONDS_PER_SEED_AND_HORIZON = 0.0025
 """Rough cost of one seed of all five scenarios (measured on one core, env driver), used
