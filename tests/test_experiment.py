@@ -307,6 +307,10 @@ BAD = [
 
 @pytest.mark.parametrize(("sections", "expected"), BAD)
 def test_bad_experiments_name_path_value_and_allowed(sections, expected):
+    _assert_refused_in_one_line(sections, expected)
+
+
+def _assert_refused_in_one_line(sections, expected):
     with pytest.raises(ValueError) as caught:
         _experiment(**sections)
     message = str(caught.value)
@@ -565,12 +569,7 @@ def test_an_empty_graph_params_override_sets_an_empty_table():
     ],
 )
 def test_more_bad_experiments(sections, expected):
-    with pytest.raises(ValueError) as caught:
-        _experiment(**sections)
-    message = str(caught.value)
-    assert "\n" not in message
-    for part in expected:
-        assert part in message, message
+    _assert_refused_in_one_line(sections, expected)
 
 
 def test_a_base_error_is_one_even_where_every_condition_overrides_it():
