@@ -409,31 +409,24 @@ def command(args: Any) -> int:
     """``social-affect run PRESET_OR_FILE``: run every condition at the same seeds."""
     import sys
 
-    import pyarrow.parquet as pq
-
     from experiments.outputs import check_output_dir, staged_output
-    from social_affect.traces import write_json, write_text
+    from social_affect.traces import TraceWriter, write_json, write_text
 
     experiment, resolved, seeds, out = plan(args)
     check_output_dir(out, force=args.force, command="run")
     warning = long_run_warning(resolved, seeds)
     if warning is not None:
         print(f"social-affect run: {warning}", file=sys.stderr, flush=True)
-    small, rows, removed = [], 0, []
+    small, removed = [], []
     with staged_output(out, force=args.force, command="run", removed=removed) as stage:
-        # Runs are appended to the staged Parquet file as they finish, so memory holds one
-        # run's trace at a time; the folder only changes when every file is complete.
-        writer = None
-        try:
+        # Runs are appended to the staged Parquet file as they finish (encoded on a thread
+        # while the next run is simulated), so memory holds at most two runs' traces; the
+        # folder only changes when every file is complete.
+        with TraceWriter(stage / "traces.parquet") as writer:
             for table in run_tables(resolved, seeds, description=f"{experiment.name} runs"):
-                if writer is None:
-                    writer = pq.ParquetWriter(stage / "traces.parquet", table.schema)
-                writer.write_table(table)
+                writer.write(table)
                 small.append(table.select(list(SUMMARY_COLUMNS)))
-                rows += table.num_rows
-        finally:
-            if writer is not None:
-                writer.close()
+        rows = writer.rows
         steps = {r.condition: r.world.steps for r in resolved}
         frame = table_to_frame(pa.concat_tables(small))
         summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved], steps)

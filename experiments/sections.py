@@ -83,8 +83,11 @@ class AgentsConfig(AgentSpec):
         return AgentSpec(**base)
 
     def agents(self) -> tuple[AgentSpec, ...]:
-        """Every agent's settings, in index order."""
-        return tuple(self.agent(i) for i in range(self.count))
+        """Every agent's settings, in index order (one shared frozen spec for the agents
+        without an ``[[agents.each]]`` entry: a crowd's specs are built once, not per agent)."""
+        overridden = {o.index for o in self.each}
+        shared = AgentSpec(**{name: getattr(self, name) for name in AGENT_FIELDS})
+        return tuple(self.agent(i) if i in overridden else shared for i in range(self.count))
 
     def as_dict(self) -> dict[str, Any]:
         return {

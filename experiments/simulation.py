@@ -59,22 +59,14 @@ from envs.social_search import (
 from experiments import episodes
 from experiments.experiment import ResolvedExperiment
 from experiments.sections import planning_groups
-from social_affect.emotion import LABELS
+from experiments.trace_log import TraceLog
 from social_affect.population import (
     Seen,
     build_population,
     population_step,
 )
 from social_affect.seeding import world_rng
-from social_affect.temporal import TEMPORAL_EMOTIONS, temporal_codes
-from social_affect.traces import (
-    COLUMN_TYPES,
-    MULTI_AGENT_COLUMNS,
-    MULTI_AGENT_SCHEMA,
-    columns_table,
-    run_id,
-    table_to_frame,
-)
+from social_affect.traces import table_to_frame
 
 DRIVERS: tuple[str, ...] = ("engine", "pettingzoo")
 # A run's rough single-core cost (estimated_seconds), measured on rings and grids of 13..4,000
@@ -87,8 +79,6 @@ SECONDS_PER_TOM_PAIR_STEP = 1.8e-6
 SECONDS_PER_TOM_PAIR_NODE_STEP = 2.5e-8
 HONEST, RANDOM, NONE = 0, 1, 2
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
-_LABEL_NAMES = np.array(LABELS, dtype=object)
-_TEMPORAL_NAMES = np.array(TEMPORAL_EMOTIONS, dtype=object)
 
 
 # --------------------------------------------------------------------------------------------
@@ -158,7 +148,14 @@ class SocialPolicy:
         self._last_nodes = np.array(experiment.start_nodes, dtype=np.int64)[self.indices]
         self._last_visible = np.zeros(self.indices.size, dtype=bool)
         self.t = 0
-        self._log = _TraceLog(self)
+        identity = {
+            "scenario": experiment.name,
+            "condition": experiment.condition,
+            "seed": self.seed,
+            "episode": self.episode,
+        }
+        terminate = experiment.world.terminate_on_find
+        self._log = TraceLog(self.population, self.names, steps, identity, terminate)
 
     # ---- the array interface (the engine driver uses it directly) --------------------------
 
@@ -263,148 +260,6 @@ class SocialPolicy:
     def traces(self) -> pd.DataFrame:
         """The rows recorded so far: one per (agent, t), agents in index order."""
         return table_to_frame(self.trace_table())
-
-
-class _TraceLog:
-    """Per-step arrays of one policy, assembled into the tidy trace at the end."""
-
-    # Every float column of the trace is the population step's field of the same name.
-    FLOATS = tuple(name for name, dtype in COLUMN_TYPES.items() if dtype == pa.float64())
-
-    def __init__(self, policy: SocialPolicy) -> None:
-        self.policy = policy
-        self.steps: list[dict[str, np.ndarray]] = []
-
-    def _beliefs(self, result: Any) -> np.ndarray | list[np.ndarray]:
-        """Every agent's posterior: one (b, S) array when all share S, else a list of rows."""
-        population = self.policy.population
-        b = self.policy.indices.size
-        if len(population.groups) == 1:
-            return result.beliefs.q[0][:b].copy()
-        sizes = {group.num_states for group in population.groups}
-        if len(sizes) == 1:
-            full = np.empty((population.num_agents, sizes.pop()))
-            for group, q in zip(population.groups, result.beliefs.q, strict=True):
-                full[group.agents] = q
-            return full[:b]
-        return [result.q_object(i) for i in range(b)]
-
-    def record(
-        self,
-        present: np.ndarray,
-        nodes: np.ndarray,
-        visible: np.ndarray,
-        seen: Seen,
-        result: Any,
-        display: np.ndarray,
-    ) -> None:
-        entry = {
-            "present": np.asarray(present, dtype=bool).copy(),
-            "node": np.asarray(nodes, dtype=np.int64).copy(),
-            "visible": np.asarray(visible, dtype=bool).copy(),
-            "action": np.asarray(result.action, dtype=np.int64),
-            "label": np.asarray(result.label, dtype=np.int64),
-            "mood_label": np.asarray(result.mood_label, dtype=np.int64),
-            "display": display,
-            "q_object": self._beliefs(result),
-            "seen_observer": seen.observer,
-            "seen_sender": seen.sender,
-            "seen_label": seen.label,
-            "seen_node": seen.node,
-            "seen_prob": np.asarray(result.seen_label_prob, dtype=np.float64),
-        }
-        for name in self.FLOATS:
-            entry[name] = np.asarray(getattr(result, name), dtype=np.float64)
-        self.steps.append(entry)
-
-    def table(self) -> pa.Table:
-        policy = self.policy
-        experiment = policy.experiment
-        b, steps = policy.indices.size, len(self.steps)
-        if steps == 0:
-            return MULTI_AGENT_SCHEMA.empty_table()
-
-        def stack(name: str) -> np.ndarray:  # (b, T): agent-major order when raveled
-            return np.stack([s[name] for s in self.steps], axis=1)
-
-        present = stack("present")
-        visible = stack("visible")
-        found = np.logical_or.accumulate(visible, axis=1)
-        keep = present
-        if experiment.world.terminate_on_find:
-            # An agent's trace ends at its find. A reset cannot end an agent, so the env ends
-            # one that starts on its object in step 1, and that step still brings it an
-            # observation (t = 1): past the find, so not a row.
-            found_before = np.zeros_like(found)
-            found_before[:, 1:] = found[:, :-1]
-            keep = keep & ~found_before
-        keep = keep.ravel()
-        names = np.repeat(np.array(policy.names, dtype=object), steps)  # (b * T,) row names
-        t_of = np.tile(np.arange(steps, dtype=np.int64), b)
-        name, condition = experiment.name, experiment.condition
-        rows = int(keep.sum())
-        special: dict[str, Any] = {
-            "run_id": [run_id(name, policy.seed, condition)] * rows,
-            "scenario": [name] * rows,
-            "seed": np.full(rows, policy.seed, dtype=np.int64),
-            "agent": names[keep].tolist(),
-            "t": t_of[keep],
-            "visible": visible.ravel()[keep],
-            "found": found.ravel()[keep],
-            "label": _LABEL_NAMES[stack("label").ravel()[keep]].tolist(),
-            "q_object": self._q_column(b, steps, keep),
-            "condition": [condition] * rows,
-            "episode": np.full(rows, policy.episode, dtype=np.int64),
-            **self._seen_lists(b, steps, keep),
-            # emotion over time: F's temporal emotion along each agent's steps, and the mood
-            "temporal_emotion": _TEMPORAL_NAMES[temporal_codes(stack("free_energy"))]
-            .ravel()[keep]
-            .tolist(),
-            "mood_label": _LABEL_NAMES[stack("mood_label").ravel()[keep]].tolist(),
-        }
-        # The rest (node, action, display and the floats) are recorded per step as they are.
-        return columns_table(
-            {
-                column: special[column] if column in special else stack(column).ravel()[keep]
-                for column in MULTI_AGENT_SCHEMA.names
-            }
-        )
-
-    def _q_column(self, b: int, steps: int, keep: np.ndarray) -> pa.Array | list[np.ndarray]:
-        beliefs = [s["q_object"] for s in self.steps]
-        if isinstance(beliefs[0], np.ndarray):  # one S for everyone: (b, T, S) in one block
-            block = np.stack(beliefs, axis=1).reshape(b * steps, -1)[keep]
-            size = block.shape[1]
-            offsets = np.arange(block.shape[0] + 1, dtype=np.int32) * size
-            return pa.ListArray.from_arrays(pa.array(offsets), pa.array(block.reshape(-1)))
-        rows = [beliefs[t][r] for r in range(b) for t in range(steps)]
-        return [rows[k] for k in np.flatnonzero(keep)]
-
-    def _seen_lists(self, b: int, steps: int, keep: np.ndarray) -> dict[str, pa.Array]:
-        """The COO pairs of every step as per-row lists, rows in (agent, t) order."""
-        observer = np.concatenate([s["seen_observer"] for s in self.steps])
-        t = np.concatenate(
-            [np.full(s["seen_observer"].size, k, dtype=np.int64) for k, s in enumerate(self.steps)]
-        )
-        row = observer * steps + t  # the (agent, t) row of each pair
-        order = np.argsort(row, kind="stable")  # keeps each row's sender order
-        counts = np.bincount(row, minlength=b * steps)[keep]
-        keep_pair = np.repeat(keep, np.bincount(row, minlength=b * steps))
-        offsets = np.zeros(counts.size + 1, dtype=np.int32)
-        np.cumsum(counts, out=offsets[1:])
-        result = {}
-        for column, key, dtype in (
-            ("seen_agents", "seen_sender", np.int64),
-            ("seen_labels", "seen_label", np.int64),
-            ("seen_nodes", "seen_node", np.int64),
-            ("seen_label_prob", "seen_prob", np.float64),
-        ):
-            values = np.concatenate([np.asarray(s[key], dtype=dtype) for s in self.steps])
-            values = values[order][keep_pair]
-            result[column] = pa.ListArray.from_arrays(
-                pa.array(offsets), pa.array(values, type=MULTI_AGENT_COLUMNS[column].value_type)
-            )
-        return result
 
 
 # --------------------------------------------------------------------------------------------

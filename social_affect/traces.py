@@ -30,6 +30,7 @@ never sees a half-written file and an existing file is only replaced whole.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -245,6 +246,67 @@ def write_traces(frame: pd.DataFrame, path: str | os.PathLike) -> Path:
     table = columns_table({c: frame[c].to_numpy() for c in names})
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
     return path
+
+
+class TraceWriter:
+    """Append trace tables to one Parquet file, in order, encoding on a background thread.
+
+    Each :meth:`write` is one ``ParquetWriter.write_table`` call (one row group per table,
+    the file's schema the first table's), so the file is byte for byte the one a loop of
+    ``write_table`` calls makes. The encoding (Arrow's, which releases the GIL) of table k
+    runs while the caller builds table k + 1; :meth:`write` first waits for the previous
+    table, so at most two tables are held at once. An error on the thread is raised by the
+    next :meth:`write` or by :meth:`close`.
+
+    Use it as a context manager; the file is complete when the block ends. Write into a
+    staging folder or a temporary name and rename it afterwards, as every output is: a
+    failed block leaves a partial file behind.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.path = Path(path)
+        self.rows = 0
+        self._writer: pq.ParquetWriter | None = None
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="trace-writer")
+        self._pending: Any = None
+
+    def _write(self, table: pa.Table) -> None:
+        if self._writer is None:
+            self._writer = pq.ParquetWriter(self.path, table.schema)
+        self._writer.write_table(table)
+
+    def _wait(self) -> None:
+        pending, self._pending = self._pending, None
+        if pending is not None:
+            pending.result()
+
+    def write(self, table: pa.Table) -> None:
+        """Queue ``table`` (after the previous one is written)."""
+        self._wait()
+        self.rows += table.num_rows
+        self._pending = self._pool.submit(self._write, table)
+
+    def close(self) -> None:
+        """Wait for the last table and close the file (nothing is written for no tables)."""
+        try:
+            self._wait()
+        finally:
+            self._pool.shutdown(wait=True)
+            if self._writer is not None:
+                self._writer.close()
+                self._writer = None
+
+    def __enter__(self) -> TraceWriter:
+        return self
+
+    def __exit__(self, kind: Any, error: Any, traceback: Any) -> None:
+        if error is None:
+            self.close()
+            return
+        with contextlib.suppress(Exception):  # the block's own error is the one to report
+            self.close()
 
 
 def read_traces(path: str | os.PathLike) -> pd.DataFrame:
