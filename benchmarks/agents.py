@@ -240,6 +240,9 @@ def main() -> None:
         f"peak RSS {_n(peak)} MB"
     )
     affective_line(biggest, args.seconds, results[biggest, "off"])
+    from end_to_end import end_to_end_line  # benchmarks/end_to_end.py: `run crowd` end to end
+
+    end_to_end_line()
 
 
 # the `affective` figure: the engine path with precision = "affective_charge" (issue 15)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import io
 import json
+import sys
 import types
 
 import numpy as np
@@ -733,3 +735,24 @@ def test_time_intervals_stay_within_T_when_T_is_known():
         assert bounded.loc[measure, "mean"] <= bounded.loc[measure, "ci_high"] <= 4
         assert bounded.loc[measure, "interval"] == "logit t"
     assert bounded.loc["success_rate", "ci_high"] == unbounded.loc["success_rate", "ci_high"]
+
+
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("terminal", [True, False])
+def test_command_shows_a_bar_over_runs_only_on_a_terminal(tmp_path, monkeypatch, terminal):
+    source = tmp_path / "tiny.toml"
+    source.write_text(TINY)
+    stderr = _Terminal() if terminal else io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stderr)
+    assert command(_args(experiment=str(source), seeds=2, out=str(tmp_path / "out"))) == 0
+    text = stderr.getvalue()
+    if terminal:  # two conditions x two seeds, counted as they finish
+        assert "tiny runs" in text and "4/4" in text
+    else:
+        assert text == ""

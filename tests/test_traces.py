@@ -4,6 +4,7 @@ Parquet/JSON I/O."""
 from __future__ import annotations
 
 import json
+import threading
 
 import numpy as np
 import pandas as pd
@@ -423,3 +424,48 @@ def test_write_text(tmp_path):
     traces.write_text("second", path)
     assert path.read_text(encoding="utf-8") == "second"
     assert _leftovers(tmp_path / "sub", "report.md") == []
+
+
+# ---- TraceWriter: run tables appended on a background thread -----------------------------
+
+
+def _run_tables(count: int = 3) -> list[pa.Table]:
+    return [traces.traces_table(_rows(num_steps=3 + k, seed=k, agents=2)) for k in range(count)]
+
+
+def test_trace_writer_gives_the_bytes_of_a_plain_write_table_loop(tmp_path):
+    tables = _run_tables()
+    plain = tmp_path / "plain.parquet"
+    writer = pq.ParquetWriter(plain, tables[0].schema)
+    for table in tables:
+        writer.write_table(table)
+    writer.close()
+    with traces.TraceWriter(tmp_path / "threaded.parquet") as threaded:
+        for table in tables:
+            threaded.write(table)
+    assert (tmp_path / "threaded.parquet").read_bytes() == plain.read_bytes()
+    assert threaded.rows == sum(t.num_rows for t in tables)
+    assert pq.ParquetFile(tmp_path / "threaded.parquet").metadata.num_row_groups == len(tables)
+
+
+def test_trace_writer_raises_a_failed_write_and_writes_nothing_for_no_tables(tmp_path):
+    tables = _run_tables(2)
+    other = tables[1].drop_columns(["label"])  # not the file's schema: the thread fails
+    with pytest.raises(ValueError, match="schema"):
+        with traces.TraceWriter(tmp_path / "bad.parquet") as writer:
+            writer.write(tables[0])
+            writer.write(other)
+            writer.write(tables[0])  # the failure above surfaces here at the latest
+    with traces.TraceWriter(tmp_path / "none.parquet"):
+        pass
+    assert not (tmp_path / "none.parquet").exists()
+
+
+def test_trace_writer_keeps_the_blocks_own_error(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with traces.TraceWriter(tmp_path / "cut.parquet") as writer:
+            writer.write(_run_tables(1)[0])
+            raise KeyboardInterrupt
+    alive = [t for t in threading.enumerate() if t.name.startswith("trace-writer")]
+    assert not alive  # the writer's thread was stopped, not left running
+    assert pq.ParquetFile(tmp_path / "cut.parquet").metadata.num_rows == 6  # closed whole
