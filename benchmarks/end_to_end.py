@@ -14,6 +14,10 @@ Three figures, each configuration in a fresh process, taken one after the other:
 * warm: the same command called in a process that has imported everything already
   (``experiments.cli.main``), i.e. end to end less the interpreter's start and imports.
 
+Beside the wall-time rates it prints both per CPU second (the command's user + system time,
+its Parquet writer thread included; the engine's process time), which a machine shared with
+other jobs disturbs less: the wall-time ratio can then move by a factor of two between rounds.
+
 The ``end to end`` line gives the median of ``--repeats`` rounds (each round measures all
 three) and every round's figures; the target is end to end >= 50% of the engine.
 
@@ -25,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -50,15 +55,16 @@ def engine_worker(seeds: int) -> dict:
     from experiments.simulation import SocialPolicy, drive_engine
 
     resolved = load_experiment(PRESET).resolve("default")
-    elapsed = 0.0
+    elapsed = cpu = 0.0
     with threadpool_limits(limits=1, user_api="blas"):
         for seed in range(seeds):
             policy = SocialPolicy(resolved, seed)
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             drive_engine(policy)
             elapsed += time.perf_counter() - start
+            cpu += time.process_time() - start_cpu
     steps = seeds * resolved.world.steps * resolved.num_agents
-    return {"rate": steps / elapsed, "seconds": elapsed, "agent_steps": steps}
+    return {"rate": steps / elapsed, "cpu_rate": steps / cpu, "agent_steps": steps}
 
 
 def warm_worker(seeds: int, out: str) -> dict:
@@ -83,6 +89,12 @@ def _worker(kind: str, seeds: int, out: Path) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _children_cpu() -> float:
+    """User + system CPU seconds of this process's finished children (every thread)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _rows(out: Path) -> int:
     import pyarrow.parquet as pq
 
@@ -95,9 +107,9 @@ def measure(seeds: int = SEEDS) -> dict:
         out = Path(tmp) / PRESET
         engine = _worker("engine", seeds, out)
         command = [sys.executable, "-m", "experiments.cli", *_command(seeds, out)]
-        start = time.perf_counter()
+        start, before = time.perf_counter(), _children_cpu()
         subprocess.run(command, capture_output=True, text=True, check=True)
-        cold = time.perf_counter() - start
+        cold, cold_cpu = time.perf_counter() - start, _children_cpu() - before
         rows = _rows(out)
         warm = _worker("warm", seeds, out)["seconds"]
     if rows != engine["agent_steps"]:
@@ -106,6 +118,8 @@ def measure(seeds: int = SEEDS) -> dict:
         "engine": engine["rate"],
         "end_to_end": rows / cold,
         "warm": rows / warm,
+        "engine_cpu": engine["cpu_rate"],
+        "end_to_end_cpu": rows / cold_cpu,
         "rows": rows,
         "seconds": cold,
     }
@@ -129,6 +143,12 @@ def end_to_end_line(seeds: int = SEEDS, repeats: int = 1) -> list[dict]:
         f"{e2e / engine:.2f} (target >= {TARGET:.2f}); warm, without the interpreter's start "
         f"and imports, {warm:,.0f} rows/s ({warm / engine:.2f})",
         flush=True,
+    )
+    cpu = statistics.median(r["end_to_end_cpu"] / r["engine_cpu"] for r in rounds)
+    print(
+        f"  per CPU second (every thread, less sensitive to a loaded machine): end to end "
+        f"{statistics.median(r['end_to_end_cpu'] for r in rounds):,.0f} rows, engine "
+        f"{statistics.median(r['engine_cpu'] for r in rounds):,.0f} agent-steps; ratio {cpu:.2f}"
     )
     if repeats > 1:
         print(f"  rounds (end to end / engine / warm rows/s, ratio): {each}")

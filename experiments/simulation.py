@@ -144,7 +144,7 @@ class SocialPolicy:
         self.draws, self.random_labels = episodes.episode_streams(
             self.seed, self.indices, steps, self.episode, self.display_mode == RANDOM
         )
-        self._slots = others_index(n)[self.indices]  # (b, n - 1) sender of each obs slot
+        self._slots: np.ndarray | None = None  # (b, n - 1) sender of each obs slot, if asked
         self._last_nodes = np.array(experiment.start_nodes, dtype=np.int64)[self.indices]
         self._last_visible = np.zeros(self.indices.size, dtype=bool)
         self.t = 0
@@ -244,6 +244,8 @@ class SocialPolicy:
             where = np.stack([observations[self.names[r]]["others_label_nodes"] for r in rows])
         k, slot = np.nonzero(labels != NOT_SEEN)  # row-major: by observer, then sender
         observer = np.asarray(rows, dtype=np.int64)[k]
+        if self._slots is None:  # the API's per-agent slots: dense, so built only for it
+            self._slots = others_index(self._num_agents)[self.indices]
         return Seen(
             observer=observer,
             sender=self._slots[observer, slot].astype(np.int64),
