@@ -7,7 +7,9 @@ as in the agent's filter: the prior at t is the previous posterior pushed throug
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -55,31 +57,54 @@ def check_prior(model: GenerativeModel, prior: Sequence[np.ndarray]) -> tuple[np
         Naming the factor (index and name), what is wrong and what is allowed.
     """
     _check_beliefs(model, prior, "prior")
-    checked = []
-    for f, q in enumerate(prior):
-        q = np.asarray(q, dtype=float)
-        where = f"prior over factor {f} ({model.factor_names[f]!r})"
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"{where} contains NaN or inf: {q!r}; it must be a distribution")
-        if (q < 0).any():
-            raise ValueError(
-                f"{where} has negative entries (min {q.min():.6g}); probabilities must be >= 0"
-            )
-        total = float(q.sum())
-        if abs(total - 1.0) > PRIOR_TOLERANCE:
-            raise ValueError(
-                f"{where} sums to {total:.12g}; it must sum to 1 (within {PRIOR_TOLERANCE:g})"
-            )
-        checked.append(q)
-    return tuple(checked)
+    checked = tuple(np.asarray(q, dtype=float) for q in prior)
+    for f, q in enumerate(checked):
+        # one pass for the common case: NaN fails the min, +inf the sum, -inf both
+        if not (q.min() >= 0.0 and abs(float(q.sum()) - 1.0) <= PRIOR_TOLERANCE):
+            _explain_bad_prior(model, f, q)
+    return checked
+
+
+def _explain_bad_prior(model: GenerativeModel, f: int, q: np.ndarray) -> None:
+    """Raise the error that says what is wrong with ``prior[f]`` (:func:`check_prior`)."""
+    where = f"prior over factor {f} ({model.factor_names[f]!r})"
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{where} contains NaN or inf: {q!r}; it must be a distribution")
+    if (q < 0).any():
+        raise ValueError(
+            f"{where} has negative entries (min {q.min():.6g}); probabilities must be >= 0"
+        )
+    total = float(q.sum())
+    raise ValueError(f"{where} sums to {total:.12g}; it must sum to 1 (within {PRIOR_TOLERANCE:g})")
 
 
 def joint_likelihood(model: GenerativeModel, obs: Sequence[int]) -> np.ndarray:
-    """``P(o | s)`` over the joint state, shape ``(S_0, ..., S_{F-1})``."""
+    """``P(o | s)`` over the joint state, shape ``(S_0, ..., S_{F-1})``.
+
+    For a small joint state space (at most :data:`CACHED_LIKELIHOOD_SIZE` states) it is
+    computed once per model and observation and shared between calls, read-only.
+    """
     obs = _check_obs(model, obs)
+    if math.prod(model.num_states) <= CACHED_LIKELIHOOD_SIZE:
+        return _cached_likelihood(model, obs)
+    return _likelihood(model, obs)
+
+
+CACHED_LIKELIHOOD_SIZE = 65_536
+"""Joint state spaces up to this size keep their likelihoods (at most 256 of them)."""
+
+
+def _likelihood(model: GenerativeModel, obs: tuple[int, ...]) -> np.ndarray:
     likelihood = np.ones(model.num_states)
     for a_full, o in zip(model.A_full, obs, strict=True):
         likelihood = likelihood * a_full[o]
+    return likelihood
+
+
+@lru_cache(maxsize=256)
+def _cached_likelihood(model: GenerativeModel, obs: tuple[int, ...]) -> np.ndarray:
+    likelihood = _likelihood(model, obs)
+    likelihood.setflags(write=False)
     return likelihood
 
 
@@ -123,12 +148,20 @@ def exact_posterior(
         If the prior is not one distribution per factor (:func:`check_prior`), or the
         observation has zero probability under it.
     """
+    joint, evidence = posterior_and_evidence(model, prior, obs)
+    return joint, float(np.log(evidence))
+
+
+def posterior_and_evidence(
+    model: GenerativeModel, prior: Sequence[np.ndarray], obs: Sequence[int]
+) -> tuple[np.ndarray, float]:
+    """:func:`exact_posterior` with the evidence ``P(o)`` itself (no log), same checks."""
     prior = check_prior(model, prior)
     unnormalised = joint_distribution(prior) * joint_likelihood(model, obs)
     evidence = unnormalised.sum()
     if not evidence > 0:
         raise ValueError(f"observation {tuple(obs)} has zero probability under the prior")
-    return unnormalised / evidence, float(np.log(evidence))
+    return unnormalised / evidence, evidence
 
 
 def free_energy(

@@ -152,10 +152,25 @@ def plan_batch(
         Rows computed in log space.
     """
     node_efe, current, gamma, horizon = _recursion_inputs(node_efe, current, tables, gamma, horizon)
+    return plan_rows(node_efe, current, tables, gamma, horizon, scratch or Scratch())
+
+
+def plan_rows(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: np.ndarray,
+    horizon: np.ndarray,
+    scratch: Scratch,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`plan_batch` on inputs already checked: float ``node_efe`` (K, steps, N), int
+    ``current`` (K,), float ``gamma`` and int ``horizon`` (K,), every row valid.
+
+    For callers that validated once where their batch was built (the single agent step,
+    the population step); it does no checks of its own.
+    """
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        values, failed = _linear_recursion_core(
-            node_efe, current, tables, gamma, horizon, scratch or Scratch()
-        )
+        values, failed = _linear_recursion_core(node_efe, current, tables, gamma, horizon, scratch)
     marginal = tables.spread_over_controls(values, current)
     if failed.any():
         values[failed] = np.nan
@@ -257,19 +272,50 @@ def _linear_recursion_core(
     horizon: np.ndarray,
     scratch: Scratch,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-successor marginals (K, D) in probability space, and the rows that underflowed."""
-    num_agents, steps, n = node_efe.shape
-    width = tables.successors.shape[1]
+    """Per-successor marginals (K, D) in probability space, and the rows that underflowed.
+
+    A first pass checks only that no Z anywhere in the batch reached 0 (one reduction over
+    the whole array per step); where some did, a second pass finds the rows, as
+    :func:`_recursion_pass` with per-row minima always did. Both give the same values.
+    """
+    num_agents = node_efe.shape[0]
     if num_agents == 0:
-        return np.zeros((0, width)), np.zeros(0, dtype=bool)
+        return np.zeros((0, tables.successors.shape[1])), np.zeros(0, dtype=bool)
+    values, lowest = _recursion_pass(node_efe, current, tables, gamma, horizon, scratch, False)
+    if lowest > 0.0:  # every Z of every row stayed positive (NaN fails too)
+        return values, np.zeros(num_agents, dtype=bool)
+    values, lowest = _recursion_pass(node_efe, current, tables, gamma, horizon, scratch, True)
+    return values, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
+
+
+def _recursion_pass(
+    node_efe: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    gamma: np.ndarray,
+    horizon: np.ndarray,
+    scratch: Scratch,
+    per_row: bool,
+) -> tuple[np.ndarray, np.ndarray | float]:
+    """One pass of the recursion: the values (K, D) and the smallest Z met, per row (K,)
+    when ``per_row``, else over the whole batch (a float)."""
+    num_agents, steps, n = node_efe.shape
     weights = _shifted_log_weights(node_efe, gamma, out=scratch.get("weights", node_efe.shape))
     np.exp(weights, out=weights)
-    lowest = np.ones(num_agents)
+    lowest = np.ones(num_agents) if per_row else 1.0
+
+    def track(z: np.ndarray) -> None:
+        nonlocal lowest
+        if per_row:
+            np.minimum(lowest, z.min(axis=1), out=lowest)
+        elif not z.min() > 0.0:
+            lowest = 0.0
+
     longest, shortest = int(horizon.max()), int(horizon.min())
     depth = min(tables.tree_depth, longest - 1)
     # every weight is <= 1, so Z_k <= (largest row sum of T) ** (H - k): rescaling each step
     # is needed only where that bound could overflow (never at H = 4 on 100 nodes)
-    rescale = (longest - 1) * np.log(tables.transition_counts.sum(axis=1).max()) > _SAFE_LOG_SCALE
+    rescale = (longest - 1) * tables.log_largest_row_sum > _SAFE_LOG_SCALE
 
     def step_weights(k: int) -> np.ndarray:
         return weights[:, k if steps > 1 else 0, :]
@@ -284,17 +330,40 @@ def _linear_recursion_core(
         if rescale:
             z /= z.max(axis=1, keepdims=True)
         # an underflow in a row that does not need step k only sends that row to log space
-        np.minimum(lowest, z.min(axis=1), out=lowest)
+        track(z)
         if k >= shortest:  # rows whose horizon is <= k have not started: their Z is 1
             z[horizon <= k] = 1.0
     # the last `depth` steps along every path from the current node: Z_l is only needed at
     # the nodes reachable in l moves, and each path's value is gathered, never a dense product
+    if depth == 0:  # the successors of the current node only
+        here = tables.successors[current]
+        if num_agents > 1:
+            here = here + (np.arange(num_agents) * n)[:, None]
+        values = np.take(step_weights(0), here)
+        if z is not None:
+            values *= np.take(z, here)
+    else:
+        values = _path_tree_steps(
+            step_weights, z, current, tables, horizon, shortest, depth, scratch, rescale, track
+        )
+    # values: w_0 Z_1 at the successors of the current node; T[current, j] controls lead to
+    # successor j, and every successor is reached by some control
+    track(values)
+    values /= (values * tables.successor_counts[current]).sum(axis=1, keepdims=True)
+    return values, lowest
+
+
+def _path_tree_steps(
+    step_weights, z, current, tables, horizon, shortest, depth, scratch, rescale, track
+):
+    """``w_0 Z_1`` at the successors of the current node, from the last ``depth`` steps
+    taken along every path from it (:meth:`NodeTables.path_tree`); shape (K, D)."""
+    num_agents, width, n = current.shape[0], tables.successors.shape[1], tables.num_states
     offset = (np.arange(num_agents) * n)[:, None]
     nodes, _ = tables.path_tree(depth + 1)
     shape = (num_agents, width ** (depth + 1))
     flat = np.add(nodes[current], offset, out=scratch.get("flat", shape, np.int64))
-    # (the last step's values are returned: never a scratch array)
-    values = np.take(step_weights(depth), flat, out=scratch.get("paths", shape) if depth else None)
+    values = np.take(step_weights(depth), flat, out=scratch.get("paths", shape))
     if z is not None:
         values *= np.take(z, flat, out=scratch.get("paths_z", shape))
     for level in range(depth, 0, -1):
@@ -303,16 +372,12 @@ def _linear_recursion_core(
         z_level = values.reshape(num_agents, -1, width).sum(axis=2)
         if rescale:
             z_level /= z_level.max(axis=1, keepdims=True)
-        np.minimum(lowest, z_level.min(axis=1), out=lowest)
+        track(z_level)
         if level >= shortest:
             z_level[horizon <= level] = 1.0
         nodes, _ = tables.path_tree(level)
         values = np.take(step_weights(level - 1), nodes[current] + offset) * z_level
-    # values: w_0 Z_1 at the successors of the current node; T[current, j] controls lead to
-    # successor j, and every successor is reached by some control
-    np.minimum(lowest, values.min(axis=1), out=lowest)
-    values /= (values * tables.successor_counts[current]).sum(axis=1, keepdims=True)
-    return values, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
+    return values  # (a fresh array: never a scratch one)
 
 
 def _log_recursion(

@@ -71,6 +71,11 @@ class NodeTables:
         return out
 
     @cached_property
+    def log_largest_row_sum(self) -> float:
+        """``ln max_i sum_j T[i, j]``: Z grows by at most this per step of the recursion."""
+        return float(np.log(self.transition_counts.sum(axis=1).max()))
+
+    @cached_property
     def successors(self) -> np.ndarray:
         """Shape (N, D): the distinct successors j of each i (``T[i, j] > 0``), increasing.
 
