@@ -8,13 +8,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from . import emotion
-from .inference import exact_posterior, marginals, predict
+from .inference import marginals, posterior_and_evidence, predict
 from .model import GenerativeModel
-from .planning import PLANNERS, action_marginals, select_action
+from .planning import PLANNERS, action_marginals, best_control
+from .planning.dispatch import recursion_marginal
+from .planning.recursion import model_blocker as recursion_blocker_of_model
+from .planning.selection import draw_control
 from .spec import AgentSpec
 from .validation import require_int
 
@@ -84,20 +88,62 @@ def read_affect(
     prior over ``readout_factor`` (the belief carried from t-1). Arousal is the normalised
     entropy of the posterior over ``readout_factor``.
     """
-    _check_readout(model, readout_modality, readout_factor)
-    m, f = readout_modality, readout_factor
-    log_c = model.log_C[m]
-    mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
-    p_outcome = model.A_full[m]
-    for q in reversed(mixed):  # contract the state axes, last factor first
-        p_outcome = p_outcome @ q
-    u = float(emotion.utility(obs[m], log_c))
-    eu = float(emotion.expected_utility(p_outcome, log_c))
+    return _readout(_step_layout(model, readout_modality, readout_factor), prior, qs, obs)
+
+
+@dataclass(frozen=True)
+class _StepLayout:
+    """What every step of one model needs, checked and laid out once (:func:`_step_layout`)."""
+
+    modality: int
+    factor: int
+    a_readout: np.ndarray  # A_full[modality], (O_m, S_0, ..., S_{F-1})
+    log_c: np.ndarray  # (O_m,)
+    log_num_states: np.floating  # ln S of the readout factor
+    controlled: int
+    recursion: bool  # the model admits the exact recursion (given a known location)
+
+
+def _step_layout(model: GenerativeModel, modality: int, factor: int) -> _StepLayout:
+    """The checked layout of ``model`` for this readout (made once per model and indices)."""
+    if type(modality) is not int or type(factor) is not int:  # True == 1 as a cache key
+        _check_readout(model, modality, factor)
+        modality, factor = int(modality), int(factor)
+    return _cached_layout(model, modality, factor)
+
+
+@lru_cache(maxsize=64)
+def _cached_layout(model: GenerativeModel, modality: int, factor: int) -> _StepLayout:
+    _check_readout(model, modality, factor)
+    num_states = model.num_states[factor]
+    if num_states < 2:
+        raise ValueError(f"arousal needs at least two object states, got {num_states}")
+    return _StepLayout(
+        modality=modality,
+        factor=factor,
+        a_readout=model.A_full[modality],
+        log_c=model.log_C[modality],
+        log_num_states=np.log(num_states),
+        controlled=int(np.argmax(model.num_controls)),
+        recursion=recursion_blocker_of_model(model) is None,
+    )
+
+
+def _readout(
+    layout: _StepLayout, prior: Sequence[np.ndarray], qs: Sequence[np.ndarray], obs: Sequence[int]
+) -> Readout:
+    """:func:`read_affect` on a checked layout: the same operations, scalars kept scalar."""
+    m, f = layout.modality, layout.factor
+    p_outcome = layout.a_readout
+    for g in range(len(qs) - 1, -1, -1):  # contract the state axes, last factor first
+        p_outcome = p_outcome @ (prior[g] if g == f else qs[g])
+    u = float(emotion.utility(obs[m], layout.log_c))
+    eu = float(p_outcome @ layout.log_c)
     valence = u - eu
     h = float(emotion.entropy(qs[f]))
-    a = float(emotion.arousal(h, model.num_states[f]))
-    radius, angle = emotion.polar(valence, a)
-    return Readout(u, eu, valence, h, a, float(radius), float(angle), emotion.label_of(angle))
+    a = float(2.0 * h / layout.log_num_states - 1.0)
+    radius, angle, label = emotion.polar_label(valence, a)
+    return Readout(u, eu, valence, h, a, radius, angle, label)
 
 
 def agent_step(
@@ -132,6 +178,12 @@ def agent_step(
     readout_modality, readout_factor : int
         The modality whose preferences give utility and the factor whose entropy gives
         arousal (the search model's visibility and object).
+
+    Notes
+    -----
+    The model's checks and tables are made once per model (:func:`_step_layout`,
+    :func:`social_affect.planning.node_tables`); each step checks its prior and observation
+    and runs the recursion without re-checking what ``agent`` already guarantees.
     """
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
@@ -141,16 +193,22 @@ def agent_step(
             "carries beta from step to step: use social_affect.social.reference_step or the "
             "population step"
         )
-    _check_readout(model, readout_modality, readout_factor)
-    joint, _ = exact_posterior(model, prior, obs)
+    layout = _step_layout(model, readout_modality, readout_factor)
+    joint, _ = posterior_and_evidence(model, prior, obs)
     qs = marginals(joint)
-    readout = read_affect(model, prior, qs, obs, readout_modality, readout_factor)
-    marginal_per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
-    controlled = int(np.argmax(model.num_controls))
-    marginal = marginal_per_factor[controlled]
-    action = select_action(
-        marginal, agent.alpha, rng, deterministic=agent.selection == "deterministic"
-    )
+    readout = _readout(layout, prior, qs, obs)
+    marginal = None
+    if planner != "enumerate" and layout.recursion:
+        marginal = recursion_marginal(model, qs, agent.horizon, agent.gamma)
+    if marginal is None:  # enumeration, or an error for planner="recursion"
+        per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
+        marginal = per_factor[layout.controlled]
+    if agent.selection == "deterministic":
+        action = best_control(marginal)
+    elif not isinstance(rng, np.random.Generator):
+        raise TypeError("stochastic selection needs rng=np.random.Generator")
+    else:
+        action = draw_control(marginal, agent.alpha, rng.random())
     return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
 
 

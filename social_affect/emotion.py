@@ -25,6 +25,9 @@ neutral; the metrics count them in ``attrs["origin"]``.
 
 from __future__ import annotations
 
+import bisect
+import math
+
 import numpy as np
 
 # The tick labels of the paper's circumplex plots, counter-clockwise from positive valence.
@@ -171,3 +174,22 @@ def label_index(
 def label_of(angle_deg: float, radius: float | None = None) -> str:
     """The circumplex label of one angle in degrees (:data:`ORIGIN_LABEL` at the origin)."""
     return LABELS[int(label_index(angle_deg, radius))]
+
+
+_EDGES: tuple[float, ...] = tuple(float(edge) for edge in SECTOR_UPPER_EDGES_DEG)
+
+
+def polar_label(valence_value: float, arousal_value: float) -> tuple[float, float, str]:
+    """:func:`polar` and :func:`label_of` of one point, as Python floats and a label.
+
+    The same numpy operations on scalars (so the same bits) without the array handling;
+    the sector is found by bisection over :data:`SECTOR_UPPER_EDGES_DEG`, which is
+    ``searchsorted(..., side="right")``.
+    """
+    radius = np.hypot(valence_value, arousal_value)
+    angle = np.mod(np.degrees(np.arctan2(arousal_value, valence_value)), 360.0)
+    if angle >= 360.0 or radius < ORIGIN_RADIUS:
+        angle = 0.0
+    if not math.isfinite(angle):
+        raise ValueError(f"angles must be finite to have a label, got {angle!r}")
+    return float(radius), float(angle), LABELS[bisect.bisect_right(_EDGES, angle) % len(LABELS)]

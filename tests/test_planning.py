@@ -264,7 +264,7 @@ def test_auto_uses_the_recursion_exactly_where_it_applies(monkeypatch):
     def refuse_recursion(*args, **kwargs):
         raise AssertionError("the recursion ran where it does not apply")
 
-    monkeypatch.setattr(dispatch, "recursive_log_marginals", refuse_recursion)
+    monkeypatch.setattr(dispatch, "plan_rows", refuse_recursion)
     got = action_marginals(paper, unknown, 2, 16.0)[0]
     assert got.sum() == pytest.approx(1.0)
 

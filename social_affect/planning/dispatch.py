@@ -16,8 +16,14 @@ from .efe import (
     first_action_marginals,
     policy_posterior,
 )
-from .recursion import recursion_blocker, recursive_log_marginals
-from .tables import node_tables, other_factor_beliefs
+from .recursion import (
+    _ONE_HOT_TOLERANCE,
+    Scratch,
+    model_blocker,
+    plan_rows,
+    recursion_blocker,
+)
+from .tables import controllable_factor, node_tables, other_factor_beliefs
 
 PLANNERS = ("auto", "enumerate", "recursion")
 
@@ -71,12 +77,40 @@ def action_marginals(
         policies = enumerate_policies(model.num_controls, horizon)
         q_pi = policy_posterior(expected_free_energy(model, qs, policies), gamma, E)
         return first_action_marginals(q_pi, policies, model.num_controls)
+    marginal = recursion_marginal(model, qs, horizon, gamma)
+    factor = controllable_factor(model)
+    return tuple(marginal if f == factor else np.ones(1) for f in range(len(model.B)))
+
+
+def recursion_marginal(
+    model: GenerativeModel, qs: Sequence[np.ndarray], horizon: int, gamma: float
+) -> np.ndarray | None:
+    """The controllable factor's first-action marginal by the exact recursion, or None.
+
+    None where :func:`recursion_blocker` (with a uniform E) says the recursion does not
+    apply. Nothing is checked: ``qs`` must be float marginals of the model's shapes, and
+    ``horizon`` (>= 1) and ``gamma`` (> 0) valid, as :class:`~social_affect.spec.AgentSpec`
+    keeps them; :func:`action_marginals` is the checked entry point.
+
+    Returns
+    -------
+    np.ndarray, shape (U,)
+        The probabilities (not their log), normalised.
+    """
+    if model_blocker(model) is not None:
+        return None
     tables = node_tables(model)
+    q_c = qs[tables.factor]
+    if abs(float(q_c.max()) - 1.0) > _ONE_HOT_TOLERANCE:
+        return None
     if tables.static_others:
-        others = joint_distribution([q for f, q in enumerate(qs) if f != tables.factor]).ravel()
-        g = tables.node_efe(others[None])[:, None, :]  # (1, 1, N): the same at every step
+        others = [q for f, q in enumerate(qs) if f != tables.factor]
+        joint = others[0] if len(others) == 1 else joint_distribution(others).ravel()
+        g = tables.node_efe(joint[None])[:, None, :]  # (1, 1, N): the same at every step
     else:
         g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
-    current = np.array([int(np.argmax(qs[tables.factor]))])
-    marginal = np.exp(recursive_log_marginals(g, current, tables, gamma, horizon)[0])
-    return tuple(marginal if f == tables.factor else np.ones(1) for f in range(len(model.B)))
+    current = np.array([int(q_c.argmax())])
+    rows = plan_rows(
+        g, current, tables, np.array([float(gamma)]), np.array([int(horizon)]), Scratch()
+    )
+    return rows[1][0]

@@ -27,7 +27,7 @@ def recursion_blocker(
     a one-hot current belief; every other factor uncontrolled; and a uniform policy prior
     over the full set of action sequences.
     """
-    blocker = _model_blocker(model)
+    blocker = model_blocker(model)
     if blocker is not None:
         return blocker
     c = controllable_factor(model)
@@ -39,7 +39,8 @@ def recursion_blocker(
 
 
 @lru_cache(maxsize=64)
-def _model_blocker(model: GenerativeModel) -> str | None:
+def model_blocker(model: GenerativeModel) -> str | None:
+    """The part of :func:`recursion_blocker` that depends on the model alone (cached)."""
     c = controllable_factor(model)
     if c is None:
         return "the recursion needs exactly one factor with more than one control state"
@@ -171,7 +172,10 @@ def plan_rows(
     """
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
         values, failed = _linear_recursion_core(node_efe, current, tables, gamma, horizon, scratch)
-    marginal = tables.spread_over_controls(values, current)
+    if values.shape[0] == 1:  # one agent: gather its row directly
+        marginal = values[:, tables.successor_slot[current[0]]]
+    else:
+        marginal = tables.spread_over_controls(values, current)
     if failed.any():
         values[failed] = np.nan
         marginal[failed] = np.exp(
@@ -288,6 +292,10 @@ def _linear_recursion_core(
     return values, ~(lowest > 0.0)  # NaN (0 / 0) counts as failed
 
 
+# ln of the smallest positive normal double is -708.4: a Z bounded below by e^-700 is normal
+_SAFE_LOG_FLOOR = -700.0
+
+
 def _recursion_pass(
     node_efe: np.ndarray,
     current: np.ndarray,
@@ -301,6 +309,18 @@ def _recursion_pass(
     when ``per_row``, else over the whole batch (a float)."""
     num_agents, steps, n = node_efe.shape
     weights = _shifted_log_weights(node_efe, gamma, out=scratch.get("weights", node_efe.shape))
+    if num_agents == 1:
+        longest = shortest = int(horizon[0])
+    else:
+        longest, shortest = int(horizon.max()), int(horizon.min())
+    depth = min(tables.tree_depth, longest - 1)
+    # every weight is <= 1, so Z_k <= (largest row sum of T) ** (H - k): rescaling each step
+    # is needed only where that bound could overflow (never at H = 4 on 100 nodes)
+    rescale = (longest - 1) * tables.log_largest_row_sum > _SAFE_LOG_SCALE
+    # every node has a successor, so Z_k >= (smallest weight) ** (H - k) and the last values
+    # >= (smallest weight) ** H: no Z can reach 0 when H ln(smallest weight) > -700
+    # (NaN fails the test; rescaled Z have no such bound)
+    safe = not rescale and not per_row and longest * weights.min() > _SAFE_LOG_FLOOR
     np.exp(weights, out=weights)
     lowest = np.ones(num_agents) if per_row else 1.0
 
@@ -308,14 +328,8 @@ def _recursion_pass(
         nonlocal lowest
         if per_row:
             np.minimum(lowest, z.min(axis=1), out=lowest)
-        elif not z.min() > 0.0:
+        elif not safe and not z.min() > 0.0:
             lowest = 0.0
-
-    longest, shortest = int(horizon.max()), int(horizon.min())
-    depth = min(tables.tree_depth, longest - 1)
-    # every weight is <= 1, so Z_k <= (largest row sum of T) ** (H - k): rescaling each step
-    # is needed only where that bound could overflow (never at H = 4 on 100 nodes)
-    rescale = (longest - 1) * tables.log_largest_row_sum > _SAFE_LOG_SCALE
 
     def step_weights(k: int) -> np.ndarray:
         return weights[:, k if steps > 1 else 0, :]

@@ -65,7 +65,12 @@ def select_from_draw(marginal: np.ndarray, alpha: float, draw: float) -> int:
     of 1 first so that the power cannot underflow; the control is the first whose cumulative
     weight exceeds ``draw`` times the total (``searchsorted(..., side="right")``).
     """
-    marginal = _check_marginal(marginal)
+    return draw_control(_check_marginal(marginal), alpha, draw)
+
+
+def draw_control(marginal: np.ndarray, alpha: float, draw: float) -> int:
+    """:func:`select_from_draw` on a marginal known to be valid (a float vector, finite,
+    non-negative, not all zero): the planner's own output, unchecked."""
     weights = (marginal / marginal.max()) ** alpha
     cdf = np.cumsum(weights)
     return int(min(np.searchsorted(cdf, draw * cdf[-1], side="right"), cdf.size - 1))
