@@ -11,14 +11,25 @@ social channel, readout, contagion, planning and selection for every agent in on
 10 x 10 grid at horizon 4, agent i at node i mod 100, each agent seeing everyone within one
 hop; the env step is not included (``benchmarks/agents.py`` times the whole loop).
 
-Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0] [--population-only]``
+Before and after. The step and the batched recursion are also timed on the code as it was
+before the planning speed-up (commit ``BEFORE``, materialised with ``git archive`` into a
+temporary directory and run in a subprocess of this script), alternating with this checkout
+round by round, so both see the same load; the lines ``before/after`` give the ratio.
+
+Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0] [--population-only]
+[--skip-enumerator] [--no-before]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,7 +39,9 @@ from social_affect.scenarios import PAPER_SCENARIOS, scenario_model
 from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import paper_world
 
-TARGET_MS = 0.2
+TARGET_MS = 0.15
+BEFORE = "0ee8564"  # the commit before the planning speed-up (issue 18)
+ROUNDS = 3  # before/after alternate this many times; the best round of each is kept
 
 
 def steps_per_second(model, agent, planner: str, seconds: float, min_steps: int = 3) -> float:
@@ -46,7 +59,7 @@ def steps_per_second(model, agent, planner: str, seconds: float, min_steps: int 
 
 
 def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> float:
-    """Agent-plans per second with ``agents`` agents planning in one call."""
+    """Agent-plans per second with ``agents`` agents planning in one call (node EFE included)."""
     tables = node_tables(model)
     rng = np.random.default_rng(1)
     beliefs = rng.dirichlet(np.ones(model.num_states[1]), size=agents)
@@ -61,6 +74,106 @@ def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> f
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:
             return calls * agents / elapsed
+
+
+def grid_planning_rate(agents: int, seconds: float, horizon: int = 4) -> float:
+    """Agent-plans per second of :func:`plan_batch` as the population step calls it: the
+    10 x 10 grid's tables, per-agent gamma and H arrays, a reused Scratch, one BLAS thread
+    (the caller's); the per-node EFE is given (the population computes its own)."""
+    from social_affect.planning import Scratch, plan_batch
+    from social_affect.population import build_population
+    from social_affect.worlds import grid_world
+
+    world = grid_world(10, 10)
+    n = world.num_nodes
+    uniform = np.full(n + 1, 1.0 / (n + 1))
+    tables = build_population(world, [AgentSpec(prior=Prior.given(uniform, True))]).groups[0].tables
+    rng = np.random.default_rng(2)
+    g = rng.random((agents, 1, n))
+    current = rng.integers(0, n, size=agents)
+    gammas, horizons = np.full(agents, 16.0), np.full(agents, horizon)
+    scratch = Scratch()
+    plan_batch(g, current, tables, gammas, horizons, scratch)
+    calls, start = 0, time.perf_counter()
+    while True:
+        plan_batch(g, current, tables, gammas, horizons, scratch)
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls * agents / elapsed
+
+
+def measure(kind: str, seconds: float) -> float:
+    """One figure by name: ``step``, ``paper_batch`` or ``grid_batch`` (H = 4, 1,000 agents)."""
+    if kind == "step":
+        model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
+        return steps_per_second(model, AgentSpec(horizon=4), "recursion", seconds)
+    if kind == "paper_batch":
+        model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
+        return batched_planning_rate(model, 4, 1000, seconds)
+    return grid_planning_rate(1000, seconds)
+
+
+def before_checkout(directory: Path) -> Path | None:
+    """The ``social_affect`` package at :data:`BEFORE`, extracted under ``directory``."""
+    root = Path(__file__).resolve().parents[1]
+    archive = subprocess.run(
+        ["git", "-C", str(root), "archive", BEFORE, "social_affect"],
+        capture_output=True,
+        check=False,
+    )
+    if archive.returncode != 0:
+        return None
+    subprocess.run(["tar", "-x", "-C", str(directory)], input=archive.stdout, check=True)
+    return directory
+
+
+def measure_before(checkout: Path, kind: str, seconds: float) -> float:
+    """:func:`measure` in a subprocess that imports ``social_affect`` from ``checkout``."""
+    env = dict(os.environ, PYTHONPATH=str(checkout))
+    command = [sys.executable, __file__, "--worker", kind, "--seconds", str(seconds)]
+    out = subprocess.run(command, env=env, capture_output=True, text=True, check=True).stdout
+    origin, rate = out.split()
+    if not origin.startswith(str(checkout)):
+        raise RuntimeError(f"the before side imported social_affect from {origin}")
+    return float(rate)
+
+
+def before_after_table(seconds: float) -> None:
+    """The step and the batched recursion, before (:data:`BEFORE`) and after, alternating."""
+    from threadpoolctl import threadpool_limits
+
+    with tempfile.TemporaryDirectory() as tmp:
+        checkout = before_checkout(Path(tmp))
+        if checkout is None:
+            print(f"\nbefore/after: commit {BEFORE} is not in this repository; skipped")
+            return
+        kinds = {
+            "step": "agent-step, paper model, H = 4 (agent-steps/s)",
+            "paper_batch": "node EFE + recursion, paper model, 1,000 agents (agent-plans/s)",
+            "grid_batch": "plan_batch, 10x10 grid, 1,000 agents (agent-plans/s)",
+        }
+        best = {(kind, side): 0.0 for kind in kinds for side in ("before", "after")}
+        with threadpool_limits(limits=1, user_api="blas"):
+            for _ in range(ROUNDS):
+                for kind in kinds:
+                    old = measure_before(checkout, kind, seconds)
+                    new = measure(kind, seconds)
+                    best[kind, "before"] = max(best[kind, "before"], old)
+                    best[kind, "after"] = max(best[kind, "after"], new)
+    print(f"\nbefore ({BEFORE}) / after, alternating, best of {ROUNDS} rounds, one BLAS thread")
+    print(f"{'':66} {'before':>10} {'after':>10} {'speed-up':>9}")
+    for kind, what in kinds.items():
+        old, new = best[kind, "before"], best[kind, "after"]
+        print(f"{what:66} {old:>10,.0f} {new:>10,.0f} {new / old:>8.2f}x")
+    step = best["step", "after"]
+    verdict = "meets" if 1e3 / step <= TARGET_MS else "misses"
+    print(
+        f"before/after: agent-step at H = 4 {1e3 / best['step', 'before']:.3f} -> "
+        f"{1e3 / step:.3f} ms ({verdict} the {TARGET_MS} ms target); plan_batch at 1,000 agents "
+        f"{1e6 / best['grid_batch', 'after']:.2f} us/agent-plan on the 10x10 grid, "
+        f"{1e6 / best['paper_batch', 'after']:.2f} on the paper model (node EFE included)"
+    )
 
 
 def population_rate(agents: int, tom: bool, seconds: float) -> tuple[float, float, float]:
@@ -133,7 +246,19 @@ def main() -> None:
     parser.add_argument("--horizons", type=int, nargs="+", default=[1, 2, 3, 4])
     parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     parser.add_argument("--population-only", action="store_true", help="only the batched step")
+    parser.add_argument(
+        "--skip-enumerator", action="store_true", help="no enumerator column (H = 4: ~10 s/step)"
+    )
+    parser.add_argument("--no-before", action="store_true", help="no before/after table")
+    parser.add_argument(
+        "--worker", choices=["step", "paper_batch", "grid_batch"], help=argparse.SUPPRESS
+    )
     args = parser.parse_args()
+    if args.worker:  # one figure for before_after_table, from whichever social_affect is found
+        import social_affect
+
+        print(Path(social_affect.__file__).resolve(), measure(args.worker, args.seconds))
+        return
     if args.population_only:
         population_table(args.seconds)
         return
@@ -146,11 +271,14 @@ def main() -> None:
     for horizon in args.horizons:
         agent = AgentSpec(horizon=horizon)
         fast = steps_per_second(model, agent, "recursion", args.seconds)
-        slow = steps_per_second(model, agent, "enumerate", args.seconds)
-        print(
-            f"{horizon:>2} {13**horizon:>9} {fast:>18.0f} {1e3 / fast:>8.3f} {slow:>19.1f} "
-            f"{1e3 / slow:>9.2f} {fast / slow:>7.0f}x"
-        )
+        if args.skip_enumerator:
+            print(f"{horizon:>2} {13**horizon:>9} {fast:>18.0f} {1e3 / fast:>8.3f}")
+        else:
+            slow = steps_per_second(model, agent, "enumerate", args.seconds, min_steps=1)
+            print(
+                f"{horizon:>2} {13**horizon:>9} {fast:>18.0f} {1e3 / fast:>8.3f} {slow:>19.1f} "
+                f"{1e3 / slow:>9.2f} {fast / slow:>7.0f}x"
+            )
         if horizon == 4:
             verdict = "meets" if 1e3 / fast <= TARGET_MS else "misses"
             print(
@@ -158,10 +286,13 @@ def main() -> None:
                 f"{TARGET_MS} ms target"
             )
     print("\nrecursion batched over agents (planning only, horizon 4)")
-    print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9}")
+    print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9} {'10x10 grid':>14} {'us/agent':>9}")
     for agents in (1, 10, 100, 1000):
         rate = batched_planning_rate(model, 4, agents, args.seconds / 2)
-        print(f"{agents:>7} {rate:>14.0f} {1e6 / rate:>9.2f}")
+        grid = grid_planning_rate(agents, args.seconds / 2)
+        print(f"{agents:>7} {rate:>14.0f} {1e6 / rate:>9.2f} {grid:>14.0f} {1e6 / grid:>9.2f}")
+    if not args.no_before:
+        before_after_table(args.seconds)
     population_table(args.seconds)
 
 

@@ -37,7 +37,8 @@ def _check_obs(model: GenerativeModel, obs: Sequence[int]) -> tuple[int, ...]:
 def _check_beliefs(model: GenerativeModel, qs: Sequence[np.ndarray], what: str) -> None:
     if len(qs) != len(model.B):
         raise ValueError(f"{what} needs one marginal per factor ({len(model.B)}), got {len(qs)}")
-    for f, (q, size) in enumerate(zip(qs, model.num_states, strict=True)):
+    for f, (q, b) in enumerate(zip(qs, model.B, strict=True)):
+        size = b.shape[0]
         if np.shape(q) != (size,):
             raise ValueError(f"{what}[{f}] must have shape ({size},), got {np.shape(q)}")
 
@@ -85,7 +86,7 @@ def joint_likelihood(model: GenerativeModel, obs: Sequence[int]) -> np.ndarray:
     computed once per model and observation and shared between calls, read-only.
     """
     obs = _check_obs(model, obs)
-    if math.prod(model.num_states) <= CACHED_LIKELIHOOD_SIZE:
+    if _keeps_likelihoods(model):
         return _cached_likelihood(model, obs)
     return _likelihood(model, obs)
 
@@ -101,6 +102,11 @@ def _likelihood(model: GenerativeModel, obs: tuple[int, ...]) -> np.ndarray:
     return likelihood
 
 
+@lru_cache(maxsize=64)
+def _keeps_likelihoods(model: GenerativeModel) -> bool:
+    return math.prod(model.num_states) <= CACHED_LIKELIHOOD_SIZE
+
+
 @lru_cache(maxsize=256)
 def _cached_likelihood(model: GenerativeModel, obs: tuple[int, ...]) -> np.ndarray:
     likelihood = _likelihood(model, obs)
@@ -110,6 +116,8 @@ def _cached_likelihood(model: GenerativeModel, obs: tuple[int, ...]) -> np.ndarr
 
 def joint_distribution(qs: Sequence[np.ndarray]) -> np.ndarray:
     """The product ``q_0 ⊗ q_1 ⊗ ...``, shape ``(S_0, ..., S_{F-1})``."""
+    if len(qs) == 2:  # the search model: one outer product (1 * q_0 is q_0 exactly)
+        return np.multiply.outer(np.asarray(qs[0], dtype=float), qs[1])
     joint = np.ones(())
     for q in qs:
         joint = np.multiply.outer(joint, q)

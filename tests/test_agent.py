@@ -228,3 +228,51 @@ def test_agent_step_refuses_a_bad_prior_before_any_work(s3_model, scale, message
     prior = (s3_model.D[0], s3_model.D[1] * scale)
     with pytest.raises(ValueError, match=rf"prior over factor 1 \('object'\) .*{message}"):
         agent_step(s3_model, AgentSpec(), prior, (0, NOT_VISIBLE), np.random.default_rng(0))
+
+
+def _reference_readout(model, prior, qs, obs, m=1, f=1):
+    """The readout as first written: each formula through the array functions of emotion."""
+    from social_affect import emotion
+
+    mixed = [prior[g] if g == f else qs[g] for g in range(len(qs))]
+    p_outcome = model.A_full[m]
+    for q in reversed(mixed):
+        p_outcome = p_outcome @ q
+    u = float(emotion.utility(obs[m], model.log_C[m]))
+    eu = float(emotion.expected_utility(p_outcome, model.log_C[m]))
+    h = float(emotion.entropy(qs[f]))
+    a = float(emotion.arousal(h, model.num_states[f]))
+    radius, angle = emotion.polar(u - eu, a)
+    return (u, eu, u - eu, h, a, float(radius), float(angle), emotion.label_of(angle))
+
+
+def test_step_equals_the_reference_composition_bit_for_bit_and_the_enumerator(s3_model):
+    # the step's one-time layout and scalar readout against exact_posterior, the array
+    # readout and the enumerating planner, along a stochastic walk
+    from dataclasses import astuple
+
+    from social_affect.planning import action_marginals, select_action
+
+    agent = AgentSpec(horizon=2, gamma=4.0)
+    prior, obs = s3_model.D, (0, NOT_VISIBLE)
+    rng, replay = np.random.default_rng(9), np.random.default_rng(9)
+    for _ in range(6):
+        step = agent_step(s3_model, agent, prior, obs, rng)
+        joint, _ = exact_posterior(s3_model, prior, obs)
+        qs = marginals(joint)
+        for got, expected in zip(step.qs, qs, strict=True):
+            np.testing.assert_array_equal(got, expected)
+        assert astuple(step.readout) == _reference_readout(s3_model, prior, qs, obs)
+        slow = action_marginals(s3_model, qs, 2, 4.0, method="enumerate")[0]
+        np.testing.assert_allclose(step.marginal, slow, rtol=0, atol=1e-12)
+        assert step.action == select_action(step.marginal, agent.alpha, replay)
+        prior = next_prior(s3_model, step.qs, step.action)
+        node = int(np.argmax(prior[0]))
+        obs = (node, NOT_VISIBLE if node != 6 else 0)
+
+
+def test_readout_index_given_as_a_bool_is_refused_after_a_cached_int(s3_model):
+    # the per-model layout is cached by (model, modality, factor): True must not hit 1's entry
+    agent_step(s3_model, AgentSpec(), s3_model.D, (0, NOT_VISIBLE), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="readout_factor must be an integer"):
+        read_affect(s3_model, s3_model.D, s3_model.D, (0, NOT_VISIBLE), readout_factor=True)

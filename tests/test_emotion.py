@@ -490,3 +490,17 @@ def test_seeing_the_object_is_better_than_expected():
     p_vis = (0.95 * math.exp(5.0) + 12 * 0.05) / z
     assert readout.valence == pytest.approx(1.0 - p_vis, abs=1e-12)
     assert readout.valence > 0
+
+
+def test_polar_label_is_polar_and_label_of_bit_for_bit():
+    from social_affect.emotion import SECTOR_UPPER_EDGES_DEG, polar_label
+
+    rng = np.random.default_rng(4)
+    edges = np.radians(SECTOR_UPPER_EDGES_DEG)
+    points = [(0.0, 0.0), (-0.0, 0.0), (-1.0, -0.0), (1e-13, -1e-13), (-1.0, 0.0), (0.0, -2.0)]
+    points += [(np.cos(e), np.sin(e)) for e in edges]  # on (or one rounding off) the edges
+    points += [tuple(p) for p in rng.normal(size=(200, 2)) * rng.choice([1e-3, 1.0, 5.0])]
+    for v, a in points:
+        radius, angle = emotion.polar(v, a)
+        expected = (float(radius), float(angle), emotion.label_of(float(angle)))
+        assert polar_label(v, a) == expected

@@ -410,3 +410,17 @@ def test_predict_validates_actions(paper_s3_model, actions, message):
     m = paper_s3_model
     with pytest.raises(ValueError, match=message):
         predict(m, m.D, actions)
+
+
+def test_joint_likelihood_is_shared_read_only_and_joint_distribution_has_one_product():
+    rng = np.random.default_rng(2)
+    model, _, obs = random_model(2, 2)
+    first, again = joint_likelihood(model, obs), joint_likelihood(model, obs)
+    assert first is again and not first.flags.writeable
+    expected = np.ones(model.num_states)
+    for a_full, o in zip(model.A_full, obs, strict=True):
+        expected = expected * a_full[o]
+    np.testing.assert_array_equal(first, expected)
+    qs = [rng.dirichlet(np.ones(s)) for s in (3, 4)]
+    looped = np.multiply.outer(np.multiply.outer(np.ones(()), qs[0]), qs[1])
+    np.testing.assert_array_equal(joint_distribution(qs), looped)

@@ -511,3 +511,98 @@ def test_log_path_keeps_its_precision_at_huge_gamma_times_G(name, horizon):
         if case > 0:  # random beliefs: no exact ties
             slow = action_marginals(model, qs, horizon, 1e4, method="enumerate")[0]
             np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9)
+
+
+# --- the fast paths against the reference paths ---------------------------------------------
+
+
+def _worlds_and_tables():
+    from social_affect.planning import node_tables
+    from social_affect.worlds import grid_world, ring_world
+
+    rng = np.random.default_rng(5)
+    out = [(paper_world(), node_tables(scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())))]
+    for world in (grid_world(5, 5), ring_world(27)):  # path-tree depths 1 and 2
+        out.append((world, node_tables(search_on(world, rng))))
+    return out
+
+
+def test_node_efe_equals_the_enumerators_one_step_efe():
+    # the enumerator's per-joint-state tables (EfeTables) on e_j (x) q, minus node_efe, is one
+    # constant (the location modality's utility, the same at every node)
+    from social_affect.planning import efe_tables, node_tables
+
+    rng = np.random.default_rng(3)
+    for world in (paper_world(), random_world(6, 0.5, rng)):
+        model = search_on(world, rng, extra_modality=True)
+        tables = node_tables(model)
+        n, x = model.num_states
+        q = rng.dirichlet(np.full(x, 0.5), size=7)
+        q[0] = np.eye(x)[2]  # a certain belief: 0 ln 0 terms
+        joint = (np.eye(n)[None, :, :, None] * q[:, None, None, :]).reshape(7 * n, n * x)
+        reference = efe_tables(model).step_efe(joint).reshape(7, n)
+        difference = reference - tables.node_efe(q)
+        np.testing.assert_allclose(difference, difference[0, 0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("uniform", [False, True])
+def test_fast_recursion_equals_the_log_space_reference(uniform):
+    # per-agent gamma and H mixes (and one gamma, one H for all), static and per-step g, one
+    # row and many: the probability-space recursion against the exact log-sum-exp one
+    rng = np.random.default_rng(17 + uniform)
+    for _, tables in _worlds_and_tables():
+        n, k = tables.num_states, 24
+        current = rng.integers(0, n, size=k)
+        gamma = np.full(k, 16.0) if uniform else rng.choice([0.5, 4.0, 16.0, 64.0], size=k)
+        horizon = np.full(k, 4) if uniform else rng.integers(1, 7, size=k)
+        for steps in (1, int(horizon.max())):
+            g = rng.normal(size=(k, steps, n))
+            _, marginal, failed = planning.plan_batch(g, current, tables, gamma, horizon)
+            assert not failed.any()
+            reference = np.exp(recursion._log_recursion(g, current, tables, gamma, horizon))
+            np.testing.assert_allclose(marginal, reference, rtol=0, atol=1e-12)
+            for i in (0, k - 1):  # one agent alone: the single-row path
+                alone = recursion.plan_rows(
+                    g[i : i + 1],
+                    current[i : i + 1],
+                    tables,
+                    gamma[i : i + 1],
+                    horizon[i : i + 1],
+                    planning.Scratch(),
+                )[1]
+                np.testing.assert_allclose(alone[0], reference[i], rtol=0, atol=1e-12)
+
+
+def test_batch_underflow_check_finds_the_same_rows_as_per_row_minima():
+    # the first pass checks the whole batch (or skips the checks where a bound rules underflow
+    # out); it must give bit for bit the values, and the failed rows, of per-row tracking
+    rng = np.random.default_rng(23)
+    for _, tables in _worlds_and_tables():
+        n, k = tables.num_states, 16
+        current = rng.integers(0, n, size=k)
+        horizon = rng.integers(1, 6, size=k)
+        g = rng.normal(size=(k, 1, n))
+        # gamma 4: the bound holds; 64: it does not, yet nothing underflows; the mix underflows
+        for gamma in (np.full(k, 4.0), np.full(k, 64.0), rng.choice([4.0, 300.0, 1e5], size=k)):
+            args = (g, current, tables, gamma, horizon, planning.Scratch())
+            with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+                values, failed = recursion._linear_recursion_core(*args)
+                rows, lowest = recursion._recursion_pass(*args, True)
+            np.testing.assert_array_equal(failed, ~(lowest > 0.0))
+            np.testing.assert_array_equal(values[~failed], rows[~failed])
+        assert failed.any() and not failed.all()  # the mixed gammas exercised both passes
+
+
+@pytest.mark.parametrize("horizon", [1, 2, 3])
+def test_recursion_marginal_equals_the_enumerator(horizon):
+    from social_affect.planning.dispatch import recursion_marginal
+
+    rng = np.random.default_rng(31 + horizon)
+    model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
+    for gamma in (0.5, 4.0, 16.0, 64.0) if horizon < 3 else (64.0,):  # H = 3: 2,197 policies
+        qs = (np.eye(13)[rng.integers(13)], _belief(rng, 14))
+        fast = recursion_marginal(model, qs, horizon, gamma)
+        slow = action_marginals(model, qs, horizon, gamma, method="enumerate")[0]
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+    unknown = (np.full(13, 1 / 13), model.D[1])
+    assert recursion_marginal(model, unknown, horizon, 16.0) is None

@@ -242,7 +242,7 @@ def _shifted_log_weights(
     Written into ``out`` (shape of ``node_efe``) when given.
     """
     shifted = np.subtract(node_efe, node_efe.min(axis=2, keepdims=True), out=out)
-    shifted *= -gamma[:, None, None]
+    shifted *= -gamma[0] if gamma.shape[0] == 1 else -gamma[:, None, None]
     return shifted
 
 
