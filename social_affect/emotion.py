@@ -110,7 +110,7 @@ def valence(outcome: np.ndarray | int, p_outcome: np.ndarray, log_c: np.ndarray)
 def entropy(q: np.ndarray) -> np.ndarray:
     """Shannon entropy in nats along the last axis (``0 log 0 = 0``)."""
     q = np.asarray(q, dtype=float)
-    log_q = np.log(q, out=np.zeros_like(q), where=q > 0)
+    log_q = np.log(np.where(q > 0, q, 1.0))  # ln 1 = 0 exactly where q = 0
     return -(q * log_q).sum(axis=-1)
 
 

@@ -543,6 +543,12 @@ def test_node_efe_equals_the_enumerators_one_step_efe():
         reference = efe_tables(model).step_efe(joint).reshape(7, n)
         difference = reference - tables.node_efe(q)
         np.testing.assert_allclose(difference, difference[0, 0], rtol=0, atol=1e-12)
+        # and bit for bit the formula as first written (the reference step's traces use it)
+        from social_affect.emotion import entropy
+
+        qo = np.einsum("ojx,kx->kjo", tables.likelihood, q)
+        first = -(entropy(qo) - q @ tables.outcome_entropy.T) - q @ tables.utility.T
+        np.testing.assert_array_equal(tables.node_efe(q), first)
 
 
 @pytest.mark.parametrize("uniform", [False, True])
@@ -606,3 +612,31 @@ def test_recursion_marginal_equals_the_enumerator(horizon):
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
     unknown = (np.full(13, 1 / 13), model.D[1])
     assert recursion_marginal(model, unknown, horizon, 16.0) is None
+
+
+def test_short_axis_reductions_give_numpys_bits():
+    # the recursion's column-loop min and sum must be bit for bit numpy's reductions (the
+    # population's traces depend on the marginal's last bits through the draw)
+    rng = np.random.default_rng(6)
+    for shape in [(1000, 5), (7, 3, 4), (100, 1, 13), (50, 25, 5), (3, 7), (10, 1), (4, 40)]:
+        x = rng.normal(size=shape) * rng.choice([1e-8, 1.0, 1e8], size=shape)
+        np.testing.assert_array_equal(recursion.last_axis_min(x), x.min(axis=-1))
+        np.testing.assert_array_equal(recursion.last_axis_sum(x), x.sum(axis=-1))
+    x = rng.normal(size=(100, 25, 5))[:, ::2]  # a strided view
+    np.testing.assert_array_equal(recursion.last_axis_sum(x), x.sum(axis=-1))
+    x[3, 0, 4] = np.nan
+    np.testing.assert_array_equal(recursion.last_axis_min(x), x.min(axis=-1))
+
+
+def test_draw_control_is_cumsum_and_searchsorted():
+    # the draw in Python (accumulate, bisect) against the numpy formulation it replaced
+    from social_affect.planning.selection import draw_control
+
+    rng = np.random.default_rng(12)
+    for _ in range(300):
+        marginal = rng.dirichlet(np.full(int(rng.integers(1, 30)), rng.choice([0.1, 1.0])))
+        alpha, draw = float(rng.choice([0.5, 1.0, 16.0])), float(rng.random())
+        cdf = np.cumsum((marginal / marginal.max()) ** alpha)
+        expected = min(np.searchsorted(cdf, draw * cdf[-1], side="right"), cdf.size - 1)
+        assert draw_control(marginal, alpha, draw) == expected
+    assert draw_control(np.array([0.5, 0.5]), 1.0, 0.5) == 1  # exactly on the step: "right"

@@ -13,6 +13,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..model import GenerativeModel
+from .reductions import last_axis_min, last_axis_sum
 from .tables import NodeTables, controllable_factor
 
 _ONE_HOT_TOLERANCE = 1e-12
@@ -241,7 +242,7 @@ def _shifted_log_weights(
     common to every node of a step is common to every policy and cancels in the marginal.
     Written into ``out`` (shape of ``node_efe``) when given.
     """
-    shifted = np.subtract(node_efe, node_efe.min(axis=2, keepdims=True), out=out)
+    shifted = np.subtract(node_efe, last_axis_min(node_efe)[..., None], out=out)
     shifted *= -gamma[0] if gamma.shape[0] == 1 else -gamma[:, None, None]
     return shifted
 
@@ -363,7 +364,7 @@ def _recursion_pass(
     # values: w_0 Z_1 at the successors of the current node; T[current, j] controls lead to
     # successor j, and every successor is reached by some control
     track(values)
-    values /= (values * tables.successor_counts[current]).sum(axis=1, keepdims=True)
+    values /= last_axis_sum(values * tables.successor_counts[current])[:, None]
     return values, lowest
 
 
@@ -383,7 +384,7 @@ def _path_tree_steps(
     for level in range(depth, 0, -1):
         _, counts = tables.path_tree(level + 1)
         values *= counts[current]
-        z_level = values.reshape(num_agents, -1, width).sum(axis=2)
+        z_level = last_axis_sum(values.reshape(num_agents, -1, width))
         if rescale:
             z_level /= z_level.max(axis=1, keepdims=True)
         track(z_level)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import bisect
+import itertools
+
 import numpy as np
 
 TIE_TOLERANCE = 1e-9
@@ -71,9 +74,11 @@ def select_from_draw(marginal: np.ndarray, alpha: float, draw: float) -> int:
 def draw_control(marginal: np.ndarray, alpha: float, draw: float) -> int:
     """:func:`select_from_draw` on a marginal known to be valid (a float vector, finite,
     non-negative, not all zero): the planner's own output, unchecked."""
-    weights = (marginal / marginal.max()) ** alpha
-    cdf = np.cumsum(weights)
-    return int(min(np.searchsorted(cdf, draw * cdf[-1], side="right"), cdf.size - 1))
+    weights = ((marginal / marginal.max()) ** alpha).tolist()
+    # np.cumsum and searchsorted(side="right") in Python: the same left-to-right sums and the
+    # same first index whose cumulative weight exceeds the target, without two numpy calls
+    cdf = list(itertools.accumulate(weights))
+    return min(bisect.bisect_right(cdf, draw * cdf[-1]), len(cdf) - 1)
 
 
 def _check_marginal(marginal: np.ndarray) -> np.ndarray:

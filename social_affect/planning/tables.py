@@ -17,6 +17,7 @@ from ..emotion import entropy
 from ..inference import joint_distribution
 from ..model import GenerativeModel
 from .efe import _joint_outcome_likelihood, _utility_per_state
+from .reductions import last_axis_sum
 
 
 def controllable_factor(model: GenerativeModel) -> int | None:
@@ -209,10 +210,6 @@ class NodeTables:
     def node_efe(self, q_other: np.ndarray) -> np.ndarray:
         """One-step EFE of standing at each j, for a batch of beliefs over the other factors.
 
-        ``g(j) = -(H[Q(o | j)] - E_q[H[P(o | j, x')]]) - E_q[U(j, x')]``, computed as
-        ``sum_o Q(o | j) ln Q(o | j) + q · (H[P(o | j, x')] - U(j, x'))``: two products with
-        tables laid out once per model (:attr:`efe_layout`).
-
         Parameters
         ----------
         q_other : np.ndarray, shape (K, X')
@@ -222,24 +219,12 @@ class NodeTables:
         -------
         np.ndarray, shape (K, N)
         """
-        likelihood_t, cost_t = self.efe_layout
-        num_outcomes, n, _ = self.likelihood.shape
-        qo = (q_other @ likelihood_t).reshape(q_other.shape[0], num_outcomes, n)  # (K, O', N)
-        plogp = np.log(qo, out=np.zeros_like(qo), where=qo > 0)
+        qo = np.einsum("ojx,kx->kjo", self.likelihood, q_other)
+        # entropy(qo) with 0 ln 0 = 0 (ln 1 = 0 where Q(o | j) = 0), the same bits, fewer calls
+        plogp = np.log(np.where(qo > 0, qo, 1.0))
         plogp *= qo
-        g = plogp.sum(axis=1)
-        g += q_other @ cost_t
-        return g
-
-    @cached_property
-    def efe_layout(self) -> tuple[np.ndarray, np.ndarray]:
-        """The node EFE's tables: the likelihood as (X', O' N) and ``(H - U).T`` as (X', N)."""
-        num_outcomes, n, x = self.likelihood.shape
-        likelihood_t = np.ascontiguousarray(self.likelihood.reshape(num_outcomes * n, x).T)
-        cost_t = np.ascontiguousarray((self.outcome_entropy - self.utility).T)
-        for array in (likelihood_t, cost_t):
-            array.setflags(write=False)
-        return likelihood_t, cost_t
+        information_gain = -last_axis_sum(plogp) - q_other @ self.outcome_entropy.T
+        return -information_gain - q_other @ self.utility.T
 
 
 def _successor_tables(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
