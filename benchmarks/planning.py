@@ -44,42 +44,60 @@ BEFORE = "0ee8564"  # the commit before the planning speed-up (issue 18)
 ROUNDS = 3  # before/after alternate this many times; the best round of each is kept
 
 
-def steps_per_second(model, agent, planner: str, seconds: float, min_steps: int = 3) -> float:
-    """Repeat one agent-step for about ``seconds`` and return the rate."""
+def timed_rate(call, seconds: float, min_calls: int = 3) -> tuple[float, float]:
+    """Repeat ``call()`` for about ``seconds``: calls per second by the wall clock and by this
+    process's CPU time (steadier when other work loads the machine)."""
+    calls, start, start_cpu = 0, time.perf_counter(), time.process_time()
+    while True:
+        call()
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if calls >= min_calls and elapsed >= seconds:
+            return calls / elapsed, calls / max(time.process_time() - start_cpu, 1e-9)
+
+
+def step_rates(model, agent, planner: str, seconds: float, min_steps: int = 3):
+    """Agent-steps per second (wall, CPU), one agent-step repeated for about ``seconds``."""
     rng = np.random.default_rng(0)
     obs = (0, 1)  # at node 0, object not visible
     agent_step(model, agent, model.D, obs, rng, planner=planner)  # warm caches
-    steps, start = 0, time.perf_counter()
-    while True:
-        agent_step(model, agent, model.D, obs, rng, planner=planner)
-        steps += 1
-        elapsed = time.perf_counter() - start
-        if steps >= min_steps and elapsed >= seconds:
-            return steps / elapsed
+    return timed_rate(
+        lambda: agent_step(model, agent, model.D, obs, rng, planner=planner), seconds, min_steps
+    )
 
 
-def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> float:
-    """Agent-plans per second with ``agents`` agents planning in one call (node EFE included)."""
+def steps_per_second(model, agent, planner: str, seconds: float, min_steps: int = 3) -> float:
+    """Repeat one agent-step for about ``seconds`` and return the rate (wall clock)."""
+    return step_rates(model, agent, planner, seconds, min_steps)[0]
+
+
+def batched_planning_rates(model, horizon: int, agents: int, seconds: float):
+    """Agent-plans per second (wall, CPU), ``agents`` agents planning in one call, the node
+    EFE included."""
     tables = node_tables(model)
     rng = np.random.default_rng(1)
     beliefs = rng.dirichlet(np.ones(model.num_states[1]), size=agents)
     current = rng.integers(0, model.num_states[0], size=agents)
     gammas = np.full(agents, 16.0)  # one precision and one horizon per agent, as a population has
     horizons = np.full(agents, horizon)
-    calls, start = 0, time.perf_counter()
-    while True:
+
+    def plan() -> None:
         g = tables.node_efe(beliefs)[:, None, :]  # the object belief is static: one step
         recursive_log_marginals(g, current, tables, gammas, horizons)
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return calls * agents / elapsed
+
+    wall, cpu = timed_rate(plan, seconds, 1)
+    return wall * agents, cpu * agents
 
 
-def grid_planning_rate(agents: int, seconds: float, horizon: int = 4) -> float:
-    """Agent-plans per second of :func:`plan_batch` as the population step calls it: the
-    10 x 10 grid's tables, per-agent gamma and H arrays, a reused Scratch, one BLAS thread
-    (the caller's); the per-node EFE is given (the population computes its own)."""
+def batched_planning_rate(model, horizon: int, agents: int, seconds: float) -> float:
+    """Agent-plans per second (wall clock) of :func:`batched_planning_rates`."""
+    return batched_planning_rates(model, horizon, agents, seconds)[0]
+
+
+def grid_planning_rates(agents: int, seconds: float, horizon: int = 4):
+    """Agent-plans per second (wall, CPU) of :func:`plan_batch` as the population step calls
+    it: the 10 x 10 grid's tables, per-agent gamma and H arrays, a reused Scratch; the
+    per-node EFE is given (the population computes its own)."""
     from social_affect.planning import Scratch, plan_batch
     from social_affect.population import build_population
     from social_affect.worlds import grid_world
@@ -94,24 +112,22 @@ def grid_planning_rate(agents: int, seconds: float, horizon: int = 4) -> float:
     gammas, horizons = np.full(agents, 16.0), np.full(agents, horizon)
     scratch = Scratch()
     plan_batch(g, current, tables, gammas, horizons, scratch)
-    calls, start = 0, time.perf_counter()
-    while True:
-        plan_batch(g, current, tables, gammas, horizons, scratch)
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= seconds:
-            return calls * agents / elapsed
+    wall, cpu = timed_rate(
+        lambda: plan_batch(g, current, tables, gammas, horizons, scratch), seconds, 1
+    )
+    return wall * agents, cpu * agents
 
 
-def measure(kind: str, seconds: float) -> float:
-    """One figure by name: ``step``, ``paper_batch`` or ``grid_batch`` (H = 4, 1,000 agents)."""
+def measure(kind: str, seconds: float) -> tuple[float, float]:
+    """One figure (wall, CPU) by name: ``step``, ``paper_batch`` or ``grid_batch`` (H = 4,
+    1,000 agents for the batches)."""
     if kind == "step":
         model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
-        return steps_per_second(model, AgentSpec(horizon=4), "recursion", seconds)
+        return step_rates(model, AgentSpec(horizon=4), "recursion", seconds)
     if kind == "paper_batch":
         model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
-        return batched_planning_rate(model, 4, 1000, seconds)
-    return grid_planning_rate(1000, seconds)
+        return batched_planning_rates(model, 4, 1000, seconds)
+    return grid_planning_rates(1000, seconds)
 
 
 def before_checkout(directory: Path) -> Path | None:
@@ -128,15 +144,15 @@ def before_checkout(directory: Path) -> Path | None:
     return directory
 
 
-def measure_before(checkout: Path, kind: str, seconds: float) -> float:
+def measure_before(checkout: Path, kind: str, seconds: float) -> tuple[float, float]:
     """:func:`measure` in a subprocess that imports ``social_affect`` from ``checkout``."""
     env = dict(os.environ, PYTHONPATH=str(checkout))
     command = [sys.executable, __file__, "--worker", kind, "--seconds", str(seconds)]
     out = subprocess.run(command, env=env, capture_output=True, text=True, check=True).stdout
-    origin, rate = out.split()
+    origin, wall, cpu = out.split()
     if not origin.startswith(str(checkout)):
         raise RuntimeError(f"the before side imported social_affect from {origin}")
-    return float(rate)
+    return float(wall), float(cpu)
 
 
 def before_after_table(seconds: float) -> None:
@@ -153,26 +169,37 @@ def before_after_table(seconds: float) -> None:
             "paper_batch": "node EFE + recursion, paper model, 1,000 agents (agent-plans/s)",
             "grid_batch": "plan_batch, 10x10 grid, 1,000 agents (agent-plans/s)",
         }
-        best = {(kind, side): 0.0 for kind in kinds for side in ("before", "after")}
+        best = {(kind, side): (0.0, 0.0) for kind in kinds for side in ("before", "after")}
         with threadpool_limits(limits=1, user_api="blas"):
             for _ in range(ROUNDS):
                 for kind in kinds:
-                    old = measure_before(checkout, kind, seconds)
-                    new = measure(kind, seconds)
-                    best[kind, "before"] = max(best[kind, "before"], old)
-                    best[kind, "after"] = max(best[kind, "after"], new)
+                    for side, rates in (
+                        ("before", measure_before(checkout, kind, seconds)),
+                        ("after", measure(kind, seconds)),
+                    ):
+                        best[kind, side] = tuple(map(max, best[kind, side], rates))
     print(f"\nbefore ({BEFORE}) / after, alternating, best of {ROUNDS} rounds, one BLAS thread")
-    print(f"{'':66} {'before':>10} {'after':>10} {'speed-up':>9}")
+    print("by the wall clock, and (in brackets) by each process's CPU time")
+    print(f"{'':66} {'before':>19} {'after':>19} {'speed-up':>15}")
     for kind, what in kinds.items():
-        old, new = best[kind, "before"], best[kind, "after"]
-        print(f"{what:66} {old:>10,.0f} {new:>10,.0f} {new / old:>8.2f}x")
-    step = best["step", "after"]
+        (old, old_cpu), (new, new_cpu) = best[kind, "before"], best[kind, "after"]
+        print(
+            f"{what:66} {old:>8,.0f} ({old_cpu:>8,.0f}) {new:>8,.0f} ({new_cpu:>8,.0f}) "
+            f"{new / old:>5.2f}x ({new_cpu / old_cpu:>5.2f}x)"
+        )
+    (step, step_cpu), (old_step, old_step_cpu) = best["step", "after"], best["step", "before"]
     verdict = "meets" if 1e3 / step <= TARGET_MS else "misses"
+    grid, grid_cpu = best["grid_batch", "after"]
+    paper, paper_cpu = best["paper_batch", "after"]
     print(
-        f"before/after: agent-step at H = 4 {1e3 / best['step', 'before']:.3f} -> "
-        f"{1e3 / step:.3f} ms ({verdict} the {TARGET_MS} ms target); plan_batch at 1,000 agents "
-        f"{1e6 / best['grid_batch', 'after']:.2f} us/agent-plan on the 10x10 grid, "
-        f"{1e6 / best['paper_batch', 'after']:.2f} on the paper model (node EFE included)"
+        f"before/after: agent-step at H = 4 {1e3 / old_step:.3f} -> {1e3 / step:.3f} ms wall "
+        f"({1e3 / old_step_cpu:.3f} -> {1e3 / step_cpu:.3f} ms CPU; {verdict} the {TARGET_MS} ms "
+        f"target by the wall clock)"
+    )
+    print(
+        f"before/after: at 1,000 agents {1e6 / grid:.2f} us/agent-plan wall "
+        f"({1e6 / grid_cpu:.2f} CPU) for plan_batch on the 10x10 grid, {1e6 / paper:.2f} "
+        f"({1e6 / paper_cpu:.2f}) for node EFE + recursion on the paper model"
     )
 
 
@@ -257,7 +284,7 @@ def main() -> None:
     if args.worker:  # one figure for before_after_table, from whichever social_affect is found
         import social_affect
 
-        print(Path(social_affect.__file__).resolve(), measure(args.worker, args.seconds))
+        print(Path(social_affect.__file__).resolve(), *measure(args.worker, args.seconds))
         return
     if args.population_only:
         population_table(args.seconds)
@@ -289,7 +316,7 @@ def main() -> None:
     print(f"{'agents':>7} {'agent-plans/s':>14} {'us/agent':>9} {'10x10 grid':>14} {'us/agent':>9}")
     for agents in (1, 10, 100, 1000):
         rate = batched_planning_rate(model, 4, agents, args.seconds / 2)
-        grid = grid_planning_rate(agents, args.seconds / 2)
+        grid = grid_planning_rates(agents, args.seconds / 2)[0]
         print(f"{agents:>7} {rate:>14.0f} {1e6 / rate:>9.2f} {grid:>14.0f} {1e6 / grid:>9.2f}")
     if not args.no_before:
         before_after_table(args.seconds)
