@@ -387,3 +387,164 @@ def tracked_posterior(
         last.update({int(j): t for j, _, _ in readings})
     q = np.exp(log_q - log_q[np.isfinite(log_q)].max())
     return q / q.sum()
+
+
+# --------------------------------------------------------------------------------------------
+# The sender's unseen path, marginalised (see "Unseen paths" in the module notes)
+# --------------------------------------------------------------------------------------------
+
+PathSighting = tuple[int, int, int, int]
+"""(sender, felt node, node now, label): one sender seen at step t, its label felt at t - 1."""
+
+
+def move_matrix(adjacency: np.ndarray) -> np.ndarray:
+    """M, the sender's moves: uniform over its node and its neighbours, shape (N, N)."""
+    allowed = np.asarray(adjacency, dtype=bool) | np.eye(len(adjacency), dtype=bool)
+    return allowed / allowed.sum(axis=1, keepdims=True)
+
+
+def path_start(num_states: int, num_nodes: int, start: int | None) -> np.ndarray:
+    """α_0(x, n, f): the sender at ``start`` (uniform over the nodes if None), f = 0, (S, N, 2)."""
+    alpha = np.zeros((num_states, num_nodes, 2))
+    if start is None:
+        alpha[:, :, 0] = 1.0 / num_nodes
+    else:
+        alpha[:, require_int("start", start, 0, num_nodes - 1), 0] = 1.0
+    return alpha
+
+
+def path_advance(alpha: np.ndarray, moves: np.ndarray, finder_leaves: float) -> np.ndarray:
+    """One move of (6): f' = f or (n = x), then M, a finder at x staying with 1 - η more.
+
+    ``alpha`` (S, N, 2) → the same at the next step, unnormalised (the moves are a
+    distribution, so its total per x is kept).
+    """
+    S, N, _ = alpha.shape
+    present = np.arange(min(S, N))
+    finder = alpha[:, :, 1].copy()
+    searcher = alpha[:, :, 0].copy()
+    on_x = finder[present, present] + searcher[present, present]  # looks at x, sees it
+    finder[present, present] = 0.0
+    searcher[present, present] = 0.0
+    out = np.empty_like(alpha)
+    out[:, :, 0] = searcher @ moves
+    out[:, :, 1] = finder @ moves
+    # a finder on the object moves with η, else stays on it
+    out[present, :, 1] += finder_leaves * on_x[:, None] * moves[present]
+    out[present, present, 1] += (1.0 - finder_leaves) * on_x
+    return out
+
+
+def path_constrain(alpha: np.ndarray, allowed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keep the nodes ``allowed`` (N,) bool and normalise per x: (α, ln of the mass kept)."""
+    alpha = alpha * np.asarray(allowed, dtype=float)[None, :, None]
+    mass = alpha.sum(axis=(1, 2))
+    if not (mass > 0).any():
+        raise ValueError("a sighting no path of the sender's moves can reach")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(mass[:, None, None] > 0, alpha / mass[:, None, None], 0.0), np.log(mass)
+
+
+def finder_display_terms(
+    agent: AgentSpec, D: np.ndarray, counts: Mapping[int, int], label: int, node: int, unknown: int
+) -> np.ndarray:
+    """``(1 - ε) 1(ℓ = ℓ̂_j(x, f, o)) + ε / K`` for every (o, x, f), shape (2, S, 2).
+
+    f = 0: j has not looked at x before this visit, its belief b_j^x of the record and u
+    unknown misses (:func:`tracked_belief`); f = 1: it has, with one sighting at x added if
+    the record holds none there (a look the observer did not see).
+    """
+    require_int("label", label, 0, NUM_LABELS - 1)
+    S = D.size
+    num_nodes = S - int(agent.prior.absent_state)
+    terms = np.empty((2, S, 2))
+    for x in range(S):
+        for f in (0, 1):
+            record, u = dict(counts), unknown
+            if f and x < num_nodes and record.get(x, 0) == 0:
+                record[x], u = 1, max(unknown - 1, 0)
+            belief = tracked_belief(agent, D, record, x, u)
+            for o in (0, 1):
+                terms[o, x, f] = _display(agent, label, predicted_label(agent, belief, node, o))
+    return terms
+
+
+def path_posterior(
+    agent: AgentSpec,
+    adjacency: np.ndarray,
+    prior: np.ndarray,
+    sightings: Sequence[Sequence[PathSighting]],
+    hidden: Sequence[np.ndarray | None],
+    num_senders: int,
+    start: int | None = None,
+    D: np.ndarray | None = None,
+    finder_leaves: float = 1.0,
+) -> np.ndarray:
+    """The tracked reader with the senders' unseen paths marginalised, (6)-(7), from labels
+    and sightings alone, step after step (the plain reference).
+
+    Parameters
+    ----------
+    agent : AgentSpec
+        The observer (detection, preference, ε; its prior's D unless ``D`` is given).
+    adjacency : np.ndarray, shape (N, N)
+        The world's graph (the senders' moves: :func:`move_matrix`).
+    prior : np.ndarray, shape (S,)
+        The observer's belief over x before the first step.
+    sightings : sequence of T steps, each a sequence of (sender, felt node, node, label)
+        Step 0 must be empty (nothing is displayed before the first move).
+    hidden : sequence of T bool arrays (N,) or None
+        Where a sender the observer did not see at step t can be (None: anywhere).
+    num_senders : int
+        Senders 0..num_senders-1, each at ``start`` (or anywhere, if None) at step 0.
+    finder_leaves : float
+        η of (6); 1: the senders move uniformly whatever they saw.
+
+    Returns
+    -------
+    np.ndarray, shape (S,)
+    """
+    prior = np.asarray(prior, dtype=float)
+    if D is None:
+        D = agent.prior.vector(prior.size - int(agent.prior.absent_state))
+    if not 0.0 < finder_leaves <= 1.0:
+        raise ValueError(f"finder_leaves (η) must be in (0, 1], got {finder_leaves}")
+    if len(hidden) != len(sightings) or (len(sightings) and len(sightings[0])):
+        raise ValueError("one hidden mask per step, and no sightings at step 0")
+    moves = move_matrix(adjacency)
+    N, S = moves.shape[0], prior.size
+    alphas = [path_start(S, N, start) for _ in range(num_senders)]
+    log_q = np.log(prior, out=np.full(S, -np.inf), where=prior > 0)
+    visits: dict = {}
+    for t in range(1, len(sightings)):
+        readings = {int(j): (int(k), int(m), int(label)) for j, k, m, label in sightings[t]}
+        groups: dict[int, list[np.ndarray]] = {}
+        for j, (k, _, label) in readings.items():
+            at_k = np.zeros(N, dtype=bool)
+            at_k[k] = True
+            alphas[j], log_moved = path_constrain(alphas[j], at_k)
+            log_q = log_q + log_moved
+            u = max(t - 1 - sum(visits.get(j, {}).values()), 0)
+            terms = finder_display_terms(agent, D, visits.get(j, {}), label, k, u)
+            weights = alphas[j][:, k, :]  # P(f | x, what was seen of j), (S, 2)
+            groups.setdefault(k, []).append((terms * weights[None]).sum(axis=2))
+            likelihood = outcome_likelihood(agent, S, k)
+            alphas[j][:, k, :] *= np.einsum("ox,oxf->xf", likelihood, terms)
+            alphas[j], _ = path_constrain(alphas[j], np.ones(N, dtype=bool))
+        for k, mixed in groups.items():  # (4): one outcome per node, the senders' displays
+            likelihood = outcome_likelihood(agent, S, k)
+            with np.errstate(divide="ignore"):
+                logs = np.log(likelihood) + np.sum([np.log(d) for d in mixed], axis=0)
+            log_q = log_q + np.logaddexp(logs[0], logs[1])
+        for j in range(num_senders):
+            if j in readings:
+                where = np.zeros(N, dtype=bool)
+                where[readings[j][1]] = True
+            else:
+                where = np.ones(N, dtype=bool) if hidden[t] is None else hidden[t]
+            moved = path_advance(alphas[j], moves, finder_leaves)
+            alphas[j], log_moved = path_constrain(moved, where)
+            log_q = log_q + log_moved
+        visits = record_visits(visits, [(j, k, label) for j, (k, _, label) in readings.items()])
+    q = np.exp(log_q - log_q[np.isfinite(log_q)].max())
+    return q / q.sum()

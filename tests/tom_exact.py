@@ -68,7 +68,7 @@ from social_affect.emotion import LABELS
 from social_affect.scenarios import search_model
 from social_affect.social import reference_step
 from social_affect.spec import AgentSpec, Prior
-from social_affect.tracked import record_visits, unknown_visits, unseen_steps
+from social_affect.tracked import path_posterior, record_visits, unknown_visits, unseen_steps
 from social_affect.worlds import World, random_world
 
 NUM_LABELS = len(LABELS)
@@ -521,10 +521,38 @@ def labels_alone_reader(case: Case) -> np.ndarray:
     return tracked_reader(case, finder_leaves=1.0)
 
 
+def paths_reader(case: Case, finder_leaves: float = 1.0) -> np.ndarray:
+    """The tracked reader with the senders' unseen paths marginalised
+    (:func:`social_affect.tracked.path_posterior`: where each sender can be when unseen,
+    farther than ``radius`` from the reader, and its start), times the reader's own
+    outcomes. Shape (S,). ``finder_leaves`` is its η (1: senders move uniformly whatever
+    they saw, as these do)."""
+    own = own_evidence(case)
+    hidden = [
+        None if case.radius is None else case.distances[node] > case.radius
+        for node in case.own_nodes
+    ]
+    sightings = [
+        [(s.sender, s.felt_node, s.node, s.label) for s in seen] for seen in case.sightings
+    ]
+    return path_posterior(
+        case.agent,
+        case.world.adjacency,
+        own / own.sum(),
+        sightings,
+        hidden,
+        case.num_others,
+        start=case.start,
+        D=case.prior,
+        finder_leaves=finder_leaves,
+    )
+
+
 READERS: Mapping[str, Reader] = {
     "like_me": like_me_reader,
     "tracked": tracked_reader,
     "tracked_eta1": labels_alone_reader,
+    "tracked_paths": paths_reader,
 }
 
 
