@@ -21,6 +21,7 @@ NUMPY_CORE = {
     "social",
     "spec",
     "tracked",
+    "tracked_paths",
     "temporal",
     "mood",
     "population",

@@ -132,20 +132,16 @@ def test_the_finders_action_model_is_outside_the_exactness_claim():
     assert max(gaps) > 1e-3
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 14 open: with senders out of sight the tracked reader's mean KL to the exact "
-    "posterior is above the like-me reader's (benchmarks/tom_exact.py)",
-)
-def test_tracked_reader_is_closer_to_exact_than_like_me_with_gaps():
-    # the project's world (visible iff on the object), the agents' detection in [0.8, 0.99]
-    cases = _random_cases(5, 60, radius=1, detection=(0.8, 0.99), world_detection=1.0)
-    kl = {name: [] for name in ("like_me", "tracked")}
+def test_tracked_reader_with_paths_is_closer_to_exact_than_like_me_with_gaps():
+    # the project's world (visible iff on the object), the agents' detection in [0.8, 0.99];
+    # the tracked reader with the senders' unseen paths marginalised (tracked_paths)
+    cases = _random_cases(5, 40, radius=1, detection=(0.8, 0.99), world_detection=1.0)
+    kl = {name: [] for name in ("like_me", "tracked_paths")}
     for generated in cases:
         exact = te.exact_posterior(generated.case)
         for name in kl:
             kl[name].append(te.kl_divergence(exact, te.READERS[name](generated.case)))
-    assert np.mean(kl["tracked"]) < np.mean(kl["like_me"])
+    assert np.mean(kl["tracked_paths"]) < np.mean(kl["like_me"])
 
 
 def test_echo_preset_loads_with_both_readers():

@@ -68,7 +68,8 @@ from social_affect.emotion import LABELS
 from social_affect.scenarios import search_model
 from social_affect.social import reference_step
 from social_affect.spec import AgentSpec, Prior
-from social_affect.tracked import path_posterior, record_visits, unknown_visits, unseen_steps
+from social_affect.tracked import record_visits, unknown_visits, unseen_steps
+from social_affect.tracked_paths import path_posterior
 from social_affect.worlds import World, random_world
 
 NUM_LABELS = len(LABELS)
@@ -521,7 +522,7 @@ def labels_alone_reader(case: Case) -> np.ndarray:
     return tracked_reader(case, finder_leaves=1.0)
 
 
-def paths_reader(case: Case, finder_leaves: float = 1.0) -> np.ndarray:
+def paths_reader(case: Case, finder_leaves: float = 1.0, **options) -> np.ndarray:
     """The tracked reader with the senders' unseen paths marginalised
     (:func:`social_affect.tracked.path_posterior`: where each sender can be when unseen,
     farther than ``radius`` from the reader, and its start), times the reader's own
@@ -545,6 +546,7 @@ def paths_reader(case: Case, finder_leaves: float = 1.0) -> np.ndarray:
         start=case.start,
         D=case.prior,
         finder_leaves=finder_leaves,
+        **options,
     )
 
 
