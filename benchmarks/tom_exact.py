@@ -11,7 +11,11 @@ For each case: KL(exact || reader) in nats, for the like-me reader (stand-in = i
 the tracked reader as the population runs it (with its finder's action model, η =
 ``FINDER_LEAVES``), and the tracked reader at η = 1 (``tracked_eta1``: the labels alone, no
 model of the finder's moves, which is these senders' action model: they move uniformly
-whatever they saw). Rows, each over the same ``--cases`` random cases:
+whatever they saw), and the tracked reader with the senders' unseen paths marginalised
+(``tracked_paths``, :mod:`social_affect.tracked_paths` at η = 1: a forward filter over each
+sender's node and looks at x under the uniform move model, restricted to where the reader
+could not see it; a reference, not yet in the population step). Rows, each over the same
+``--cases`` random cases:
 
 * ``world``: outcomes as the project's world gives them (visible iff on the object), the
   agents' detection uniform in [0.8, 0.99] (the presets use 0.95): the headline, last line;
@@ -87,7 +91,7 @@ def main(argv: list[str] | None = None) -> None:
             flush=True,
         )
         last = summary(kl)
-    print(f"KL to the exact posterior over {args.cases} cases: {last}")
+    print(f"KL to the exact posterior over {args.cases} cases (world row): {last}")
 
 
 if __name__ == "__main__":

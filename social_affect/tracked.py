@@ -63,7 +63,9 @@ the class x not in V, where j grows surer of "absent" with every look it made, a
 sender of :mod:`tests.tom_exact` does. (This is the belief of a j that knew it missed but
 not where; the true j knows where, so its belief over the present nodes is sharper than
 this one. A mean over the N^u placements is exact in this model and too costly.) With j seen
-at every step, u = 0 and the rule does nothing.
+at every step, u = 0 and the rule does nothing. :mod:`social_affect.tracked_paths` replaces
+(5) and the dwell below by a forward filter over j's unseen path (where it can have been,
+and how often it looked at x); it is a reference only, not yet in the population step.
 
 Beyond that, one exception where it matters most: a searcher that has found the object
 stays on it. So under x = k only, j may have sat

@@ -35,7 +35,11 @@ are counted in c),
 
     m_s^x(y) = sum_{v != x} P(n_s = v | x, n_s != x) P(miss | y, v),                 (8)
 
-which is μ of (5) when the occupancy is uniform (``unseen_looks = "uniform"``). Senders seen
+which is μ of (5) when the occupancy is uniform. The default takes it uniform
+(``unseen_looks = "uniform"``): over 100 random small cases of ``benchmarks/tom_exact.py``'s
+world row the filtered occupancy gave a lower 95th percentile of KL to the exact posterior
+(0.203 against 0.242) but a higher mean (0.055 against 0.046; looks with 2 levels 0.048), its
+wrong placements of a look flipping a predicted label where ε is small. Senders seen
 at one node in one step share one outcome, as in (4); α is updated with each sender's own
 (7).
 
@@ -157,13 +161,15 @@ def finder_display_terms(
     node: int,
     unseen_logs: np.ndarray,
     levels: int = LOOK_LEVELS,
+    needed: np.ndarray | None = None,
 ) -> np.ndarray:
     """``(1 - ε) 1(ℓ = ℓ̂_j(x, c, o)) + ε / K`` for every (o, x, c), shape (2, S, L).
 
     c = 0: j has not looked at x before this visit, its belief b_j^x of the record times
     the unseen looks' misses (``unseen_logs``, :func:`unseen_look_logs`, (S, S) or empty);
     c > 0: it looked c times (held at L - 1), the record's count at x raised to c (the
-    looks the observer did not see are sightings too).
+    looks the observer did not see are sightings too). Only the (x, c) cells ``needed``
+    (S, L) bool are computed (default all); the others are 1.
     """
     require_int("label", label, 0, NUM_LABELS - 1)
     S = D.size
@@ -173,8 +179,8 @@ def finder_display_terms(
         for c in range(levels if x < num_nodes else 1):
             record = dict(counts)
             seen_looks = record.get(x, 0)
-            if 0 < c < levels - 1 and seen_looks > c:
-                continue  # the path holds every recorded look: α is 0 here
+            if needed is not None and not needed[x, c]:
+                continue  # no path of j's leads here: its weight in (7) is 0
             if c:
                 record[x] = max(c, seen_looks)  # at the top level, "c or more"
             belief = tracked_belief(agent, D, record, x)
@@ -199,7 +205,7 @@ def path_posterior(
     D: np.ndarray | None = None,
     finder_leaves: float = 1.0,
     levels: int = LOOK_LEVELS,
-    unseen_looks: str = "occupancy",
+    unseen_looks: str = "uniform",
 ) -> np.ndarray:
     """The tracked reader with the senders' unseen paths marginalised, (6)-(7), from labels
     and sightings alone, step after step (the plain reference).
@@ -222,7 +228,7 @@ def path_posterior(
         η of (6); 1: the senders move uniformly whatever they saw.
     levels : int
         L, the looks at x counted (2: looked or not).
-    unseen_looks : {"occupancy", "uniform"}
+    unseen_looks : {"uniform", "occupancy"}
         Where a look with no label read is taken to be, for j's misses in (8): at the
         path model's occupancy of that step, or uniform over the N nodes (μ of (5)).
 
