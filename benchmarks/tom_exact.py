@@ -85,8 +85,10 @@ def main(argv: list[str] | None = None) -> None:
         start = time.perf_counter()
         kl, largest = measure(args.cases, args.seed, options)
         worse = int((kl["tracked"] > kl["like_me"] + 1e-12).sum())
+        paths_worse = int((kl["tracked_paths"] > kl["like_me"] + 1e-12).sum())
         print(
-            f"{row:>9}: {summary(kl)}; tracked worse in {worse}/{args.cases}; "
+            f"{row:>9}: {summary(kl)}; worse than like_me in: tracked {worse}, "
+            f"tracked_paths {paths_worse} of {args.cases}; "
             f"max |tracked_eta1 - exact| {largest:.2e} ({time.perf_counter() - start:.0f} s)",
             flush=True,
         )

@@ -35,11 +35,11 @@ are counted in c),
 
     m_s^x(y) = sum_{v != x} P(n_s = v | x, n_s != x) P(miss | y, v),                 (8)
 
-which is μ of (5) when the occupancy is uniform. The default takes it uniform
-(``unseen_looks = "uniform"``): over 100 random small cases of ``benchmarks/tom_exact.py``'s
-world row the filtered occupancy gave a lower 95th percentile of KL to the exact posterior
-(0.203 against 0.242) but a higher mean (0.055 against 0.046; looks with 2 levels 0.048), its
-wrong placements of a look flipping a predicted label where ε is small. Senders seen
+which is μ of (5) when the occupancy is uniform (``unseen_looks = "uniform"``; the default
+is the filter's occupancy). Over the 200 cases of ``benchmarks/tom_exact.py``'s headline
+row the occupancy gives a mean KL to the exact posterior of 0.035 (p95 0.157) against 0.051
+(0.203) with uniform looks; both have rare large misses (largest 2.6 nats), where a look
+placed at the wrong node flips a predicted label at small ε. Senders seen
 at one node in one step share one outcome, as in (4); α is updated with each sender's own
 (7).
 
@@ -205,7 +205,7 @@ def path_posterior(
     D: np.ndarray | None = None,
     finder_leaves: float = 1.0,
     levels: int = LOOK_LEVELS,
-    unseen_looks: str = "uniform",
+    unseen_looks: str = "occupancy",
 ) -> np.ndarray:
     """The tracked reader with the senders' unseen paths marginalised, (6)-(7), from labels
     and sightings alone, step after step (the plain reference).
@@ -228,7 +228,7 @@ def path_posterior(
         η of (6); 1: the senders move uniformly whatever they saw.
     levels : int
         L, the looks at x counted (2: looked or not).
-    unseen_looks : {"uniform", "occupancy"}
+    unseen_looks : {"occupancy", "uniform"}
         Where a look with no label read is taken to be, for j's misses in (8): at the
         path model's occupancy of that step, or uniform over the N nodes (μ of (5)).
 
