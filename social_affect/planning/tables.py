@@ -17,6 +17,7 @@ from ..emotion import entropy
 from ..inference import joint_distribution
 from ..model import GenerativeModel
 from .efe import _joint_outcome_likelihood, _utility_per_state
+from .reductions import last_axis_sum
 
 
 def controllable_factor(model: GenerativeModel) -> int | None:
@@ -69,6 +70,11 @@ class NodeTables:
         out = np.ascontiguousarray(self.transition_counts.T)
         out.setflags(write=False)
         return out
+
+    @cached_property
+    def log_largest_row_sum(self) -> float:
+        """``ln max_i sum_j T[i, j]``: Z grows by at most this per step of the recursion."""
+        return float(np.log(self.transition_counts.sum(axis=1).max()))
 
     @cached_property
     def successors(self) -> np.ndarray:
@@ -214,7 +220,10 @@ class NodeTables:
         np.ndarray, shape (K, N)
         """
         qo = np.einsum("ojx,kx->kjo", self.likelihood, q_other)
-        information_gain = entropy(qo) - q_other @ self.outcome_entropy.T
+        # entropy(qo) with 0 ln 0 = 0 (ln 1 = 0 where Q(o | j) = 0), the same bits, fewer calls
+        plogp = np.log(np.where(qo > 0, qo, 1.0))
+        plogp *= qo
+        information_gain = -last_axis_sum(plogp) - q_other @ self.outcome_entropy.T
         return -information_gain - q_other @ self.utility.T
 
 
