@@ -60,8 +60,11 @@ def check_prior(model: GenerativeModel, prior: Sequence[np.ndarray]) -> tuple[np
     _check_beliefs(model, prior, "prior")
     checked = tuple(np.asarray(q, dtype=float) for q in prior)
     for f, q in enumerate(checked):
-        # one pass for the common case: NaN fails the min, +inf the sum, -inf both
-        if not (q.min() >= 0.0 and abs(float(q.sum()) - 1.0) <= PRIOR_TOLERANCE):
+        # as Python floats (one numpy call): NaN anywhere makes the sum NaN and fails, +inf
+        # fails the sum, -inf both; the order of the sum moves it by ulps, far inside the
+        # tolerance
+        values = q.tolist()
+        if not (min(values) >= 0.0 and abs(sum(values) - 1.0) <= PRIOR_TOLERANCE):
             _explain_bad_prior(model, f, q)
     return checked
 

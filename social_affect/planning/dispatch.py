@@ -16,6 +16,7 @@ from .efe import (
     first_action_marginals,
     policy_posterior,
 )
+from .fused import fused_tables
 from .recursion import (
     _ONE_HOT_TOLERANCE,
     Scratch,
@@ -100,16 +101,23 @@ def recursion_marginal(
     if model_blocker(model) is not None:
         return None
     tables = node_tables(model)
-    q_c = qs[tables.factor]
-    if abs(float(q_c.max()) - 1.0) > _ONE_HOT_TOLERANCE:
+    q_c = qs[tables.factor].tolist()
+    top = max(q_c)
+    if not abs(top - 1.0) <= _ONE_HOT_TOLERANCE:
         return None
+    here = q_c.index(top)  # the first largest, as argmax
     if tables.static_others:
         others = [q for f, q in enumerate(qs) if f != tables.factor]
         joint = others[0] if len(others) == 1 else joint_distribution(others).ravel()
+        fused = fused_tables(model)  # small models: the recursion over Python floats
+        if fused is not None:
+            marginal = fused.marginal(joint, here, float(gamma), int(horizon))
+            if marginal is not None:
+                return np.array(marginal)
         g = tables.node_efe(joint[None])[:, None, :]  # (1, 1, N): the same at every step
     else:
         g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
-    current = np.array([int(q_c.argmax())])
+    current = np.array([here])
     rows = plan_rows(
         g, current, tables, np.array([float(gamma)]), np.array([int(horizon)]), Scratch()
     )
