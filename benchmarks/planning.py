@@ -189,12 +189,14 @@ def before_after_table(seconds: float) -> None:
         )
     (step, step_cpu), (old_step, old_step_cpu) = best["step", "after"], best["step", "before"]
     verdict = "meets" if 1e3 / step <= TARGET_MS else "misses"
+    verdict_cpu = "meets" if 1e3 / step_cpu <= TARGET_MS else "misses"
     grid, grid_cpu = best["grid_batch", "after"]
     paper, paper_cpu = best["paper_batch", "after"]
     print(
         f"before/after: agent-step at H = 4 {1e3 / old_step:.3f} -> {1e3 / step:.3f} ms wall "
-        f"({1e3 / old_step_cpu:.3f} -> {1e3 / step_cpu:.3f} ms CPU; {verdict} the {TARGET_MS} ms "
-        f"target by the wall clock)"
+        f"({1e3 / old_step_cpu:.3f} -> {1e3 / step_cpu:.3f} ms CPU); {verdict} the {TARGET_MS} ms "
+        f"target by the wall clock, {verdict_cpu} it by CPU time; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     )
     print(
         f"before/after: at 1,000 agents {1e6 / grid:.2f} us/agent-plan wall "

@@ -88,7 +88,9 @@ def read_affect(
     prior over ``readout_factor`` (the belief carried from t-1). Arousal is the normalised
     entropy of the posterior over ``readout_factor``.
     """
-    return _readout(_step_layout(model, readout_modality, readout_factor), prior, qs, obs)
+    layout = _step_layout(model, readout_modality, readout_factor)
+    emotion.utility(obs[layout.modality], layout.log_c)  # its checks of the outcome index
+    return _readout(layout, prior, qs, obs)
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,7 @@ class _StepLayout:
     factor: int
     a_readout: np.ndarray  # A_full[modality], (O_m, S_0, ..., S_{F-1})
     log_c: np.ndarray  # (O_m,)
+    log_c_values: tuple[float, ...]  # the same, as Python floats (the utility of each outcome)
     log_num_states: np.floating  # ln S of the readout factor
     controlled: int
     recursion: bool  # the model admits the exact recursion (given a known location)
@@ -123,6 +126,7 @@ def _cached_layout(model: GenerativeModel, modality: int, factor: int) -> _StepL
         factor=factor,
         a_readout=model.A_full[modality],
         log_c=model.log_C[modality],
+        log_c_values=tuple(model.log_C[modality].tolist()),
         log_num_states=np.log(num_states),
         controlled=int(np.argmax(model.num_controls)),
         recursion=recursion_blocker_of_model(model) is None,
@@ -137,7 +141,7 @@ def _readout(
     p_outcome = layout.a_readout
     for g in range(len(qs) - 1, -1, -1):  # contract the state axes, last factor first
         p_outcome = p_outcome @ (prior[g] if g == f else qs[g])
-    u = float(emotion.utility(obs[m], layout.log_c))
+    u = layout.log_c_values[obs[m]]  # emotion.utility's bits; obs was checked by inference
     eu = float(p_outcome @ layout.log_c)
     valence = u - eu
     h = float(emotion.entropy(qs[f]))
