@@ -108,7 +108,9 @@ def measure(seeds: int = SEEDS) -> dict:
         engine = _worker("engine", seeds, out)
         command = [sys.executable, "-m", "experiments.cli", *_command(seeds, out)]
         start, before = time.perf_counter(), _children_cpu()
-        subprocess.run(command, capture_output=True, text=True, check=True)
+        # run from the temporary folder: ``-m`` puts the working folder first on sys.path,
+        # and the package must come from where this interpreter imports it (PYTHONPATH)
+        subprocess.run(command, capture_output=True, text=True, check=True, cwd=tmp)
         cold, cold_cpu = time.perf_counter() - start, _children_cpu() - before
         rows = _rows(out)
         warm = _worker("warm", seeds, out)["seconds"]
