@@ -6,10 +6,12 @@ node, the object where ``world.object_schedule`` puts it that episode) and each 
 belief (from its prior D of that episode). Two things carry from one episode to the next, per
 agent:
 
-* the Dirichlet counts over the object states (:mod:`social_affect.learning`): at an
-  episode's end they take the final posterior over the object (the ``q_object`` of the
-  agent's last row of the episode) at the episode's learning rate, and the next episode's D
-  is their mean; with ``learning_rate = 0`` D never changes;
+* the Dirichlet counts over the object states (:mod:`social_affect.learning`), one ``(g, S)``
+  array per group of the population, updated for all agents at once by
+  :func:`social_affect.population.learning.update_population_counts`: at an episode's end
+  they take the final posterior over the object (the ``q_object`` of the agent's last row of
+  the episode) at the episode's learning rate, and the next episode's D is their mean; with
+  ``learning_rate = 0`` D never changes;
 * the precision belief beta (:mod:`social_affect.precision`), as ``1 / gamma`` of the agent's
   last row, so confidence built or lost in one episode starts the next. (With
   ``terminate_on_find`` an agent that has found the object is still stepped on its last
@@ -35,8 +37,14 @@ import pyarrow as pa
 
 from envs.social_search import NUM_LABELS
 from experiments.experiment import ResolvedExperiment
-from social_affect.learning import counts_prior, episode_rate, update_counts
-from social_affect.population import Beliefs, Population, initial_beliefs
+from social_affect.population import Beliefs, Population, build_population, initial_beliefs
+from social_affect.population.learning import (
+    Counts,
+    agent_row,
+    counts_priors,
+    initial_counts,
+    update_population_counts,
+)
 from social_affect.seeding import WORLD_STREAM, agent_rng, display_rng, world_rng
 from social_affect.spec import AgentSpec, Prior
 
@@ -116,33 +124,42 @@ def episode_experiment(experiment: ResolvedExperiment, episode: int) -> Resolved
     )
 
 
-def learned_specs(specs: tuple[AgentSpec, ...], counts: list[np.ndarray]) -> tuple:
+def learned_specs(specs: tuple[AgentSpec, ...], pop: Population, counts: Counts) -> tuple:
     """Each agent's settings with its prior set to its counts' mean (unchanged if it never
-    learns, so an agent with ``learning_rate = 0`` keeps its file's prior exactly)."""
+    learns, so an agent with ``learning_rate = 0`` keeps its file's prior exactly).
+
+    ``pop`` is the run's population (its groups lay out ``counts``)."""
+    priors = counts_priors(counts)
     return tuple(
         spec
         if spec.learning_rate == 0.0
-        else dataclasses.replace(spec, prior=Prior.given(counts_prior(c), spec.prior.absent_state))
-        for spec, c in zip(specs, counts, strict=True)
+        else dataclasses.replace(
+            spec, prior=Prior.given(agent_row(pop, priors, i), spec.prior.absent_state)
+        )
+        for i, spec in enumerate(specs)
     )
 
 
-def _end_of_episode(
-    table: pa.Table, specs: tuple[AgentSpec, ...], counts: list[np.ndarray]
-) -> np.ndarray:
-    """Update ``counts`` in place from the episode's trace; return each agent's next beta."""
-    agents = np.asarray(table.column("agent").to_pylist(), dtype=object)
-    valence = table.column("valence").to_numpy()
-    gamma = table.column("gamma").to_numpy()
-    q_object = table.column("q_object").to_pylist()
-    beta = np.empty(len(specs))
-    for i, spec in enumerate(specs):
-        (rows,) = np.nonzero(agents == f"agent_{i}")
-        last = rows[-1]  # rows are in (agent, t) order
-        beta[i] = 1.0 / gamma[last]
-        rate = episode_rate(spec.learning_rate, spec.learning, float(valence[rows].sum()))
-        counts[i] = update_counts(counts[i], np.asarray(q_object[last]), rate, spec.learning_forget)
-    return beta
+def _end_of_episode(table: pa.Table, pop: Population, counts: Counts) -> tuple[Counts, np.ndarray]:
+    """The counts after the episode (:func:`~social_affect.population.learning
+    .update_population_counts`, from each agent's last row's ``q_object`` and its summed
+    valence) and each agent's next beta (``1 / gamma`` of its last row)."""
+    names = np.asarray(table.column("agent").to_pylist(), dtype=object)
+    lookup = {f"agent_{i}": i for i in range(pop.num_agents)}
+    agent = np.array([lookup[name] for name in names], dtype=np.int64)
+    # rows are in (agent, t) order: an agent's last row is the one before the next agent's
+    last = np.flatnonzero(np.append(agent[1:] != agent[:-1], True))
+    if not np.array_equal(agent[last], np.arange(pop.num_agents)):
+        raise ValueError("an episode's trace must hold every agent's rows, in agent order")
+    # each agent's own rows summed by numpy's (pairwise) sum, as the per-agent reference does
+    rows = np.split(table.column("valence").to_numpy(), last[:-1] + 1)
+    valence = np.array([part.sum() for part in rows])
+    q_object = table.column("q_object").take(pa.array(last)).to_pylist()
+    q_final = tuple(
+        np.array([q_object[i] for i in group.agents.tolist()], dtype=float) for group in pop.groups
+    )
+    beta = 1.0 / table.column("gamma").to_numpy()[last]
+    return update_population_counts(pop, counts, q_final, valence), beta
 
 
 def run_episodes_table(
@@ -158,18 +175,18 @@ def run_episodes_table(
         )
 
     specs = experiment.agent_specs
-    n = experiment.num_nodes
-    counts = [spec.prior.vector(n).copy() for spec in specs]  # a_0 = D
+    pop = build_population(experiment.graph, specs)  # lays out the counts, by group
+    counts = initial_counts(pop)  # a_0 = D
     count = experiment.world.episodes
     beta = None
     tables = []
     for e in range(count):
-        start = EpisodeStart(e, count, learned_specs(specs, counts) if e else specs, beta)
+        start = EpisodeStart(e, count, learned_specs(specs, pop, counts) if e else specs, beta)
         policy = SocialPolicy(episode_experiment(experiment, e), seed, episode=start)
         drive_engine(policy, episode_world_rng(seed, e))
         table = policy.trace_table()
         tables.append(table)
-        beta = _end_of_episode(table, specs, counts)
+        counts, beta = _end_of_episode(table, pop, counts)
     return pa.concat_tables(tables)
 
 

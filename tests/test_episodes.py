@@ -8,7 +8,7 @@ import pytest
 
 from experiments.experiment import experiment_from_dict, load_experiment
 from experiments.simulation import run_one
-from social_affect.learning import counts_prior, update_counts
+from social_affect.learning import counts_prior, episode_rate, update_counts
 from social_affect.metrics import episode_curves, episode_outcomes, recovery
 from social_affect.model import visibility_likelihood
 from social_affect.plotting import learning_curve_figure
@@ -67,6 +67,33 @@ def test_the_next_prior_is_the_normalised_counts_of_the_final_posterior():
         outcome = 0 if nxt["visible"] else 1
         posterior = counts_prior(counts) * likelihood[outcome, int(nxt["node"])]
         np.testing.assert_allclose(nxt["q_object"], posterior / posterior.sum(), atol=1e-12)
+
+
+def test_a_population_learns_each_agent_by_the_per_agent_reference():
+    # three agents, two groups (S = 14 and 13), fixed and valence learning, with forgetting
+    each = [
+        {"index": 1, "learning": "valence", "learning_rate": 0.6, "learning_forget": 0.2},
+        {"index": 2, "prior": "uniform_no_absent", "learning": "valence", "learning_rate": 2.0},
+    ]
+    experiment = _experiment(agents={"count": 3, "each": each})
+    frame = run_one(experiment, 4)
+    for i, spec in enumerate(experiment.agent_specs):
+        mine = frame[frame["agent"] == f"agent_{i}"]
+        s = 13 + int(spec.prior.absent_state)
+        counts = np.full(s, 1.0 / s)  # a_0 = D
+        likelihood = visibility_likelihood(13, 0.95, spec.prior.absent_state)
+        for e in range(3):
+            episode = mine[mine["episode"] == e]
+            rate = episode_rate(spec.learning_rate, spec.learning, episode["valence"].sum())
+            q = np.asarray(episode["q_object"].iloc[-1])
+            counts = update_counts(counts, q, rate, spec.learning_forget)
+            nxt = mine[(mine["episode"] == e + 1) & (mine["t"] == 0)].iloc[0]
+            posterior = counts_prior(counts) * likelihood[0 if nxt["visible"] else 1, nxt["node"]]
+            np.testing.assert_allclose(
+                nxt["q_object"], posterior / posterior.sum(), rtol=0, atol=1e-12
+            )
+    firsts = frame[(frame["episode"] == 3) & (frame["t"] == 0)]["q_object"]
+    assert not np.allclose(firsts.iloc[0], firsts.iloc[1])  # the settings did differ
 
 
 def test_beta_carries_from_the_last_row_of_one_episode_to_the_next():
