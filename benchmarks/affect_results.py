@@ -5,10 +5,20 @@ Reads the traces the ``run`` command wrote and prints, per condition, means over
 
 * ``reversal``: time to find (moves) late before the reversal (episodes 16-31), in the first
   episode after it (32), a few after (33-36) and late (48-63); gamma at the episode's end at
-  the same points; episodes after the reversal until the time to find is back within 20% of
-  the pre-reversal level (episodes 16-31), of the shortest path to the new node (4 moves),
-  and of the ``fixed`` condition's late level (its mean over episodes 48-63 and seeds: a
-  level the baseline does reach, so "faster" is measurable on this graph);
+  the same points; and episodes after the reversal until the time to find is back within 20%
+  of a level:
+
+  - the *pre-reversal level* (the run's mean over episodes 16-31): the issue's literal
+    measure; on the paper graph node 11 is 4 moves from the start and node 5 only 2, so it
+    is out of reach by the graph, and the script says so when no run meets it;
+  - the *shortest path* to the new node (4 moves), the optimum ratio;
+  - the *learned level* (added): the run's own mean time to find over episodes 48-63, the
+    level it settles at once it has learned node 11. It can always be met (some late
+    episode is at or below the mean), so it measures how fast a run settles, not how well:
+    read it beside the late level itself;
+  - the ``fixed`` condition's late level (its mean over episodes 48-63 and seeds): one
+    common level, so a condition that settles worse cannot score as fast;
+
   and the learning-curve figure (``--figure``);
 * ``affective_crowd``: per-agent time to find and success, and the spread of gamma across
   agents (the standard deviation over agents at each t, averaged over t), per seed.
@@ -23,6 +33,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from scipy import stats
 
 from social_affect.metrics import episode_curves, episode_outcomes, recovery
@@ -39,6 +50,20 @@ def _ci(values: np.ndarray) -> str:
         return f"{values.mean():.2f} (n = {values.size})" if values.size else "n = 0"
     half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size)
     return f"{values.mean():.2f} [{values.mean() - half:.2f}, {values.mean() + half:.2f}]"
+
+
+LEARNED = object()  # the level of :func:`learned_recovery`
+LATE = (48, 63)
+
+
+def learned_recovery(outcomes, tolerance: float = 0.2):
+    """:func:`social_affect.metrics.recovery` against each run's own late level: its mean
+    time to find over episodes 48-63, once it has learned the new node."""
+    parts = []
+    for _, run in outcomes.groupby(["condition", "run_id", "agent"], sort=False):
+        late = run[(run["episode"] >= LATE[0]) & (run["episode"] <= LATE[1])]
+        parts.append(recovery(run, CHANGE, tolerance, 16, float(late["time_to_find"].mean())))
+    return pd.concat(parts, ignore_index=True)
 
 
 def reversal(folder: Path, figure: Path | None) -> None:
@@ -61,16 +86,24 @@ def reversal(folder: Path, figure: Path | None) -> None:
     if len(late):
         fixed_late = float(late["time_to_find"].mean())
         levels.append((f"fixed condition's late level ({fixed_late:.2f} moves)", fixed_late))
+    levels.insert(2, ("learned level (the run's own mean over episodes 48-63)", LEARNED))
     for label, level in levels:
-        back = recovery(outcomes, CHANGE, 0.2, 16, level)
+        back = (
+            learned_recovery(outcomes)
+            if level is LEARNED
+            else recovery(outcomes, CHANGE, 0.2, 16, level)
+        )
         print(f"episodes after the reversal until within 20% of the {label}:")
         for condition, part in back.groupby("condition", sort=False):
             k = part["episodes_to_recover"].to_numpy()
             recovered = int(part["recovered"].sum())
             median = np.nanmedian(k) if recovered else float("nan")
+            if not recovered:
+                print(f"  {condition}: never reached (0/{len(part)} seeds)")
+                continue
             print(
                 f"  {condition}: recovered in {recovered}/{len(part)} seeds; median "
-                f"{median:.1f}, mean of those recovered {_ci(k)}"
+                f"{median:.1f}, mean of those recovered {_ci(k)}; level {_ci(part['level'])}"
             )
     if figure is not None:
         from social_affect.plotting import learning_curve_figure
