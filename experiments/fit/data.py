@@ -1,6 +1,16 @@
 """Recorded searches in: a traces table (Parquet or CSV) → checked trajectories, and what is
 known about the agents (the graph, the planner's horizon, the prior) from ``provenance.json``
-or the command's flags."""
+or the command's flags.
+
+What each agent saw of the others is read from the ``seen_agents``, ``seen_labels`` and
+``seen_nodes`` columns (the traces' list columns; in a CSV, one cell per row holding the
+integers separated by commas, semicolons or spaces, brackets allowed): row t's entries are
+the labels (indices into :data:`social_affect.emotion.LABELS`) the agent saw at t, who showed
+each and the node where it was felt (-1 where the world did not show it), as
+:class:`social_affect.fit.SeenRecord`. An agent's settings come from the provenance of the
+``paper`` command (its scenario's ``agent`` block) or of the ``run`` command (its condition's
+``agents`` table with the agent's ``[[agents.each]]`` overrides, by the ``condition`` column
+and the agent's number in ``agent_<i>``)."""
 
 from __future__ import annotations
 
@@ -13,7 +23,7 @@ import pandas as pd
 
 from experiments import UsageError
 from social_affect.emotion import LABELS
-from social_affect.fit import UNKNOWN, FitProblem, Trajectory, check_trajectory
+from social_affect.fit import UNKNOWN, FitProblem, SeenRecord, Trajectory, check_trajectory
 from social_affect.worlds import World, paper_world
 
 REQUIRED = ("agent", "t", "node", "visible")
@@ -29,6 +39,9 @@ class Recording:
     agent: str
     scenario: str | None
     trajectory: Trajectory
+    condition: str | None = None
+    seen: SeenRecord | None = None
+    """What it saw of the others (None: the table has no ``seen_*`` columns)."""
 
 
 def read_table(path: Path) -> pd.DataFrame:
@@ -173,10 +186,70 @@ def recordings(table: pd.DataFrame, world: World, provenance: dict | None) -> li
             check_trajectory(trajectory, world)
         except ValueError as error:
             raise UsageError(f"{run_id} {agent}: {error}") from None
+        condition = table["condition"].iloc[index[0]] if "condition" in table.columns else None
         out.append(
-            Recording(run_id, agent, None if scenario is None else str(scenario), trajectory)
+            Recording(
+                run_id,
+                agent,
+                None if scenario is None else str(scenario),
+                trajectory,
+                None if condition is None else str(condition),
+                _seen_record(table, index, rows),
+            )
         )
     return out
+
+
+SEEN_COLUMNS = ("seen_agents", "seen_labels", "seen_nodes")
+"""What an agent saw at each row: who showed a label, the label, where it was felt."""
+
+
+def _int_list(value, row: int, name: str) -> list[int]:
+    """A list cell (a Parquet list, or a CSV cell such as ``[1, 2]`` or ``1;2``) as ints."""
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return []
+    if isinstance(value, str):
+        words = value.strip().strip("[]").replace(",", " ").replace(";", " ").split()
+    else:
+        words = list(value)
+    try:
+        numbers = [float(w) for w in words]
+    except (TypeError, ValueError):
+        raise UsageError(f"row {row}: column {name!r} must list integers, got {value!r}") from None
+    if any(x != round(x) for x in numbers):
+        raise UsageError(f"row {row}: column {name!r} must list integers, got {value!r}")
+    return [int(x) for x in numbers]
+
+
+def _seen_record(table: pd.DataFrame, index: np.ndarray, rows: np.ndarray) -> SeenRecord | None:
+    """The labels one agent saw (rows ``index`` in time order), or None without the columns."""
+    present = [c for c in SEEN_COLUMNS if c in table.columns]
+    if not present:
+        return None
+    if len(present) < len(SEEN_COLUMNS):
+        missing = [c for c in SEEN_COLUMNS if c not in table.columns]
+        raise UsageError(
+            f"the table has {', '.join(present)} but no {missing[0]!r} column (what was seen "
+            f"needs all of {', '.join(SEEN_COLUMNS)})"
+        )
+    parts = {c: [] for c in ("t", *SEEN_COLUMNS)}
+    for t, i in enumerate(index.tolist()):
+        cells = [_int_list(table[c].iloc[i], int(rows[i]), c) for c in SEEN_COLUMNS]
+        if len({len(cell) for cell in cells}) != 1:
+            raise UsageError(
+                f"row {rows[i]}: seen_agents, seen_labels and seen_nodes must have one entry "
+                f"each per label seen, got {', '.join(str(len(c)) for c in cells)}"
+            )
+        labels = cells[1]
+        if any(not 0 <= k < len(LABELS) for k in labels):
+            raise UsageError(
+                f"row {rows[i]}: seen_labels must be label indices 0..{len(LABELS) - 1} "
+                f"({', '.join(LABELS)}), got {labels}"
+            )
+        parts["t"] += [t] * len(labels)
+        for c, cell in zip(SEEN_COLUMNS, cells, strict=True):
+            parts[c] += cell
+    return SeenRecord(parts["t"], parts["seen_agents"], parts["seen_labels"], parts["seen_nodes"])
 
 
 def _object_node(objects, index, rows, scenario, provenance) -> int | None:
@@ -199,11 +272,41 @@ def _scenario_block(provenance: dict | None, scenario) -> dict | None:
     return None
 
 
+def _run_agent_block(provenance: dict | None, recording: Recording) -> dict | None:
+    """The ``run`` command's settings of this agent: its condition's ``agents`` table with
+    the agent's ``[[agents.each]]`` overrides; None if the provenance has none."""
+    conditions = (provenance or {}).get("conditions")
+    if not isinstance(conditions, dict) or recording.condition not in conditions:
+        return None
+    block = conditions[recording.condition].get("agents")
+    if not isinstance(block, dict):
+        return None
+    agent = {k: v for k, v in block.items() if k not in ("count", "each")}
+    number = recording.agent.removeprefix("agent_")
+    for override in block.get("each", []):
+        if number.isdigit() and override.get("index") == int(number):
+            agent.update({k: v for k, v in override.items() if k != "index"})
+    return agent
+
+
+def _check_replayable(recording: Recording, agent: dict) -> None:
+    """Refuse settings the likelihood does not model, naming the setting."""
+    who = f"{recording.run_id} {recording.agent}"
+    for key, allowed in (("precision", "fixed"), ("tom_model", "like_me"), ("tom_standin", "self")):
+        if agent.get(key, allowed) != allowed:
+            raise UsageError(
+                f"{who}: agents.{key} = {agent[key]!r}; the fit models {key} = {allowed!r} only"
+            )
+
+
 def problem_for(
     recording: Recording, world: World, provenance: dict | None, flags: dict
 ) -> FitProblem:
     """What is known about a recorded agent: the flags, else its provenance, else the paper's."""
-    agent = (_scenario_block(provenance, recording.scenario) or {}).get("agent", {})
+    agent = _run_agent_block(provenance, recording)
+    if agent is None:
+        agent = (_scenario_block(provenance, recording.scenario) or {}).get("agent", {})
+    _check_replayable(recording, agent)
     if agent.get("selection") == "deterministic":
         raise UsageError(
             f"{recording.run_id} {recording.agent}: its agent chose deterministically (the "
@@ -217,7 +320,12 @@ def problem_for(
         fixed["prior_precision"] = float(prior.get("precision", 5.0))
     elif prior == "uniform_no_absent":
         absent = False
-    for name in ("gamma", "alpha", "detection"):
+    elif isinstance(prior, list):
+        raise UsageError(
+            f"{recording.run_id} {recording.agent}: its prior is a given list of values; the "
+            "fit models a uniform or a remembered prior only"
+        )
+    for name in ("gamma", "alpha", "detection", "tom_noise", "contagion"):
         if name in agent:
             fixed[name] = float(agent[name])
     if flags.get("remembered") is not None:
@@ -233,6 +341,7 @@ def problem_for(
             absent_state=absent,
             remembered=remembered,
             fixed=fixed,
+            tom=bool(agent.get("tom", False)),
         )
     except ValueError as error:
         raise UsageError(str(error)) from None

@@ -10,10 +10,17 @@ Outputs (staged and swapped in together): ``fit.csv`` (one row per agent: estima
 intervals and how each was found, log-likelihood, AIC, BIC, steps used, and the comparison
 models' AIC), ``report.md`` and ``provenance.json``.
 
+An agent that saw others' labels (non-empty ``seen_*`` columns) is fitted by the social
+likelihood (:class:`social_affect.fit.SocialLikelihood`): its beliefs and felt labels are
+replayed through the population step from what it saw, so ``--params`` may include
+``tom_noise`` (for an agent with theory of mind) and ``contagion`` (with ``--labels``: it
+moves only the felt label).
+
 The comparison models, fitted to the same choices (and labels): **random** (every control
-equally likely, and with ``--labels`` every label; no parameters) and, when
-``prior_precision`` is estimated, **ignores memory** (precision fixed at 0: a uniform prior
-over the nodes, the remembered node unused).
+equally likely, and with ``--labels`` every label; no parameters); when ``prior_precision``
+is estimated, **ignores memory** (precision fixed at 0: a uniform prior over the nodes, the
+remembered node unused); and for an agent that saw others, **ignores others** (no theory of
+mind and no contagion: the single-agent likelihood, its other parameters fitted again).
 """
 
 from __future__ import annotations
@@ -26,7 +33,14 @@ import pandas as pd
 from experiments import UsageError
 from experiments.fit.data import problem_for, read_recordings, recordings, world_of
 from experiments.outputs import provenance_header, staged_output
-from social_affect.fit import INTERVALS, SOCIAL, Likelihood, fit_trajectory, parse_params
+from social_affect.fit import (
+    INTERVALS,
+    SOCIAL,
+    Likelihood,
+    SocialLikelihood,
+    fit_trajectory,
+    parse_params,
+)
 from social_affect.fit.likelihood import NUM_LABELS
 from social_affect.traces import atomic_write_bytes, write_json, write_text
 
@@ -56,9 +70,32 @@ def _comparisons(likelihood: Likelihood, params, rng, starts, result) -> dict:
         else:
             ll = plain({})
             out["aic_ignores_memory"] = 2.0 * int(likelihood.labels) - 2.0 * ll
+    if isinstance(likelihood, SocialLikelihood):
+        out["aic_ignores_others"] = _ignores_others(likelihood, params, rng, starts)
     models = {"agent": result.aic, **{k.removeprefix("aic_"): v for k, v in out.items()}}
     out["preferred"] = min(models, key=models.get)
     return out
+
+
+def _ignores_others(likelihood: SocialLikelihood, params, rng, starts) -> float:
+    """AIC of the same agent reading nobody: no ToM, no contagion, single-agent likelihood."""
+    from dataclasses import replace
+
+    problem = replace(
+        likelihood.problem, tom=False, fixed={**likelihood.problem.fixed, "contagion": 0.0}
+    )
+    plain = Likelihood(problem, likelihood.trajectory, likelihood.labels)
+    rest = [p for p in params if p not in SOCIAL]
+    if rest:
+        return fit_trajectory(plain, rest, rng, starts=starts).aic
+    return 2.0 * int(likelihood.labels) - 2.0 * plain({})
+
+
+def _likelihood(problem, rec, labels: bool) -> Likelihood:
+    """The social likelihood for an agent that saw others' labels, else the single-agent one."""
+    if rec.seen is not None and rec.seen.size:
+        return SocialLikelihood(problem, rec.trajectory, labels, seen=rec.seen)
+    return Likelihood(problem, rec.trajectory, labels)
 
 
 def _with_fixed(problem, **values):
@@ -77,7 +114,7 @@ def fit_table(path: str, params, labels: bool, flags: dict, starts: int, interva
     for rec in recorded:
         problem = problem_for(rec, world, provenance, flags)
         try:
-            likelihood = Likelihood(problem, rec.trajectory, labels)
+            likelihood = _likelihood(problem, rec, labels)
             result = fit_trajectory(likelihood, params, rng, starts=starts, intervals=intervals)
         except ValueError as error:
             raise UsageError(f"{rec.run_id} {rec.agent}: {error}") from None
@@ -97,10 +134,12 @@ def fit_table(path: str, params, labels: bool, flags: dict, starts: int, interva
         rows.append(row)
     frame = pd.DataFrame(rows)
     text = report(frame, params, labels, source.name, intervals)
-    if "seen_agents" in table.columns and table["seen_agents"].map(len).sum() > 0:
+    social = sum(rec.seen is not None and rec.seen.size > 0 for rec in recorded)
+    if social:
         text += (
-            "\nThese agents saw each other (non-empty `seen_agents`); the likelihood is the "
-            "single-agent one, so each is fitted as if it ignored what it saw.\n"
+            f"\n{social} agent(s) saw others' labels (`seen_*` columns): their beliefs and "
+            "felt labels are replayed from what they saw (the social likelihood), and "
+            "`aic_ignores_others` is the same agent reading nobody.\n"
         )
     return frame, text
 
@@ -145,12 +184,6 @@ def command(args) -> int:
         params = parse_params(args.params)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    social = [p for p in params if p in SOCIAL]
-    if social:
-        raise UsageError(
-            f"--params {social[0]}: the fit command does not yet read the seen_* columns; "
-            "social parameters are fitted in Python (social_affect.fit.SocialLikelihood)"
-        )
     if args.intervals not in INTERVALS:
         raise UsageError(f"--intervals must be one of {', '.join(INTERVALS)}")
     if args.starts < 1:
