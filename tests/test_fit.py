@@ -331,3 +331,110 @@ def test_fitted_contagion_recovers_the_simulated_value_from_the_labels():
         likelihood.choice_log_probs(truth),
         unpulled.choice_log_probs({**truth, "contagion": 0.0}),
     )
+
+
+SOCIAL_RUN = """name = "social_fit"
+[world]
+graph = "paper"
+steps = 12
+object = "absent"
+observe_others = "everyone"
+[agents]
+count = 2
+gamma = 4.0
+alpha = 4.0
+tom = true
+tom_noise = 0.3
+contagion = 0.9
+[[agents.each]]
+index = 1
+prior = { remembered = 6, precision = 5.0 }
+"""
+
+
+@pytest.fixture(scope="module")
+def social_run(tmp_path_factory):
+    """A simulated social run written by the ``run`` command (traces and provenance)."""
+    folder = tmp_path_factory.mktemp("social")
+    (folder / "social.toml").write_text(SOCIAL_RUN)
+    assert (
+        main(["run", str(folder / "social.toml"), "--seeds", "1", "--out", str(folder / "run")])
+        == 0
+    )
+    return folder / "run"
+
+
+def test_the_seen_columns_replay_what_each_agent_saw(social_run):
+    from dataclasses import replace
+
+    from social_affect.fit import SeenRecord
+
+    FIELDS = ("sender", "label", "node")
+    from experiments.fit.data import problem_for, read_recordings, world_of
+    from experiments.fit.run import _likelihood
+
+    table, provenance, _ = read_recordings(str(social_run))
+    world = world_of(provenance)
+    recorded = recordings(table, world, provenance)
+    assert [r.agent for r in recorded] == ["agent_0", "agent_1"]
+    for rec in recorded:
+        assert rec.seen.size == 11  # one label from the other agent at each t >= 1
+        problem = problem_for(rec, world, provenance, {})
+        assert problem.tom and problem.values({})["contagion"] == 0.9  # from the provenance
+        assert problem.remembered == (6 if rec.agent == "agent_1" else None)  # its override
+        likelihood = _likelihood(problem, rec, labels=True)
+        assert isinstance(likelihood, SocialLikelihood)
+        # replaying what it saw gives back every recorded felt label (contagion included) ...
+        assert likelihood.label_matches({}) == (12, 12)
+        # ... which reading nobody does not, nor the same labels seen one step later
+        nobody = replace(problem, tom=False, fixed={**problem.fixed, "contagion": 0.0})
+        alone = Likelihood(nobody, rec.trajectory, labels=True)
+        assert alone.label_matches({})[0] < 12
+        late = SeenRecord(rec.seen.t[:-1] + 1, *(getattr(rec.seen, n)[:-1] for n in FIELDS))
+        shifted = SocialLikelihood(problem, rec.trajectory, labels=True, seen=late)
+        assert shifted.label_matches({})[0] < 12
+        # theory of mind moves the beliefs, hence the choices
+        assert np.abs(alone.choice_log_probs({}) - likelihood.choice_log_probs({})).max() > 1e-3
+    # the same from a CSV, whose list cells are text
+    csv = social_run.parent / "run.csv"
+    table.to_csv(csv, index=False)
+    again = recordings(pd.read_csv(csv), world, provenance)
+    for a, b in zip(recorded, again, strict=True):
+        for name in ("t", "sender", "label", "node"):
+            np.testing.assert_array_equal(getattr(a.seen, name), getattr(b.seen, name))
+
+
+def test_fit_command_fits_tom_noise_of_a_social_run(social_run):
+    out = social_run.parent / "fit"
+    code = main(
+        ["fit", str(social_run), "--params", "tom_noise", "--starts", "1", "--out", str(out)]
+    )
+    assert code == 0
+    fit = pd.read_csv(out / "fit.csv")
+    assert len(fit) == 2 and {"tom_noise", "aic_ignores_others"} <= set(fit.columns)
+    assert fit["tom_noise"].between(0.001, 1.0).all()
+    assert "saw others' labels" in (out / "report.md").read_text()
+
+
+def test_bad_seen_columns_are_refused_naming_the_row(social_run):
+    table = pd.read_parquet(social_run / "traces.parquet")
+    short = table.copy()
+    short.at[3, "seen_labels"] = []
+    with pytest.raises(UsageError, match="row 4: seen_agents, seen_labels and seen_nodes"):
+        recordings(short, WORLD, None)
+    bad = table.copy()
+    bad.at[2, "seen_labels"] = [9]
+    with pytest.raises(UsageError, match=r"row 3: seen_labels must be label indices 0\.\.7"):
+        recordings(bad, WORLD, None)
+    with pytest.raises(UsageError, match="no 'seen_nodes' column"):
+        recordings(table.drop(columns="seen_nodes"), WORLD, None)
+
+
+def test_settings_the_likelihood_does_not_model_are_refused(social_run):
+    from experiments.fit.data import problem_for, read_recordings
+
+    table, provenance, _ = read_recordings(str(social_run))
+    [rec, _] = recordings(table, WORLD, provenance)
+    provenance["conditions"]["default"]["agents"]["precision"] = "valence"
+    with pytest.raises(UsageError, match=r"agents\.precision = 'valence'; the fit models"):
+        problem_for(rec, WORLD, provenance, {})
