@@ -142,7 +142,37 @@ def recovery(
         "ridge gamma*alpha = true product, gamma x1/4..x4: the best point of the ridge is "
         f"within 2 nats of ln L(truth) for {(np.array(drops) < 2.0).sum()} of {len(fits)} agents"
     )
+    profile_widths(likelihoods, fits)
     return correlations
+
+
+def profile_widths(likelihoods, fits) -> None:
+    """The profile likelihood of γ with α free (the other parameters at their estimates):
+    how far γ can move from its estimate, by a factor of 2 or 4 either way, before the
+    profile drops by chi2(0.95, 1) / 2 = 1.92 nats."""
+    from scipy import optimize
+
+    alpha = PARAMETERS["alpha"]
+    inside = {2.0: 0, 4.0: 0}
+    for lk, f in zip(likelihoods, fits, strict=True):
+        est = {k: v for k, v in f.estimates.items() if k != "label_noise"}
+        top = lk(est)
+        for factor in inside:
+            drops = []
+            for g in (est["gamma"] / factor, est["gamma"] * factor):
+                res = optimize.minimize_scalar(
+                    lambda z, g=g, lk=lk, est=est: (
+                        -lk({**est, "gamma": g, "alpha": float(np.exp(z))})
+                    ),
+                    bounds=(np.log(alpha.low), np.log(alpha.high)),
+                    method="bounded",
+                )
+                drops.append(top + res.fun)
+            inside[factor] += int(max(drops) < 1.92)
+    print(
+        "profile of gamma (alpha re-fitted): the 95% profile interval contains gamma x1/2 and "
+        f"x2 for {inside[2.0]} of {len(fits)} agents, x1/4 and x4 for {inside[4.0]}"
+    )
 
 
 def alone(truths, recordings, rng: np.random.Generator) -> None:

@@ -6,7 +6,13 @@ parameter's optimiser scale (:mod:`social_affect.fit.params`) by bounded L-BFGS-
 the bounds (log-uniform for γ and α, uniform on the natural scale for the others); the starts
 stop once two of them agree on the maximum (:data:`AGREE`). With recorded labels the label
 term counts matches, a step function of the parameters, so the search is Powell's
-derivative-free method instead, from the choices-only maximum as well as those starts.
+derivative-free method instead. A local search on a step function stops on the first flat
+terrace it finds (started from the choices-only maximum alone it ended below the likelihood
+of the true values for 21 of 50 simulated agents), so it starts from a coarse grid as well:
+the log-likelihood is evaluated at every point of a grid over the whole parameter box
+(:data:`GRID_POINTS` points at most, evenly spaced on each parameter's optimiser scale, the
+logit ones evenly on the natural scale) and Powell refines the :data:`GRID_KEEP` best
+points, the choices-only maximum and the random starts.
 Intervals at level c are Wald intervals on that scale,
 ``z ± Φ⁻¹((1 + c) / 2) · se``, with se from the inverse of the observed information (the
 negative Hessian of the log-likelihood by central differences), mapped back, so they lie
@@ -101,7 +107,11 @@ class _Objective:
         self.params = tuple(params)
 
     def values(self, z: np.ndarray) -> dict[str, float]:
-        return {p.name: p.from_z(float(v)) for p, v in zip(self.params, z, strict=True)}
+        return self.values_of(self.params, z)
+
+    @staticmethod
+    def values_of(params: Sequence[Parameter], z: np.ndarray) -> dict[str, float]:
+        return {p.name: p.from_z(float(v)) for p, v in zip(params, z, strict=True)}
 
     def __call__(self, z: np.ndarray) -> float:
         value = -self.likelihood(self.values(z))
@@ -160,8 +170,11 @@ def fit_trajectory(
         # start from the choices' own maximum as well
         method = "Powell"
         plain = _Objective(type(likelihood)(**_without_labels(likelihood)), chosen)
-        z0 = [_maximise(plain, bounds, z0, "L-BFGS-B")[0], *z0]
+        grid = labelled_starts(likelihood, objective, chosen)
+        z0 = [*grid, _maximise(plain, bounds, z0, "L-BFGS-B")[0], *z0]
     z_hat, best = _maximise(objective, bounds, z0, method)
+    if likelihood.labels:
+        z_hat, best = _polish(objective, bounds, z_hat, best)
     estimates = objective.values(z_hat)
     found, methods = _intervals(objective, z_hat, best, bounds, intervals, level)
     if likelihood.labels:
@@ -197,6 +210,114 @@ def _starts(
     return out
 
 
+GRID_POINTS = 625
+"""At most this many points in the coarse grid of a labelled fit: 5 per parameter for 4."""
+GRID_KEEP = 3
+"""The best grid points a labelled fit refines."""
+
+
+def grid_axis(p: Parameter, count: int) -> np.ndarray:
+    """``count`` values of ``p`` on its optimiser scale, evenly inside its bounds (a logit
+    parameter evenly on its natural scale, so the ends are not crowded at the bounds)."""
+    lo, hi = p.z_bounds
+    if p.scale == "logit":
+        margin = (p.high - p.low) / (2 * count)
+        return np.array([p.to_z(x) for x in np.linspace(p.low + margin, p.high - margin, count)])
+    margin = (hi - lo) / (2 * count)
+    return np.linspace(lo + margin, hi - margin, count)
+
+
+def grid_starts(objective, chosen: Sequence[Parameter]) -> list[np.ndarray]:
+    """The :data:`GRID_KEEP` best points of a coarse grid over the box (see the module).
+
+    The grid holds ``m^k <= GRID_POINTS`` points for k parameters (m >= 2 per axis), its
+    cells centred in each parameter's range. Points are visited with the last parameter
+    fastest, so a likelihood that caches its beliefs by the belief parameters (detection,
+    prior precision) recomputes them once per outer point.
+    """
+    k = len(chosen)
+    per_axis = max(2, int(np.floor(GRID_POINTS ** (1.0 / k) + 1e-9)))
+    axes = [grid_axis(p, per_axis) for p in chosen]
+    # the belief parameters outermost: their values change least often
+    order = sorted(range(k), key=lambda i: chosen[i].name in ("gamma", "alpha"))
+    points = np.array(np.meshgrid(*[axes[i] for i in order], indexing="ij")).reshape(k, -1).T
+    points = points[:, np.argsort(order)]
+    values = np.array([objective(z) for z in points])
+    return [points[i] for i in np.argsort(values, kind="stable")[:GRID_KEEP]]
+
+
+BELIEF_POINTS = 576
+"""Points of the fine grid over the belief parameters of a labelled fit (24 x 24 for two)."""
+BELIEF_KEEP = 8
+"""Belief points of best label likelihood whose (γ, α) grid a labelled fit evaluates."""
+REFINE = 7
+"""Per axis, points of the finer grid around each of the best coarse belief points."""
+_BELIEF = ("prior_precision", "detection")
+
+
+def labelled_starts(likelihood: Likelihood, objective, chosen: Sequence[Parameter]) -> list:
+    """Starts of a labelled fit, from the structure of the likelihood.
+
+    ``ln L = ln P(choices | γ, α, beliefs) + ln P(labels | beliefs)``, and the readout reads
+    the beliefs only, so the label term depends on (detection, prior precision) alone and is
+    the step function. It is evaluated on a fine grid over those two (:data:`BELIEF_POINTS`,
+    cheap: no planning), and at the :data:`BELIEF_KEEP` best points the whole
+    log-likelihood on a coarse grid over the other parameters; the :data:`GRID_KEEP` best
+    points overall are returned. Social likelihoods (whose beliefs are a replay) and fits
+    without a belief parameter use :func:`grid_starts`.
+    """
+    beliefs = [i for i, p in enumerate(chosen) if p.name in _BELIEF]
+    others = [i for i in range(len(chosen)) if i not in beliefs]
+    if hasattr(likelihood, "seen") or not beliefs:
+        return grid_starts(objective, chosen)
+    params = [chosen[i] for i in beliefs]
+    defaults = likelihood.problem.values({})
+
+    def label_term(points: np.ndarray) -> np.ndarray:
+        out = []
+        for z in points:
+            matches, count = likelihood.label_matches(
+                {**defaults, **objective.values_of(params, z)}
+            )
+            out.append(label_log_likelihood(matches, count, best_label_noise(matches, count)))
+        return np.array(out)
+
+    # coarse, then a finer grid of one coarse cell around each of the best points: the
+    # all-match terrace can be a thin band (a 0.02 wide band in detection was seen)
+    coarse_grid = _grid(params, BELIEF_POINTS)
+    coarse_ll = label_term(coarse_grid)
+    cell = np.array([np.ptp(np.unique(coarse_grid[:, j])) for j in range(len(params))])
+    cell /= max(2, int(np.floor(BELIEF_POINTS ** (1.0 / len(params)) + 1e-9))) - 1
+    offsets = (
+        np.array(np.meshgrid(*[np.linspace(-c, c, REFINE) for c in cell], indexing="ij"))
+        .reshape(len(params), -1)
+        .T
+    )
+    local = [coarse_grid[i] + offsets for i in np.argsort(-coarse_ll, kind="stable")[:BELIEF_KEEP]]
+    lows, highs = np.array([p.z_bounds for p in params]).T
+    local = np.clip(np.concatenate(local), lows, highs)
+    candidates = np.concatenate([coarse_grid, local])
+    label_ll = np.concatenate([coarse_ll, label_term(local)])
+    best_beliefs = candidates[np.argsort(-label_ll, kind="stable")[:BELIEF_KEEP]]
+    coarse = _grid([chosen[i] for i in others], GRID_POINTS // BELIEF_KEEP) if others else None
+    points = []
+    for zb in best_beliefs:
+        for zo in coarse if coarse is not None else [np.zeros(0)]:
+            z = np.empty(len(chosen))
+            z[beliefs], z[others] = zb, zo
+            points.append(z)
+    values = np.array([objective(z) for z in points])
+    return [points[i] for i in np.argsort(values, kind="stable")[:GRID_KEEP]]
+
+
+def _grid(params: Sequence[Parameter], total: int) -> np.ndarray:
+    """A grid of at most ``total`` points (>= 2 per axis), shape (points, k)."""
+    k = len(params)
+    per_axis = max(2, int(np.floor(total ** (1.0 / k) + 1e-9)))
+    axes = [grid_axis(p, per_axis) for p in params]
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(k, -1).T
+
+
 AGREE = 1e-3
 """Starts stop early once two of them reach the same best ``-ln L`` (within this, in nats)."""
 
@@ -208,15 +329,41 @@ def _without_labels(likelihood: Likelihood) -> dict:
     return fields
 
 
+def _polish(objective, bounds, z_hat, best) -> tuple[np.ndarray, float]:
+    """Refine the parameters the label term does not read (γ, α, ...) by L-BFGS-B with the
+    belief parameters held: the labels are constant there, so the objective is smooth."""
+    free = [i for i, p in enumerate(objective.params) if p.name not in _BELIEF]
+    if not free or len(free) == len(objective.params):
+        return z_hat, best
+
+    def partial(zf: np.ndarray) -> float:
+        z = z_hat.copy()
+        z[free] = zf
+        return objective(z)
+
+    result = optimize.minimize(
+        partial, z_hat[free], method="L-BFGS-B", bounds=[bounds[i] for i in free]
+    )
+    if result.fun < best:
+        z = z_hat.copy()
+        z[free] = result.x
+        return z, float(result.fun)
+    return z_hat, best
+
+
 def _maximise(objective, bounds, starts, method="L-BFGS-B") -> tuple[np.ndarray, float]:
     best_z, best, agreed = None, np.inf, False
     for z0 in starts:
         if agreed:
             break
         result = optimize.minimize(objective, z0, method=method, bounds=bounds)
-        agreed = abs(result.fun - best) < AGREE
-        if result.fun < best:
-            best_z, best = np.asarray(result.x, dtype=float), float(result.fun)
+        z, fun = np.asarray(result.x, dtype=float), float(result.fun)
+        start = objective(np.asarray(z0, dtype=float))
+        if start < fun:  # bounded Powell on a step function can end above its start
+            z, fun = np.asarray(z0, dtype=float), start
+        agreed = abs(fun - best) < AGREE
+        if fun < best:
+            best_z, best = z, fun
     return best_z, best
 
 
