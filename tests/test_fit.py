@@ -438,3 +438,34 @@ def test_settings_the_likelihood_does_not_model_are_refused(social_run):
     provenance["conditions"]["default"]["agents"]["precision"] = "valence"
     with pytest.raises(UsageError, match=r"agents\.precision = 'valence'; the fit models"):
         problem_for(rec, WORLD, provenance, {})
+
+
+def test_the_labelled_search_reaches_the_likelihood_of_the_truth():
+    # a case where the label term's all-match terrace is a thin band in (detection,
+    # precision) that a search from the choices-only maximum missed by 81 nats
+    known = {"gamma": 4.51, "alpha": 13.36}
+    problem = FitProblem(WORLD, remembered=6, absent_state=False, fixed=known)
+    truth = {**known, "prior_precision": 4.9, "detection": 0.70}
+    rng = np.random.default_rng(5)
+    [trajectory] = simulate_searches(WORLD, [problem.spec(truth)], 30, rng)
+    likelihood = Likelihood(problem, trajectory, labels=True)
+    assert likelihood.label_matches(truth) == (30, 30)
+    fit = fit_trajectory(likelihood, ("prior_precision", "detection"), rng, starts=2)
+    assert fit.log_likelihood >= likelihood(truth) - 1e-9
+    assert fit.estimates["label_noise"] == 0.0
+
+
+def test_at_horizon_one_only_the_product_of_the_precisions_is_identified():
+    # H = 1: the marginal is softmax(-gamma g), so P(a) = softmax(-alpha gamma g): the
+    # likelihood is a function of gamma * alpha alone (why gamma and alpha trade off)
+    problem = FitProblem(WORLD, horizon=1)
+    [trajectory] = simulate_searches(
+        WORLD, [problem.spec({"gamma": 3.0, "alpha": 2.0})], 20, np.random.default_rng(1)
+    )
+    likelihood = Likelihood(problem, trajectory)
+    ridge = [likelihood({"gamma": 6.0 / a, "alpha": a}) for a in (0.5, 1.0, 2.0, 4.0)]
+    np.testing.assert_allclose(ridge, ridge[0], rtol=0, atol=1e-9)
+    assert abs(likelihood({"gamma": 3.0, "alpha": 4.0}) - ridge[0]) > 1e-3
+    deeper = Likelihood(FitProblem(WORLD, horizon=4), trajectory)
+    h4 = [deeper({"gamma": 6.0 / a, "alpha": a}) for a in (0.5, 4.0)]
+    assert abs(h4[0] - h4[1]) > 1e-3  # deeper plans shape the marginal beyond its scale
