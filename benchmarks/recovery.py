@@ -20,7 +20,12 @@ many estimates sit on a bound; also the correlation for ln(γ α). Two diagnosti
 table: how many agents' maxima lie below the likelihood at the true values (a search failure,
 not a property of the data), and for how many the likelihood along the ridge γα = const
 through the truth, γ from a quarter to four times its value, stays within 2 nats of the truth
-(the data cannot tell γ from α there). The labels cannot separate γ from α: the readout reads
+(the data cannot tell γ from α there), and a third, the profile likelihood of γ with α
+re-fitted (the other two at their estimates): for how many agents its 95% interval holds γ
+halved and doubled, or quartered and quadrupled. At horizon 1 the marginal is
+softmax(−γ g), so P(a) = softmax(−αγ g) and only the product is identified at all
+(tests/test_fit.py); at H = 4 the paths a first action leads to shape the marginal beyond its
+scale, weakly. The labels cannot separate γ from α: the readout reads
 the beliefs only (valence against the prior predictive, arousal from the posterior entropy),
 never q(π), so a label depends on detection and prior precision, not on γ or α. A second
 table fits each parameter on its own, the other three at their true values.
