@@ -230,7 +230,7 @@ class SocialSearchConfig:
         _set(self, "start_nodes", _freeze(self.start_nodes))
         _set(self, "object_nodes", _freeze(self.object_nodes))
         if self.observe_others == "radius":
-            self.within_radius  # noqa: B018 -- pay for the table now, not in the first step
+            self.within_radius_lists  # noqa: B018 -- pay for the tables now, not in a step
 
     # ---- sizes -----------------------------------------------------------------------------
 
@@ -259,6 +259,18 @@ class SocialSearchConfig:
         breadth-first search cut off at ``radius`` from every node.
         """
         return _readonly(self.world.within_hops(self.radius))
+
+    @cached_property
+    def within_radius_lists(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`within_radius` as sparse rows (CSR): ``(start, nodes)``, int64.
+
+        Node i's ball is ``nodes[start[i]:start[i + 1]]``, increasing; ``start`` has shape
+        (N + 1,) and ``nodes`` one entry per (node, node within ``radius`` hops) pair.
+        """
+        rows, cols = np.nonzero(self.within_radius)
+        start = np.zeros(self.num_nodes + 1, dtype=np.int64)
+        np.cumsum(np.bincount(rows, minlength=self.num_nodes), out=start[1:])
+        return _readonly(start), _readonly(cols.astype(np.int64))
 
     @cached_property
     def move_mask(self) -> np.ndarray:

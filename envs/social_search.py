@@ -375,8 +375,9 @@ def seen_others(
 def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarray]:
     """Every agent's observation of ``state``, stacked over agents.
 
-    Rows of agents that are not ``state.present`` are computed too but never delivered (the
-    PettingZoo shell returns observations only to the agents that took part in the step).
+    Rows of agents that are not ``state.present`` are never delivered (the PettingZoo shell
+    returns observations only to the agents that took part in the step); their ``others_*``
+    slots show nobody. The slots are filled from the sparse :func:`seen_pairs`.
 
     Returns
     -------
@@ -394,18 +395,35 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
     visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
     result = {"location": state.positions, "visible": visible.astype(np.int64)}
     if config.displays or config.observe_locations:
-        seen = seen_by(config, state.positions, state.present)
-        if config.displays:
-            labels = np.where(seen, state.displayed, NOT_SEEN)
-            result["others_labels"] = off_diagonal(labels)
-        if config.observe_locations:
-            locations = np.where(seen, state.positions, config.num_nodes)
-            result["others_locations"] = off_diagonal(locations)
-        if config.displays and config.observe_locations:
-            label_nodes = np.where(seen, state.display_nodes, config.num_nodes)
-            result["others_label_nodes"] = off_diagonal(label_nodes)
+        result.update(_slot_arrays(config, state))
     if config.action_mask:
         result["action_mask"] = config.move_mask[state.positions]
+    return result
+
+
+def _slot_arrays(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarray]:
+    """The ``others_*`` slot arrays of :func:`observe`, (n, n - 1) each, from the sparse view.
+
+    Every slot starts "not seen" and each seen pair (:func:`seen_pairs`) is written into its
+    observer's row at its sender's slot (``sender - (sender > observer)``): O(n^2) for the
+    slots themselves (the observation's size) and O(m) for the m pairs, with no (n, n)
+    temporaries.
+    """
+    n, num_nodes = config.num_agents, config.num_nodes
+    view = seen_pairs(config, state)
+    slot = view.observer * max(n - 1, 0) + view.sender - (view.sender > view.observer)
+    columns = []
+    if config.displays:
+        columns.append(("others_labels", NOT_SEEN, view.label))
+    if config.observe_locations:
+        columns.append(("others_locations", num_nodes, view.sender_node))
+    if config.displays and config.observe_locations:
+        columns.append(("others_label_nodes", num_nodes, view.label_node))
+    result = {}
+    for key, missing, values in columns:
+        array = np.full((n, max(n - 1, 0)), missing, dtype=np.int64)
+        array.ravel()[slot] = values
+        result[key] = array
     return result
 
 
@@ -481,11 +499,15 @@ def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
     seen when ``observe_others`` is ``"none"`` or when neither displays nor locations are
     observed.
 
-    Agents are grouped by node: for each occupied node u, one row of the node-level "sees"
-    relation (within ``radius`` hops, the same node, or every node) picks the agents an
-    observer at u sees, in index order; each observer then takes its node's list without
-    itself. Cost O(U·n + m) for U occupied nodes and m pairs, with no (n, n) table and no
-    Python loop over agents.
+    Agents are grouped by node (a counting sort of the present agents by node, one CSR
+    "agents at node w" list). For each occupied node u, the senders an observer there sees are
+    the agents at the nodes of u's ball (within ``radius`` hops: the CSR rows of
+    :attr:`~envs.config.SocialSearchConfig.within_radius_lists`; u itself for
+    ``"colocated"``), in index order; each observer then takes its node's list without
+    itself. Cost O(U·d + L + m) in time and memory for U occupied nodes of balls of d nodes,
+    L = the sum of the occupied nodes' list lengths (at most m + n) and m pairs: no (n, n)
+    or (U, n) table, and no Python loop over agents or nodes. ``"everyone"`` lists every
+    present agent for every observer (m = n (n - 1), as the mode says).
 
     Parameters
     ----------
@@ -506,21 +528,11 @@ def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
         return SeenView.empty()
     if mode == "everyone":
         group = np.zeros(observers.size, dtype=np.int64)
-        members = present[None, :]  # (1, n): one group that sees every present agent
+        member = observers  # one list, every present agent, in index order
+        group_start = np.zeros(1, dtype=np.int64)
+        group_size = np.array([observers.size], dtype=np.int64)
     else:
-        occupied = np.zeros(config.num_nodes, dtype=bool)
-        occupied[positions[observers]] = True
-        nodes = np.flatnonzero(occupied)  # (U,)
-        group = (np.cumsum(occupied) - 1)[positions[observers]]
-        if mode == "colocated":
-            members = positions[None, :] == nodes[:, None]
-        else:
-            members = config.within_radius[nodes][:, positions]  # (U, n)
-        members = members & present
-    # Sorted by group, then agent index; a flat search is cheaper than a 2-D np.nonzero.
-    member_group, member = np.divmod(np.flatnonzero(members), members.shape[1])
-    group_size = np.bincount(member_group, minlength=members.shape[0])
-    group_start = np.cumsum(group_size) - group_size
+        group, member, group_start, group_size = _node_lists(config, positions, observers)
     sizes = group_size[group]  # (b,) each observer's list, itself included
     total = int(sizes.sum())
     offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(sizes) - sizes, sizes)
@@ -535,6 +547,59 @@ def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
         label_node=state.display_nodes[sender],
         sender_node=state.positions[sender],
     )
+
+
+def _node_lists(
+    config: SocialSearchConfig, positions: np.ndarray, agents: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The agents each occupied node's observers see (``"radius"`` or ``"colocated"``).
+
+    Parameters
+    ----------
+    config : SocialSearchConfig
+    positions : np.ndarray, shape (n,), int64
+    agents : np.ndarray, shape (a,), int64
+        The present agents, increasing (observers and senders alike).
+
+    Returns
+    -------
+    group : np.ndarray, shape (a,), int64
+        Each agent's occupied node, as an index 0..U-1 into the lists.
+    member : np.ndarray, shape (L,), int64
+        The lists, concatenated: list u is ``member[start[u]:start[u] + size[u]]``, the
+        agents at the nodes of u's ball, increasing.
+    start, size : np.ndarray, shape (U,), int64
+    """
+    num_nodes = config.num_nodes
+    where = positions[agents]
+    # agents by node: a stable counting sort keeps index order within a node
+    by_node = agents[np.argsort(where, kind="stable")]
+    at_node = np.bincount(where, minlength=num_nodes)
+    node_start = np.cumsum(at_node) - at_node
+    occupied = np.flatnonzero(at_node)  # (U,)
+    group = np.searchsorted(occupied, where)
+    if config.observe_others == "colocated":
+        return group, by_node, node_start[occupied], at_node[occupied]
+    ball_start, ball_nodes = config.within_radius_lists
+    # every (occupied node u, node w of its ball), then every agent at w
+    ball_size = ball_start[occupied + 1] - ball_start[occupied]
+    ball_u = np.repeat(np.arange(occupied.size), ball_size)
+    ball_w = ball_nodes[_ranges(ball_start[occupied], ball_size)]
+    count = at_node[ball_w]
+    member_u = np.repeat(ball_u, count)
+    member = by_node[_ranges(node_start[ball_w], count)]
+    # one sort of (u, agent) keys puts each list in index order
+    n = positions.shape[0]
+    keys = np.sort(member_u * n + member)
+    size = np.bincount(ball_u, weights=count, minlength=occupied.size).astype(np.int64)
+    return group, keys % n, np.cumsum(size) - size, size
+
+
+def _ranges(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """``concatenate([arange(s, s + k) for s, k in zip(starts, sizes)])``, without a loop."""
+    total = int(sizes.sum())
+    ends = np.cumsum(sizes)
+    return np.arange(total, dtype=np.int64) + np.repeat(starts - (ends - sizes), sizes)
 
 
 __all__ = [
