@@ -27,10 +27,11 @@ START_WORDS: tuple[str, ...] = ("spread",)
 PRIOR_KEYS: tuple[str, ...] = ("remembered", "precision", "absent_state")
 TABLE_FIELDS = ("graph_params",)  # world fields whose sub-keys a dotted key may set
 
-MAX_AGENTS = 10_000
-"""Most agents one experiment takes (``agents.count``): ten ``crowd`` presets. Agents that
-see each other exchange labels every step, so a run's memory grows with the square of the
-count: 10,000 agents at one node took 22 s and 5.7 GB for two steps on one core."""
+MAX_AGENTS = 1_000_000
+"""Most agents one experiment takes (``agents.count``). Who sees whom is kept per node and
+per seen pair, so memory grows with agents times the agents each one sees; a count below
+this can still be refused, with its estimate, when the run would need more than
+:data:`MAX_RUN_BYTES` (:func:`run_bytes`)."""
 MAX_STEPS = 100_000
 """Most rows per run (``world.steps``): over 3,000 times the presets' 30; a run's time and
 trace rows grow linearly with it."""
@@ -46,7 +47,6 @@ RUN_BYTES_PER_NODE_PAIR = 40
 RUN_BYTES_PER_NODE_PAIR_AND_GROUP = 57
 RUN_BYTES_PER_AGENT_NODE = 100
 RUN_BYTES_PER_AGENT_NODE_AND_STEP = 5
-RUN_BYTES_PER_AGENT_PAIR = 16
 RUN_BYTES_PER_AGENT_PAIR_SEEN = 130
 RUN_BYTES_PER_TOM_PAIR = 300
 RUN_BYTES_PER_TOM_PAIR_AND_NODE = 18
@@ -291,8 +291,8 @@ def parse_sections(
     base = _agent_values(lambda name: where(f"agents.{name}"), agents_table, num_nodes)
     each = _parse_each(where("agents.each"), agents_table.get("each", []), count, num_nodes)
     agents = AgentsConfig(**base, count=count, each=each)
+    _check_run_bytes(world, agents, num_nodes, where)  # first: it builds no agent
     _check_agents(world, agents, origins)
-    _check_run_bytes(world, agents, num_nodes, where)
     return world, agents
 
 
@@ -318,7 +318,9 @@ def _parse_graph(
     if nodes is not None:  # before the world is built: it is dense in N itself
         _check_graph_bytes(where("world.graph_params"), params, nodes, groups=1, agent_part=0.0)
     try:
-        num_nodes = SocialSearchConfig(graph=graph, graph_params=dict(params)).num_nodes
+        # (seeing nobody: the within-radius tables are not needed to count nodes)
+        config = SocialSearchConfig(graph=graph, graph_params=dict(params), observe_others="none")
+        num_nodes = config.num_nodes
     except ValueError as error:
         raise ValueError(
             f"{where('world.graph_params')} = {show(dict(params))} does not build a "
@@ -433,21 +435,22 @@ def _check_agents(world: WorldConfig, agents: AgentsConfig, origins: Mapping[str
         found = dict.fromkeys(origins[k] for k in keys if k in origins)
         return ValueError(f"{' and '.join(found)}: {message}" if found else message)
 
-    configs = agents.agents()
-    displays = {a.display for a in configs}
+    # one entry per distinct setting, with its first agent (the lowest index having it)
+    distinct = _distinct_agents(agents)
+    displays = {a.display for a, *_ in distinct}
     if "none" in displays and len(displays) > 1:
         # name an agent that does have a display, beside one that has none
-        index = next(i for i, a in enumerate(configs) if a.display != "none")
-        silent = next(i for i, a in enumerate(configs) if a.display == "none")
-        shown, hidden = path_of(index, "display"), path_of(silent, "display")
+        shown_agent = next((a, i) for a, _, i in distinct if a.display != "none")
+        silent = next(i for a, _, i in distinct if a.display == "none")
+        shown, hidden = path_of(shown_agent[1], "display"), path_of(silent, "display")
         raise fail(
-            f"{shown} = {show(configs[index].display)} is not allowed beside {hidden} = "
+            f"{shown} = {show(shown_agent[0].display)} is not allowed beside {hidden} = "
             '"none": "none" turns the world\'s displays off for everyone, so every agent must '
             'then have display = "none" (use "random" as a control)',
             shown,
             hidden,
         )
-    for i, a in enumerate(configs):
+    for a, _, i in distinct:
         if a.tom and not world.observe_locations:
             tom = path_of(i, "tom")
             raise fail(
@@ -493,6 +496,7 @@ def run_bytes(
     horizon: int,
     labels_seen: bool,
     tom_agents: int = 0,
+    seen_per_agent: float | None = None,
 ) -> tuple[float, float]:
     """One run's peak memory, estimated in bytes: the graph's part and the agents' part.
 
@@ -506,31 +510,56 @@ def run_bytes(
       entropy and utility (S = N or N + 1). The (N, N, N) transition tensor B of the
       single-agent model is never built by the runner;
     * per agent and node, ``100 + 5 H`` bytes: its belief and its planning arrays;
-    * per pair of agents, 16 bytes (who is who), or 130 where agents see each other's labels
-      (the seen pairs and their probabilities);
+    * per agent, ``seen_per_agent`` (default: every other agent) times 130 bytes where agents
+      see each other's labels: the seen pairs of a step (observer, sender, label, node, the
+      label's probability) and their trace lists. Who sees whom is built per node
+      (:func:`envs.social_search.seen_pairs`), so nothing else grows with agents squared;
     * per pair of an observer reading labels with the ``tracked`` theory of mind and another
       agent whose labels it sees, ``300 + 18 N`` bytes: its record of that sender, node by
       node (the ``like_me`` reader keeps none).
 
-    Where agents see each other, every pair is counted: they may all stand together (every
-    agent starts at node 0 by default). The constants are peaks measured with tracemalloc
-    (``RUN_BYTES_*``), rounded up.
+    :func:`seen_per_agent` gives the agents one agent sees. The constants are peaks measured
+    with tracemalloc (``RUN_BYTES_*``), rounded up.
     """
     n, b = float(num_nodes), float(agents)
     per_pair = RUN_BYTES_PER_NODE_PAIR + RUN_BYTES_PER_NODE_PAIR_AND_GROUP * groups
     per_agent_node = RUN_BYTES_PER_AGENT_NODE + RUN_BYTES_PER_AGENT_NODE_AND_STEP * horizon
-    per_agent_pair = RUN_BYTES_PER_AGENT_PAIR_SEEN if labels_seen else RUN_BYTES_PER_AGENT_PAIR
+    seen = max(b - 1.0, 0.0) if seen_per_agent is None else float(seen_per_agent)
+    seen_pairs = b * seen if labels_seen else 0.0
     per_tom_pair = RUN_BYTES_PER_TOM_PAIR + RUN_BYTES_PER_TOM_PAIR_AND_NODE * n
-    tom_pairs = float(tom_agents) * max(b - 1.0, 0.0) if labels_seen else 0.0
-    agent_part = per_agent_node * b * n + per_agent_pair * b * b + per_tom_pair * tom_pairs
+    tom_pairs = float(tom_agents) * seen if labels_seen else 0.0
+    agent_part = (
+        per_agent_node * b * n
+        + RUN_BYTES_PER_AGENT_PAIR_SEEN * seen_pairs
+        + per_tom_pair * tom_pairs
+    )
     return per_pair * n * n, agent_part
+
+
+def seen_per_agent(world: WorldConfig, agents: int, num_nodes: int) -> float:
+    """How many other agents one agent sees at a step, for :func:`run_bytes`: all of them
+    with ``"everyone"`` or when agents start together (one start node, or a list); with
+    ``"spread"`` starts and ``"radius"`` or ``"colocated"``, the agents of a ball,
+    ``ceil(agents / N)`` per node times ``min(N, (2 radius + 1)^2)`` nodes (0 hops for
+    colocated) -- a grid's or a ring's ball fits in that square. Agents that walk into one
+    crowd later see more; this is an estimate, not a bound."""
+    others = max(agents - 1, 0)
+    if world.observe_others == "none":
+        return 0.0
+    if world.observe_others == "everyone" or world.start != "spread":
+        return float(others)
+    radius = world.radius if world.observe_others == "radius" else 0
+    ball = min(num_nodes, (2 * radius + 1) ** 2)
+    return float(min(others, -(-agents // num_nodes) * ball))
 
 
 def planning_groups(agents: AgentsConfig) -> int:
     """How many sets of planning tables a run builds: one per distinct (detection,
     preference, absent state), the key :func:`social_affect.population.build_population`
     groups agents by."""
-    return len({(a.detection, a.preference, a.prior.absent_state) for a in agents.agents()})
+    return len(
+        {(a.detection, a.preference, a.prior.absent_state) for a, *_ in _distinct_agents(agents)}
+    )
 
 
 def _check_graph_bytes(
@@ -561,21 +590,38 @@ def _check_run_bytes(
 ) -> None:
     """Refuse a run estimated (:func:`run_bytes`) to need more than :data:`MAX_RUN_BYTES`,
     naming the key that makes it large: the graph, or the number of agents."""
-    configs = agents.agents()
+    configs = _distinct_agents(agents)
     groups = planning_groups(agents)
-    labels_seen = world.observe_others != "none" and all(a.display != "none" for a in configs)
-    horizon = max(a.horizon for a in configs)
-    tom = sum(a.tom and a.tom_model == "tracked" for a in configs)
-    graph_part, agent_part = run_bytes(num_nodes, agents.count, groups, horizon, labels_seen, tom)
+    labels_seen = world.observe_others != "none" and all(a.display != "none" for a, *_ in configs)
+    horizon = max(a.horizon for a, *_ in configs)
+    tom = sum(k for a, k, _ in configs if a.tom and a.tom_model == "tracked")
+    seen = seen_per_agent(world, agents.count, num_nodes)
+    graph_part, agent_part = run_bytes(
+        num_nodes, agents.count, groups, horizon, labels_seen, tom, seen
+    )
     if graph_part + agent_part <= MAX_RUN_BYTES:
         return
     if graph_part >= agent_part:
         path = where("world.graph_params")
         _check_graph_bytes(path, world.graph_params, num_nodes, groups, agent_part)
-    seeing = ", each seeing the others' labels" if labels_seen else ""
+    seeing = f", each seeing about {seen:,.0f} others' labels" if labels_seen else ""
     seeing += f", {tom:,} tracking each sender's record" if tom and labels_seen else ""
     raise ValueError(
         f"{where('agents.count')} = {agents.count}: a run of {agents.count:,} agents on "
         f"{num_nodes:,} nodes (horizon {horizon}{seeing}) needs about "
         f"{format_bytes(graph_part + agent_part)}; the limit is {format_bytes(MAX_RUN_BYTES)}"
     )
+
+
+def _distinct_agents(agents: AgentsConfig) -> list[tuple[AgentSpec, int, int]]:
+    """Each distinct agent setting, how many agents have it and the first of them: the
+    table's for every agent without an ``[[agents.each]]`` entry, and each overridden agent's
+    own (O(entries), not O(count): a million agents are not built one by one to be checked)."""
+    overridden = sorted({o.index for o in agents.each})
+    configs = [(agents.agent(i), 1, i) for i in overridden]
+    if agents.count > len(overridden):
+        taken = set(overridden)
+        first = next(i for i in range(agents.count) if i not in taken)
+        base = {name: getattr(agents, name) for name in AGENT_FIELDS}
+        configs.append((AgentSpec(**base), agents.count - len(overridden), first))
+    return sorted(configs, key=lambda entry: entry[2])

@@ -52,7 +52,6 @@ from envs.social_search import (
     NOT_SEEN,
     initial_state,
     object_visible,
-    others_index,
     seen_pairs,
     step_world,
 )
@@ -154,7 +153,6 @@ class SocialPolicy:
         self.draws, self.random_labels = episodes.episode_streams(
             self.seed, self.indices, steps, self.episode, self.display_mode == RANDOM
         )
-        self._slots = others_index(n)[self.indices]  # (b, n - 1) sender of each obs slot
         self._last_nodes = np.array(experiment.start_nodes, dtype=np.int64)[self.indices]
         self._last_visible = np.zeros(self.indices.size, dtype=bool)
         self.t = 0
@@ -249,7 +247,8 @@ class SocialPolicy:
         observer = np.asarray(rows, dtype=np.int64)[k]
         return Seen(
             observer=observer,
-            sender=self._slots[observer, slot].astype(np.int64),
+            # the sender of observation slot s of agent i is s, or s + 1 from i on
+            sender=(slot + (slot >= self.indices[observer])).astype(np.int64),
             label=labels[k, slot].astype(np.int64),
             node=where[k, slot].astype(np.int64) if self._locations else np.full(k.size, -1),
         )

@@ -364,10 +364,10 @@ def test_where_a_value_came_from_leads_the_message():
 
 def test_the_largest_count_and_steps_are_accepted():
     # the bounds are inclusive; one more is refused (in BAD above)
-    r = _experiment(agents={"count": MAX_AGENTS}, world={"steps": MAX_STEPS}).resolve(
-        DEFAULT_CONDITION
-    )
-    assert (r.num_agents, r.world.steps) == (MAX_AGENTS, MAX_STEPS)
+    # (a million agents fit when they see nobody; parsing builds none of them one by one)
+    _experiment(agents={"count": MAX_AGENTS}, world={"steps": MAX_STEPS, "observe_others": "none"})
+    r = _experiment(world={"steps": MAX_STEPS}).resolve(DEFAULT_CONDITION)
+    assert r.world.steps == MAX_STEPS
     with pytest.raises(ValueError, match=rf"agents.count = {MAX_AGENTS + 1} is not allowed"):
         _experiment(agents={"count": MAX_AGENTS + 1})
 
@@ -416,7 +416,7 @@ def test_the_memory_estimate_counts_each_planning_group_and_the_agents():
         _experiment(world=ring, agents={"count": 12, "each": each})
     # the agents' part: 10,000 agents that all see each other on 5,000 nodes
     with pytest.raises(ValueError, match=r"^agents.count = 10000: a run of 10,000 agents on 5,000"):
-        _experiment(world={**ring, "observe_others": "everyone"}, agents={"count": MAX_AGENTS})
+        _experiment(world={**ring, "observe_others": "everyone"}, agents={"count": 10_000})
     # the group count is the population's own
     small = _experiment(
         agents={
