@@ -194,7 +194,14 @@ def main() -> None:
         "--skip-pettingzoo", action="store_true", help="measure the engine path only"
     )
     parser.add_argument("--worker", nargs=4, metavar=("PATH", "AGENTS", "TOM", "SECONDS"))
+    parser.add_argument("--crowd-worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--skip-crowd", action="store_true", help="leave out the 100,000-agent memory line"
+    )
     args = parser.parse_args()
+    if args.crowd_worker:
+        print(json.dumps(crowd_worker()))
+        return
     if args.worker:
         path, agents, tom, seconds = args.worker
         if tom not in TOM:
@@ -240,6 +247,8 @@ def main() -> None:
         f"peak RSS {_n(peak)} MB"
     )
     affective_line(biggest, args.seconds, results[biggest, "off"])
+    if not args.skip_crowd:
+        crowd_line()
 
 
 # the `affective` figure: the engine path with precision = "affective_charge" (issue 15)
@@ -255,6 +264,74 @@ def affective_line(agents: int, seconds: float, fixed: dict) -> None:
         f"{_n(affective['rate'])} agent-steps/s (target {_n(AFFECTIVE_TARGET)}; fixed "
         f"{_n(fixed['rate'])}, ratio {affective['rate'] / fixed['rate']:.2f}); "
         f"peak RSS {_n(affective['peak_mb'])} MB"
+    )
+
+
+# the memory line: 100,000 agents on a 100 x 100 grid, radius 1, T = 10 (issue 18)
+CROWD_AGENTS, CROWD_SIDE, CROWD_STEPS = 100_000, 100, 10
+
+
+def crowd_worker() -> dict:
+    """The 100,000-agent world in this process: the run's estimate (or refusal), then the
+    env's engine alone for T steps (positions, who sees whom, labels seen; random moves and
+    labels), and the process's peak RSS after it."""
+    import numpy as np
+
+    from envs.social_search import SocialSearchConfig, initial_state, seen_pairs, step_world
+    from experiments.experiment import experiment_from_dict
+
+    world = {
+        "graph": "grid",
+        "graph_params": {"rows": CROWD_SIDE, "cols": CROWD_SIDE},
+        "start": "spread",
+        "observe_others": "radius",
+        "radius": 1,
+        "steps": CROWD_STEPS,
+    }
+    try:
+        experiment_from_dict({"world": world, "agents": {"count": CROWD_AGENTS}}, "crowd")
+        refused = None
+    except ValueError as error:
+        refused = str(error)
+    config = SocialSearchConfig(
+        graph="grid",
+        graph_params={"rows": CROWD_SIDE, "cols": CROWD_SIDE},
+        num_agents=CROWD_AGENTS,
+        start_nodes="spread",
+        object_nodes=None,
+        observe_others="radius",
+        radius=1,
+        displays=True,
+        observe_locations=True,
+    )
+    rng = np.random.default_rng(0)
+    state = initial_state(config, rng)
+    pairs = 0
+    start = time.perf_counter()
+    for _ in range(CROWD_STEPS):
+        view = seen_pairs(config, state).labelled()
+        pairs += len(view)
+        moves = rng.integers(config.num_nodes, size=CROWD_AGENTS)
+        state, _ = step_world(config, state, moves, rng.integers(8, size=CROWD_AGENTS))
+    seconds = time.perf_counter() - start
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"refused": refused, "seconds": seconds, "pairs": pairs, "peak_mb": peak_kb / 1024}
+
+
+def crowd_line() -> None:
+    """Print the 100,000-agent line (its own process, so the peak RSS is its own)."""
+    done = subprocess.run(
+        [sys.executable, __file__, "--crowd-worker"], capture_output=True, text=True, check=False
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"the crowd worker failed:\n{done.stderr}")
+    crowd = json.loads(done.stdout.strip().splitlines()[-1])
+    print(
+        f"{CROWD_AGENTS:,} agents, {CROWD_SIDE}x{CROWD_SIDE} grid, radius 1, T = {CROWD_STEPS}: "
+        f"env engine (who sees whom, {crowd['pairs'] / CROWD_STEPS:,.0f} labelled pairs a step) "
+        f"{CROWD_AGENTS * CROWD_STEPS / crowd['seconds']:,.0f} agent-steps/s, peak RSS "
+        f"{_n(crowd['peak_mb'])} MB (target < 4,096 MB for the whole run); whole run: "
+        + (crowd["refused"] if crowd["refused"] else "accepted")
     )
 
 
