@@ -27,7 +27,13 @@ off, with ``precision = "affective_charge"`` (two more ``q_pi · G`` recursions 
 :mod:`social_affect.precision`), beside the fixed-precision rate (target >= 50,000
 agent-steps/s at 1,000 agents).
 
-Run: ``python benchmarks/agents.py [--agents 1 10 100 1000] [--seconds 2]``
+Then the memory line (issue 18): 100,000 agents on a 100x100 grid (radius 1, T = 10, spread
+starts). It gives the whole run's estimate from ``experiments.sections.run_bytes`` (and the
+refusal, when the run would not fit) and the env engine alone over T steps (positions, the
+per-node who-sees-whom lists, the labels seen; random moves and labels), with its peak RSS,
+in a process of its own (``--skip-crowd`` leaves it out).
+
+Run: ``python benchmarks/agents.py [--agents 1 10 100 1000] [--seconds 2] [--skip-crowd]``
 """
 
 from __future__ import annotations
