@@ -14,7 +14,8 @@ Prints one row per (agents, displays) with steps/s and agent-steps/s, then the c
 engine's sparse view of who sees whom (``envs.social_search.seen_pairs``, the array fast
 path's input) at ``--sparse-agents`` agents (1,000) on a 10x10 grid, radius 1, displays and
 locations on, agent i starting at node i mod 100, beside the stacked ``observe()`` the
-PettingZoo dicts are built from (its dense ``n - 1`` slots per agent filled from that view). No assertions: this is a measurement, not a test.
+PettingZoo dicts are built from (its dense ``n - 1`` slots per agent filled from that view).
+No assertions: this is a measurement, not a test.
 """
 
 from __future__ import annotations

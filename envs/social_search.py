@@ -18,8 +18,9 @@ flat vector layouts of an observation and of the global state live in :mod:`envs
 shape ``(n,)``, visibility is a numpy comparison, "who sees whom" per-node lists (the agents
 at each node, and each node's ball as CSR rows of the within-radius table), so its memory is
 O(agents x agents seen), never agents squared; only the PettingZoo observation's ``n - 1``
-slots per agent are dense, as the observation space defines them. A runner that keeps its agents in arrays can drive these functions directly
-and skip the per-agent dicts; the shell adds nothing to the dynamics.
+slots per agent are dense, as the observation space defines them. A runner that keeps its
+agents in arrays can drive these functions directly and skip the per-agent dicts; the shell
+adds nothing to the dynamics.
 
 Timing of a label: the label an agent displays with its step-t move was felt at its node at
 t, before the move (``WorldState.display_nodes``); the observation that carries it (t + 1)
