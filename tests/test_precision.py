@@ -197,6 +197,36 @@ def test_the_batched_step_carries_beta_and_equals_the_reference():
     assert moved > 0  # the precisions did move
 
 
+def test_the_kept_node_efe_gives_the_same_steps_bit_for_bit():
+    # Beliefs.node_efe carries the posterior's per-node EFE into the next step's AC; dropping
+    # it (so every step recomputes it from q) must change nothing at all
+    import dataclasses
+
+    world = paper_world()
+    agents = _mixed_agents()
+    pop = build_population(world, agents)
+    kept = fresh = initial_beliefs(pop)
+    count = len(agents)
+    rng = np.random.default_rng(11)
+    targets = move_targets(world.adjacency)
+    nodes = np.zeros(count, dtype=np.int64)
+    for t in range(10):
+        visible = nodes == 9
+        observer = np.repeat(np.arange(count), 2)
+        sender = (observer + 1 + np.tile([0, 1], count)) % count
+        seen = Seen(observer, sender, rng.integers(0, 8, observer.size), nodes[sender])
+        draws = rng.random(count)
+        a = population_step(pop, kept, nodes, visible, seen, draws)
+        b = population_step(pop, fresh, nodes, visible, seen, draws)
+        if t:
+            assert kept.node_efe is not None and any(e is not None for e in kept.node_efe)
+        for name in ("gamma", "affective_charge", "action", "marginal", "valence", "entropy"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        kept = a.beliefs
+        fresh = dataclasses.replace(b.beliefs, node_efe=None)
+        nodes = targets[nodes, a.action]
+
+
 def test_gamma_stays_within_its_bounds_under_fuzzed_steps():
     # 10^4 agent-steps (40 agents, 250 steps): random nodes, outcomes and seen labels, large
     # rates, bounds that differ per agent

@@ -21,6 +21,7 @@ def plan_and_select(
     draws: np.ndarray,
     scratch: Scratch,
     gamma: np.ndarray | None = None,
+    g: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each agent's action marginal on its ``posterior`` (g, S), and the move it draws.
 
@@ -35,6 +36,8 @@ def plan_and_select(
     scratch : Scratch
     gamma : np.ndarray, shape (g,), optional
         The policy precision of each agent this step (default ``group.gamma``).
+    g : np.ndarray, shape (g, N), optional
+        :func:`node_efe` of ``posterior``, when the caller has it (default: computed here).
 
     Returns
     -------
@@ -42,7 +45,8 @@ def plan_and_select(
     marginal : np.ndarray, shape (g, N)
         Fresh.
     """
-    g = node_efe(posterior, group.tables.num_states, group.detection, group.log_c, scratch)
+    if g is None:
+        g = node_efe(posterior, group.tables.num_states, group.detection, group.log_c, scratch)
     successor_values, marginal, failed = plan_batch(
         g[:, None, :],
         at,

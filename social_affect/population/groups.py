@@ -181,6 +181,11 @@ class Beliefs:
     mood: tuple[np.ndarray, np.ndarray] | None = None
     """Every agent's mood (valence, arousal), shape (b,) each, after the last step; None
     before the first (:mod:`social_affect.mood`: m_0 is the first felt point)."""
+    node_efe: tuple[np.ndarray | None, ...] | None = None
+    """Per group, the per-node EFE of ``q`` (:func:`.acting.node_efe`, shape (g, N)) where the
+    group has ``precision = "affective_charge"`` agents, else None: the last step computed it
+    for its plan, and this step's prior is that posterior, so AC's ``q_pi0 · G`` reuses it.
+    None (as from :func:`initial_beliefs`) means "compute it"."""
 
     def group_beta(self, pop: Population, group: int) -> np.ndarray:
         """Group ``group``'s beta, shape (g,)."""

@@ -17,17 +17,24 @@ FIXED, CHARGE, VALENCE = 0, 1, 2
 """``Group.precision_mode`` codes, in the order of :data:`social_affect.precision.PRECISIONS`."""
 
 
-def full_node_efe(group: Group, belief: np.ndarray, scratch: Scratch) -> np.ndarray:
+def full_node_efe(
+    group: Group, belief: np.ndarray, scratch: Scratch, partial: np.ndarray | None = None
+) -> np.ndarray:
     """The per-node EFE ``g(i) = -I(i) - EU(i)`` itself (constant included), shape (g, N).
 
     :func:`social_affect.population.acting.node_efe` leaves out the per-agent constant
     ``c = h(p) m - ln P(not | C)`` (m the mass on present states, h the binary entropy),
-    which the action marginal does not need but ``q_pi · G`` does.
+    which the action marginal does not need but ``q_pi · G`` does. ``partial``, when given,
+    is that function's result for these rows of ``belief`` (computed elsewhere: its values
+    are the same, row by row), and only the constant is added.
     """
     p = group.detection
     h = -sum(x * np.log(x) for x in (p, 1.0 - p) if x > 0.0)
     present = belief[:, : group.tables.num_states].sum(axis=1)
-    g = node_efe(belief, group.tables.num_states, p, group.log_c, scratch).copy()
+    if partial is None:
+        g = node_efe(belief, group.tables.num_states, p, group.log_c, scratch).copy()
+    else:
+        g = np.array(partial, dtype=float)  # a copy
     g += (h * present - group.log_c[1])[:, None]
     return g
 
@@ -40,6 +47,7 @@ def step_precision(
     valence: np.ndarray,
     beta: np.ndarray,
     scratch: Scratch,
+    partial: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The precision each agent acts with now, its next beta and its affective charge.
 
@@ -54,6 +62,9 @@ def step_precision(
     beta : np.ndarray, shape (g,)
         ``1 / gamma`` carried from the last step.
     scratch : Scratch
+    partial : (np.ndarray or None, np.ndarray or None)
+        :func:`.acting.node_efe` of the whole group's prior and posterior, shape (g, N) each,
+        where the caller has them (None: computed here for the ``affective_charge`` rows).
 
     Returns
     -------
@@ -75,13 +86,15 @@ def step_precision(
         horizon = group.horizon[rows]
         expected = [
             expected_policy_efe(
-                full_node_efe(group, belief[rows], scratch)[:, None, :],
+                full_node_efe(group, belief[rows], scratch, None if known is None else known[rows])[
+                    :, None, :
+                ],
                 at[rows],
                 group.tables,
                 before_gamma,
                 horizon,
             )
-            for belief in (prior, posterior)
+            for belief, known in zip((prior, posterior), partial, strict=True)
         ]
         charge[rows] = expected[0] - expected[1]
     drive = np.where(mode == CHARGE, charge, valence)

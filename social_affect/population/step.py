@@ -17,11 +17,11 @@ from .. import emotion
 from ..mood import mood_labels, mood_step
 from ..planning import Scratch
 from ..temporal import visibility_surprise
-from .acting import plan_and_select
+from .acting import node_efe, plan_and_select
 from .contagion import felt_point
 from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
 from .inference import normalise, own_evidence, own_readout
-from .precision import step_precision
+from .precision import CHARGE, step_precision
 from .seen import Pairs, Seen, route_pairs
 from .tom import keep_support, read_labels
 from .tracked import read_tracked, record_visits
@@ -224,11 +224,12 @@ def _population_step(
     one_group = len(pop.groups) == 1  # its rows are the agents, in order
     marginal = None if one_group else np.empty((b, n))
     seen_label_prob = np.full(seen.size, np.nan)
-    posteriors, betas = [], []
+    posteriors, betas, efes = [], [], []
     for gi, (group, pairs) in enumerate(zip(pop.groups, route_pairs(pop, seen), strict=True)):
-        posterior, fields, group_marginal, beta = _group_step(
+        prior_efe = None if beliefs.node_efe is None else beliefs.node_efe[gi]
+        posterior, fields, group_marginal, beta, efe = _group_step(
             group,
-            (beliefs.q[gi], beliefs.visits, beliefs.t, beliefs.group_beta(pop, gi)),
+            (beliefs.q[gi], beliefs.visits, beliefs.t, beliefs.group_beta(pop, gi), prior_efe),
             (nodes, visible, draws),
             pairs,
             seen_label_prob,
@@ -236,6 +237,7 @@ def _population_step(
         )
         posteriors.append(posterior)
         betas.append(beta)
+        efes.append(efe)
         for name, value in fields.items():
             out[name][group.agents] = value
         if one_group:
@@ -253,6 +255,7 @@ def _population_step(
             t=beliefs.t + 1,
             beta=tuple(betas),
             mood=mood,
+            node_efe=tuple(efes) if any(e is not None for e in efes) else None,
         ),
         mood_valence=mood[0],
         mood_arousal=mood[1],
@@ -278,20 +281,21 @@ def _next_visits(pop: Population, beliefs: Beliefs, seen: Seen) -> Visits:
 
 def _group_step(
     group: Group,
-    state: tuple[np.ndarray, Visits, int, np.ndarray],
+    state: tuple[np.ndarray, Visits, int, np.ndarray, np.ndarray | None],
     inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
     pairs: tuple[Pairs, Pairs],
     seen_label_prob: np.ndarray,
     scratch: Scratch,
-) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray | None]:
     """One group's step: inference (own, then social), readout, contagion, planning, act.
 
     Parameters
     ----------
     group : Group
-    state : (np.ndarray, Visits, int, np.ndarray)
-        The group's priors, shape (g, S), the visit records before this step, t, and the
-        group's beta (g,) before this step.
+    state : (np.ndarray, Visits, int, np.ndarray, np.ndarray or None)
+        The group's priors, shape (g, S), the visit records before this step, t, the
+        group's beta (g,) before this step, and the priors' per-node EFE (g, N) when the last
+        step kept it (:attr:`Beliefs.node_efe`).
     inputs : (np.ndarray, np.ndarray, np.ndarray)
         nodes, visible, draws, shape (b,) each: the population's, as
         :func:`population_step` takes them.
@@ -309,8 +313,13 @@ def _group_step(
     marginal : np.ndarray, shape (g, N)
     beta : np.ndarray, shape (g,)
         beta after this step.
+    node_efe : np.ndarray or None, shape (g, N)
+        The posterior's per-node EFE, kept for the next step's affective charge (None when
+        no agent of the group has ``precision = "affective_charge"``).
     """
-    q, visits, t, beta = state
+    q, visits, t, beta, prior_efe = state
+    if prior_efe is not None and prior_efe.shape != (q.shape[0], group.tables.num_states):
+        prior_efe = None  # not this group's: recompute
     nodes, visible, draws = inputs
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
@@ -334,8 +343,16 @@ def _group_step(
             own.valence, own.arousal, contagion_pairs.label_cells(), group.contagion
         )
     radius, angle = emotion.polar(valence, arousal)
-    gamma, beta, charge = step_precision(group, q, posterior, at, valence, beta, scratch)
-    action, marginal = plan_and_select(group, posterior, at, draws[idx], scratch, gamma)
+    # with affective charge, the posterior's per-node EFE serves the plan and AC, and is kept
+    # for the next step, whose prior this posterior is (the same values, row by row)
+    efe = None
+    if (group.precision_mode == CHARGE).any():
+        tables = group.tables
+        efe = node_efe(posterior, tables.num_states, group.detection, group.log_c, scratch).copy()
+    gamma, beta, charge = step_precision(
+        group, q, posterior, at, valence, beta, scratch, (prior_efe, efe)
+    )
+    action, marginal = plan_and_select(group, posterior, at, draws[idx], scratch, gamma, efe)
     fields = {
         "utility": own.utility,
         "expected_utility": own.expected_utility,
@@ -352,4 +369,4 @@ def _group_step(
         "affective_charge": charge,
         "free_energy": visibility_surprise(q, at, vis, group.detection, group.absent_state),
     }
-    return posterior, fields, marginal, beta
+    return posterior, fields, marginal, beta, efe
