@@ -30,21 +30,21 @@ def test_a_run_that_would_not_fit_is_refused_with_its_estimate_before_any_agent_
     tracemalloc.start()
     try:
         with pytest.raises(ValueError) as caught:
-            _grid(100_000, 100, start="spread", observe_others="radius", radius=1, steps=10)
+            _grid(100_000, 50, start="spread", observe_others="radius", radius=1, steps=10)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    # no agent was built (the world is, to check its parameters: ~300 MiB at 10,000 nodes)
-    assert peak < 2**30, peak
+    # no agent was built (the world is, to check its parameters)
+    assert peak < 2**28, peak
     world = WorldConfig(start="spread", observe_others="radius", radius=1)
-    seen = seen_per_agent(world, 100_000, 10_000)
-    assert seen == 10 * 9  # ten agents per node, a ball of at most 3 x 3 nodes
-    need = sum(run_bytes(10_000, 100_000, 1, 4, True, 0, seen))
+    seen = seen_per_agent(world, 100_000, 2_500)
+    assert seen == 40 * 9  # forty agents per node, a ball of at most 3 x 3 nodes
+    need = sum(run_bytes(2_500, 100_000, 1, 4, True, 0, seen))
     assert need > MAX_RUN_BYTES
     message = str(caught.value)
-    assert message.startswith("agents.count = 100000: a run of 100,000 agents on 10,000 nodes")
+    assert message.startswith("agents.count = 100000: a run of 100,000 agents on 2,500 nodes")
     assert f"needs about {need / 2**30:,.0f} GiB" in message, message
-    assert "each seeing about 90 others' labels" in message, message
+    assert "each seeing about 360 others' labels" in message, message
 
 
 def test_the_seen_share_follows_the_start_and_the_mode():
@@ -69,12 +69,12 @@ def test_the_seen_share_follows_the_start_and_the_mode():
 
 
 def test_who_sees_whom_needs_memory_linear_in_agents():
-    # 20,000 agents, 2 per node of a 100 x 100 grid: the old (occupied nodes, agents) table
-    # alone was 10,000 x 20,000 bools (191 MiB); the per-node lists hold ~ the pairs
+    # 7,200 agents, 2 per node of a 60 x 60 grid: the old (occupied nodes, agents) table
+    # alone was 3,600 x 7,200 bools (25 MiB); the per-node lists hold ~ the pairs (~3 MiB)
     config = SocialSearchConfig(
         graph="grid",
-        graph_params={"rows": 100, "cols": 100},
-        num_agents=20_000,
+        graph_params={"rows": 60, "cols": 60},
+        num_agents=7_200,
         start_nodes="spread",
         object_nodes=None,
         observe_others="radius",
@@ -85,7 +85,7 @@ def test_who_sees_whom_needs_memory_linear_in_agents():
     rng = np.random.default_rng(0)
     state = initial_state(config, rng)
     state, _ = step_world(
-        config, state, rng.integers(10_000, size=20_000), rng.integers(8, size=20_000)
+        config, state, rng.integers(3_600, size=7_200), rng.integers(8, size=7_200)
     )
     tracemalloc.start()
     try:
@@ -94,17 +94,17 @@ def test_who_sees_whom_needs_memory_linear_in_agents():
     finally:
         tracemalloc.stop()
     # the five output arrays are 40 bytes a pair; everything else is O(agents + pairs)
-    assert peak < 40 * len(view) * 4 + 64 * 20_000, (peak, len(view))
+    assert peak < 40 * len(view) * 4 + 64 * 7_200, (peak, len(view))
     # and the pairs are those of the radius: the grid distance of each pair is at most 1
-    rows, cols = np.divmod(state.positions, 100)
+    rows, cols = np.divmod(state.positions, 60)
     hops = np.abs(rows[view.observer] - rows[view.sender]) + np.abs(
         cols[view.observer] - cols[view.sender]
     )
     assert hops.max() <= 1 and (view.observer != view.sender).all()
-    order = view.observer * 20_000 + view.sender
+    order = view.observer * 7_200 + view.sender
     assert (np.diff(order) > 0).all()  # sorted by observer, then sender, no duplicates
     # every pair within one hop is there: count them per observer from the positions
-    at_node = np.bincount(state.positions, minlength=10_000).reshape(100, 100)
+    at_node = np.bincount(state.positions, minlength=3_600).reshape(60, 60)
     padded = np.pad(at_node, 1)
     ball = (
         padded[1:-1, 1:-1]
@@ -114,4 +114,4 @@ def test_who_sees_whom_needs_memory_linear_in_agents():
         + padded[1:-1, 2:]
     ).ravel()
     expected = ball[state.positions] - 1
-    assert np.array_equal(np.bincount(view.observer, minlength=20_000), expected)
+    assert np.array_equal(np.bincount(view.observer, minlength=7_200), expected)
