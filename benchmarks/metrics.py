@@ -27,13 +27,16 @@ gives the analysis's CPU time, which other processes move less.
 from __future__ import annotations
 
 import argparse
+import gc
 import resource
 import sys
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from social_affect import metrics as M
 from social_affect.emotion import LABELS, label_index, polar
@@ -52,8 +55,21 @@ def _split(values: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return cells
 
 
-def synthetic_traces(agents: int, steps: int, side: int, seed: int = 0) -> pd.DataFrame:
-    """Random walks on a side×side grid with smooth affect and the sparse seen lists."""
+def _arrow_lists(values: np.ndarray, lengths: np.ndarray) -> pd.Series:
+    """The rows' lists as one Arrow list column (offsets + values: no object per row)."""
+    offsets = np.zeros(len(lengths) + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    return pd.Series(pd.arrays.ArrowExtensionArray(pa.ListArray.from_arrays(offsets, values)))
+
+
+def synthetic_traces(
+    agents: int, steps: int, side: int, seed: int = 0, object_lists: bool = False
+) -> pd.DataFrame:
+    """Random walks on a side×side grid with smooth affect and the sparse seen lists.
+
+    The ``seen_*`` lists are Arrow list columns (``pd.ArrowDtype``), or with
+    ``object_lists`` one numpy array per row (what ``DataFrame.to_pandas`` gives by default).
+    """
     rng = np.random.default_rng(seed)
     num_nodes = side * side
     moves = np.array([[0, 0], [0, 1], [0, -1], [1, 0], [-1, 0]])
@@ -111,6 +127,7 @@ def synthetic_traces(agents: int, steps: int, side: int, seed: int = 0) -> pd.Da
     lengths = np.bincount(observer, minlength=agents * steps)
     seen_labels = label.ravel()[sender_prev]
     seen_prob = rng.uniform(0.05, 0.6, len(observer))
+    lists = _split if object_lists else _arrow_lists
 
     frame = pd.DataFrame(
         {
@@ -127,10 +144,10 @@ def synthetic_traces(agents: int, steps: int, side: int, seed: int = 0) -> pd.Da
             "radius": radius.ravel(),
             "angle_deg": angle.ravel(),
             "label": np.asarray(LABELS, dtype=object)[label.ravel()],
-            "seen_agents": _split(sender_agent, lengths),
-            "seen_labels": _split(seen_labels, lengths),
-            "seen_nodes": _split(flat_node[sender_prev], lengths),
-            "seen_label_prob": _split(seen_prob, lengths),
+            "seen_agents": lists(sender_agent, lengths),
+            "seen_labels": lists(seen_labels, lengths),
+            "seen_nodes": lists(flat_node[sender_prev], lengths),
+            "seen_label_prob": lists(seen_prob, lengths),
         }
     )
     return frame
@@ -150,21 +167,50 @@ def two_conditions(traces: pd.DataFrame, agents: int) -> pd.DataFrame:
 PAIRED = {"contagion_paired", "contagion_vs_baseline"}
 
 
-def run_all(traces, relabelled, edges, repeats: int = 1) -> list[tuple[str, float, int]]:
+def run_all(traces, relabelled, edges, repeats: int = 1) -> tuple[float, list]:
+    """Every metric once, as ``analyse`` calls them: inside one ``shared_index`` block, so
+    the first metric on a table builds its index and the rest reuse it. Best of ``repeats``
+    such passes (each with a fresh block): (the pass's seconds, per metric (name, seconds in
+    that pass, rows out))."""
     calls = [
         (name, metric, relabelled if name in PAIRED else traces)
         for name, metric in M.METRICS.items()
     ]
     calls.append(("step_metrics", M.step_metrics, traces))
-    timings = []
-    for name, function, table in calls:
-        best = float("inf")
-        for _ in range(repeats):
-            start = time.perf_counter()
-            out = function(table, edges=edges)
-            best = min(best, time.perf_counter() - start)
-        timings.append((name, best, len(out)))
-    return timings
+    best_total, best = float("inf"), []
+    for _ in range(repeats):
+        timings = []
+        start = time.perf_counter()
+        with M.shared_index():
+            for name, function, table in calls:
+                begin = time.perf_counter()
+                out = function(table, edges=edges)
+                timings.append((name, time.perf_counter() - begin, len(out)))
+        total = time.perf_counter() - start
+        if total < best_total:
+            best_total, best = total, timings
+    return best_total, best
+
+
+def _peak_rss_mb() -> float:
+    """The process's peak resident set size so far, in MB (``VmHWM``, else ``ru_maxrss``)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    scale = 1024 if sys.platform != "darwin" else 1024 * 1024  # ru_maxrss: KiB on Linux
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
+
+
+def _reset_peak_rss() -> bool:
+    """Reset the peak-RSS mark to the current RSS (Linux ≥ 4.0); False where unsupported."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
 
 
 def analyse_against_sweep() -> tuple[float, float, float]:
@@ -172,7 +218,6 @@ def analyse_against_sweep() -> tuple[float, float, float]:
     (wall-clock both), and the analysis's CPU seconds (less moved by other load)."""
     import os
     import tempfile
-    from pathlib import Path
 
     from experiments.cli import main as cli
 
@@ -197,6 +242,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="calls per metric (best kept)")
     parser.add_argument("--traced", action="store_true", help="also trace allocations")
     parser.add_argument(
+        "--object-lists",
+        action="store_true",
+        help="seen_* lists as one numpy array per row instead of Arrow list columns",
+    )
+    parser.add_argument(
         "--analyse", action="store_true", help="time analyse of contagion_sweep against the sweep"
     )
     args = parser.parse_args()
@@ -207,10 +257,10 @@ def main() -> None:
         return
 
     start = time.perf_counter()
-    traces = synthetic_traces(args.agents, args.steps, args.side)
+    traces = synthetic_traces(args.agents, args.steps, args.side, object_lists=args.object_lists)
     relabelled = two_conditions(traces, args.agents)
     edges = grid_edges(args.side)
-    seen = int(traces["seen_agents"].map(len).sum())
+    seen = int(M.index._lists(traces, "seen_agents", "benchmark", np.int64)[0].sum())
     print(
         f"table: {len(traces):,} rows ({args.agents} agents × {args.steps} steps, "
         f"{args.side}×{args.side} grid), {seen:,} seen entries, built in "
@@ -218,12 +268,17 @@ def main() -> None:
         flush=True,
     )
 
-    timings = run_all(traces, relabelled, edges, max(1, args.repeats))
+    gc.collect()
+    reset = _reset_peak_rss()
+    total, timings = run_all(traces, relabelled, edges, max(1, args.repeats))
+    peak_mb = _peak_rss_mb()
     width = max(len(name) for name, _, _ in timings)
-    print(f"best of {max(1, args.repeats)} calls each:")
+    print(
+        f"one pass over every metric, sharing one index per table (best of "
+        f"{max(1, args.repeats)} passes; the first metric on a table builds its index):"
+    )
     for name, seconds, rows in timings:
         print(f"  {name:<{width}}  {seconds:7.3f} s  ({rows:,} rows out)")
-    total = sum(seconds for _, seconds, _ in timings)
 
     if args.traced:
         tracemalloc.start()
@@ -232,8 +287,8 @@ def main() -> None:
         tracemalloc.stop()
         print(f"  peak allocation inside the metrics (traced pass): {traced_peak / 2**20:.0f} MB")
 
-    scale = 1024 if sys.platform != "darwin" else 1024 * 1024  # ru_maxrss: KiB on Linux
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
+    what = "peak RSS during the metrics, table included" if reset else "peak RSS of the process"
+    print(f"  ({what}; the lists as {'numpy objects' if args.object_lists else 'Arrow lists'})")
     print(f"metrics over {len(traces)} rows: {total:.2f} s, {peak_mb:.0f} MB peak")
 
 

@@ -52,7 +52,7 @@ from .comparisons import compare_conditions, holm
 from .correlation import MAX_LAG, MAX_PAIRS, MIN_OVERLAP, cross_correlation, lead_lag
 from .episodes import episode_curves, episode_outcomes, recovery
 from .geometry import centroid, spread
-from .index import CHANCE, K, NotApplicable, with_condition
+from .index import CHANCE, K, NotApplicable, shared_index, with_condition
 from .influence import (
     BASELINE,
     contagion,
@@ -110,6 +110,7 @@ __all__ = [
     "mean_interval",
     "recovery",
     "run_outcomes",
+    "shared_index",
     "spread",
     "step_metrics",
     "summarise",

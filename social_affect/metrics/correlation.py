@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import NotApplicable, _Index, _lists, _undefined
+from .index import NotApplicable, _Index, _undefined
 
 MAX_LAG: int = 10
 """Default (and suggested) largest lag, in steps, of the lagged cross-correlation."""
@@ -37,7 +37,7 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pairs that saw each other, most sightings first, at most ``max_pairs`` per run."""
-    lengths, sender = _lists(ix.traces, "seen_agents", ix.metric, np.int64)
+    lengths, sender = ix.lists("seen_agents", np.int64)
     # few large temporaries, reused in place: fresh pages cost more than the arithmetic
     other = ix.global_agent(np.repeat(ix.run_code, lengths), sender, "seen_agents")
     del sender

@@ -7,10 +7,11 @@ applicability and missing-value rules of :mod:`social_affect.metrics` live in on
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import re
-from collections.abc import Sequence
-from functools import cached_property
+from collections.abc import Iterator, Sequence
+from contextvars import ContextVar
 
 import numpy as np
 import pandas as pd
@@ -74,14 +75,54 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return keys, inverse.astype(np.int64), counts
 
 
+_SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
+
+
+@contextlib.contextmanager
+def shared_index() -> Iterator[None]:
+    """Within this block, metrics called on the same table share one index of it.
+
+    The index (the integer codes of runs, steps and agents, the checked ``t``, label and
+    float columns and the flattened ``seen_*`` lists) is then built by the first metric
+    called on a table and reused by every later one on that same object, instead of each
+    metric factorising the string columns and flattening the lists again. The tables must
+    not be modified inside the block (the index would no longer match them); results are
+    the same as without the block. Each table is held until the block ends.
+
+    Examples
+    --------
+    >>> with shared_index():  # doctest: +SKIP
+    ...     tables = {name: m.function(traces) for name, m in METRICS.items()}
+    """
+    token = _SHARED.set({})
+    try:
+        yield
+    finally:
+        _SHARED.reset(token)
+
+
 class _Index:
     """Integer codes shared by every metric: runs, steps (run, t) and agents (run, agent).
 
     Steps are ordered by run (in order of first appearance) then ``t``; agents by run then
-    agent number.
+    agent number. Inside :func:`shared_index`, one table's index is built once and copied
+    (the arrays shared, ``metric`` set per call) for each later metric.
     """
 
     def __init__(self, traces: pd.DataFrame, metric: str):
+        shared = _SHARED.get()
+        if shared is not None and id(traces) in shared:
+            kept, index = shared[id(traces)]
+            if kept is traces:  # the table is held by the memo, so its id is not reused
+                self.__dict__.update(index.__dict__)
+                self.metric = metric
+                return
+        self._build(traces, metric)
+        self._memo: dict = {}  # columns read once, shared by the copies of this index
+        if shared is not None:
+            shared[id(traces)] = (traces, self)
+
+    def _build(self, traces: pd.DataFrame, metric: str) -> None:
         _require(traces, metric, ("run_id", "agent", "t"))
         if "condition" not in traces.columns and "scenario" not in traces.columns:
             raise ValueError(f"{metric} needs a 'condition' or a 'scenario' column")
@@ -151,18 +192,40 @@ class _Index:
     # ---- columns, read once
 
     def floats(self, column: str) -> np.ndarray:
-        _require(self.traces, self.metric, (column,))
-        values = self.traces[column].to_numpy(dtype=np.float64)
-        if not np.isfinite(values).all():
-            i = int(np.flatnonzero(~np.isfinite(values))[0])
-            raise ValueError(
-                f"{self.metric}: column {column!r} must be finite, got {values[i]} at row {i}"
-            )
-        return values
+        """(rows,) the column as float64, checked finite (read-only: shared between metrics)."""
+        key = ("floats", column)
+        if key not in self._memo:
+            _require(self.traces, self.metric, (column,))
+            values = self.traces[column].to_numpy(dtype=np.float64)
+            if not np.isfinite(values).all():
+                i = int(np.flatnonzero(~np.isfinite(values))[0])
+                raise ValueError(
+                    f"{self.metric}: column {column!r} must be finite, got {values[i]} at row {i}"
+                )
+            values = values.view()
+            values.flags.writeable = False
+            self._memo[key] = values
+        return self._memo[key]
 
-    @cached_property
+    @property
     def label(self) -> np.ndarray:
-        """(rows,) label index into LABELS of the felt label."""
+        """(rows,) label index into LABELS of the felt label (read-only)."""
+        if "label" not in self._memo:
+            codes = self._label()
+            codes.flags.writeable = False
+            self._memo["label"] = codes
+        return self._memo["label"]
+
+    def lists(self, column: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
+        of the elements the caller may overwrite)."""
+        key = ("lists", column, np.dtype(dtype).str)
+        if key not in self._memo:
+            self._memo[key] = _lists(self.traces, column, self.metric, dtype)
+        lengths, values = self._memo[key]
+        return lengths, values.copy()
+
+    def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))
         code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
         codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error

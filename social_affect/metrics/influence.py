@@ -14,7 +14,6 @@ from .index import (
     K,
     NotApplicable,
     _Index,
-    _lists,
     _not_applicable_runs,
     _origin_note,
     _run_keys,
@@ -53,7 +52,7 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     ix = _Index(traces, "contagion")
     ix.need_agents(2)
     label = ix.label
-    lengths, seen = _lists(traces, "seen_labels", "contagion", np.int64)
+    lengths, seen = ix.lists("seen_labels", np.int64)
     if len(seen) and (seen.min() < 0 or seen.max() >= K):
         bad = seen[(seen < 0) | (seen >= K)][0]
         raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
@@ -224,7 +223,7 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     """
     ix = _Index(traces, "empathic_accuracy")
     ix.need_agents(2)
-    lengths, prob = _lists(traces, "seen_label_prob", "empathic_accuracy", np.float64)
+    lengths, prob = ix.lists("seen_label_prob", np.float64)
     scored = np.isfinite(prob)
     everything = bool(scored.all())  # skip the masked copies in the usual all-ToM case
     p = prob if everything else prob[scored]
