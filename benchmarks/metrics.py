@@ -154,14 +154,36 @@ def synthetic_traces(
 
 
 def two_conditions(traces: pd.DataFrame, agents: int) -> pd.DataFrame:
-    """The same rows as a baseline run and a contagion run of one seed (half the agents each)."""
-    number = traces["agent"].str.slice(6).astype(np.int64).to_numpy()
-    base = number < agents // 2
-    condition = np.where(base, "baseline", "contagion").astype(object)
+    """The same rows as a baseline run and a contagion run of one seed (half the agents each).
+
+    The two relabelled columns are categoricals (two values each); every other column is
+    shared with ``traces``.
+    """
+    number = pd.Series(traces["agent"].unique()).str.slice(6).astype(np.int64).to_numpy()
+    code = pd.factorize(traces["agent"], sort=False)[0]
+    base = number[code] < agents // 2
+    names = {
+        "condition": ["contagion", "baseline"],
+        "run_id": ["bench-contagion-seed0", "bench-baseline-seed0"],
+    }
     return traces.assign(
-        condition=condition,
-        run_id=np.where(base, "bench-baseline-seed0", "bench-contagion-seed0").astype(object),
+        **{
+            column: pd.Categorical.from_codes(base.astype(np.int8), categories=values)
+            for column, values in names.items()
+        }
     )
+
+
+def _release_freed_memory() -> None:
+    """Hand memory freed while building the table back to the OS (glibc, Arrow's pool)."""
+    gc.collect()
+    pa.default_memory_pool().release_unused()
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 PAIRED = {"contagion_paired", "contagion_vs_baseline"}
@@ -202,6 +224,17 @@ def _peak_rss_mb() -> float:
         pass
     scale = 1024 if sys.platform != "darwin" else 1024 * 1024  # ru_maxrss: KiB on Linux
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
+
+
+def _current_rss_mb() -> float:
+    """The process's resident set size now, in MB (``VmRSS``; NaN where unavailable)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
 
 
 def _reset_peak_rss() -> bool:
@@ -268,7 +301,8 @@ def main() -> None:
         flush=True,
     )
 
-    gc.collect()
+    _release_freed_memory()
+    table_mb = _current_rss_mb()
     reset = _reset_peak_rss()
     total, timings = run_all(traces, relabelled, edges, max(1, args.repeats))
     peak_mb = _peak_rss_mb()
@@ -288,7 +322,8 @@ def main() -> None:
         print(f"  peak allocation inside the metrics (traced pass): {traced_peak / 2**20:.0f} MB")
 
     what = "peak RSS during the metrics, table included" if reset else "peak RSS of the process"
-    print(f"  ({what}; the lists as {'numpy objects' if args.object_lists else 'Arrow lists'})")
+    lists = "numpy arrays per row" if args.object_lists else "Arrow list columns"
+    print(f"  ({what}; resident before them: {table_mb:.0f} MB; seen_* as {lists})")
     print(f"metrics over {len(traces)} rows: {total:.2f} s, {peak_mb:.0f} MB peak")
 
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import NotApplicable, _Index, _undefined
+from .index import NotApplicable, _Index, _undefined, per_index, reused
 
 MAX_LAG: int = 10
 """Default (and suggested) largest lag, in steps, of the lagged cross-correlation."""
@@ -35,6 +35,7 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(ok, np.clip(r, -1.0, 1.0), np.nan), n
 
 
+@per_index
 def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pairs that saw each other, most sightings first, at most ``max_pairs`` per run."""
     lengths, sender = ix.lists("seen_agents", np.int64)
@@ -68,6 +69,7 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     return a[keep], b[keep], sightings[keep]
 
 
+@reused
 def cross_correlation(
     traces: pd.DataFrame,
     max_lag: int = MAX_LAG,

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .index import _group_sum, _Index
+from .index import _group_sum, _Index, per_index
 
 
+@per_index
 def _centroid(ix: _Index) -> dict[str, np.ndarray]:
     v, a = ix.floats("valence"), ix.floats("arousal")
     n = ix.agents_per_step
@@ -36,6 +37,7 @@ def centroid(traces: pd.DataFrame) -> pd.DataFrame:
     return ix.step_frame(agents=ix.agents_per_step, **_centroid(ix))
 
 
+@per_index
 def _spread(ix: _Index) -> np.ndarray:
     ix.need_agents(2)
     v, a = ix.floats("valence"), ix.floats("arousal")

@@ -8,10 +8,12 @@ applicability and missing-value rules of :mod:`social_affect.metrics` live in on
 from __future__ import annotations
 
 import contextlib
+import functools
 import itertools
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextvars import ContextVar
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -99,6 +101,67 @@ def shared_index() -> Iterator[None]:
         yield
     finally:
         _SHARED.reset(token)
+
+
+def _arg_key(value: Any) -> Any:
+    """A memo key for an argument: the value if hashable, else its id (kept alive beside)."""
+    try:
+        hash(value)
+    except TypeError:
+        return ("id", id(value))
+    return value
+
+
+def _frozen(result: Any) -> Any:
+    """Arrays in a memoised result made read-only, so no caller can change the memo."""
+    if isinstance(result, np.ndarray):
+        result.flags.writeable = False
+    elif isinstance(result, dict | tuple):
+        for value in result.values() if isinstance(result, dict) else result:
+            _frozen(value)
+    return result
+
+
+def _copied(result: Any) -> Any:
+    return result.copy(deep=True) if isinstance(result, pd.DataFrame) else result
+
+
+def reused(function: Callable) -> Callable:
+    """A metric whose result, inside :func:`shared_index`, is computed once per table and
+    arguments: a repeated call (e.g. :func:`lead_lag` calling :func:`cross_correlation`)
+    gets a copy of the first call's frame. Outside the block it is the plain function."""
+
+    @functools.wraps(function)
+    def wrapper(traces, *args, **kwargs):
+        shared = _SHARED.get()
+        if shared is None:
+            return function(traces, *args, **kwargs)
+        key = (
+            function.__qualname__,
+            id(traces),
+            tuple(_arg_key(a) for a in args),
+            tuple(sorted((k, _arg_key(v)) for k, v in kwargs.items())),
+        )
+        if key not in shared:
+            shared[key] = ((traces, args, kwargs), function(traces, *args, **kwargs))
+        return _copied(shared[key][1])
+
+    return wrapper
+
+
+def per_index(function: Callable) -> Callable:
+    """A private per-step computation ``f(ix, *args)`` done once per shared index (see
+    :func:`shared_index`; e.g. :func:`~.steps.step_metrics` after :func:`~.sync.synchrony`).
+    Its arrays are returned read-only."""
+
+    @functools.wraps(function)
+    def wrapper(ix: _Index, *args):
+        key = (function.__qualname__, tuple(_arg_key(a) for a in args))
+        if key not in ix._memo:
+            ix._memo[key] = (args, _frozen(function(ix, *args)))
+        return _copied(ix._memo[key][1])
+
+    return wrapper
 
 
 class _Index:
@@ -221,7 +284,9 @@ class _Index:
         of the elements the caller may overwrite)."""
         key = ("lists", column, np.dtype(dtype).str)
         if key not in self._memo:
-            self._memo[key] = _lists(self.traces, column, self.metric, dtype)
+            lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
+            values.flags.writeable = False
+            self._memo[key] = lengths, values
         lengths, values = self._memo[key]
         return lengths, values.copy()
 
@@ -311,10 +376,13 @@ class _Index:
         return frame
 
 
-def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+def _lists(
+    traces: pd.DataFrame, column: str, metric: str, dtype, fresh: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Flatten a list column: (its length in every row, the elements one after another).
 
-    The elements are a fresh array the caller may overwrite.
+    The elements are a fresh array the caller may overwrite (with ``fresh=False``, an
+    Arrow list column's elements may instead be a read-only view of its buffer).
     """
     _require(traces, metric, (column,))
     series = traces[column]
@@ -323,7 +391,7 @@ def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.nd
         if (lengths < 0).any():
             raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
         values = series.list.flatten().to_numpy(dtype=dtype)
-        return lengths, values if values.flags.writeable else values.copy()
+        return lengths, values if values.flags.writeable or not fresh else values.copy()
     cells = series.to_numpy(dtype=object)
     try:
         lengths = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
@@ -379,7 +447,7 @@ def _run_keys(ix: _Index) -> pd.DataFrame:
     frame = ix.run_frame()
     for column in ("scenario", "cell", "seed"):
         if column in ix.traces.columns:
-            frame[column] = ix.traces[column].to_numpy()[first]
+            frame[column] = ix.traces[column].iloc[first].to_numpy()
     return frame
 
 

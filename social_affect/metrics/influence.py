@@ -17,6 +17,7 @@ from .index import (
     _not_applicable_runs,
     _origin_note,
     _run_keys,
+    reused,
 )
 from .intervals import summarise
 
@@ -24,6 +25,7 @@ BASELINE: str = "baseline"
 """The reference condition's name when none is given and a condition has it."""
 
 
+@reused
 def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     r"""Contagion as excess adoption of a seen label, per run, pooled over labels.
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import K, NotApplicable, _compact, _Index, _origin_note, _undefined
+from .index import K, NotApplicable, _compact, _Index, _origin_note, _undefined, per_index
 
 
 def _edge_arrays(edges: Any, num_nodes: int, metric: str) -> tuple[np.ndarray, np.ndarray, int]:
@@ -45,6 +45,7 @@ def _positions(sorted_keys: np.ndarray, query: np.ndarray) -> np.ndarray:
     return np.where(sorted_keys[pos] == query, pos, -1)
 
 
+@per_index
 def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     ix.need_agents(2)
     node = ix.node()

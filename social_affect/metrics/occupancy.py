@@ -6,9 +6,10 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS
-from .index import K, _Index, _origin_note
+from .index import K, _Index, _origin_note, per_index
 
 
+@per_index
 def _occupancy_counts(ix: _Index) -> np.ndarray:
     counts = np.bincount(ix.step_code * K + ix.label, minlength=ix.num_steps * K)
     return counts.reshape(ix.num_steps, K)
@@ -46,6 +47,7 @@ def label_occupancy(traces: pd.DataFrame) -> pd.DataFrame:
     return _origin_note(frame, traces)
 
 
+@per_index
 def _label_entropy(ix: _Index) -> np.ndarray:
     ix.need_agents(2)
     p = _occupancy_counts(ix) / ix.agents_per_step[:, None]

@@ -6,7 +6,17 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS
-from .index import _LABEL_INDEX, K, _Index, _origin_note, _require, _run_keys, _undefined
+from .index import (
+    _LABEL_INDEX,
+    K,
+    _Index,
+    _origin_note,
+    _require,
+    _run_keys,
+    _undefined,
+    per_index,
+    reused,
+)
 from .intervals import summarise
 
 
@@ -30,6 +40,7 @@ def agent_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     return _origin_note(_agent_outcomes(_Index(traces, "agent_outcomes")), traces)
 
 
+@per_index
 def _agent_outcomes(ix: _Index) -> pd.DataFrame:
     traces = ix.traces
     _require(traces, ix.metric, ("found", "valence", "arousal", "label"))
@@ -61,6 +72,7 @@ def _agent_outcomes(ix: _Index) -> pd.DataFrame:
     )
 
 
+@reused
 def run_outcomes(traces: pd.DataFrame) -> pd.DataFrame:
     r"""Per run: success rates, times to find of its agents and of the group, feelings.
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .index import _group_sum, _Index, _undefined
+from .index import _group_sum, _Index, _undefined, per_index
 
 
+@per_index
 def _bimodality(ix: _Index, column: str = "valence") -> np.ndarray:
     ix.need_agents(4, " (the sample kurtosis needs n > 3)")
     x = ix.floats(column)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .index import _group_sum, _Index, _origin_note
+from .index import _group_sum, _Index, _origin_note, per_index
 
 
+@per_index
 def _synchrony(ix: _Index) -> dict[str, np.ndarray]:
     ix.need_agents(2)
     theta = np.radians(ix.floats("angle_deg"))
