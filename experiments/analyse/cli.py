@@ -4,9 +4,10 @@ provenance into one folder (staged beside it and swapped in together)."""
 from __future__ import annotations
 
 import io
+import multiprocessing
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ from experiments.analyse.results import compute_results
 from experiments.analyse.sources import PROVENANCE, Source, default_out, load_source
 from experiments.analyse.tables import Tables, compute_tables
 from experiments.outputs import check_output_dir, provenance_header, staged_output
+from social_affect.metrics import shared_index
 from social_affect.traces import atomic_write_bytes, write_json, write_text
 
 
@@ -48,37 +50,83 @@ def _write_tables(tables: Tables, folder: Path) -> list[str]:
     return files
 
 
+_JOBS: list = []  # the figure jobs a forked drawing process inherits (set just before forking)
+
+
+def _draw_one(
+    job: FigureJob, folder: Path, formats: Sequence[str], dpi: int
+) -> tuple[list[str], bytes]:
+    """Draw one figure into ``folder`` in each format: the names written and the bytes the
+    report embeds (PNG, else SVG, else a PNG made in memory only)."""
+    from social_affect.plotting import save_figure
+
+    path = folder / job.file
+    if path.suffix == ".gif":
+        job.draw(path)
+        return [job.file], path.read_bytes()
+    fig = job.draw(None)
+    written = save_figure(fig, path, formats, dpi)
+    embedded = [w for w in written if w.suffix in (".png", ".svg")]
+    if embedded:
+        return [w.name for w in written], embedded[0].read_bytes()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    return [w.name for w in written], buffer.getvalue()
+
+
+def _draw_inherited(task: tuple[int, Path, Sequence[str], int]) -> tuple[list[str], bytes]:
+    index, folder, formats, dpi = task
+    return _draw_one(_JOBS[index], folder, formats, dpi)
+
+
+def _processes(jobs: Sequence[FigureJob]) -> int:
+    """Drawing processes: one per core up to 2, where processes can be forked (so the jobs,
+    closures over the tables, are inherited rather than pickled); 1 otherwise."""
+    if len(jobs) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    return max(1, min(2, len(jobs), len(os.sched_getaffinity(0))))
+
+
 def _draw(
     jobs: Sequence[FigureJob],
     folder: Path,
     progress: bool | None,
     formats: Sequence[str] = ("png",),
     dpi: int = 100,
+    meanwhile: Callable[[], Any] = lambda: None,
 ) -> tuple[list[tuple[FigureJob, bytes]], list[str]]:
     """Draw every figure into ``folder`` in each format; each job with the bytes the report
-    embeds (PNG, else SVG, else a PNG made in memory only), and the names written."""
-    from social_affect.plotting import save_figure
+    embeds, and the names written, in the order of ``jobs``. ``meanwhile()`` is called in
+    this process while the figures are drawn (writing the tables).
 
-    drawn, names = [], []
+    The figures are drawn in two forked processes where there are two cores: each figure
+    is drawn by the same code from the same (inherited) state as in one process, so the
+    files are the same bytes; only the order of the work differs.
+    """
+    import social_affect.plotting  # noqa: F401  (imported once, before forking)
+
     show = sys.stderr.isatty() if progress is None else progress
-    for job in tqdm(jobs, desc="figures", unit="fig", disable=not show):
-        path = folder / job.file
-        if path.suffix == ".gif":
-            job.draw(path)
-            drawn.append((job, path.read_bytes()))
-            names.append(job.file)
-            continue
-        fig = job.draw(None)
-        written = save_figure(fig, path, formats, dpi)
-        names += [w.name for w in written]
-        embedded = [w for w in written if w.suffix in (".png", ".svg")]
-        if embedded:
-            drawn.append((job, embedded[0].read_bytes()))
-        else:
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=dpi)
-            drawn.append((job, buffer.getvalue()))
-    return drawn, names
+    count = _processes(jobs)
+    tasks = [(i, folder, tuple(formats), dpi) for i in range(len(jobs))]
+    bar = dict(total=len(jobs), desc="figures", unit="fig", disable=not show)
+    if count == 1:
+        meanwhile()
+        _JOBS[:] = jobs
+        try:
+            results = [_draw_inherited(t) for t in tqdm(tasks, **bar)]
+        finally:
+            _JOBS.clear()
+    else:
+        _JOBS[:] = jobs
+        try:
+            with multiprocessing.get_context("fork").Pool(count) as pool:
+                pending = pool.imap(_draw_inherited, tasks)
+                meanwhile()
+                results = list(tqdm(pending, **bar))
+        finally:
+            _JOBS.clear()
+    drawn = [(job, data) for job, (_, data) in zip(jobs, results, strict=True)]
+    return drawn, [name for names, _ in results for name in names]
 
 
 def analyse(
@@ -113,16 +161,21 @@ def analyse(
     groups = groups_of(sources)
     chosen = design.choose_reference(groups, reference)  # before any work
     keys = key_columns(groups)
-    tables = compute_tables(groups)
     fields = design.swept_fields(sources)
-    found = compute_results(
-        tables, groups, keys, chosen, fields, design.reference_values(sources, fields)
-    )
-    files = _write_tables(tables, folder)
-    for name, frame in found.frames.items():
-        files += _write_frame(frame, folder, name)
+    with shared_index():  # every metric on one table shares its index (the tables are not changed)
+        tables = compute_tables(groups)
+        found = compute_results(
+            tables, groups, keys, chosen, fields, design.reference_values(sources, fields)
+        )
+    files: list[str] = []
+
+    def write_tables() -> None:
+        files.extend(_write_tables(tables, folder))
+        for name, frame in found.frames.items():
+            files.extend(_write_frame(frame, folder, name))
+
     jobs = figure_jobs(groups, tables, found, per_cell=per_cell)
-    drawn, names = _draw(jobs, folder, progress, formats, dpi)
+    drawn, names = _draw(jobs, folder, progress, formats, dpi, meanwhile=write_tables)
     files += names
     files.append("report.html")
     changes = design.condition_changes(sources, chosen)
