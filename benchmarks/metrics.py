@@ -6,12 +6,21 @@ five a step, the sparse ``seen_*`` lists), with the columns the metrics read and
 ``q_object``. Every entry of ``social_affect.metrics.METRICS`` runs on it, plus
 ``step_metrics``; the paired contagion metrics need a baseline condition, so for those the same
 rows are relabelled as two runs of one seed (agents 0–499 ``baseline``, 500–999
-``contagion``). Building the table is not timed.
+``contagion``, those two columns categoricals). The ``seen_*`` lists are Arrow list columns
+(offsets and values, no object per row); ``--object-lists`` gives one numpy array per row
+instead. Building the table is not timed.
 
-Each metric's time is the best of ``--repeats`` calls (timeit's convention: other processes on
-the machine only ever add time); the total is the sum of those bests. Peak memory is the
-process's peak resident set size (the table itself included), from ``resource.getrusage``;
-``--traced`` adds a pass under ``tracemalloc`` for the metrics' own peak allocation (slow).
+The metrics run as ``analyse`` runs them: one pass over all of them inside
+``social_affect.metrics.shared_index()``, so the first metric on a table builds its index
+(integer codes, checked columns, flattened lists) and the later ones, and repeated
+per-step results (``step_metrics`` after ``synchrony`` …), reuse it. The total is the best
+of ``--repeats`` such passes (timeit's convention: other processes on the machine only ever
+add time), each pass in a fresh block; the per-metric lines are that pass's. Peak memory is
+the peak resident set size during that pass, the table itself included: the memory freed
+while building the table is handed back to the OS, then the kernel's peak mark is reset
+(``/proc/self/clear_refs``; elsewhere, the whole process's ``ru_maxrss``); the resident
+size before the metrics is printed beside it. ``--traced`` adds a pass under
+``tracemalloc`` for the metrics' own peak allocation (slow).
 
 Run: ``python benchmarks/metrics.py [--agents 1000] [--steps 1000] [--side 32] [--repeats 3]``
 Last line: ``metrics over <rows> rows: X s, Y MB peak``.
@@ -21,7 +30,9 @@ pool, as ``social-affect sweep`` does), times it, then times ``social-affect ana
 (default options: no per-cell figures, PNG) in the same process, and prints
 ``analyse contagion_sweep: X s (sweep itself Y s)`` as its last line. Both are wall-clock
 times of one call each, so they share whatever else the machine is doing; the line before
-gives the analysis's CPU time, which other processes move less.
+gives the analysis's CPU time (this process, and the two it forks to draw the figures),
+which other processes move less. The sweep imports most of what the analysis needs
+(pandas, scipy.stats), so the analysis's line holds little import time.
 """
 
 from __future__ import annotations
@@ -246,9 +257,10 @@ def _reset_peak_rss() -> bool:
         return False
 
 
-def analyse_against_sweep() -> tuple[float, float, float]:
+def analyse_against_sweep() -> tuple[float, float, float, float]:
     """Seconds to run the contagion_sweep preset into a temporary folder, then to analyse it
-    (wall-clock both), and the analysis's CPU seconds (less moved by other load)."""
+    (wall-clock both), and the analysis's CPU seconds (less moved by other load) in this
+    process and in the processes it forks to draw the figures."""
     import os
     import tempfile
 
@@ -261,10 +273,14 @@ def analyse_against_sweep() -> tuple[float, float, float]:
         if cli(["sweep", "contagion_sweep", "--out", str(sweep)]) != 0:
             raise SystemExit("the sweep failed")
         swept = time.perf_counter() - start
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
         start, cpu = time.perf_counter(), time.process_time()
         if cli(["analyse", str(sweep), "--out", str(out)]) != 0:
             raise SystemExit("analyse failed")
-        return time.perf_counter() - start, swept, time.process_time() - cpu
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        drawing = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
+        return wall, swept, cpu, drawing
 
 
 def main() -> None:
@@ -284,8 +300,11 @@ def main() -> None:
     )
     args = parser.parse_args()
     if args.analyse:
-        analysed, swept, cpu = analyse_against_sweep()
-        print(f"analyse CPU time (this process; analyse is single-process): {cpu:.1f} s")
+        analysed, swept, cpu, drawing = analyse_against_sweep()
+        print(
+            f"analyse CPU time: {cpu:.1f} s in this process, {drawing:.1f} s in its "
+            "figure-drawing processes"
+        )
         print(f"analyse contagion_sweep: {analysed:.1f} s (sweep itself {swept:.1f} s)")
         return
 
