@@ -200,29 +200,30 @@ def _release_freed_memory() -> None:
 PAIRED = {"contagion_paired", "contagion_vs_baseline"}
 
 
-def run_all(traces, relabelled, edges, repeats: int = 1) -> tuple[float, list]:
+def run_all(traces, relabelled, edges, repeats: int = 1) -> tuple[float, list, float]:
     """Every metric once, as ``analyse`` calls them: inside one ``shared_index`` block, so
     the first metric on a table builds its index and the rest reuse it. Best of ``repeats``
     such passes (each with a fresh block): (the pass's seconds, per metric (name, seconds in
-    that pass, rows out))."""
+    that pass, rows out), the least CPU seconds of a pass)."""
     calls = [
         (name, metric, relabelled if name in PAIRED else traces)
         for name, metric in M.METRICS.items()
     ]
     calls.append(("step_metrics", M.step_metrics, traces))
-    best_total, best = float("inf"), []
+    best_total, best, best_cpu = float("inf"), [], float("inf")
     for _ in range(repeats):
         timings = []
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         with M.shared_index():
             for name, function, table in calls:
                 begin = time.perf_counter()
                 out = function(table, edges=edges)
                 timings.append((name, time.perf_counter() - begin, len(out)))
         total = time.perf_counter() - start
+        best_cpu = min(best_cpu, time.process_time() - cpu)
         if total < best_total:
             best_total, best = total, timings
-    return best_total, best
+    return best_total, best, best_cpu
 
 
 def _peak_rss_mb() -> float:
@@ -323,7 +324,7 @@ def main() -> None:
     _release_freed_memory()
     table_mb = _current_rss_mb()
     reset = _reset_peak_rss()
-    total, timings = run_all(traces, relabelled, edges, max(1, args.repeats))
+    total, timings, cpu = run_all(traces, relabelled, edges, max(1, args.repeats))
     peak_mb = _peak_rss_mb()
     width = max(len(name) for name, _, _ in timings)
     print(
@@ -343,6 +344,9 @@ def main() -> None:
     what = "peak RSS during the metrics, table included" if reset else "peak RSS of the process"
     lists = "numpy arrays per row" if args.object_lists else "Arrow list columns"
     print(f"  ({what}; resident before them: {table_mb:.0f} MB; seen_* as {lists})")
+    print(
+        f"  (CPU time of the least costly pass: {cpu:.2f} s; BLAS threads as the environment sets)"
+    )
     print(f"metrics over {len(traces)} rows: {total:.2f} s, {peak_mb:.0f} MB peak")
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import re
 
 import numpy as np
@@ -232,17 +233,28 @@ def test_a_sweep_folder_is_analysed_cell_by_cell_and_compared(tmp_path):
     assert (out / "radius=1_graph.png").read_bytes() != (out / "radius=2_graph.png").read_bytes()
 
 
-def test_a_rerun_into_its_own_folder_needs_no_force_and_gives_identical_bytes(tmp_path):
+def test_a_rerun_into_its_own_folder_needs_no_force_and_gives_identical_bytes(
+    tmp_path, monkeypatch
+):
+    from experiments.analyse import cli
+
     run = _run_folder(tmp_path / "run", _traces(num_agents=2, conditions=("tom",), seeds=(0,)))
     out = run / "analysis"
+    jobs = []
+    real = cli._processes
+    monkeypatch.setattr(cli, "_processes", lambda js: jobs.append(real(js)) or jobs[-1])
     assert main(["analyse", str(run)]) == 0
     first = {p.name: p.read_bytes() for p in out.iterdir()}
+    # the rerun draws in this process alone: the same bytes as the forked drawing processes
+    monkeypatch.setattr(cli, "_processes", lambda js: jobs.append(1) or 1)
     assert main(["analyse", str(run)]) == 0  # made by analyse: no --force needed
     second = {p.name: p.read_bytes() for p in out.iterdir()}
     assert sorted(first) == sorted(second)
     for name in first:
         if name != "provenance.json":  # the only file allowed to hold times and paths
             assert first[name] == second[name], name
+    if len(os.sched_getaffinity(0)) >= 2:
+        assert jobs == [2, 1]  # the first run did draw in two processes
 
 
 @pytest.mark.parametrize(
