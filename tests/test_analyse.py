@@ -353,9 +353,17 @@ def _timed(num_steps=10):
     return traces
 
 
-def test_the_comparison_table_recovers_a_known_paired_difference(tmp_path):
-    run = _run_folder(tmp_path / "run", _timed())
-    assert _command([str(run)], reference="fast") == 0
+@pytest.fixture(scope="module")
+def timed(tmp_path_factory):
+    """The timed run folder analysed once with the default reference (no condition is named
+    baseline, so the first, fast): shared by the comparison tests."""
+    run = _run_folder(tmp_path_factory.mktemp("timed") / "run", _timed())
+    assert _command([str(run)]) == 0
+    return run
+
+
+def test_the_comparison_table_recovers_a_known_paired_difference(timed):
+    run = timed  # reference: fast (the default here, checked in the next test)
     table = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
     d = np.subtract(FIRST_FIND["slow"], FIRST_FIND["fast"]).astype(float)  # 2, 3, 2, 4
     row = table.loc["group_time_to_find"]
@@ -376,13 +384,12 @@ def test_the_comparison_table_recovers_a_known_paired_difference(tmp_path):
     assert "Conditions against the reference" in html and "Holm" in html
 
 
-def test_the_reference_flips_the_comparison_and_defaults_to_the_first_condition(tmp_path):
-    run = _run_folder(tmp_path / "run", _timed())
-    assert _command([str(run)]) == 0  # no baseline: the first condition, fast
-    first = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
-    assert set(first["reference"]) == {"fast"}
-    assert _command([str(run)], reference="slow") == 0
-    flipped = pd.read_csv(run / "analysis" / "comparisons.csv").set_index("measure")
+def test_the_reference_flips_the_comparison_and_defaults_to_the_first_condition(timed, tmp_path):
+    first = pd.read_csv(timed / "analysis" / "comparisons.csv").set_index("measure")
+    assert set(first["reference"]) == {"fast"}  # no baseline: the first condition, fast
+    out = tmp_path / "flipped"  # not into the shared folder
+    assert _command([str(timed), "--out", str(out)], reference="slow") == 0
+    flipped = pd.read_csv(out / "comparisons.csv").set_index("measure")
     assert set(flipped["condition"]) == {"fast"}
     assert flipped.loc["group_time_to_find", "difference"] == pytest.approx(
         -first.loc["group_time_to_find", "difference"]
@@ -446,11 +453,12 @@ def test_figures_in_several_formats(tmp_path):
     assert (out / "survival.svg").is_file() and (out / "survival.png").is_file()
     from PIL import Image
 
+    # the SVG gives the figure's size in points (72 a inch): the PNG is that size at 50 dpi,
+    # not at the default 100
+    svg = (out / "survival.svg").read_text(encoding="utf-8")
+    width_pt = float(re.search(r'<svg[^>]*\bwidth="([0-9.]+)pt"', svg).group(1))
     with Image.open(out / "survival.png") as image:
-        small = image.size
-    assert _command([str(run)], format="png", dpi=100) == 0
-    with Image.open(out / "survival.png") as image:
-        assert image.size[0] == pytest.approx(2 * small[0], abs=2)
+        assert image.size[0] == pytest.approx(width_pt / 72 * 50, abs=2)
 
 
 def test_sweep_condition_changes_keep_list_values_whole():

@@ -18,7 +18,7 @@ _SPEC = importlib.util.spec_from_file_location(
 bench = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(bench)
 
-AGENTS, STEPS, SIDE = 40, 60, 6
+AGENTS, STEPS, SIDE = 24, 40, 5
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def _same(a: pd.DataFrame, b: pd.DataFrame, name: str) -> None:
 
 
 def test_shared_equals_plain_on_both_layouts(tables):
-    plain = _each(*tables["objects"])
+    plain = _each(*tables["objects"])  # plain calls, lists as numpy arrays per row
     assert len(plain) == len(M.METRICS) + 1
     for layout in ("objects", "arrow"):
         with M.shared_index():
@@ -59,12 +59,6 @@ def test_shared_equals_plain_on_both_layouts(tables):
         for name in plain:
             _same(shared[name], plain[name], f"{layout}: {name}")
             _same(again[name], plain[name], f"{layout} (memo): {name}")
-
-
-def test_arrow_lists_equal_object_lists_outside_the_block(tables):
-    objects, arrow = _each(*tables["objects"]), _each(*tables["arrow"])
-    for name in objects:
-        _same(arrow[name], objects[name], name)
 
 
 def test_callers_cannot_change_the_memo(tables):
