@@ -79,10 +79,16 @@ def _draw_inherited(task: tuple[int, Path, Sequence[str], int]) -> tuple[list[st
     return _draw_one(_JOBS[index], folder, formats, dpi)
 
 
+MIN_FORKED_FIGURES = 6
+"""Fewer figures than this are drawn in this process: forking costs more than it saves
+(the default analysis of a sweep draws 3, and was no faster forked)."""
+
+
 def _processes(jobs: Sequence[FigureJob]) -> int:
-    """Drawing processes: one per core up to 2, where processes can be forked (so the jobs,
-    closures over the tables, are inherited rather than pickled); 1 otherwise."""
-    if len(jobs) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+    """Drawing processes: one per core up to 2, for at least :data:`MIN_FORKED_FIGURES`
+    figures, where processes can be forked (so the jobs, closures over the tables, are
+    inherited rather than pickled); 1 otherwise."""
+    if len(jobs) < MIN_FORKED_FIGURES or "fork" not in multiprocessing.get_all_start_methods():
         return 1
     return max(1, min(2, len(jobs), len(os.sched_getaffinity(0))))
 
