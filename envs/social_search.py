@@ -15,9 +15,12 @@ The functions below map a state to the next one (:func:`step_world`), to what ag
 (:func:`observe`, stacked over agents) and to who sees whom (:func:`seen_pairs`, sparse); the
 flat vector layouts of an observation and of the global state live in :mod:`envs.layouts`
 (re-exported here). Every update is vectorised over agents: positions are an int64 array of
-shape ``(n,)``, visibility is a numpy comparison, "who sees whom" a gather from a precomputed
-``(N, N)`` table. A runner that keeps its agents in arrays can drive these functions directly
-and skip the per-agent dicts; the shell adds nothing to the dynamics.
+shape ``(n,)``, visibility is a numpy comparison, "who sees whom" per-node lists (the agents
+at each node, and each node's ball as CSR rows of the within-radius table), so its memory is
+O(agents x agents seen), never agents squared; only the PettingZoo observation's ``n - 1``
+slots per agent are dense, as the observation space defines them. A runner that keeps its
+agents in arrays can drive these functions directly and skip the per-agent dicts; the shell
+adds nothing to the dynamics.
 
 Timing of a label: the label an agent displays with its step-t move was felt at its node at
 t, before the move (``WorldState.display_nodes``); the observation that carries it (t + 1)
@@ -60,6 +63,7 @@ from .layouts import (
     state_bounds,
     state_layout,
 )
+from .seen import SeenView, seen_pairs
 
 # --------------------------------------------------------------------------------------------
 # State and dynamics
@@ -375,8 +379,9 @@ def seen_others(
 def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarray]:
     """Every agent's observation of ``state``, stacked over agents.
 
-    Rows of agents that are not ``state.present`` are computed too but never delivered (the
-    PettingZoo shell returns observations only to the agents that took part in the step).
+    Rows of agents that are not ``state.present`` are never delivered (the PettingZoo shell
+    returns observations only to the agents that took part in the step); their ``others_*``
+    slots show nobody. The slots are filled from the sparse :func:`seen_pairs`.
 
     Returns
     -------
@@ -394,147 +399,36 @@ def observe(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarr
     visible = object_visible(state.positions, state.object_nodes, config.object_of_agent)
     result = {"location": state.positions, "visible": visible.astype(np.int64)}
     if config.displays or config.observe_locations:
-        seen = seen_by(config, state.positions, state.present)
-        if config.displays:
-            labels = np.where(seen, state.displayed, NOT_SEEN)
-            result["others_labels"] = off_diagonal(labels)
-        if config.observe_locations:
-            locations = np.where(seen, state.positions, config.num_nodes)
-            result["others_locations"] = off_diagonal(locations)
-        if config.displays and config.observe_locations:
-            label_nodes = np.where(seen, state.display_nodes, config.num_nodes)
-            result["others_label_nodes"] = off_diagonal(label_nodes)
+        result.update(_slot_arrays(config, state))
     if config.action_mask:
         result["action_mask"] = config.move_mask[state.positions]
     return result
 
 
-# --------------------------------------------------------------------------------------------
-# The sparse view of who sees whom
-# --------------------------------------------------------------------------------------------
+def _slot_arrays(config: SocialSearchConfig, state: WorldState) -> dict[str, np.ndarray]:
+    """The ``others_*`` slot arrays of :func:`observe`, (n, n - 1) each, from the sparse view.
 
-
-@dataclass(frozen=True, eq=False)
-class SeenView:
-    """The (observer, sender) pairs seen in one observation, as parallel arrays (COO form).
-
-    Every array has shape (m,), dtype int64, read-only; pairs are sorted by observer, then
-    sender. Pair p says: agent ``observer[p]`` sees agent ``sender[p]`` in this observation.
-
-    Attributes
-    ----------
-    observer, sender : np.ndarray
-        Agent indices; never equal.
-    label : np.ndarray
-        The label the sender displayed in the last step (``others_labels``), ``K`` when it
-        displayed nothing (at reset, or with displays off).
-    label_node : np.ndarray
-        Where that label was felt, the sender's node before its move
-        (``others_label_nodes``), ``N`` when there is no label.
-    sender_node : np.ndarray
-        Where the sender is now (``others_locations``).
-
-    Notes
-    -----
-    The view is the world's account; which of its columns an agent actually observes depends
-    on the configuration (labels need ``displays``, nodes need ``observe_locations``).
+    Every slot starts "not seen" and each seen pair (:func:`seen_pairs`) is written into its
+    observer's row at its sender's slot (``sender - (sender > observer)``): O(n^2) for the
+    slots themselves (the observation's size) and O(m) for the m pairs, with no (n, n)
+    temporaries.
     """
-
-    observer: np.ndarray
-    sender: np.ndarray
-    label: np.ndarray
-    label_node: np.ndarray
-    sender_node: np.ndarray
-
-    def __post_init__(self) -> None:
-        for name in ("observer", "sender", "label", "label_node", "sender_node"):
-            getattr(self, name).setflags(write=False)
-
-    def __len__(self) -> int:
-        return int(self.observer.shape[0])
-
-    @classmethod
-    def empty(cls) -> SeenView:
-        """No pair seen."""
-        return cls(*(np.empty(0, dtype=np.int64) for _ in range(5)))
-
-    def labelled(self) -> SeenView:
-        """Only the pairs whose sender displayed a label (``label < K``), order kept."""
-        keep = self.label != NOT_SEEN
-        if keep.all():
-            return self
-        return SeenView(
-            self.observer[keep],
-            self.sender[keep],
-            self.label[keep],
-            self.label_node[keep],
-            self.sender_node[keep],
-        )
-
-
-def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
-    """Who sees whom in the observation of ``state``, sparse: only the pairs actually seen.
-
-    Observers and senders are the agents that receive this observation (``state.present``:
-    everyone at reset, afterwards the agents that acted in the last step), so the view holds
-    exactly what the PettingZoo observation dicts show in their ``others_*`` slots. Nobody is
-    seen when ``observe_others`` is ``"none"`` or when neither displays nor locations are
-    observed.
-
-    Agents are grouped by node: for each occupied node u, one row of the node-level "sees"
-    relation (within ``radius`` hops, the same node, or every node) picks the agents an
-    observer at u sees, in index order; each observer then takes its node's list without
-    itself. Cost O(U·n + m) for U occupied nodes and m pairs, with no (n, n) table and no
-    Python loop over agents.
-
-    Parameters
-    ----------
-    config : SocialSearchConfig
-    state : WorldState
-
-    Returns
-    -------
-    SeenView
-        Pairs sorted by observer, then sender.
-    """
-    mode = config.observe_others
-    if mode == "none" or not (config.displays or config.observe_locations):
-        return SeenView.empty()
-    positions, present = state.positions, state.present
-    observers = np.flatnonzero(present)
-    if observers.size == 0:
-        return SeenView.empty()
-    if mode == "everyone":
-        group = np.zeros(observers.size, dtype=np.int64)
-        members = present[None, :]  # (1, n): one group that sees every present agent
-    else:
-        occupied = np.zeros(config.num_nodes, dtype=bool)
-        occupied[positions[observers]] = True
-        nodes = np.flatnonzero(occupied)  # (U,)
-        group = (np.cumsum(occupied) - 1)[positions[observers]]
-        if mode == "colocated":
-            members = positions[None, :] == nodes[:, None]
-        else:
-            members = config.within_radius[nodes][:, positions]  # (U, n)
-        members = members & present
-    # Sorted by group, then agent index; a flat search is cheaper than a 2-D np.nonzero.
-    member_group, member = np.divmod(np.flatnonzero(members), members.shape[1])
-    group_size = np.bincount(member_group, minlength=members.shape[0])
-    group_start = np.cumsum(group_size) - group_size
-    sizes = group_size[group]  # (b,) each observer's list, itself included
-    total = int(sizes.sum())
-    offsets = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-    observer = np.repeat(observers, sizes)
-    sender = member[np.repeat(group_start[group], sizes) + offsets]
-    keep = sender != observer  # exactly one self-pair per observer
-    observer, sender = observer[keep], sender[keep].astype(np.int64, copy=False)
-    return SeenView(
-        observer=observer,
-        sender=sender,
-        label=state.displayed[sender],
-        label_node=state.display_nodes[sender],
-        sender_node=state.positions[sender],
-    )
+    n, num_nodes = config.num_agents, config.num_nodes
+    view = seen_pairs(config, state)
+    slot = view.observer * max(n - 1, 0) + view.sender - (view.sender > view.observer)
+    columns = []
+    if config.displays:
+        columns.append(("others_labels", NOT_SEEN, view.label))
+    if config.observe_locations:
+        columns.append(("others_locations", num_nodes, view.sender_node))
+    if config.displays and config.observe_locations:
+        columns.append(("others_label_nodes", num_nodes, view.label_node))
+    result = {}
+    for key, missing, values in columns:
+        array = np.full((n, max(n - 1, 0)), missing, dtype=np.int64)
+        array.ravel()[slot] = values
+        result[key] = array
+    return result
 
 
 __all__ = [
