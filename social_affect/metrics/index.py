@@ -7,10 +7,13 @@ applicability and missing-value rules of :mod:`social_affect.metrics` live in on
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import itertools
 import re
-from collections.abc import Sequence
-from functools import cached_property
+from collections.abc import Callable, Iterator, Sequence
+from contextvars import ContextVar
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -74,14 +77,115 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return keys, inverse.astype(np.int64), counts
 
 
+_SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
+
+
+@contextlib.contextmanager
+def shared_index() -> Iterator[None]:
+    """Within this block, metrics called on the same table share one index of it.
+
+    The index (the integer codes of runs, steps and agents, the checked ``t``, label and
+    float columns and the flattened ``seen_*`` lists) is then built by the first metric
+    called on a table and reused by every later one on that same object, instead of each
+    metric factorising the string columns and flattening the lists again. The tables must
+    not be modified inside the block (the index would no longer match them); results are
+    the same as without the block. Each table is held until the block ends.
+
+    Examples
+    --------
+    >>> with shared_index():  # doctest: +SKIP
+    ...     tables = {name: m.function(traces) for name, m in METRICS.items()}
+    """
+    token = _SHARED.set({})
+    try:
+        yield
+    finally:
+        _SHARED.reset(token)
+
+
+def _arg_key(value: Any) -> Any:
+    """A memo key for an argument: the value if hashable, else its id (kept alive beside)."""
+    try:
+        hash(value)
+    except TypeError:
+        return ("id", id(value))
+    return value
+
+
+def _frozen(result: Any) -> Any:
+    """Arrays in a memoised result made read-only, so no caller can change the memo."""
+    if isinstance(result, np.ndarray):
+        result.flags.writeable = False
+    elif isinstance(result, dict | tuple):
+        for value in result.values() if isinstance(result, dict) else result:
+            _frozen(value)
+    return result
+
+
+def _copied(result: Any) -> Any:
+    return result.copy(deep=True) if isinstance(result, pd.DataFrame) else result
+
+
+def reused(function: Callable) -> Callable:
+    """A metric whose result, inside :func:`shared_index`, is computed once per table and
+    arguments: a repeated call (e.g. :func:`lead_lag` calling :func:`cross_correlation`)
+    gets a copy of the first call's frame. Outside the block it is the plain function."""
+
+    @functools.wraps(function)
+    def wrapper(traces, *args, **kwargs):
+        shared = _SHARED.get()
+        if shared is None:
+            return function(traces, *args, **kwargs)
+        key = (
+            function.__qualname__,
+            id(traces),
+            tuple(_arg_key(a) for a in args),
+            tuple(sorted((k, _arg_key(v)) for k, v in kwargs.items())),
+        )
+        if key not in shared:
+            shared[key] = ((traces, args, kwargs), function(traces, *args, **kwargs))
+        return _copied(shared[key][1])
+
+    return wrapper
+
+
+def per_index(function: Callable) -> Callable:
+    """A private per-step computation ``f(ix, *args)`` done once per shared index (see
+    :func:`shared_index`; e.g. :func:`~.steps.step_metrics` after :func:`~.sync.synchrony`).
+    Its arrays are returned read-only."""
+
+    @functools.wraps(function)
+    def wrapper(ix: _Index, *args):
+        key = (function.__qualname__, tuple(_arg_key(a) for a in args))
+        if key not in ix._memo:
+            ix._memo[key] = (args, _frozen(function(ix, *args)))
+        return _copied(ix._memo[key][1])
+
+    return wrapper
+
+
 class _Index:
     """Integer codes shared by every metric: runs, steps (run, t) and agents (run, agent).
 
     Steps are ordered by run (in order of first appearance) then ``t``; agents by run then
-    agent number.
+    agent number. Inside :func:`shared_index`, one table's index is built once and copied
+    (the arrays shared, ``metric`` set per call) for each later metric.
     """
 
     def __init__(self, traces: pd.DataFrame, metric: str):
+        shared = _SHARED.get()
+        if shared is not None and id(traces) in shared:
+            kept, index = shared[id(traces)]
+            if kept is traces:  # the table is held by the memo, so its id is not reused
+                self.__dict__.update(index.__dict__)
+                self.metric = metric
+                return
+        self._build(traces, metric)
+        self._memo: dict = {}  # columns read once, shared by the copies of this index
+        if shared is not None:
+            shared[id(traces)] = (traces, self)
+
+    def _build(self, traces: pd.DataFrame, metric: str) -> None:
         _require(traces, metric, ("run_id", "agent", "t"))
         if "condition" not in traces.columns and "scenario" not in traces.columns:
             raise ValueError(f"{metric} needs a 'condition' or a 'scenario' column")
@@ -151,18 +255,42 @@ class _Index:
     # ---- columns, read once
 
     def floats(self, column: str) -> np.ndarray:
-        _require(self.traces, self.metric, (column,))
-        values = self.traces[column].to_numpy(dtype=np.float64)
-        if not np.isfinite(values).all():
-            i = int(np.flatnonzero(~np.isfinite(values))[0])
-            raise ValueError(
-                f"{self.metric}: column {column!r} must be finite, got {values[i]} at row {i}"
-            )
-        return values
+        """(rows,) the column as float64, checked finite (read-only: shared between metrics)."""
+        key = ("floats", column)
+        if key not in self._memo:
+            _require(self.traces, self.metric, (column,))
+            values = self.traces[column].to_numpy(dtype=np.float64)
+            if not np.isfinite(values).all():
+                i = int(np.flatnonzero(~np.isfinite(values))[0])
+                raise ValueError(
+                    f"{self.metric}: column {column!r} must be finite, got {values[i]} at row {i}"
+                )
+            values = values.view()
+            values.flags.writeable = False
+            self._memo[key] = values
+        return self._memo[key]
 
-    @cached_property
+    @property
     def label(self) -> np.ndarray:
-        """(rows,) label index into LABELS of the felt label."""
+        """(rows,) label index into LABELS of the felt label (read-only)."""
+        if "label" not in self._memo:
+            codes = self._label()
+            codes.flags.writeable = False
+            self._memo["label"] = codes
+        return self._memo["label"]
+
+    def lists(self, column: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
+        of the elements the caller may overwrite)."""
+        key = ("lists", column, np.dtype(dtype).str)
+        if key not in self._memo:
+            lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
+            values.flags.writeable = False
+            self._memo[key] = lengths, values
+        lengths, values = self._memo[key]
+        return lengths, values.copy()
+
+    def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))
         code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
         codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error
@@ -248,10 +376,13 @@ class _Index:
         return frame
 
 
-def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+def _lists(
+    traces: pd.DataFrame, column: str, metric: str, dtype, fresh: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Flatten a list column: (its length in every row, the elements one after another).
 
-    The elements are a fresh array the caller may overwrite.
+    The elements are a fresh array the caller may overwrite (with ``fresh=False``, an
+    Arrow list column's elements may instead be a read-only view of its buffer).
     """
     _require(traces, metric, (column,))
     series = traces[column]
@@ -260,7 +391,7 @@ def _lists(traces: pd.DataFrame, column: str, metric: str, dtype) -> tuple[np.nd
         if (lengths < 0).any():
             raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
         values = series.list.flatten().to_numpy(dtype=dtype)
-        return lengths, values if values.flags.writeable else values.copy()
+        return lengths, values if values.flags.writeable or not fresh else values.copy()
     cells = series.to_numpy(dtype=object)
     try:
         lengths = np.fromiter(map(len, cells), dtype=np.int64, count=len(cells))
@@ -316,7 +447,7 @@ def _run_keys(ix: _Index) -> pd.DataFrame:
     frame = ix.run_frame()
     for column in ("scenario", "cell", "seed"):
         if column in ix.traces.columns:
-            frame[column] = ix.traces[column].to_numpy()[first]
+            frame[column] = ix.traces[column].iloc[first].to_numpy()
     return frame
 
 
