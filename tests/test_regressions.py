@@ -125,18 +125,18 @@ def test_agent_step_hands_the_planner_exactly_its_settings(monkeypatch):
     from social_affect.spec import AgentSpec
 
     seen = {}
-    real_marginals, real_select = agent.action_marginals, agent.select_action
+    real_marginal, real_draw = agent.recursion_marginal, agent.draw_control
 
-    def marginals(model, qs, horizon, gamma, *args, **kwargs):
+    def marginal(model, qs, horizon, gamma, *args, **kwargs):
         seen["horizon"], seen["gamma"] = horizon, gamma
-        return real_marginals(model, qs, horizon, gamma, *args, **kwargs)
+        return real_marginal(model, qs, horizon, gamma, *args, **kwargs)
 
-    def select(marginal, alpha, *args, **kwargs):
+    def draw(marginal, alpha, *args, **kwargs):
         seen["alpha"] = alpha
-        return real_select(marginal, alpha, *args, **kwargs)
+        return real_draw(marginal, alpha, *args, **kwargs)
 
-    monkeypatch.setattr(agent, "action_marginals", marginals)
-    monkeypatch.setattr(agent, "select_action", select)
+    monkeypatch.setattr(agent, "recursion_marginal", marginal)
+    monkeypatch.setattr(agent, "draw_control", draw)
     model = scenario_model(get_scenario("paper_s1"), paper_world())
     settings = AgentSpec(horizon=3, gamma=7.5, alpha=2.25)
     agent_step(model, settings, model.D, (0, 1), np.random.default_rng(0))
