@@ -128,7 +128,9 @@ def _parser() -> argparse.ArgumentParser:
         "run", help="run a multi-agent experiment (a preset name or a TOML file)"
     )
     run.add_argument("experiment", metavar="PRESET_OR_FILE", help="preset name or TOML file")
-    run.add_argument("--agents", type=int, default=None, help="override agents.count (1..1,000,000)")
+    run.add_argument(
+        "--agents", type=int, default=None, help="override agents.count (1..1,000,000)"
+    )
     run.add_argument(
         "--seeds",
         type=int,
