@@ -83,8 +83,9 @@ def _records(visits: Visits, base: np.ndarray, n: int, t: int) -> _Records:
     position = np.arange(label.size) - start[label]
     index = lo[label] + position
     last = np.zeros(base.size, dtype=np.int64)
-    if label.size:
-        np.maximum.at(last, label, visits.last[index])
+    if label.size:  # a label's entries are contiguous: reduce each run (those with any)
+        has = np.flatnonzero(length)
+        last[has] = np.maximum.reduceat(visits.last[index], start[has])
     return _Records(
         label=label,
         position=position,
@@ -228,10 +229,12 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
     return miss_all, at_x_k, at_u, of, off_k
 
 
-def _display_logs(eps: np.ndarray, shown: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """``ln[(1 - ε) 1(ℓ = ℓ̂) + ε / K]`` elementwise (eps and labels broadcast to shown)."""
-    match = np.log(1.0 - eps + eps / NUM_LABELS)
-    return np.where(shown == labels, match, np.log(eps / NUM_LABELS))
+def _display_tables(eps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per observer row (g,), ``ln[(1 - ε) + ε / K]`` and ``ln(ε / K)``: the two values of a
+    display term's log (a match, a miss), ``(2, g)``, and the same with the finder's ``ln η``
+    added (the x = u classes); their exps are taken once per row, not per label."""
+    logs = np.stack([np.log(1.0 - eps + eps / NUM_LABELS), np.log(eps / NUM_LABELS)])
+    return logs, logs + np.log(FINDER_LEAVES)
 
 
 def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np.ndarray]:
@@ -296,10 +299,36 @@ def _distinct_rows(key: np.ndarray, wide: bool = False) -> tuple[np.ndarray, np.
         hashed = np.zeros(key.shape[0], dtype=np.uint64)
         for column in key.T:
             hashed = _mix(hashed ^ column)
-    _, first, inverse = np.unique(hashed, return_index=True, return_inverse=True)
+    first, inverse = _distinct_hashes(hashed)
     if not (key[first[inverse]] == key).all():
         _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     return first, inverse.ravel()
+
+
+def _distinct_hashes(hashed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One position per distinct value of ``hashed`` (r,) uint64, increasing, and each
+    position's distinct one, (r,): an open-addressing table (linear probing, at most half
+    full) in a few O(r) passes, no sort. Which of equal values represents them is the
+    table's choice; every caller computes the same from any of them."""
+    r = hashed.size
+    size = 1 << max(4, (2 * r).bit_length())
+    table = np.full(size, -1, dtype=np.int64)
+    slot = (hashed & np.uint64(size - 1)).astype(np.int64)
+    owner = np.empty(r, dtype=np.int64)
+    pending = np.arange(r)
+    while pending.size:
+        at = slot[pending]
+        free = table[at] < 0
+        table[at[free]] = pending[free]  # of several claims on one slot, one wins
+        holder = table[at]
+        same = hashed[holder] == hashed[pending]
+        owner[pending[same]] = holder[same]
+        pending = pending[~same]
+        slot[pending] = (slot[pending] + 1) & (size - 1)
+    first = np.flatnonzero(owner == np.arange(r))
+    position = np.empty(r, dtype=np.int64)
+    position[first] = np.arange(first.size)
+    return first, position[owner]
 
 
 def _predicted(group, classes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -321,24 +350,31 @@ def _predicted(group, classes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _terms(group, rows, labels, predicted, inverse, unseen, entries):
-    """Log display terms of every label's classes and outcomes: miss-all and x = k (m, 2),
-    and x = u at each record entry off k (``entries``: their labels and positions), (e, 2).
+    """Display terms of every label's classes and outcomes, as logs and as values: miss-all
+    and x = k (m, 2), and x = u at each record entry off k (``entries``: their labels and
+    positions), (e, 2).
 
     ``predicted`` is :func:`_predicted` of the distinct records, ``inverse`` (m,) each
-    label's record among them, ``unseen`` (m,) its g.
+    label's record among them, ``unseen`` (m,) its g. A miss-all or x = u term is one of two
+    values per observer (:func:`_display_tables`), so both its log and its exp are gathers.
     """
     miss_pred, k_pred, u_pred = predicted
     eps = group.tom_noise[rows][:, None]
     shown = labels[:, None]
-    log_miss_all = _display_logs(eps, miss_pred[inverse], shown)
+    logs, logs_u = _display_tables(group.tom_noise)
+    values, values_u = np.exp(logs), np.exp(logs_u)
+    g = logs.shape[1]  # a cell of the (2, g) tables: row, plus g where ℓ̂ != ℓ
+    cell_miss_all = (miss_pred[inverse] != shown) * g + rows[:, None]
     # x = k: the display term averaged over the dwell d, uniform on 0..g, is
     # ε / K + (1 - ε) (how many d predict ℓ) / (g + 1)
     matches = k_pred[inverse, :, labels]  # (m, 2)
     log_k = np.log(eps / NUM_LABELS + (1.0 - eps) * matches / (unseen[:, None] + 1.0))
     # x = u in the record, off k: j saw it at u and is seen at k all the same (a finder stays)
     r, c = entries
-    log_u = _display_logs(eps[r], u_pred[inverse[r], c], shown[r]) + np.log(FINDER_LEAVES)
-    return log_miss_all, log_k, log_u
+    cell_u = (u_pred[inverse[r], c] != shown[r]) * g + rows[r][:, None]
+    log_terms = (logs.ravel()[cell_miss_all], log_k, logs_u.ravel()[cell_u])
+    value_terms = (values.ravel()[cell_miss_all], np.exp(log_k), values_u.ravel()[cell_u])
+    return log_terms, value_terms
 
 
 def read_tracked(
@@ -375,9 +411,9 @@ def read_tracked(
     off = records.node != k[records.label]
     entries = (records.label[off], records.position[off])
     entry_nodes = records.node[off]
-    log_miss_all, log_k, log_u = _terms(group, rows, labels, predicted, inverse, unseen, entries)
-    logs = (log_miss_all, log_k, log_u)
-    _accuracy(group, q, rows, k, (entries[0], entry_nodes), logs, pairs, seen_label_prob)
+    logs, values = _terms(group, rows, labels, predicted, inverse, unseen, entries)
+    log_miss_all, log_k, log_u = logs
+    _accuracy(group, q, rows, k, (entries[0], entry_nodes), values, pairs, seen_label_prob)
     g = q.shape[0]
     keys, inverse = _distinct_keys(rows * n + k, g * n, scratch)
     key_row, key_node = np.divmod(keys, n)
@@ -388,7 +424,7 @@ def read_tracked(
     entry_key = np.concatenate([inverse, inverse[entries[0]]])
     entry_node = np.concatenate([k, entry_nodes])
     deviation = np.concatenate([log_k - log_miss_all, log_u - log_miss_all[entries[0]]], axis=0)
-    cells, cell_of = np.unique(entry_key * n + entry_node, return_inverse=True)
+    cells, cell_of = _distinct_cells(entry_key * n + entry_node, keys.size * n, scratch, "cell")
     cell_key, cell_node = np.divmod(cells, n)
     d = np.stack(
         [np.bincount(cell_of, weights=deviation[:, o], minlength=cells.size) for o in (0, 1)]
@@ -402,7 +438,9 @@ def read_tracked(
         np.where(on_k, log_p, log_miss) + base_logs[0, cell_key] + d[0],
         np.where(on_k, log_miss, log_p) + base_logs[1, cell_key] + d[1],
     )
-    extra_cells, extra_of = np.unique(key_row[cell_key] * n + cell_node, return_inverse=True)
+    extra_cells, extra_of = _distinct_cells(
+        key_row[cell_key] * n + cell_node, g * n, scratch, "row"
+    )
     extra = np.bincount(extra_of, weights=value - generic[cell_key], minlength=extra_cells.size)
     r_u, k_u = np.divmod(extra_cells, n)
     absent_extra = (
@@ -413,10 +451,27 @@ def read_tracked(
     _multiply_label_evidence(posterior, r_u, k_u, extra, absent_extra, n, group.absent_state)
 
 
-def _accuracy(group, q, rows, k, entries, logs, pairs, seen_label_prob) -> None:
+def _distinct_cells(
+    key: np.ndarray, num_keys: int, scratch: Scratch, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(key, return_inverse=True)`` for ``key`` (r,) in ``0..num_keys - 1``, by a
+    presence table (as :func:`.tom._distinct_keys`), no sort; the table only grows, to the
+    next power of two, so a step's varying ``num_keys`` reuses it."""
+    size = 1 << max(4, int(num_keys).bit_length())
+    present = scratch.get(f"tracked_{name}_present", (size,), bool)[:num_keys]
+    present[:] = False
+    present[key] = True
+    cells = np.flatnonzero(present)
+    position = scratch.get(f"tracked_{name}_position", (size,), np.int64)
+    position[cells] = np.arange(cells.size)
+    return cells, position[key]
+
+
+def _accuracy(group, q, rows, k, entries, terms, pairs, seen_label_prob) -> None:
     """Each label's ``sum_x prior(x) sum_o P(o | x, k) (display term)``; ``entries`` are the
-    labels and nodes of the record entries off k (x = u classes)."""
-    miss_all, at_k, at_u = (np.exp(a) for a in logs)
+    labels and nodes of the record entries off k (x = u classes), ``terms`` the display
+    terms of :func:`_terms`."""
+    miss_all, at_k, at_u = terms
     label_u, node_u = entries
     p = group.detection
     n = group.num_states - int(group.absent_state)
