@@ -134,25 +134,35 @@ class Visits:
 
     Attributes
     ----------
-    key : np.ndarray, shape (v,), int64
-        One per (observer, sender, node) with a visit seen, increasing:
-        ``(observer * SENDER_LIMIT + sender) * N + node``, observer a population row and
-        sender the caller's agent number, so one pair's records are contiguous.
-    count : np.ndarray, shape (v,), int64
-        How many labels the observer saw the sender feel at that node.
-    last : np.ndarray, shape (v,), int64
-        The step (population steps counted from 0) at which it last saw one there.
+    table : np.ndarray, shape (3, v), int64
+        One column per (observer, sender, node) with a visit seen, in increasing key order;
+        its rows are :attr:`key`, :attr:`count` and :attr:`last` (one array, so a step's new
+        entries go in with one insertion).
     """
 
-    key: np.ndarray
-    count: np.ndarray
-    last: np.ndarray
+    table: np.ndarray
+
+    @property
+    def key(self) -> np.ndarray:
+        """(v,): ``(observer * SENDER_LIMIT + sender) * N + node``, increasing, observer a
+        population row and sender the caller's agent number, so one pair's records are
+        contiguous."""
+        return self.table[0]
+
+    @property
+    def count(self) -> np.ndarray:
+        """(v,): how many labels the observer saw the sender feel at that node."""
+        return self.table[1]
+
+    @property
+    def last(self) -> np.ndarray:
+        """(v,): the step (population steps counted from 0) at which it last saw one there."""
+        return self.table[2]
 
     @classmethod
     def empty(cls) -> Visits:
         """No visit seen yet."""
-        none = np.zeros(0, dtype=np.int64)
-        return cls(none, none, none)
+        return cls(np.zeros((3, 0), dtype=np.int64))
 
     @staticmethod
     def pair_base(observers: np.ndarray, senders: np.ndarray, n: int) -> np.ndarray:

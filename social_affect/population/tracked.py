@@ -32,6 +32,7 @@ multiplied in, as in :mod:`.tom`.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,7 +90,7 @@ def _records(visits: Visits, base: np.ndarray, n: int, t: int) -> _Records:
     return _Records(
         label=label,
         position=position,
-        node=visits.key[index] % n,
+        node=visits.key[index] - base[label],  # no int64 division
         count=visits.count[index],
         start=start,
         length=length,
@@ -114,7 +115,35 @@ def _exclusive_sums(values: np.ndarray) -> np.ndarray:
     return prefix + suffix
 
 
-def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarray):
+@dataclass(frozen=True)
+class _Constants:
+    """What a group's D gives every step (a Group and its D are never written after
+    :func:`.groups.build_population`): each row's distinct-D id (g,) and, over the present
+    states, its mass and ``sum D ln D`` (g,)."""
+
+    d_id: np.ndarray
+    present: np.ndarray
+    blogb: np.ndarray
+
+
+_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _group_constants(group: Group) -> _Constants:
+    """:class:`_Constants` of ``group``, computed on first use."""
+    constants = _CONSTANTS.get(group)
+    if constants is None:
+        n = group.num_states - int(group.absent_state)
+        D_nodes = group.D[:, :n]
+        constants = _CONSTANTS[group] = _Constants(
+            d_id=_distinct_rows(np.ascontiguousarray(group.D).view(np.uint64), wide=True)[1],
+            present=D_nodes.sum(axis=1),
+            blogb=_xlogx(D_nodes).sum(axis=1),
+        )
+    return constants
+
+
+def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarray, group):
     """``U`` and ``sum D ln D`` over the present nodes off the record and k, shape (m,).
 
     Parameters
@@ -124,8 +153,8 @@ def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarr
         reads its observer's row (``rows``), whose totals are taken once per row, not per
         label, so the cost is O(g N + m V), not O(m N).
     """
-    present_rows = D_nodes.sum(axis=1)
-    blogb_rows = _xlogx(D_nodes).sum(axis=1)
+    constants = _group_constants(group)
+    present_rows, blogb_rows = constants.present, constants.blogb
     present = present_rows[rows]
     d_v = np.where(counts > 0, D_nodes[rows[:, None], nodes], 0.0)
     k_visited = ((nodes == k[:, None]) & (counts > 0)).any(axis=1)
@@ -179,7 +208,7 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
     off_k = valid & ~at_k
     d_u = np.where(valid, D_nodes[rows[:, None], nodes], 0.0)
     w_v = np.where(off_k, d_u * rho ** np.where(off_k, counts, 0), 0.0)
-    unvisited, unvisited_blogb = _unvisited(D_nodes, rows, nodes, counts, k)
+    unvisited, unvisited_blogb = _unvisited(D_nodes, rows, nodes, counts, k, group)
     visited, visited_blogb = w_v.sum(axis=1), _xlogx(w_v).sum(axis=1)
     zero = np.zeros(m)
     # every miss is p at each present state off its node and 1 at "absent": p^C on the present
@@ -250,7 +279,7 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     and checked entry by entry against its representative; a collision falls back to the
     exact sort of whole padded rows.
     """
-    d_id = _distinct_rows(np.ascontiguousarray(group.D).view(np.uint64), wide=True)[1]
+    d_id = _group_constants(group).d_id
     entry = _mix(
         records.node.astype(np.uint64)
         | (records.count.astype(np.uint64) << np.uint64(24))
@@ -259,8 +288,8 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     summed = np.concatenate([[np.uint64(0)], np.cumsum(entry, dtype=np.uint64)])
     ends = records.start + records.length
     record_hash = summed[ends] - summed[records.start]  # exact mod 2^64
-    head = np.column_stack([d_id[rows], k, records.unseen, records.length]).astype(np.uint64)
-    key = np.column_stack([head, record_hash])
+    head = (d_id[rows], k, records.unseen, records.length)
+    key = np.column_stack([_pack(head, rows.size), record_hash])
     first, inverse = _distinct_rows(key)  # equal heads and hashes, checked
     same = True
     if records.label.size:  # and equal entries (a packing past 24/24/16 bits only collides)
@@ -271,10 +300,23 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
         )
     if not same:
         nodes, counts = records.padded(np.arange(rows.size))
-        exact = np.column_stack([head, nodes, counts])
+        exact = np.column_stack([*head, nodes, counts])
         _, first, inverse = np.unique(exact, axis=0, return_index=True, return_inverse=True)
         inverse = inverse.ravel()
     return first, inverse
+
+
+def _pack(columns: tuple[np.ndarray, ...], size: int) -> np.ndarray:
+    """Non-negative integer columns (size,) each as one uint64 column, mixed radix (each
+    column's largest value + 1), exact, when their product fits in 63 bits; else all of
+    them, (size, c)."""
+    radix = [int(column.max(initial=0)) + 1 for column in columns]
+    if np.prod(np.array(radix, dtype=object)) >= 2**63:
+        return np.column_stack(columns).astype(np.uint64)
+    packed = np.zeros(size, dtype=np.int64)
+    for column, base in zip(columns, radix, strict=True):
+        packed = packed * base + column
+    return packed.astype(np.uint64)
 
 
 def _mix(x: np.ndarray) -> np.ndarray:
@@ -508,15 +550,17 @@ def record_visits(
     if observers.size == 0:
         return visits
     new = np.sort(visits.pair_base(observers, senders, n) + nodes)
-    at = np.searchsorted(visits.key, new)
-    known = at < visits.key.size
-    known[known] = visits.key[at[known]] == new[known]
-    count, last = visits.count.copy(), visits.last.copy()
-    count[at[known]] += 1
-    last[at[known]] = t
+    key = visits.key
+    at = np.searchsorted(key, new)
+    known = at < key.size
+    known[known] = key[at[known]] == new[known]
     fresh = ~known
-    return Visits(
-        key=np.insert(visits.key, at[fresh], new[fresh]),
-        count=np.insert(count, at[fresh], 1),
-        last=np.insert(last, at[fresh], t),
-    )
+    columns = np.zeros((3, int(fresh.sum())), dtype=np.int64)
+    columns[0] = new[fresh]
+    table = np.insert(visits.table, at[fresh], columns, axis=1)  # a new array
+    # each new key's column now: its old place, moved by the fresh ones put before it
+    # (``new`` is increasing, so every earlier fresh key went in at or before it)
+    place = at + np.cumsum(fresh) - fresh
+    table[1, place] += 1
+    table[2, place] = t
+    return Visits(table)
