@@ -374,49 +374,57 @@ def _distinct_hashes(hashed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _predicted(group, classes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class of the distinct records: miss-all
-    (U, 2); x = k as counts over the dwells d = 0..g of each label value, (U, 2, K); x = u
-    (U, V, 2; 0 off the record)."""
+    """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class of the distinct records, outcome first
+    (each outcome's values contiguous): miss-all (2, U); x = k as counts over the dwells
+    d = 0..g of each label value, (2, U * K) (record-major); x = u (2, U * V), record-major,
+    0 off the record."""
     miss_all, at_x_k, at_u, of, off_k = classes
     size, dwells = off_k.shape[0], of.size
     flat_u = tuple(part[off_k] for part in at_u)  # only the record's own nodes
     parts = tuple(
         np.concatenate([a, b, c]) for a, b, c in zip(miss_all, at_x_k, flat_u, strict=True)
     )
-    shown = np.stack(_class_labels(group, parts), axis=1)
-    at_u_labels = np.zeros((*off_k.shape, 2), dtype=shown.dtype)
-    at_u_labels[off_k] = shown[size + dwells :]
-    cell = (of[:, None] * 2 + np.arange(2)) * NUM_LABELS + shown[size : size + dwells]
-    at_k_counts = np.bincount(cell.ravel(), minlength=size * 2 * NUM_LABELS)
-    return shown[:size], at_k_counts.reshape(size, 2, NUM_LABELS), at_u_labels
+    shown = np.stack(_class_labels(group, parts))  # (2, classes)
+    at_u_labels = np.zeros((2, *off_k.shape), dtype=shown.dtype)
+    at_u_labels[:, off_k] = shown[:, size + dwells :]
+    cell = (np.arange(2)[:, None] * size + of) * NUM_LABELS + shown[:, size : size + dwells]
+    at_k_counts = np.bincount(cell.ravel(), minlength=2 * size * NUM_LABELS)
+    return shown[:, :size], at_k_counts.reshape(2, -1), at_u_labels.reshape(2, -1)
 
 
 def _terms(group, rows, labels, predicted, inverse, unseen, entries):
-    """Display terms of every label's classes and outcomes, as logs and as values: miss-all
-    and x = k (m, 2), and x = u at each record entry off k (``entries``: their labels and
-    positions), (e, 2).
+    """Display terms of every label's classes and outcomes, as logs and as values, outcome
+    first: miss-all and x = k (2, m), and x = u at each record entry off k (``entries``:
+    their labels and positions), (2, e).
 
     ``predicted`` is :func:`_predicted` of the distinct records, ``inverse`` (m,) each
     label's record among them, ``unseen`` (m,) its g. A miss-all or x = u term is one of two
     values per observer (:func:`_display_tables`), so both its log and its exp are gathers.
+    (Every array is outcome first: numpy's inner loops then run along m, not along 2.)
     """
     miss_pred, k_pred, u_pred = predicted
-    eps = group.tom_noise[rows][:, None]
-    shown = labels[:, None]
+    eps = group.tom_noise[rows]
     logs, logs_u = _display_tables(group.tom_noise)
-    values, values_u = np.exp(logs), np.exp(logs_u)
-    g = logs.shape[1]  # a cell of the (2, g) tables: row, plus g where ℓ̂ != ℓ
-    cell_miss_all = (miss_pred[inverse] != shown) * g + rows[:, None]
-    # x = k: the display term averaged over the dwell d, uniform on 0..g, is
-    # ε / K + (1 - ε) (how many d predict ℓ) / (g + 1)
-    matches = k_pred[inverse, :, labels]  # (m, 2)
-    log_k = np.log(eps / NUM_LABELS + (1.0 - eps) * matches / (unseen[:, None] + 1.0))
-    # x = u in the record, off k: j saw it at u and is seen at k all the same (a finder stays)
+    values, values_u = np.exp(logs).ravel(), np.exp(logs_u).ravel()
+    logs, logs_u = logs.ravel(), logs_u.ravel()
+    g = group.tom_noise.size  # a cell of the (2, g) tables: the row, plus g where ℓ̂ != ℓ
     r, c = entries
-    cell_u = (u_pred[inverse[r], c] != shown[r]) * g + rows[r][:, None]
-    log_terms = (logs.ravel()[cell_miss_all], log_k, logs_u.ravel()[cell_u])
-    value_terms = (values.ravel()[cell_miss_all], np.exp(log_k), values_u.ravel()[cell_u])
-    return log_terms, value_terms
+    width = u_pred.shape[1] // max(miss_pred.shape[1], 1)
+    u_cell = inverse[r] * width + c
+    k_cell = inverse * NUM_LABELS + labels
+    labels_u, rows_u = labels[r], rows[r]
+    cells_miss_all, log_k, cells_u = [], [], []
+    for o in (0, 1):
+        cells_miss_all.append(np.where(miss_pred[o][inverse] == labels, rows, rows + g))
+        # x = k: the display term averaged over the dwell d, uniform on 0..g, is
+        # ε / K + (1 - ε) (how many d predict ℓ) / (g + 1)
+        matches = k_pred[o][k_cell]
+        log_k.append(np.log(eps / NUM_LABELS + (1.0 - eps) * matches / (unseen + 1.0)))
+        # x = u in the record, off k: j saw it at u and is seen at k all the same
+        cells_u.append(np.where(u_pred[o][u_cell] == labels_u, rows_u, rows_u + g))
+    cells_miss_all, log_k, cells_u = np.stack(cells_miss_all), np.stack(log_k), np.stack(cells_u)
+    log_terms = (logs[cells_miss_all], log_k, logs_u[cells_u])
+    return log_terms, (values[cells_miss_all], np.exp(log_k), values_u[cells_u])
 
 
 def read_tracked(
@@ -460,17 +468,15 @@ def read_tracked(
     keys, inverse = _distinct_keys(rows * n + k, g * n, scratch)
     key_row, key_node = np.divmod(keys, n)
     base_logs = np.stack(
-        [np.bincount(inverse, weights=log_miss_all[:, o], minlength=keys.size) for o in (0, 1)]
+        [np.bincount(inverse, weights=log_miss_all[o], minlength=keys.size) for o in (0, 1)]
     )
     # deviations from the miss-all class at k and at every visited node off k, per key
     entry_key = np.concatenate([inverse, inverse[entries[0]]])
     entry_node = np.concatenate([k, entry_nodes])
-    deviation = np.concatenate([log_k - log_miss_all, log_u - log_miss_all[entries[0]]], axis=0)
+    deviation = np.concatenate([log_k - log_miss_all, log_u - log_miss_all[:, entries[0]]], axis=1)
     cells, cell_of = _distinct_cells(entry_key * n + entry_node, keys.size * n, scratch, "cell")
     cell_key, cell_node = np.divmod(cells, n)
-    d = np.stack(
-        [np.bincount(cell_of, weights=deviation[:, o], minlength=cells.size) for o in (0, 1)]
-    )
+    d = np.stack([np.bincount(cell_of, weights=deviation[o], minlength=cells.size) for o in (0, 1)])
     p = group.detection
     with np.errstate(divide="ignore"):
         log_p, log_miss = np.log(p), np.log(1.0 - p)
@@ -523,13 +529,13 @@ def _accuracy(group, q, rows, k, entries, terms, pairs, seen_label_prob) -> None
     q_absent = q[rows, n] if group.absent_state else np.zeros(m)
     q_visited = np.bincount(label_u, weights=q_u, minlength=m)
     q_other = q[:, :n].sum(axis=1)[rows] - q_k - q_visited  # O(g N + e), not O(m N)
-    elsewhere = (1.0 - p) * miss_all[:, 0] + p * miss_all[:, 1]
-    at_visited = q_u * ((1.0 - p) * at_u[:, 0] + p * at_u[:, 1])
+    elsewhere = (1.0 - p) * miss_all[0] + p * miss_all[1]
+    at_visited = q_u * ((1.0 - p) * at_u[0] + p * at_u[1])
     accuracy = (
-        q_k * (p * at_k[:, 0] + (1.0 - p) * at_k[:, 1])
+        q_k * (p * at_k[0] + (1.0 - p) * at_k[1])
         + np.bincount(label_u, weights=at_visited, minlength=m)
         + np.maximum(q_other, 0.0) * elsewhere
-        + q_absent * miss_all[:, 1]
+        + q_absent * miss_all[1]
     )
     if pairs.index is None:
         seen_label_prob[:] = accuracy
