@@ -136,7 +136,7 @@ def _group_constants(group: Group) -> _Constants:
         n = group.num_states - int(group.absent_state)
         D_nodes = group.D[:, :n]
         constants = _CONSTANTS[group] = _Constants(
-            d_id=_distinct_rows(np.ascontiguousarray(group.D).view(np.uint64), wide=True)[1],
+            d_id=_distinct_rows(np.ascontiguousarray(group.D).view(np.uint64))[1],
             present=D_nodes.sum(axis=1),
             blogb=_xlogx(D_nodes).sum(axis=1),
         )
@@ -289,8 +289,7 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     ends = records.start + records.length
     record_hash = summed[ends] - summed[records.start]  # exact mod 2^64
     head = (d_id[rows], k, records.unseen, records.length)
-    key = np.column_stack([_pack(head, rows.size), record_hash])
-    first, inverse = _distinct_rows(key)  # equal heads and hashes, checked
+    first, inverse = _distinct_columns((*_pack(head, rows.size), record_hash))  # checked
     same = True
     if records.label.size:  # and equal entries (a packing past 24/24/16 bits only collides)
         rep = first[inverse[records.label]]
@@ -306,17 +305,17 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     return first, inverse
 
 
-def _pack(columns: tuple[np.ndarray, ...], size: int) -> np.ndarray:
+def _pack(columns: tuple[np.ndarray, ...], size: int) -> tuple[np.ndarray, ...]:
     """Non-negative integer columns (size,) each as one uint64 column, mixed radix (each
     column's largest value + 1), exact, when their product fits in 63 bits; else all of
-    them, (size, c)."""
+    them, as uint64."""
     radix = [int(column.max(initial=0)) + 1 for column in columns]
     if np.prod(np.array(radix, dtype=object)) >= 2**63:
-        return np.column_stack(columns).astype(np.uint64)
+        return tuple(column.astype(np.uint64) for column in columns)
     packed = np.zeros(size, dtype=np.int64)
     for column, base in zip(columns, radix, strict=True):
         packed = packed * base + column
-    return packed.astype(np.uint64)
+    return (packed.astype(np.uint64),)
 
 
 def _mix(x: np.ndarray) -> np.ndarray:
@@ -327,22 +326,33 @@ def _mix(x: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def _distinct_rows(key: np.ndarray, wide: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The first of each distinct row of ``key`` (r, c) uint64, and each row's distinct one.
-
-    Rows are told apart by a 64-bit hash (``wide``: one product with fixed mixed weights, for
-    many columns; else the columns mixed in turn), then checked against their
-    representative; a collision falls back to the exact, slower sort of whole rows.
-    """
-    if wide:
-        weights = _mix(np.arange(key.shape[1], dtype=np.uint64))
-        hashed = _mix(key @ weights)  # wraps mod 2^64
-    else:
-        hashed = np.zeros(key.shape[0], dtype=np.uint64)
-        for column in key.T:
-            hashed = _mix(hashed ^ column)
+def _distinct_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first of each distinct row of ``key`` (r, c) uint64 (many columns: D's rows),
+    and each row's distinct one: hashed by one product with fixed mixed weights, then as
+    :func:`_distinct_columns`."""
+    weights = _mix(np.arange(key.shape[1], dtype=np.uint64))
+    hashed = _mix(key @ weights)  # wraps mod 2^64
     first, inverse = _distinct_hashes(hashed)
     if not (key[first[inverse]] == key).all():
+        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return first, inverse.ravel()
+
+
+def _distinct_columns(columns: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """One position per distinct row of the parallel uint64 ``columns`` (r,) each, and each
+    position's distinct one (r,).
+
+    Rows are told apart by a 64-bit hash (the columns mixed in turn), then checked column by
+    column against their representative; a collision falls back to the exact, slower sort
+    of whole rows. (Columns, not an (r, c) array: numpy's loops then run along r.)
+    """
+    hashed = np.zeros(columns[0].size, dtype=np.uint64)
+    for column in columns:
+        hashed = _mix(hashed ^ column)
+    first, inverse = _distinct_hashes(hashed)
+    representative = first[inverse]
+    if not all((column[representative] == column).all() for column in columns):
+        key = np.column_stack(columns)
         _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     return first, inverse.ravel()
 
