@@ -62,14 +62,14 @@ class _Records:
     unseen: np.ndarray
 
     def padded(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The records of the labels ``which`` (u,), padded: nodes and counts, (u, V)
-        (count 0 = none; V their longest record)."""
+        """The records of the labels ``which`` (u,), padded: nodes and counts, (V, u), entry
+        first (count 0 = none; V their longest record)."""
         width = int(self.length[which].max(initial=0))
-        index = self.start[which][:, None] + np.arange(width)
-        valid = np.arange(width) < self.length[which][:, None]
+        index = self.start[which] + np.arange(width)[:, None]
+        valid = np.arange(width)[:, None] < self.length[which]
         index = np.where(valid, index, 0)
         if self.node.size == 0:
-            none = np.zeros((which.size, width), np.int64)
+            none = np.zeros((width, which.size), np.int64)
             return none, none
         return np.where(valid, self.node[index], 0), np.where(valid, self.count[index], 0)
 
@@ -106,13 +106,21 @@ def unseen_steps(last: np.ndarray, t: int) -> np.ndarray:
 
 
 def _exclusive_sums(values: np.ndarray) -> np.ndarray:
-    """``sum_{j' != j} values[:, j']`` for every j, from prefix and suffix sums, (m, V)."""
+    """``sum_{j' != j} values[j']`` for every entry j of each record, from prefix and
+    suffix sums, (V, m) (entry first: numpy's loops run along the m records)."""
     prefix = np.zeros_like(values)
     suffix = np.zeros_like(values)
-    if values.shape[1] > 1:
-        prefix[:, 1:] = np.cumsum(values[:, :-1], axis=1)
-        suffix[:, :-1] = np.cumsum(values[:, :0:-1], axis=1)[:, ::-1]
+    if values.shape[0] > 1:
+        prefix[1:] = np.cumsum(values[:-1], axis=0)
+        suffix[:-1] = np.cumsum(values[:0:-1], axis=0)[::-1]
     return prefix + suffix
+
+
+def _entry_sums(values: np.ndarray) -> np.ndarray:
+    """The sum over each record's entries of ``values`` (V, m), (m,): taken along rows of
+    the (m, V) transpose, so each is numpy's pairwise sum of a record's padded row, as the
+    record-first layout gave (a sum along axis 0 would add the entries in another order)."""
+    return np.ascontiguousarray(values.T).sum(axis=1)
 
 
 @dataclass(frozen=True)
@@ -150,22 +158,24 @@ def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarr
     ----------
     D_nodes : np.ndarray, shape (g, N)
         The group's D over the present states (a view is fine: not written); each label
-        reads its observer's row (``rows``), whose totals are taken once per row, not per
-        label, so the cost is O(g N + m V), not O(m N).
+        reads its observer's row (``rows``), whose totals are taken once per group
+        (:func:`_group_constants`), not per label, so the cost is O(m V), not O(m N).
+    nodes, counts : np.ndarray, shape (V, m)
+        The padded records, entry first.
     """
     constants = _group_constants(group)
     present_rows, blogb_rows = constants.present, constants.blogb
     present = present_rows[rows]
-    d_v = np.where(counts > 0, D_nodes[rows[:, None], nodes], 0.0)
-    k_visited = ((nodes == k[:, None]) & (counts > 0)).any(axis=1)
+    d_v = np.where(counts > 0, D_nodes[rows, nodes], 0.0)
+    k_visited = ((nodes == k) & (counts > 0)).any(axis=0)
     d_k = np.where(k_visited, 0.0, D_nodes[rows, k])
-    mass = present - d_v.sum(axis=1) - d_k
-    blogb = blogb_rows[rows] - _xlogx(d_v).sum(axis=1) - _xlogx(d_k)
+    mass = present - _entry_sums(d_v) - d_k
+    blogb = blogb_rows[rows] - _entry_sums(_xlogx(d_v)) - _xlogx(d_k)
     lossy = np.flatnonzero(mass < present * 2.0**-_CANCELLATION_BITS)
     if lossy.size:
         rest = D_nodes[rows[lossy]]  # a copy, one row per lossy label
-        hit = np.where(counts[lossy] > 0, nodes[lossy], k[lossy, None])
-        rest[np.arange(lossy.size)[:, None], hit] = 0.0
+        hit = np.where(counts[:, lossy] > 0, nodes[:, lossy], k[lossy])
+        rest[np.arange(lossy.size), hit] = 0.0
         rest[np.arange(lossy.size), k[lossy]] = 0.0
         mass[lossy] = rest.sum(axis=1)
         blogb[lossy] = _xlogx(rest).sum(axis=1)
@@ -192,7 +202,8 @@ def _class_labels(group: Group, parts) -> tuple[np.ndarray, np.ndarray]:
 
 def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
     """The parts of every class's belief: miss-all (m,), x = k (one per label and dwell
-    d = 0..g, label by label), x = u (m, V); and which label each x = k part belongs to.
+    d = 0..g, label by label), x = u (V, m); and which label each x = k part belongs to.
+    ``nodes`` and ``counts`` are the padded records (V, m), entry first.
 
     At step t a sender's u = t - 1 - sum c unseen visits are misses at unknown nodes, each
     μ on the present states (:func:`social_affect.tracked.unknown_miss`): they matter only
@@ -201,21 +212,21 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
     p = group.detection
     rho = (1.0 - p) / p
     valid = counts > 0
-    at_k = valid & (nodes == k[:, None])
-    c_k = np.where(at_k, counts, 0).sum(axis=1)
+    at_k = valid & (nodes == k)
+    c_k = np.where(at_k, counts, 0).sum(axis=0)
     d_k = D_nodes[rows, k]
     w_k = d_k * rho**c_k
     off_k = valid & ~at_k
-    d_u = np.where(valid, D_nodes[rows[:, None], nodes], 0.0)
+    d_u = np.where(valid, D_nodes[rows, nodes], 0.0)
     w_v = np.where(off_k, d_u * rho ** np.where(off_k, counts, 0), 0.0)
     unvisited, unvisited_blogb = _unvisited(D_nodes, rows, nodes, counts, k, group)
-    visited, visited_blogb = w_v.sum(axis=1), _xlogx(w_v).sum(axis=1)
+    visited, visited_blogb = _entry_sums(w_v), _entry_sums(_xlogx(w_v))
     zero = np.zeros(m)
     # every miss is p at each present state off its node and 1 at "absent": p^C on the present
-    look = p ** counts.sum(axis=1)
+    look = p ** counts.sum(axis=0)
     if group.absent_state:
         n = D_nodes.shape[1]
-        unknown = np.maximum(t - 1 - counts.sum(axis=1), 0)
+        unknown = np.maximum(t - 1 - counts.sum(axis=0), 0)
         look = look * (((1.0 - p) + (n - 1) * p) / n) ** unknown
     rest = unvisited + visited
     rest_blogb = unvisited_blogb + visited_blogb
@@ -247,10 +258,10 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
         )
     )
     s_u = rho ** np.where(off_k, counts, 0)
-    others = unvisited[:, None] + _exclusive_sums(w_v)
-    others_blogb = unvisited_blogb[:, None] + _exclusive_sums(_xlogx(w_v))
+    others = unvisited + _exclusive_sums(w_v)
+    others_blogb = unvisited_blogb + _exclusive_sums(_xlogx(w_v))
     at_u = (
-        s_u * w_k[:, None],
+        s_u * w_k,
         d_u + s_u * others,
         _xlogx(d_u) + s_u * others_blogb + _xlogx(s_u) * others,
         np.zeros_like(d_u),
@@ -299,7 +310,7 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
         )
     if not same:
         nodes, counts = records.padded(np.arange(rows.size))
-        exact = np.column_stack([*head, nodes, counts])
+        exact = np.column_stack([*head, nodes.T, counts.T])
         _, first, inverse = np.unique(exact, axis=0, return_index=True, return_inverse=True)
         inverse = inverse.ravel()
     return first, inverse
@@ -386,10 +397,10 @@ def _distinct_hashes(hashed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _predicted(group, classes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class of the distinct records, outcome first
     (each outcome's values contiguous): miss-all (2, U); x = k as counts over the dwells
-    d = 0..g of each label value, (2, U * K) (record-major); x = u (2, U * V), record-major,
+    d = 0..g of each label value, (2, U * K) (record-major); x = u (2, V * U), entry-major,
     0 off the record."""
     miss_all, at_x_k, at_u, of, off_k = classes
-    size, dwells = off_k.shape[0], of.size
+    size, dwells = off_k.shape[1], of.size
     flat_u = tuple(part[off_k] for part in at_u)  # only the record's own nodes
     parts = tuple(
         np.concatenate([a, b, c]) for a, b, c in zip(miss_all, at_x_k, flat_u, strict=True)
@@ -419,8 +430,7 @@ def _terms(group, rows, labels, predicted, inverse, unseen, entries):
     logs, logs_u = logs.ravel(), logs_u.ravel()
     g = group.tom_noise.size  # a cell of the (2, g) tables: the row, plus g where ℓ̂ != ℓ
     r, c = entries
-    width = u_pred.shape[1] // max(miss_pred.shape[1], 1)
-    u_cell = inverse[r] * width + c
+    u_cell = c * miss_pred.shape[1] + inverse[r]  # entry-major
     k_cell = inverse * NUM_LABELS + labels
     labels_u, rows_u = labels[r], rows[r]
     cells_miss_all, log_k, cells_u = [], [], []
