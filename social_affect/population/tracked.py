@@ -581,12 +581,16 @@ def record_visits(
     known = at < key.size
     known[known] = key[at[known]] == new[known]
     fresh = ~known
-    columns = np.zeros((3, int(fresh.sum())), dtype=np.int64)
-    columns[0] = new[fresh]
-    table = np.insert(visits.table, at[fresh], columns, axis=1)  # a new array
-    # each new key's column now: its old place, moved by the fresh ones put before it
-    # (``new`` is increasing, so every earlier fresh key went in at or before it)
-    place = at + np.cumsum(fresh) - fresh
+    # a merge: the fresh keys go in at their places (earlier fresh ones shift them on), the
+    # old columns fill the rest, in order; one 1-D pass per row, no np.insert
+    place = at + np.cumsum(fresh) - fresh  # every new key's column in the merged table
+    old = np.ones(key.size + int(fresh.sum()), dtype=bool)
+    old[place[fresh]] = False
+    table = np.empty((3, old.size), dtype=np.int64)
+    for row, values in zip(table, visits.table, strict=True):
+        row[old] = values
+    table[0, place[fresh]] = new[fresh]
+    table[1:, place[fresh]] = 0
     table[1, place] += 1
     table[2, place] = t
     return Visits(table)
