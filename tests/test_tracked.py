@@ -169,9 +169,11 @@ def test_the_model_changes_nothing_without_tom():
 def test_records_that_collide_in_the_hash_are_told_apart_exactly(monkeypatch):
     # every record hashed to 0: the check against each representative must catch it and
     # fall back to the exact sort, so the batch still equals the reference
+    import social_affect.population.distinct as distinct
     import social_affect.population.tracked as batched
 
-    monkeypatch.setattr(batched, "_mix", lambda x: np.zeros_like(x))
+    for module in (distinct, batched):  # the record hash and the row hash
+        monkeypatch.setattr(module, "mix", lambda x: np.zeros_like(x))
     rng = np.random.default_rng(3)
     agents = [AgentSpec(detection=0.9, tom=True, tom_model="tracked") for _ in range(4)]
     worst, _ = _run_both(ring_world(5), agents, 6, rng)

@@ -6,13 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from social_affect.planning import Scratch
+from social_affect.population.distinct import distinct_cells, distinct_columns, distinct_hashes
 from social_affect.population.groups import Visits
-from social_affect.population.tracked import (
-    _distinct_cells,
-    _distinct_columns,
-    _distinct_hashes,
-    record_visits,
-)
+from social_affect.population.tracked import record_visits
 
 
 def test_visit_table_merge_equals_a_dict_of_records_and_leaves_the_old_one_alone():
@@ -61,10 +57,10 @@ def test_distinct_hashes_group_equal_values_even_when_their_slots_collide():
     # values that share their low bits (one slot of the table) and repeat
     base = rng.integers(0, 2**40, 30).astype(np.uint64) << np.uint64(20)
     values = base[rng.integers(0, base.size, 500)]
-    first, inverse = _distinct_hashes(values)
+    first, inverse = distinct_hashes(values)
     _same_partition(first, inverse, values)
     np.testing.assert_array_equal(values[first[inverse]], values)
-    empty_first, empty_inverse = _distinct_hashes(np.zeros(0, dtype=np.uint64))
+    empty_first, empty_inverse = distinct_hashes(np.zeros(0, dtype=np.uint64))
     assert empty_first.size == empty_inverse.size == 0
 
 
@@ -72,7 +68,7 @@ def test_distinct_columns_tell_rows_apart_by_every_column():
     rng = np.random.default_rng(1)
     a = rng.integers(0, 3, 400).astype(np.uint64)
     b = rng.integers(0, 4, 400).astype(np.uint64)
-    first, inverse = _distinct_columns((a, b))
+    first, inverse = distinct_columns((a, b))
     _same_partition(first, inverse, np.column_stack([a, b]))
 
 
@@ -81,7 +77,7 @@ def test_distinct_cells_equal_np_unique():
     scratch = Scratch()
     for size in (50, 1000, 3):  # the presence table is reused at other sizes
         key = rng.integers(0, size, 200)
-        cells, position = _distinct_cells(key, size, scratch, "test")
+        cells, position = distinct_cells(key, size, scratch, "test")
         ref_cells, ref_position = np.unique(key, return_inverse=True)
         np.testing.assert_array_equal(cells, ref_cells)
         np.testing.assert_array_equal(position, ref_position)

@@ -1,21 +1,22 @@
 """The batched tracked reader: equation (4) of :mod:`social_affect.tracked`, for a group.
 
 The visit records of every tracked (observer, sender) pair live in one sorted table
-(:class:`~.groups.Visits`): a row per (observer, sender, node) with a visit seen, so the
+(:class:`~.groups.Visits`): a column per (observer, sender, node) with a visit seen, so the
 state grows with the pairs actually seen, never with agents². A step gathers each seen
 label's record flat (one entry per visited node, :class:`_Records`: O(m + E) for m labels
 and E entries, no padding to the longest record). A label's classes and predicted labels
-depend only on its observer's D, its record, k and g, and in a crowd most labels repeat
-another's (many observers saw one sender make the same visits: 1-5% of the records are
-distinct on the benchmark's crowd), so they are computed once per distinct record
-(:func:`_distinct_records`), on a padded (U, V) block of those alone, where every belief
-b_j^x follows from per-record sums in O(1):
+depend only on its observer's D, its record, k and g, and in a crowd many labels repeat
+another's (many observers saw one sender make the same visits: on the benchmark's crowd of
+1,000, the distinct records are 0.2% of the labels at the first step and about 20% by the
+thirtieth), so they are computed once per distinct record (:func:`_distinct_records`), on a
+padded (V, U) block of those alone, where every belief b_j^x follows from per-record sums in
+O(1):
 
 * ``w(y) = D(y) ρ^{c_y}`` at the visited nodes, D elsewhere; the unvisited present mass
   ``U = sum D`` over the present nodes off V and k, and ``sum D ln D`` there, come from each
   observer's totals by subtraction, or from their own terms where the subtraction would
   lose more than ten bits (as :func:`.tom._complements` does);
-* the sums over V less one node u come from prefix and suffix sums along the padded rows
+* the sums over V less one node u come from prefix and suffix sums along the padded records
   (no cancellation);
 * a class's belief is D reweighted on four parts (k, u, the other present states, "absent"),
   so its predicted labels follow from :func:`.tom._predicted_labels` on the part sums;
@@ -28,6 +29,18 @@ Per label there remain its display terms (O(m + E)). Labels are then combined pe
 outcome, the outcome summed out per hypothesis. Each key's value is common to every present
 x except k and its senders' visited nodes, so only those (row, node) cells and "absent" are
 multiplied in, as in :mod:`.tom`.
+
+Layout, for speed (the arithmetic is unchanged, bit for bit):
+
+* no sort in a step but the new keys' own: distinct records by an open-addressing hash table
+  (:func:`.distinct.distinct_hashes`), distinct (key, node) cells by presence tables
+  (:func:`.distinct.distinct_cells`), the visit table's new columns merged in row by row;
+* arrays with a short axis (the two outcomes, a record's V entries) keep it first, so
+  numpy's loops run along the labels or records; sums over a record's entries are still
+  taken along its padded row (:func:`_entry_sums`), in numpy's order for that layout;
+* a display term takes one of two values per observer, so its log and its value are
+  gathered from per-row tables (:func:`_display_tables`), and D's per-row totals and
+  distinct-row ids are computed once per group (:func:`_group_constants`).
 """
 
 from __future__ import annotations
@@ -40,6 +53,7 @@ import numpy as np
 from ..planning import Scratch
 from ..social import NUM_LABELS
 from ..tracked import FINDER_LEAVES
+from .distinct import distinct_cells, distinct_columns, distinct_rows, mix, pack_columns
 from .groups import Group, Visits
 from .seen import Pairs
 from .tom import _distinct_keys, _multiply_label_evidence, _predicted_labels, _xlogx
@@ -144,7 +158,7 @@ def _group_constants(group: Group) -> _Constants:
         n = group.num_states - int(group.absent_state)
         D_nodes = group.D[:, :n]
         constants = _CONSTANTS[group] = _Constants(
-            d_id=_distinct_rows(np.ascontiguousarray(group.D).view(np.uint64))[1],
+            d_id=distinct_rows(np.ascontiguousarray(group.D).view(np.uint64))[1],
             present=D_nodes.sum(axis=1),
             blogb=_xlogx(D_nodes).sum(axis=1),
         )
@@ -291,7 +305,7 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     exact sort of whole padded rows.
     """
     d_id = _group_constants(group).d_id
-    entry = _mix(
+    entry = mix(
         records.node.astype(np.uint64)
         | (records.count.astype(np.uint64) << np.uint64(24))
         | (records.position.astype(np.uint64) << np.uint64(48))
@@ -300,7 +314,7 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
     ends = records.start + records.length
     record_hash = summed[ends] - summed[records.start]  # exact mod 2^64
     head = (d_id[rows], k, records.unseen, records.length)
-    first, inverse = _distinct_columns((*_pack(head, rows.size), record_hash))  # checked
+    first, inverse = distinct_columns((*pack_columns(head, rows.size), record_hash))  # checked
     same = True
     if records.label.size:  # and equal entries (a packing past 24/24/16 bits only collides)
         rep = first[inverse[records.label]]
@@ -314,84 +328,6 @@ def _distinct_records(group, rows, records: _Records, k) -> tuple[np.ndarray, np
         _, first, inverse = np.unique(exact, axis=0, return_index=True, return_inverse=True)
         inverse = inverse.ravel()
     return first, inverse
-
-
-def _pack(columns: tuple[np.ndarray, ...], size: int) -> tuple[np.ndarray, ...]:
-    """Non-negative integer columns (size,) each as one uint64 column, mixed radix (each
-    column's largest value + 1), exact, when their product fits in 63 bits; else all of
-    them, as uint64."""
-    radix = [int(column.max(initial=0)) + 1 for column in columns]
-    if np.prod(np.array(radix, dtype=object)) >= 2**63:
-        return tuple(column.astype(np.uint64) for column in columns)
-    packed = np.zeros(size, dtype=np.int64)
-    for column, base in zip(columns, radix, strict=True):
-        packed = packed * base + column
-    return (packed.astype(np.uint64),)
-
-
-def _mix(x: np.ndarray) -> np.ndarray:
-    """splitmix64's finaliser, elementwise on uint64 (a bijection that scatters the bits)."""
-    z = x + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-def _distinct_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The first of each distinct row of ``key`` (r, c) uint64 (many columns: D's rows),
-    and each row's distinct one: hashed by one product with fixed mixed weights, then as
-    :func:`_distinct_columns`."""
-    weights = _mix(np.arange(key.shape[1], dtype=np.uint64))
-    hashed = _mix(key @ weights)  # wraps mod 2^64
-    first, inverse = _distinct_hashes(hashed)
-    if not (key[first[inverse]] == key).all():
-        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return first, inverse.ravel()
-
-
-def _distinct_columns(columns: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """One position per distinct row of the parallel uint64 ``columns`` (r,) each, and each
-    position's distinct one (r,).
-
-    Rows are told apart by a 64-bit hash (the columns mixed in turn), then checked column by
-    column against their representative; a collision falls back to the exact, slower sort
-    of whole rows. (Columns, not an (r, c) array: numpy's loops then run along r.)
-    """
-    hashed = np.zeros(columns[0].size, dtype=np.uint64)
-    for column in columns:
-        hashed = _mix(hashed ^ column)
-    first, inverse = _distinct_hashes(hashed)
-    representative = first[inverse]
-    if not all((column[representative] == column).all() for column in columns):
-        key = np.column_stack(columns)
-        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return first, inverse.ravel()
-
-
-def _distinct_hashes(hashed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One position per distinct value of ``hashed`` (r,) uint64, increasing, and each
-    position's distinct one, (r,): an open-addressing table (linear probing, at most half
-    full) in a few O(r) passes, no sort. Which of equal values represents them is the
-    table's choice; every caller computes the same from any of them."""
-    r = hashed.size
-    size = 1 << max(4, (2 * r).bit_length())
-    table = np.full(size, -1, dtype=np.int64)
-    slot = (hashed & np.uint64(size - 1)).astype(np.int64)
-    owner = np.empty(r, dtype=np.int64)
-    pending = np.arange(r)
-    while pending.size:
-        at = slot[pending]
-        free = table[at] < 0
-        table[at[free]] = pending[free]  # of several claims on one slot, one wins
-        holder = table[at]
-        same = hashed[holder] == hashed[pending]
-        owner[pending[same]] = holder[same]
-        pending = pending[~same]
-        slot[pending] = (slot[pending] + 1) & (size - 1)
-    first = np.flatnonzero(owner == np.arange(r))
-    position = np.empty(r, dtype=np.int64)
-    position[first] = np.arange(first.size)
-    return first, position[owner]
 
 
 def _predicted(group, classes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -494,7 +430,7 @@ def read_tracked(
     entry_key = np.concatenate([inverse, inverse[entries[0]]])
     entry_node = np.concatenate([k, entry_nodes])
     deviation = np.concatenate([log_k - log_miss_all, log_u - log_miss_all[:, entries[0]]], axis=1)
-    cells, cell_of = _distinct_cells(entry_key * n + entry_node, keys.size * n, scratch, "cell")
+    cells, cell_of = distinct_cells(entry_key * n + entry_node, keys.size * n, scratch, "cell")
     cell_key, cell_node = np.divmod(cells, n)
     d = np.stack([np.bincount(cell_of, weights=deviation[o], minlength=cells.size) for o in (0, 1)])
     p = group.detection
@@ -506,9 +442,7 @@ def read_tracked(
         np.where(on_k, log_p, log_miss) + base_logs[0, cell_key] + d[0],
         np.where(on_k, log_miss, log_p) + base_logs[1, cell_key] + d[1],
     )
-    extra_cells, extra_of = _distinct_cells(
-        key_row[cell_key] * n + cell_node, g * n, scratch, "row"
-    )
+    extra_cells, extra_of = distinct_cells(key_row[cell_key] * n + cell_node, g * n, scratch, "row")
     extra = np.bincount(extra_of, weights=value - generic[cell_key], minlength=extra_cells.size)
     r_u, k_u = np.divmod(extra_cells, n)
     absent_extra = (
@@ -517,22 +451,6 @@ def read_tracked(
         else np.zeros(g)
     )
     _multiply_label_evidence(posterior, r_u, k_u, extra, absent_extra, n, group.absent_state)
-
-
-def _distinct_cells(
-    key: np.ndarray, num_keys: int, scratch: Scratch, name: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """``np.unique(key, return_inverse=True)`` for ``key`` (r,) in ``0..num_keys - 1``, by a
-    presence table (as :func:`.tom._distinct_keys`), no sort; the table only grows, to the
-    next power of two, so a step's varying ``num_keys`` reuses it."""
-    size = 1 << max(4, int(num_keys).bit_length())
-    present = scratch.get(f"tracked_{name}_present", (size,), bool)[:num_keys]
-    present[:] = False
-    present[key] = True
-    cells = np.flatnonzero(present)
-    position = scratch.get(f"tracked_{name}_position", (size,), np.int64)
-    position[cells] = np.arange(cells.size)
-    return cells, position[key]
 
 
 def _accuracy(group, q, rows, k, entries, terms, pairs, seen_label_prob) -> None:
