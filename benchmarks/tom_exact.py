@@ -12,18 +12,28 @@ the tracked reader as the population runs it (with its finder's action model, η
 ``FINDER_LEAVES``), and the tracked reader at η = 1 (``tracked_eta1``: the labels alone, no
 model of the finder's moves, which is these senders' action model: they move uniformly
 whatever they saw), and the tracked reader with the senders' unseen paths marginalised
-(``tracked_paths``, :mod:`social_affect.tracked_paths` at η = 1: a forward filter over each
-sender's node and looks at x under the uniform move model, restricted to where the reader
-could not see it; a reference, not yet in the population step). Rows, each over the same
+(``tracked_paths``, :mod:`social_affect.tracked_paths` at the senders' own η, 1 for uniform
+movers: a forward filter over each sender's node and looks at x under their move model,
+restricted to where the reader could not see it; a reference, not yet in the population
+step). Rows, each over the same
 ``--cases`` random cases:
 
 * ``world``: outcomes as the project's world gives them (visible iff on the object), the
-  agents' detection uniform in [0.8, 0.99] (the presets use 0.95): the headline, last line;
+  agents' detection uniform in [0.8, 0.99] (the presets use 0.95);
 * ``model``: outcomes drawn from the agents' own model (a look at the object fails with
   probability 1 - p), the process the exact posterior is the Bayes posterior of;
 * ``everyone``: no gaps, world outcomes; ``p = 1``: detection 1 with no gaps, where the
   tracked reader at η = 1 claims exactness (its largest |tracked_eta1 - exact| is printed
   on every row).
+
+Then the same four rows with senders whose moves are those of the population's searchers
+(``..., finders stay``): a sender on the object's node stays there with probability 1 - η,
+η = ``FINDER_LEAVES`` (tests/tom_exact.py's notes; on ``empathy_grid`` a searcher that has
+just seen the object stays on it at every one of its next steps). The exact posterior then
+also reads the senders' moves; ``tracked_paths`` takes the same η, and is the reader exact
+at p = 1 with every step seen there (its largest |tracked_paths - exact| is printed). The
+last row, world outcomes with gaps and finders who stay, is the headline: the senders the
+population's readers meet.
 
 Run: ``python benchmarks/tom_exact.py [--cases 200] [--seed 0]``
 """
@@ -40,19 +50,31 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import tom_exact as te  # the reference lives with the tests
 
-ROWS = {
+from social_affect.tracked import FINDER_LEAVES
+
+UNIFORM_ROWS = {
     "model": {"radius": 1, "detection": (0.8, 0.99)},
     "everyone": {"radius": None, "detection": (0.8, 0.99), "world_detection": 1.0},
     "p = 1": {"radius": None, "detection": 1.0},
     "world": {"radius": 1, "detection": (0.8, 0.99), "world_detection": 1.0},
 }
+# the same rows with senders who stay on the object (η = FINDER_LEAVES), as the population's do
+FINDER = {"finder_leaves": FINDER_LEAVES}
+ROWS = {
+    **UNIFORM_ROWS,
+    **{f"{name}, finders stay": {**options, **FINDER} for name, options in UNIFORM_ROWS.items()},
+}
+# the reader exact at p = 1 with every step seen, per senders' move model
+EXACT_READER = {False: "tracked_eta1", True: "tracked_paths"}
 
 
 def measure(cases: int, seed: int, options: dict) -> tuple[dict[str, np.ndarray], float]:
-    """KL(exact || reader) per reader over ``cases`` random cases, and max |tracked - exact|
-    at η = 1 (``tracked_eta1``, where the tracked reader claims exactness at p = 1)."""
+    """KL(exact || reader) per reader over ``cases`` random cases, and max |reader - exact|
+    for the reader that claims exactness at p = 1 with every step seen under these senders'
+    moves (:data:`EXACT_READER`)."""
     rng = np.random.default_rng(seed)
     kl: dict[str, list[float]] = {name: [] for name in te.READERS}
+    exact_reader = EXACT_READER["finder_leaves" in options]
     largest = 0.0
     for _ in range(cases):
         case = te.random_case(rng, **options).case
@@ -60,7 +82,7 @@ def measure(cases: int, seed: int, options: dict) -> tuple[dict[str, np.ndarray]
         for name, reader in te.READERS.items():
             posterior = reader(case)
             kl[name].append(te.kl_divergence(exact, posterior))
-            if name == "tracked_eta1":
+            if name == exact_reader:
                 largest = max(largest, float(np.abs(posterior - exact).max()))
     return {name: np.array(values) for name, values in kl.items()}, largest
 
@@ -87,13 +109,14 @@ def main(argv: list[str] | None = None) -> None:
         worse = int((kl["tracked"] > kl["like_me"] + 1e-12).sum())
         paths_worse = int((kl["tracked_paths"] > kl["like_me"] + 1e-12).sum())
         print(
-            f"{row:>9}: {summary(kl)}; worse than like_me in: tracked {worse}, "
+            f"{row:>22}: {summary(kl)}; worse than like_me in: tracked {worse}, "
             f"tracked_paths {paths_worse} of {args.cases}; "
-            f"max |tracked_eta1 - exact| {largest:.2e} ({time.perf_counter() - start:.0f} s)",
+            f"max |{EXACT_READER['finder_leaves' in options]} - exact| {largest:.2e} "
+            f"({time.perf_counter() - start:.0f} s)",
             flush=True,
         )
         last = summary(kl)
-    print(f"KL to the exact posterior over {args.cases} cases (world row): {last}")
+    print(f"KL to the exact posterior over {args.cases} cases (world row, finders stay): {last}")
 
 
 if __name__ == "__main__":

@@ -86,11 +86,41 @@ def test_labels_carry_no_evidence_at_epsilon_one():
         np.testing.assert_allclose(te.exact_posterior(case), own / own.sum(), rtol=1e-10)
 
 
+@pytest.mark.parametrize("finder_leaves", [None, 0.05])
 @pytest.mark.parametrize("radius", [None, 1, 0])
-def test_forward_sum_equals_the_plain_enumeration(radius):
-    for generated in _random_cases(2, 12, radius=radius, max_steps=5, max_nodes=5):
+def test_forward_sum_equals_the_plain_enumeration(radius, finder_leaves):
+    cases = _random_cases(
+        2, 12, radius=radius, max_steps=5, max_nodes=5, finder_leaves=finder_leaves
+    )
+    for generated in cases:
         plain = te.exact_posterior_plain(generated.case)
         np.testing.assert_allclose(te.exact_posterior(generated.case), plain, atol=1e-12)
+
+
+def test_move_probability_of_a_finder_who_stays():
+    # a ring of 4: node 1 has moves {0, 1, 2}; under x = 1 a sender there stays with
+    # 1 - η + η / 3 and leaves to each neighbour with η / 3; under any other x, 1 / 3 each
+    case = replace(_two_node_case(RELAXED), world=ring_world(4), finder_leaves=0.1)
+    stay, leave = te.move_probability(case, 1, 1), te.move_probability(case, 1, 2)
+    np.testing.assert_allclose(stay, [1 / 3, 0.9 + 0.1 / 3, 1 / 3, 1 / 3, 1 / 3])
+    np.testing.assert_allclose(leave, [1 / 3, 0.1 / 3, 1 / 3, 1 / 3, 1 / 3])
+    assert te.move_probability(replace(case, finder_leaves=None), 1, 1) == 1 / 3
+
+
+def test_exact_posterior_reads_the_finders_moves_calibrated():
+    # With finders who stay, a sender's last node is evidence for "the object is there". For
+    # the true posterior, q(y) of any y chosen from what the reader saw (here sender 0's last
+    # node) has mean P(x = y): q(y) - 1(truth = y) averages 0. Summing the moves under the
+    # uniform model instead (the same cases, finder_leaves dropped) misses that evidence.
+    gaps, blind = [], []
+    for generated in _random_cases(7, 300, max_steps=5, max_nodes=4, finder_leaves=0.05):
+        last = int(generated.paths[0, -1])
+        hit = generated.truth == last
+        gaps.append(te.exact_posterior(generated.case)[last] - hit)
+        blind.append(te.exact_posterior(replace(generated.case, finder_leaves=None))[last] - hit)
+    gaps, blind = np.array(gaps), np.array(blind)
+    assert abs(gaps.mean()) < 4 * gaps.std() / np.sqrt(gaps.size)
+    assert blind.mean() < gaps.mean() - 4 * blind.std() / np.sqrt(blind.size)
 
 
 def test_exact_posterior_is_calibrated():
@@ -130,6 +160,28 @@ def test_the_finders_action_model_is_outside_the_exactness_claim():
         for g in _random_cases(4, 12, radius=None, detection=1.0)
     ]
     assert max(gaps) > 1e-3
+
+
+def test_paths_reader_is_exact_with_finders_who_stay():
+    # tracked_paths' move model is the finder's of tests/tom_exact.py at the same η: with
+    # every step seen at detection 1 it is exact there, as at η = 1 with uniform movers
+    worst = 0.0
+    for generated in _random_cases(8, 25, radius=None, detection=1.0, finder_leaves=0.05):
+        exact = te.exact_posterior(generated.case)
+        worst = max(worst, float(np.abs(te.paths_reader(generated.case) - exact).max()))
+    assert worst < 1e-9
+
+
+def test_tracked_reader_is_closer_to_exact_than_like_me_with_finders_who_stay():
+    # the population's reader (η = FINDER_LEAVES) against senders who stay on the object, as
+    # the population's searchers do, with gaps (radius 1) and the project's world outcomes
+    options = {"radius": 1, "detection": (0.8, 0.99), "world_detection": 1.0}
+    kl = {name: [] for name in ("like_me", "tracked")}
+    for generated in _random_cases(9, 40, finder_leaves=0.05, max_steps=6, **options):
+        exact = te.exact_posterior(generated.case)
+        for name in kl:
+            kl[name].append(te.kl_divergence(exact, te.READERS[name](generated.case)))
+    assert np.mean(kl["tracked"]) < np.mean(kl["like_me"])
 
 
 def test_tracked_reader_with_paths_is_closer_to_exact_than_like_me_with_gaps():

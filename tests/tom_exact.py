@@ -28,7 +28,17 @@ i at t + 1. Nothing is displayed before the first move, so labels are read at t 
 Senders' moves: a sender moves uniformly at random over its allowed moves (its neighbours and
 staying), independently of x and of its outcomes. Under that action model the path carries no
 evidence about x, and where i sees j at every step the only hidden things are x and j's
-outcomes. (For senders who plan, their moves also reveal their beliefs; neither the exact
+outcomes. A case may instead have finders that stay (``Case.finder_leaves = η``, the
+population's searchers, who stay on the object once they see it): a sender on the object's
+node stays there with probability 1 - η and otherwise moves uniformly,
+
+    P(n_{t+1} | n_t, x) = η / m + (1 - η) 1(n_{t+1} = n_t)   if n_t = x,   1 / m   otherwise,
+
+m the number of allowed moves at n_t. Its moves are then evidence about x (staying on a node
+is likelier under "it is here"), a vector over x that multiplies every path's weight, and the
+sums below carry it. This is the move model of :mod:`social_affect.tracked_paths` at the
+same η, so that reader is exact in these cases where it is at η = 1 (every step seen,
+detection 1). (For senders who plan, their moves also reveal their beliefs; neither the exact
 reference nor the readers use that.) With gaps, j's unseen nodes are marginalised under the
 same uniform move model, constrained by what i saw: the felt node of each label read, j's
 node when seen, and "not within radius" when not seen. This is the generating process of
@@ -167,6 +177,9 @@ class Case:
         The reader's node and outcome (0 seen, 1 not seen) at each step.
     sightings : tuple of tuple of Sighting, length T
         Who it saw at each step (none at t = 0: nothing is displayed before the first move).
+    finder_leaves : float or None
+        The senders' action model: None, uniform moves; η in (0, 1], a sender on the
+        object's node stays there with probability 1 - η (the module notes).
     """
 
     world: World
@@ -177,6 +190,7 @@ class Case:
     own_nodes: tuple[int, ...]
     own_outcomes: tuple[int, ...]
     sightings: tuple[tuple[Sighting, ...], ...]
+    finder_leaves: float | None = None
 
     @property
     def steps(self) -> int:
@@ -208,6 +222,18 @@ class Case:
         return np.flatnonzero(far).tolist()
 
 
+def move_probability(case: Case, node: int, target: int) -> float | np.ndarray:
+    """``P(n_{t+1} = target | n_t = node, x)``: a float under uniform moves, else a vector
+    over the object states x, shape (S,) (the module notes)."""
+    uniform = 1.0 / len(allowed_moves(case.world, node))
+    if case.finder_leaves is None:
+        return uniform
+    eta = case.finder_leaves
+    probability = np.full(case.prior.size, uniform)
+    probability[node] = eta * uniform + (1.0 - eta) * (target == node)
+    return probability
+
+
 def own_evidence(case: Case) -> np.ndarray:
     """``D(x) Π_t P(o^i_t | x, n^i_t)``, unnormalised, shape (S,)."""
     weight = case.prior.copy()
@@ -223,7 +249,8 @@ def own_evidence(case: Case) -> np.ndarray:
 
 def consistent_paths(case: Case, sender: int) -> Iterator[tuple[tuple[int, ...], float]]:
     """Every path of ``sender`` consistent with what i saw, with its probability under the
-    uniform move model (unnormalised over the conditioning: that constant cancels)."""
+    case's move model (unnormalised over the conditioning: that constant cancels); a vector
+    over x where the moves depend on it (:func:`move_probability`)."""
     candidates: list[list[int]] = [[case.start]]
     for t in range(1, case.steps):
         seen = case.sighting(t, sender)
@@ -236,8 +263,8 @@ def consistent_paths(case: Case, sender: int) -> Iterator[tuple[tuple[int, ...],
             if path[t] not in moves or (seen is not None and seen.felt_node != path[t - 1]):
                 probability = 0.0
                 break
-            probability /= len(moves)
-        if probability > 0:
+            probability = probability * move_probability(case, path[t - 1], path[t])
+        if np.any(probability > 0):
             yield path, probability
 
 
@@ -299,7 +326,6 @@ def sender_evidence(case: Case, sender: int) -> np.ndarray:
             if not nexts:
                 continue
             belief = belief_from_counts(case, counts)
-            move = 1.0 / len(allowed_moves(case.world, node))
             for outcome in (SEEN, MISSED):
                 branch = weight * outcome_probability(case.agent, belief.size, node, outcome)
                 if not branch.any():
@@ -312,6 +338,7 @@ def sender_evidence(case: Case, sender: int) -> np.ndarray:
                 for target in nexts:
                     key = (target, after.tobytes())
                     earlier = following.get(key, (after, np.zeros_like(branch)))[1]
+                    move = move_probability(case, node, target)
                     following[key] = (after, earlier + move * branch)
         frontier = following
     return sum((weight for _, weight in frontier.values()), np.zeros(case.prior.size))
@@ -343,9 +370,20 @@ class Generated:
 Detection = float | tuple[float, float]
 
 
-def _walk(world: World, start: int, steps: int, rng: np.random.Generator) -> list[int]:
+def _walk(
+    world: World,
+    start: int,
+    steps: int,
+    rng: np.random.Generator,
+    finder: tuple[int, float] | None = None,
+) -> list[int]:
+    """A uniform random walk; with ``finder = (x, η)``, one that stays on node x with
+    probability 1 - η at each step it is there (the module notes)."""
     path = [start]
     for _ in range(steps - 1):
+        if finder is not None and path[-1] == finder[0] and rng.random() >= finder[1]:
+            path.append(path[-1])
+            continue
         moves = allowed_moves(world, path[-1])
         path.append(moves[int(rng.integers(len(moves)))])
     return path
@@ -400,11 +438,13 @@ def random_case(
     min_steps: int = 3,
     detection: Detection = (0.6, 0.99),
     world_detection: float | None = None,
+    finder_leaves: float | None = None,
 ) -> Generated:
     """A random small case: 3..max_nodes nodes, 2–3 agents, min_steps..max_steps steps.
 
     Outcomes are drawn at the agents' detection (the model the reference is exact for), or
     at ``world_detection`` if given (1: the project's world, visible iff on the object).
+    ``finder_leaves`` is the senders' action model (:class:`Case`): None, uniform moves.
     """
     num_nodes = int(rng.integers(3, max_nodes + 1))
     world = random_world(num_nodes, 0.5, rng)
@@ -416,7 +456,8 @@ def random_case(
     start = int(rng.integers(num_nodes))
     num_others = int(rng.integers(1, 3))
     own = _walk(world, start, steps, rng)
-    paths = [_walk(world, start, steps, rng) for _ in range(num_others)]
+    finder = None if finder_leaves is None else (truth, finder_leaves)
+    paths = [_walk(world, start, steps, rng, finder) for _ in range(num_others)]
     outcomes = [_outcomes(world_agent, prior.size, path, truth, rng) for path in paths]
     labels = [_labels(agent, prior, p, o, rng) for p, o in zip(paths, outcomes, strict=True)]
     distances = world.distances()
@@ -438,6 +479,7 @@ def random_case(
         own_nodes=tuple(own),
         own_outcomes=tuple(_outcomes(world_agent, prior.size, own, truth, rng)),
         sightings=tuple(sightings),
+        finder_leaves=finder_leaves,
     )
     return Generated(case, truth, np.array(paths), np.array(outcomes))
 
@@ -522,12 +564,14 @@ def labels_alone_reader(case: Case) -> np.ndarray:
     return tracked_reader(case, finder_leaves=1.0)
 
 
-def paths_reader(case: Case, finder_leaves: float = 1.0, **options) -> np.ndarray:
+def paths_reader(case: Case, finder_leaves: float | None = None, **options) -> np.ndarray:
     """The tracked reader with the senders' unseen paths marginalised
-    (:func:`social_affect.tracked.path_posterior`: where each sender can be when unseen,
+    (:func:`social_affect.tracked_paths.path_posterior`: where each sender can be when unseen,
     farther than ``radius`` from the reader, and its start), times the reader's own
-    outcomes. Shape (S,). ``finder_leaves`` is its η (1: senders move uniformly whatever
-    they saw, as these do)."""
+    outcomes. Shape (S,). ``finder_leaves`` is its η (default: the case's senders' own, 1
+    where they move uniformly whatever they saw)."""
+    if finder_leaves is None:
+        finder_leaves = 1.0 if case.finder_leaves is None else case.finder_leaves
     own = own_evidence(case)
     hidden = [
         None if case.radius is None else case.distances[node] > case.radius
