@@ -221,7 +221,7 @@ def confusion(agents: int, starts: int, rng: np.random.Generator) -> np.ndarray:
 def social(groups: int, rng: np.random.Generator) -> None:
     """Social fits: ε and λ recovery, and "reads others' emotions" against "ignores them"."""
     world = paper_world()
-    reads, ignores = FitProblem(world, tom=True), FitProblem(world)
+    reads, ignores = FitProblem(world, tom=True, tom_model="like_me"), FitProblem(world)
     table = {False: np.zeros((2, 2), dtype=int), True: np.zeros((2, 2), dtype=int)}
     eps = {False: [], True: []}
     lam = []

@@ -18,11 +18,10 @@ Theory of mind (cognitive empathy)
 Two readers explain another's label, chosen by ``tom_model``. ``"tracked"`` keeps a model
 of each sender's own belief from the visits the observer saw it make, and the ones it did
 not see as misses at unknown nodes (equations (4) and (5), derived in
-:mod:`social_affect.tracked`); the default, ``"like_me"``, below, uses a
-stand-in for it, the naive model. For a searcher who has found the object the stand-in is
-wrong by construction: its calm reads as "it did not see it", which the tracked reader
-does not do (the tracked reader is not yet the default: see
-:class:`social_affect.spec.AgentSpec`'s ``tom_model``).
+:mod:`social_affect.tracked`), and is the default; ``"like_me"``, below, uses a
+stand-in for it, the naive model, kept for comparison. For a searcher who has found the
+object the stand-in is wrong by construction: its calm reads as "it did not see it", which
+the tracked reader does not do (:class:`social_affect.spec.AgentSpec`'s ``tom_model``).
 
 The like-me reader. Another agent displays a label ℓ (one of the K = 8 circumplex labels)
 that it felt at node k. The observer explains ℓ by simulating the other's readout: *had* the

@@ -281,17 +281,16 @@ class AgentSpec:
     tom_standin : {"self", "prior"}
         The other's belief the like-me reader simulates: its own prior this step, or D.
     tom_model : {"tracked", "like_me"}
-        How the observer models the other's belief: ``tracked``, from the other's own visits
-        that the observer saw (each sender's belief under each hypothesis of where the
-        object is, :mod:`social_affect.tracked`), or ``like_me``, the stand-in of
-        ``tom_standin`` (:mod:`social_affect.social`, equation (1)). Acts only with ``tom``.
-        The default stays ``like_me`` until the tracked reader meets its checks: it is
-        exact where its docstring says (detection 1, senders seen at every step, without
-        its model of a finder's moves), but with that model (as the population runs it)
-        and when senders go out of sight it is further from the exact posterior than
-        ``like_me``; it grows confident of a wrong node when senders themselves read
-        others and the object is absent; and it is several times slower in a crowd
-        (``benchmarks/tom_exact.py``, ``benchmarks/echo.py``, ``benchmarks/agents.py``).
+        How the observer models the other's belief: ``tracked`` (the default), from the
+        other's own visits that the observer saw (each sender's belief under each hypothesis
+        of where the object is, :mod:`social_affect.tracked`), or ``like_me``, the naive
+        stand-in of ``tom_standin`` (:mod:`social_affect.social`, equation (1)), kept for
+        comparison. Acts only with ``tom``. Against the exact posterior on small worlds
+        whose senders stay on the object once they see it, as the population's searchers
+        do, the tracked reader is the closer one, with senders out of sight too; against
+        senders who move whatever they saw it is not, and with the object absent its
+        readers, reading readers, grow sure of a node where it is not
+        (``benchmarks/tom_exact.py``, ``benchmarks/echo.py --absent``).
     contagion : float
         λ in [0, 1]: the felt point is ``(1 - λ) own + λ seen``.
     precision : {"fixed", "affective_charge", "valence"}
@@ -339,7 +338,7 @@ class AgentSpec:
     tom: bool = False
     tom_noise: float = 0.1
     tom_standin: str = "self"
-    tom_model: str = "like_me"
+    tom_model: str = "tracked"
     contagion: float = 0.0
     # affective precision (social_affect.precision)
     precision: str = "fixed"

@@ -33,6 +33,7 @@ def certain_of_4(detection: float = 1.0) -> AgentSpec:
         prior=Prior(kind="remembered", remembered=4, precision=40.0),
         detection=detection,
         tom=True,
+        tom_model="like_me",  # these cases are the stand-in's extremes
     )
 
 
@@ -115,7 +116,9 @@ def _many_labels_case(count, detection, noise):
     reads their labels, each pushing "absent" up (which its own sighting rules out)."""
     world = paper_world()
     n = world.num_nodes
-    agent = AgentSpec(detection=detection, tom=True, tom_noise=noise, tom_standin="prior")
+    agent = AgentSpec(
+        detection=detection, tom=True, tom_noise=noise, tom_standin="prior", tom_model="like_me"
+    )
     D = agent.prior.vector(n)
     missed = predicted_label(agent, D, 0, 1)
     observer = np.zeros(count - 1, dtype=np.int64)
@@ -187,7 +190,7 @@ def test_a_tiny_posterior_row_is_multiplied_in_log_space():
     n = world.num_nodes
     agent = AgentSpec(
         prior=Prior(kind="remembered", remembered=6, precision=460.0),
-        detection=1.0, tom=True, tom_noise=0.5,
+        detection=1.0, tom=True, tom_noise=0.5, tom_model="like_me",
     )  # fmt: skip
     D = agent.prior.vector(n)
     pop = build_population(world, [agent, agent])

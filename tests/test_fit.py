@@ -295,8 +295,9 @@ def test_social_parameters_need_what_they_act_on():
         fit_trajectory(SocialLikelihood(plain, runs[0], seen=seen[0]), ("tom_noise",), rng)
 
 
-def test_fitted_tom_noise_recovers_the_simulated_value():
-    problem = FitProblem(WORLD, tom=True)
+@pytest.mark.parametrize("tom_model", ["like_me", "tracked"])
+def test_fitted_tom_noise_recovers_the_simulated_value(tom_model):
+    problem = FitProblem(WORLD, tom=True, tom_model=tom_model)
     truth = problem.values({"gamma": 4.0, "alpha": 4.0, "tom_noise": 0.3})
     runs, seen, _ = simulate_social(
         WORLD, [problem.spec(truth)] * 4, 30, np.random.default_rng(2), object_node=None
@@ -310,9 +311,10 @@ def test_fitted_tom_noise_recovers_the_simulated_value():
         assert low <= truth["tom_noise"] <= high, (labels, fit.interval)
         # the data exclude "ignores the labels" (ε = 1: every label equally likely) ...
         assert fit.log_likelihoods[-1] < fit.log_likelihood - 1.92, (labels, fit.interval)
-        # ... which is the model without theory of mind, exactly
-        ignores = Likelihood(FitProblem(WORLD), runs[0], labels=labels)
-        assert fit.log_likelihoods[-1] == pytest.approx(ignores(truth), abs=1e-9)
+        if tom_model == "like_me":  # ... which is the model without theory of mind, exactly
+            ignores = Likelihood(FitProblem(WORLD), runs[0], labels=labels)
+            assert fit.log_likelihoods[-1] == pytest.approx(ignores(truth), abs=1e-9)
+        # (the tracked reader still reads the senders' moves at ε = 1: a finder stays)
         widths[labels] = high - low
     assert widths[True] < widths[False]  # the labels narrow it (the arousal reads the beliefs)
 

@@ -134,7 +134,7 @@ def _mixed_agents():
         AgentSpec(
             precision="valence", precision_rate=0.2, precision_anchor=0.3, contagion=0.5, gamma=8.0
         ),
-        AgentSpec(precision="fixed", tom=True),
+        AgentSpec(precision="fixed", tom=True, tom_model="like_me"),
         AgentSpec(
             prior=Prior(kind="remembered", remembered=9),
             precision="affective_charge",

@@ -342,7 +342,7 @@ def test_as_dict_has_every_field_in_order_with_plain_values():
         "tom": False,
         "tom_noise": 0.1,
         "tom_standin": "self",
-        "tom_model": "like_me",
+        "tom_model": "tracked",
         "contagion": 0.0,
         "precision": "fixed",
         "precision_rate": 0.01,

@@ -138,7 +138,11 @@ def test_batched_tracked_reader_equals_the_reference(detection, absent_state):
 
 def test_records_hold_only_the_pairs_seen_by_tracked_readers():
     world = ring_world(6)
-    agents = [AgentSpec(tom=True, tom_model="tracked"), AgentSpec(tom=True), AgentSpec()]
+    agents = [
+        AgentSpec(tom=True, tom_model="tracked"),
+        AgentSpec(tom=True, tom_model="like_me"),
+        AgentSpec(),
+    ]
     pop = build_population(world, agents)
     seen = Seen(
         np.array([0, 0, 1, 2]), np.array([1, 2, 0, 0]), np.zeros(4, int), np.array([3, 3, 1, 4])

@@ -24,6 +24,7 @@ import pandas as pd
 from experiments import UsageError
 from social_affect.emotion import LABELS
 from social_affect.fit import UNKNOWN, FitProblem, SeenRecord, Trajectory, check_trajectory
+from social_affect.spec import AgentSpec
 from social_affect.worlds import World, paper_world
 
 REQUIRED = ("agent", "t", "node", "visible")
@@ -292,7 +293,7 @@ def _run_agent_block(provenance: dict | None, recording: Recording) -> dict | No
 def _check_replayable(recording: Recording, agent: dict) -> None:
     """Refuse settings the likelihood does not model, naming the setting."""
     who = f"{recording.run_id} {recording.agent}"
-    for key, allowed in (("precision", "fixed"), ("tom_model", "like_me"), ("tom_standin", "self")):
+    for key, allowed in (("precision", "fixed"), ("tom_standin", "self")):
         if agent.get(key, allowed) != allowed:
             raise UsageError(
                 f"{who}: agents.{key} = {agent[key]!r}; the fit models {key} = {allowed!r} only"
@@ -342,6 +343,7 @@ def problem_for(
             remembered=remembered,
             fixed=fixed,
             tom=bool(agent.get("tom", False)),
+            tom_model=str(agent.get("tom_model", AgentSpec.tom_model)),
         )
     except ValueError as error:
         raise UsageError(str(error)) from None

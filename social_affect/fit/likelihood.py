@@ -76,8 +76,10 @@ class FitProblem:
     fixed : mapping
         Values of the parameters not estimated (defaults: :data:`DEFAULTS`).
     tom : bool
-        Whether the agent reads others' labels (theory of mind, the like-me reader); only a
-        social recording (:class:`social_affect.fit.social.SocialLikelihood`) has any.
+        Whether the agent reads others' labels (theory of mind); only a social recording
+        (:class:`social_affect.fit.social.SocialLikelihood`) has any.
+    tom_model : {"tracked", "like_me"}
+        How it reads them (:class:`social_affect.spec.AgentSpec`'s ``tom_model``).
     """
 
     world: World
@@ -87,6 +89,7 @@ class FitProblem:
     remembered: int | None = None
     fixed: Mapping[str, float] = field(default_factory=dict)
     tom: bool = False
+    tom_model: str = AgentSpec.tom_model
 
     def __post_init__(self) -> None:
         spec = self.spec(DEFAULTS)  # the AgentSpec checks every setting
@@ -133,6 +136,7 @@ class FitProblem:
             gamma=values["gamma"],
             alpha=values["alpha"],
             tom=self.tom,
+            tom_model=self.tom_model,
             tom_noise=values["tom_noise"],
             contagion=values["contagion"],
         )

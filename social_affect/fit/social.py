@@ -1,11 +1,12 @@
 """The likelihood of a recorded social search: beliefs replayed from what the agent saw.
 
 In a population an agent's object belief is no longer a function of its own outcomes
-alone: with theory of mind (the like-me reader) each label ℓ it saw, felt at node k, multiplies
-in ``P(ℓ | x, k)`` (docs/design.md, "The social channel"), which depends on the label noise
-ε (``tom_noise``) and on the observer's own prior. Its felt label is moreover pulled towards
-the seen labels by the contagion weight λ. The choices still factorise over steps given the
-recorded outcomes and seen labels::
+alone: with theory of mind each label ℓ it saw, felt at node k, multiplies in
+``P(ℓ | x, k)`` (docs/design.md, "The social channel"), which depends on the label noise ε
+(``tom_noise``) and on the observer's own prior (the like-me reader) or on its record of
+the sender's visits (the tracked reader, which also reads a finder's staying). Its felt
+label is moreover pulled towards the seen labels by the contagion weight λ. The choices
+still factorise over steps given the recorded outcomes and seen labels::
 
     P(a_0..a_{T-1} | o, seen, θ) = Π_t P(a_t | q_t, n_t, θ),
 
