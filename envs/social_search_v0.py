@@ -53,6 +53,11 @@ A ``Dict``, keys in this order:
 * **Timing of a label**: the label shown with the step-t move was felt at the sender's node at
   t, before the move; the observation that carries it (t + 1) shows where the sender is after
   the move (``others_locations``) and where the label was felt (``others_label_nodes``).
+  These three, by slot (the sender), are what the project's theory-of-mind readers read:
+  the default ``tom_model = "tracked"`` keeps, per sender, the nodes its labels were felt
+  at (a sender who stays on a node while calm reads as one who found the object there);
+  ``"like_me"`` reads each label against a stand-in belief and needs only the label and
+  its node.
 * ``action_mask`` follows PettingZoo's convention (``obs["action_mask"]``, which
   ``action_space.sample(mask)`` and PettingZoo's test utilities read): 1 for the neighbours of
   the own node and for the own node (staying), 0 for the other targets, which are also no-ops.

@@ -15,7 +15,10 @@ An experiment file has up to four tables (keys equal the dataclass fields below)
     (``"uniform"``, ``"uniform_no_absent"``, ``{ remembered = k, precision = 5 }`` or a list
     of D's probabilities), ``detection``, ``preference``, ``horizon``, ``gamma``, ``alpha``,
     ``selection``, ``display`` (``honest``, ``random`` or ``none``), ``tom``, ``tom_noise``
-    (epsilon), ``tom_standin`` and ``contagion`` (lambda).
+    (epsilon), ``tom_model`` (how a label is read: ``"tracked"``, the default, against the
+    observer's model of the sender's own belief from the visits it saw, or ``"like_me"``,
+    against a stand-in, the naive reader), ``tom_standin`` (like-me's stand-in) and
+    ``contagion`` (lambda), and the rest of the spec's fields.
 ``[[agents.each]]``
     Overrides for single agents: ``index = i`` plus any field of the agent spec.
 ``[conditions.<name>]``

@@ -47,14 +47,21 @@ def test_presets_are_listed_without_sweeps():
 
 def test_empathy_preset_is_the_issue_setting():
     experiment = load_experiment("empathy")
-    assert experiment.condition_names == ("baseline", "tom", "contagion", "tom_contagion")
+    assert experiment.condition_names == (
+        "baseline",
+        "tom",
+        "contagion",
+        "tom_contagion",
+        "tom_like_me",
+    )
     expected = {
-        "baseline": (False, 0.0),
-        "tom": (True, 0.0),
-        "contagion": (False, 0.5),
-        "tom_contagion": (True, 0.5),
+        "baseline": (False, 0.0, "tracked"),
+        "tom": (True, 0.0, "tracked"),
+        "contagion": (False, 0.5, "tracked"),
+        "tom_contagion": (True, 0.5, "tracked"),
+        "tom_like_me": (True, 0.0, "like_me"),
     }
-    for condition, (tom, contagion) in expected.items():
+    for condition, (tom, contagion, tom_model) in expected.items():
         r = experiment.resolve(condition)
         assert r.num_nodes == 13 and r.num_agents == 4
         assert r.start_nodes == (0, 0, 0, 0)
@@ -64,7 +71,7 @@ def test_empathy_preset_is_the_issue_setting():
         for agent in r.agent_specs:
             assert agent.display == "honest" and agent.prior.kind == "uniform"
             assert agent.prior.absent_state
-            assert (agent.tom, agent.contagion) == (tom, contagion)
+            assert (agent.tom, agent.contagion, agent.tom_model) == (tom, contagion, tom_model)
             assert (agent.tom_noise, agent.tom_standin) == (0.1, "self")
             assert (agent.detection, agent.preference, agent.horizon) == (0.95, 1.0, 4)
             assert (agent.gamma, agent.alpha, agent.selection) == (16.0, 16.0, "stochastic")
@@ -74,7 +81,9 @@ def test_empathy_preset_is_the_issue_setting():
 
 def test_empathy_grid_and_crowd_presets():
     grid = load_experiment("empathy_grid")
-    assert grid.condition_names == ("baseline", "tom", "contagion", "tom_contagion")
+    assert grid.condition_names[-1] == "tom_like_me"
+    assert grid.resolve("tom_like_me").agents.tom_model == "like_me"
+    assert grid.condition_names[:4] == ("baseline", "tom", "contagion", "tom_contagion")
     r = grid.resolve("tom")
     assert r.num_nodes == 100 and r.world.object == "random"
     assert r.world.radius == 2 and r.world.steps == 60
