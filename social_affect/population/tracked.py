@@ -165,7 +165,7 @@ def _group_constants(group: Group) -> _Constants:
     return constants
 
 
-def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarray, group):
+def _unvisited(group: Group, D_nodes: np.ndarray, rows: np.ndarray, k: np.ndarray, record):
     """``U`` and ``sum D ln D`` over the present nodes off the record and k, shape (m,).
 
     Parameters
@@ -174,17 +174,17 @@ def _unvisited(D_nodes: np.ndarray, rows: np.ndarray, nodes, counts, k: np.ndarr
         The group's D over the present states (a view is fine: not written); each label
         reads its observer's row (``rows``), whose totals are taken once per group
         (:func:`_group_constants`), not per label, so the cost is O(m V), not O(m N).
-    nodes, counts : np.ndarray, shape (V, m)
-        The padded records, entry first.
+    record : tuple of np.ndarray, shape (V, m) each
+        The padded records, entry first: nodes, counts, D there (0 off the record) and its
+        ``x ln x``, and whether the entry is at k (:func:`_beliefs` has them all).
     """
     constants = _group_constants(group)
     present_rows, blogb_rows = constants.present, constants.blogb
     present = present_rows[rows]
-    d_v = np.where(counts > 0, D_nodes[rows, nodes], 0.0)
-    k_visited = ((nodes == k) & (counts > 0)).any(axis=0)
-    d_k = np.where(k_visited, 0.0, D_nodes[rows, k])
+    nodes, counts, d_v, xlogx_d_v, at_k = record
+    d_k = np.where(at_k.any(axis=0), 0.0, D_nodes[rows, k])
     mass = present - _entry_sums(d_v) - d_k
-    blogb = blogb_rows[rows] - _entry_sums(_xlogx(d_v)) - _xlogx(d_k)
+    blogb = blogb_rows[rows] - _entry_sums(xlogx_d_v) - _xlogx(d_k)
     lossy = np.flatnonzero(mass < present * 2.0**-_CANCELLATION_BITS)
     if lossy.size:
         rest = D_nodes[rows[lossy]]  # a copy, one row per lossy label
@@ -232,9 +232,12 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
     w_k = d_k * rho**c_k
     off_k = valid & ~at_k
     d_u = np.where(valid, D_nodes[rows, nodes], 0.0)
-    w_v = np.where(off_k, d_u * rho ** np.where(off_k, counts, 0), 0.0)
-    unvisited, unvisited_blogb = _unvisited(D_nodes, rows, nodes, counts, k, group)
-    visited, visited_blogb = _entry_sums(w_v), _entry_sums(_xlogx(w_v))
+    s_u = rho ** np.where(off_k, counts, 0)
+    w_v = np.where(off_k, d_u * s_u, 0.0)
+    xlogx_d_u, xlogx_w_v = _xlogx(d_u), _xlogx(w_v)  # each used twice
+    record = (nodes, counts, d_u, xlogx_d_u, at_k)
+    unvisited, unvisited_blogb = _unvisited(group, D_nodes, rows, k, record)
+    visited, visited_blogb = _entry_sums(w_v), _entry_sums(xlogx_w_v)
     zero = np.zeros(m)
     # every miss is p at each present state off its node and 1 at "absent": p^C on the present
     look = p ** counts.sum(axis=0)
@@ -271,13 +274,12 @@ def _beliefs(group, rows, D_nodes, D_absent, nodes, counts, k, unseen, t):
             strict=True,
         )
     )
-    s_u = rho ** np.where(off_k, counts, 0)
     others = unvisited + _exclusive_sums(w_v)
-    others_blogb = unvisited_blogb + _exclusive_sums(_xlogx(w_v))
+    others_blogb = unvisited_blogb + _exclusive_sums(xlogx_w_v)
     at_u = (
         s_u * w_k,
         d_u + s_u * others,
-        _xlogx(d_u) + s_u * others_blogb + _xlogx(s_u) * others,
+        xlogx_d_u + s_u * others_blogb + _xlogx(s_u) * others,
         np.zeros_like(d_u),
     )
     return miss_all, at_x_k, at_u, of, off_k
