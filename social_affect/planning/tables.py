@@ -17,6 +17,7 @@ from ..emotion import entropy
 from ..inference import joint_distribution
 from ..model import GenerativeModel
 from .efe import _joint_outcome_likelihood, _utility_per_state
+from .local import LocalLayout, build_layout
 from .reductions import last_axis_sum
 
 
@@ -198,6 +199,18 @@ class NodeTables:
             cache[level] = nodes, counts
         return cache[level]
 
+    def local_layout(self, horizon: int) -> LocalLayout | None:
+        """The sets within ``horizon`` moves of every node (:mod:`.local`), or None where the
+        largest of them holds more than half the nodes (the dense recursion is then cheaper).
+        """
+        cache = self.__dict__.setdefault("_local_layouts", {})
+        if horizon not in cache:
+            succ, counts = self.successors, self.successor_counts
+            cache[horizon] = _cached_layout(
+                succ.tobytes(), counts.tobytes(), succ.shape, int(horizon)
+            )
+        return cache[horizon]
+
     @cached_property
     def log_successor_counts(self) -> np.ndarray:
         """Shape (N, D): ``ln successor_counts``, ``-inf`` in the padding."""
@@ -225,6 +238,17 @@ class NodeTables:
         plogp *= qo
         information_gain = -last_axis_sum(plogp) - q_other @ self.outcome_entropy.T
         return -information_gain - q_other @ self.utility.T
+
+
+@lru_cache(maxsize=16)
+def _cached_layout(
+    successors: bytes, counts: bytes, shape: tuple[int, int], horizon: int
+) -> LocalLayout | None:
+    """:func:`.local.build_layout` of the successor tables given as bytes, shared by every
+    NodeTables of the same graph (a population builds its tables afresh each run)."""
+    succ = np.frombuffer(successors, dtype=np.int64).reshape(shape)
+    weights = np.frombuffer(counts, dtype=np.float64).reshape(shape)
+    return build_layout(succ, weights, horizon, shape[0] // 2)
 
 
 def _successor_tables(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planning import NodeTables, Scratch, best_controls, plan_batch
+from ..planning import NodeTables, Scratch, best_controls, plan_batch, recursive_marginals
+from ..planning.local import LocalStep, local_plan
 from .groups import Group
 from .inference import _TINY
 
@@ -22,6 +23,7 @@ def plan_and_select(
     scratch: Scratch,
     gamma: np.ndarray | None = None,
     g: np.ndarray | None = None,
+    local: LocalStep | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each agent's action marginal on its ``posterior`` (g, S), and the move it draws.
 
@@ -36,8 +38,12 @@ def plan_and_select(
     scratch : Scratch
     gamma : np.ndarray, shape (g,), optional
         The policy precision of each agent this step (default ``group.gamma``).
-    g : np.ndarray, shape (g, N), optional
-        :func:`node_efe` of ``posterior``, when the caller has it (default: computed here).
+    g : np.ndarray, shape (g, N) or (g, M), optional
+        :func:`node_efe` of ``posterior`` (with ``local``: :func:`local_node_efe`), when the
+        caller has it (default: computed here).
+    local : LocalStep, optional
+        :func:`local_step` of ``group`` at ``at``: plan on each agent's nodes within H moves
+        (:mod:`social_affect.planning.local`), else by the dense recursion.
 
     Returns
     -------
@@ -45,16 +51,17 @@ def plan_and_select(
     marginal : np.ndarray, shape (g, N)
         Fresh.
     """
-    if g is None:
-        g = node_efe(posterior, group.tables.num_states, group.detection, group.log_c, scratch)
-    successor_values, marginal, failed = plan_batch(
-        g[:, None, :],
-        at,
-        group.tables,
-        group.gamma if gamma is None else gamma,
-        group.horizon,
-        scratch,
-    )
+    gamma = group.gamma if gamma is None else gamma
+    if local is not None:
+        if g is None:
+            g = local_node_efe(posterior, local, group.detection, group.log_c)
+        successor_values, marginal, failed = _local_marginals(group, posterior, at, g, gamma, local)
+    else:
+        if g is None:
+            g = node_efe(posterior, group.tables.num_states, group.detection, group.log_c, scratch)
+        successor_values, marginal, failed = plan_batch(
+            g[:, None, :], at, group.tables, gamma, group.horizon, scratch
+        )
     action = _select_batch(
         successor_values,
         marginal,
@@ -67,6 +74,59 @@ def plan_and_select(
         scratch,
     )
     return action, marginal
+
+
+def local_step(group: Group, at: np.ndarray) -> LocalStep | None:
+    """The group's gather indices on each agent's nodes within H moves of ``at`` (g,), or
+    None where its graph's H-move neighbourhoods are too large to pay (the dense recursion)."""
+    tables = group.tables
+    layout = tables.local_layout(int(group.horizon.max())) if at.size else None
+    if layout is None:
+        return None
+    return LocalStep(layout, at, tables.successor_counts, tables.log_largest_row_sum)
+
+
+def local_node_efe(belief: np.ndarray, local: LocalStep, p: float, log_c: np.ndarray) -> np.ndarray:
+    """:func:`node_efe` of ``belief`` (g, S) on each row's union (:meth:`LocalStep.gather`),
+    shape (g, M), the same values node by node; a fresh array."""
+    n = local.layout.union.shape[0]
+    present = belief[:, :n].sum(axis=1)
+    q_nodes = local.gather(belief)
+    shape = q_nodes.shape
+    return _node_efe_values(
+        q_nodes,
+        present,
+        p,
+        log_c,
+        (np.empty(shape), np.empty(shape), np.empty(shape), np.empty(shape)),
+    )
+
+
+def _local_marginals(
+    group: Group,
+    posterior: np.ndarray,
+    at: np.ndarray,
+    g: np.ndarray,
+    gamma: np.ndarray,
+    local: LocalStep,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`social_affect.planning.plan_batch`'s three results from the local recursion;
+    rows whose Z underflowed there are planned again from the full per-node EFE (dense, then
+    log space)."""
+    tables = group.tables
+    values, failed = local_plan(g, local, gamma, group.horizon)
+    if values.shape[0] == 1:
+        marginal = values[:, tables.successor_slot[at[0]]]
+    else:
+        marginal = tables.spread_over_controls(values, at)
+    if failed.any():
+        rows = np.flatnonzero(failed)
+        full = node_efe(posterior[rows], tables.num_states, group.detection, group.log_c, Scratch())
+        values[rows] = np.nan
+        marginal[rows] = recursive_marginals(
+            full[:, None, :], at[rows], tables, gamma[rows], group.horizon[rows]
+        )
+    return values, marginal, failed
 
 
 def node_efe(
@@ -86,12 +146,25 @@ def node_efe(
     """
     q_nodes = posterior[:, :n]
     shape = q_nodes.shape
-    present = q_nodes.sum(axis=1)
-    visible = np.multiply(q_nodes, 2.0 * p - 1.0, out=scratch.get("visible", shape))
+    names = ("visible", "unseen", "log_visible", "log_unseen")
+    out = tuple(scratch.get(name, shape) for name in names)
+    return _node_efe_values(q_nodes, q_nodes.sum(axis=1), p, log_c, out)
+
+
+def _node_efe_values(
+    q_nodes: np.ndarray,
+    present: np.ndarray,
+    p: float,
+    log_c: np.ndarray,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """:func:`node_efe` at the nodes whose beliefs are ``q_nodes`` (g, X), ``present`` (g,)
+    the mass on present states; written into the four work arrays ``out`` (g, X), the
+    result in the third."""
+    visible = np.multiply(q_nodes, 2.0 * p - 1.0, out=out[0])
     visible += ((1.0 - p) * present)[:, None]
-    unseen = np.subtract(1.0, visible, out=scratch.get("unseen", shape))
-    log_visible = scratch.get("log_visible", shape)
-    log_unseen = scratch.get("log_unseen", shape)
+    unseen = np.subtract(1.0, visible, out=out[1])
+    log_visible, log_unseen = out[2], out[3]
     # v > 0 and 1 - v >= 1 - p > 0 unless p = 1 or some belief has no mass on present states
     if p >= 1.0 or not (present > 0.0).all():
         np.log(np.maximum(visible, _TINY, out=log_visible), out=log_visible)

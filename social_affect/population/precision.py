@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..planning import Scratch, expected_policy_efe
+from ..planning.local import LocalStep, local_expectation
 from ..precision import next_beta
-from .acting import node_efe
+from .acting import local_node_efe, node_efe
 from .groups import Group
 
 FIXED, CHARGE, VALENCE = 0, 1, 2
@@ -48,6 +49,7 @@ def step_precision(
     beta: np.ndarray,
     scratch: Scratch,
     partial: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
+    local: LocalStep | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The precision each agent acts with now, its next beta and its affective charge.
 
@@ -65,6 +67,11 @@ def step_precision(
     partial : (np.ndarray or None, np.ndarray or None)
         :func:`.acting.node_efe` of the whole group's prior and posterior, shape (g, N) each,
         where the caller has them (None: computed here for the ``affective_charge`` rows).
+        With ``local``, only the posterior's is read, and it is
+        :func:`.acting.local_node_efe`'s (g, M).
+    local : LocalStep, optional
+        :func:`.acting.local_step` of the group at ``at``: ``q_pi · G`` by the recursion on
+        each agent's nodes within H moves (:func:`social_affect.planning.local_expectation`).
 
     Returns
     -------
@@ -81,7 +88,9 @@ def step_precision(
     if not adaptive.any():
         return group.gamma, beta, charge
     rows = np.flatnonzero(mode == CHARGE)
-    if rows.size:
+    if rows.size and local is not None:
+        charge[rows] = _local_charge(group, prior, posterior, at, beta, partial[1], local, rows)
+    elif rows.size:
         before_gamma = 1.0 / beta[rows]
         horizon = group.horizon[rows]
         expected = [
@@ -112,3 +121,48 @@ def step_precision(
         adaptive, np.clip(1.0 / new_beta, group.gamma_min, group.gamma_max), group.gamma
     )
     return gamma, new_beta, charge
+
+
+def _local_charge(
+    group: Group,
+    prior: np.ndarray,
+    posterior: np.ndarray,
+    at: np.ndarray,
+    beta: np.ndarray,
+    posterior_g: np.ndarray | None,
+    local: LocalStep,
+    rows: np.ndarray,
+) -> np.ndarray:
+    """AC_t of the ``rows`` (r,) of the group by :func:`local_expectation`, prior and posterior
+    in one pass; entries whose Z underflowed there are recomputed by
+    :func:`social_affect.planning.expected_policy_efe` on the full per-node EFE."""
+    p = group.detection
+    every = rows.size == at.size
+    step = (
+        local
+        if every
+        else LocalStep(
+            local.layout, at[rows], group.tables.successor_counts, local.log_largest_row_sum
+        )
+    )
+    h = -sum(x * np.log(x) for x in (p, 1.0 - p) if x > 0.0)
+    n = group.tables.num_states
+    g = np.empty((2, rows.size, local.union.shape[1]))
+    for r, belief in enumerate((prior, posterior)):
+        part = belief if every else belief[rows]
+        if r == 1 and posterior_g is not None:
+            g[r] = posterior_g if every else posterior_g[rows]
+        else:
+            g[r] = local_node_efe(part, step, p, group.log_c)
+        g[r] += (h * part[:, :n].sum(axis=1) - group.log_c[1])[:, None]
+    before_gamma = 1.0 / beta[rows]
+    horizon = group.horizon[rows]
+    mean, failed = local_expectation(g, step, before_gamma, horizon)
+    for r, belief in enumerate((prior, posterior)):
+        if failed[r].any():
+            redo = np.flatnonzero(failed[r])
+            full = full_node_efe(group, belief[rows[redo]], Scratch())
+            mean[r, redo] = expected_policy_efe(
+                full[:, None, :], at[rows[redo]], group.tables, before_gamma[redo], horizon[redo]
+            )
+    return mean[0] - mean[1]

@@ -17,7 +17,7 @@ from .. import emotion
 from ..mood import mood_labels, mood_step
 from ..planning import Scratch
 from ..temporal import visibility_surprise
-from .acting import node_efe, plan_and_select
+from .acting import local_node_efe, local_step, node_efe, plan_and_select
 from .contagion import felt_point
 from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
 from .inference import normalise, own_evidence, own_readout
@@ -345,14 +345,21 @@ def _group_step(
     radius, angle = emotion.polar(valence, arousal)
     # with affective charge, the posterior's per-node EFE serves the plan and AC, and is kept
     # for the next step, whose prior this posterior is (the same values, row by row)
+    # on graphs with small H-move neighbourhoods, planning and AC run on each agent's nodes
+    # within H moves (the posterior's EFE there serves both; nothing is kept)
+    local = local_step(group, at)
     efe = None
-    if (group.precision_mode == CHARGE).any():
+    if local is not None:
+        efe = local_node_efe(posterior, local, group.detection, group.log_c)
+    elif (group.precision_mode == CHARGE).any():
         tables = group.tables
         efe = node_efe(posterior, tables.num_states, group.detection, group.log_c, scratch).copy()
     gamma, beta, charge = step_precision(
-        group, q, posterior, at, valence, beta, scratch, (prior_efe, efe)
+        group, q, posterior, at, valence, beta, scratch, (prior_efe, efe), local
     )
-    action, marginal = plan_and_select(group, posterior, at, draws[idx], scratch, gamma, efe)
+    action, marginal = plan_and_select(group, posterior, at, draws[idx], scratch, gamma, efe, local)
+    if local is not None:
+        efe = None
     fields = {
         "utility": own.utility,
         "expected_utility": own.expected_utility,

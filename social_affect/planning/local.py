@@ -1,0 +1,391 @@
+"""The exact recursion on the nodes within H moves of each agent: its plan and ``q_pi · G``.
+
+Step k of the backward recursion (:mod:`.recursion`, docs/design.md) needs ``Z_k`` only at
+``R_k(c)``, the nodes reachable from the current node c in exactly k moves, and ``Z_k`` there
+needs the step weights and ``Z_{k+1}`` only at ``R_{k+1}(c)``. On a graph whose H-step
+neighbourhoods are small (a grid at H = 4: 41 of 100 nodes, 25 at the largest level below H),
+the recursion on those sets alone does the same sums as the dense ``(N, N)`` products, without
+the zeros:
+
+    Z_k(i) = sum_d T[i, s_d(i)] w_k(s_d(i)) Z_{k+1}(s_d(i)),   i in R_k(c),
+
+with ``s_d(i)`` the distinct successors of i (:attr:`NodeTables.successors`). The sums run
+over the successors in increasing order, so the values equal the dense recursion's to within
+rounding (the order of a BLAS product's additions is the library's), never more.
+
+:class:`LocalLayout` holds, per start node, the sets ``R_1 .. R_H`` and where each set's
+successors sit in the next set; :class:`LocalStep` is a batch's gather indices for one array
+of current nodes (built once per population step, shared by the plan and both
+``q_pi · G`` evaluations). The per-node EFE is needed only on ``U(c) = R_1 ∪ .. ∪ R_H``; each
+row's weights are shifted by the minimum over ``U(c)`` (a constant per row: it cancels in the
+marginal and is added back to ``q_pi · G``), so the best reachable node has weight 1.
+
+:func:`local_plan` gives the first-action values (:func:`.recursion.plan_rows`'s ``values``);
+:func:`local_expectation` gives ``q_pi · G`` by the pair (Z, Y) of :mod:`.expectation`. Both
+report the rows whose Z underflowed, for the caller to recompute in log space.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reductions import last_axis_sum
+
+_SAFE_LOG_SCALE = 600.0
+"""ln of the largest Z the probability-space recursion may reach without rescaling (e^600)."""
+
+
+@dataclass(frozen=True)
+class LocalLayout:
+    """The sets reachable from every start node in 1..H moves, as gather tables.
+
+    Attributes
+    ----------
+    union : np.ndarray, shape (N, M), int64
+        ``U(c)``: every node reachable from c in 1..H moves, ordered by the fewest moves that
+        reach it, then by index; rows padded with their first node.
+    positions : tuple of (np.ndarray or None), one per level l = 1..H
+        ``positions[l - 1][c, m]``: the column of ``union[c]`` holding the m-th node of
+        ``R_l(c)`` (shape (N, M_l)); None where that is column m for every start (on graphs
+        where every node can stay, ``R_l(c)`` is a prefix of ``union[c]``).
+    successors : tuple of np.ndarray, one per level l = 1..H-1, shape (D, N, M_l)
+        ``successors[l - 1][d, c, m]``: the column in ``R_{l+1}(c)`` of successor d of the
+        m-th node of ``R_l(c)`` (0 in the padding).
+    counts : tuple of np.ndarray, one per level l = 1..H-1, shape (D, N, M_l)
+        ``T[i, s_d(i)]`` for those successors, 0 in the padding (padded nodes and columns).
+    first : np.ndarray, shape (N, D), int64
+        The column in ``R_1(c)`` of each successor column of c (:attr:`NodeTables.successors`).
+    sizes : tuple of int
+        ``M_l``, the padded size of each level l = 1..H.
+    """
+
+    union: np.ndarray
+    positions: tuple
+    successors: tuple
+    counts: tuple
+    first: np.ndarray
+    sizes: tuple
+
+    @property
+    def horizon(self) -> int:
+        """H, the number of levels."""
+        return len(self.sizes)
+
+
+def build_layout(
+    successors: np.ndarray, counts: np.ndarray, horizon: int, limit: int
+) -> LocalLayout | None:
+    """The :class:`LocalLayout` of a graph given by its successor tables, for H moves, or
+    None when some set of nodes reachable in 1..H moves holds more than ``limit`` nodes.
+
+    Vectorised over the start nodes (no loop over them): each level's sets are the sorted
+    distinct successors of the last level's, and every "where is node j in c's set" is one
+    ``searchsorted`` on the keys ``c N + j``.
+
+    Parameters
+    ----------
+    successors, counts : np.ndarray, shape (N, D)
+        :attr:`NodeTables.successors` and :attr:`NodeTables.successor_counts`.
+    horizon : int
+        H >= 1.
+    limit : int
+    """
+    n = successors.shape[0]
+    starts = np.arange(n)[:, None]
+    sets, sizes = [], []  # R_l(c), sorted by index (padded with the row's first), and |R_l(c)|
+    frontier = starts
+    for _ in range(horizon):
+        frontier, size = _row_unique(successors[frontier].reshape(n, -1))
+        if frontier.shape[1] > limit:
+            return None
+        sets.append(frontier)
+        sizes.append(size)
+    # the first level that reaches each (c, j): the smallest l over the real entries
+    real = [np.arange(r.shape[1]) < size[:, None] for r, size in zip(sets, sizes, strict=True)]
+    keys = np.concatenate([(starts * n + r)[m] for r, m in zip(sets, real, strict=True)])
+    levels = np.concatenate([np.full(int(m.sum()), lv) for lv, m in enumerate(real)])
+    order = np.lexsort((levels, keys))
+    keys, levels = keys[order], levels[order]
+    first_of = np.ones(keys.size, dtype=bool)
+    first_of[1:] = keys[1:] != keys[:-1]
+    union_keys, union_levels = keys[first_of], levels[first_of]  # sorted by c N + j
+
+    def first_level(r: np.ndarray) -> np.ndarray:
+        return union_levels[np.searchsorted(union_keys, starts * n + r)]
+
+    # each set in (first level reached, index) order; the union is the same over all levels
+    ordered = [_row_sorted(r, first_level(r) * n + r, m) for r, m in zip(sets, real, strict=True)]
+    union, union_size = _row_unique_keys(union_keys, union_levels, n)
+    if union.shape[1] > limit:
+        return None
+    union_real = np.arange(union.shape[1]) < union_size[:, None]
+    union_lookup = _lookup(union, union_real, n)
+    positions = []
+    for r, m in zip(ordered, real, strict=True):
+        pos = np.where(m, union_lookup(r), np.arange(r.shape[1]))  # padding points at itself
+        positions.append(None if (pos == np.arange(pos.shape[1])).all() else _frozen(pos))
+    succ_tables, count_tables = [], []
+    for level in range(horizon - 1):
+        r, m = ordered[level], real[level]
+        find = _lookup(ordered[level + 1], real[level + 1], n)
+        nodes = successors[r]  # (N, M_l, D)
+        cnt = np.where(m[:, :, None], counts[r], 0.0)
+        succ = np.where(cnt > 0, find(nodes.reshape(n, -1)).reshape(nodes.shape), 0)
+        # successor-major, (D, N, M_l): a batch's gather is (D, K, M_l) without a transpose
+        succ_tables.append(_frozen(succ.transpose(2, 0, 1)))
+        count_tables.append(_frozen(cnt.transpose(2, 0, 1)))
+    first = np.where(counts > 0, _lookup(ordered[0], real[0], n)(successors), 0)
+    return LocalLayout(
+        union=_frozen(union),
+        positions=tuple(positions),
+        successors=tuple(succ_tables),
+        counts=tuple(count_tables),
+        first=_frozen(first),
+        sizes=tuple(r.shape[1] for r in ordered),
+    )
+
+
+def _row_unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's distinct values, increasing, padded with the row's smallest; and counts."""
+    s = np.sort(values, axis=1)
+    keep = np.ones(s.shape, dtype=bool)
+    keep[:, 1:] = s[:, 1:] != s[:, :-1]
+    size = keep.sum(axis=1)
+    out = np.repeat(s[:, :1], int(size.max()), axis=1)
+    rows, cols = np.nonzero(keep)
+    out[rows, np.cumsum(keep, axis=1)[rows, cols] - 1] = s[rows, cols]
+    return out, size
+
+
+def _row_sorted(nodes: np.ndarray, key: np.ndarray, real: np.ndarray) -> np.ndarray:
+    """Each row's real ``nodes`` in increasing ``key`` order, padding after (its first)."""
+    key = np.where(real, key, np.iinfo(np.int64).max)
+    out = np.take_along_axis(nodes, np.argsort(key, axis=1, kind="stable"), axis=1)
+    return np.where(real, out, out[:, :1])
+
+
+def _row_unique_keys(keys: np.ndarray, levels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The union rows from its sorted keys ``c N + j``: nodes by (level, index), padded."""
+    start, node = keys // n, keys % n
+    order = np.lexsort((node, levels, start))
+    start, node = start[order], node[order]
+    size = np.bincount(start, minlength=n)
+    column = np.arange(start.size) - np.repeat(np.cumsum(size) - size, size)
+    out = np.empty((n, int(size.max())), dtype=np.int64)
+    out[start, column] = node
+    pad = np.arange(out.shape[1]) >= size[:, None]
+    return np.where(pad, out[:, :1], out), size
+
+
+def _lookup(rows: np.ndarray, real: np.ndarray, n: int):
+    """A function giving, for nodes (N, X), their columns in ``rows`` (N, M) of the same start
+    (every node looked up must be a real entry of its row)."""
+    starts = np.arange(rows.shape[0])[:, None]
+    keys = (starts * n + rows)[real]
+    columns = np.broadcast_to(np.arange(rows.shape[1]), rows.shape)[real]
+    order = np.argsort(keys, kind="stable")
+    keys, columns = keys[order], columns[order]
+
+    def find(nodes: np.ndarray) -> np.ndarray:
+        return columns[np.searchsorted(keys, starts * n + nodes)]
+
+    return find
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.setflags(write=False)
+    return array
+
+
+class LocalStep:
+    """A batch's gather indices into its rows' local sets, for one array of current nodes.
+
+    Parameters
+    ----------
+    layout : LocalLayout
+    current : np.ndarray, shape (K,), int
+        Each row's current node.
+    successor_counts : np.ndarray, shape (N, D)
+        :attr:`NodeTables.successor_counts`.
+    log_largest_row_sum : float
+        :attr:`NodeTables.log_largest_row_sum` (when Z may need rescaling).
+    """
+
+    def __init__(
+        self,
+        layout: LocalLayout,
+        current: np.ndarray,
+        successor_counts: np.ndarray,
+        log_largest_row_sum: float,
+    ) -> None:
+        num_rows = current.shape[0]
+        self.current = current
+        self.layout = layout
+        self.sizes = layout.sizes
+        self.log_largest_row_sum = log_largest_row_sum
+        self._rows = np.arange(num_rows)[:, None]
+        self.union = layout.union[current]  # (K, M)
+        width = layout.union.shape[1]
+        self._levels = [
+            None if pos is None else pos[current] + self._rows * width for pos in layout.positions
+        ]
+        # (D, K, M_l) each: successor column d of every row is one contiguous block
+        self._successors = [
+            np.take(succ, current, axis=1) + (self._rows * layout.sizes[level + 1])[None]
+            for level, succ in enumerate(layout.successors)
+        ]
+        self._counts = [np.take(cnt, current, axis=1) for cnt in layout.counts]
+        self._first = layout.first[current] + self._rows * layout.sizes[0]
+        self.first_counts = successor_counts[current]  # (K, D)
+
+    @property
+    def num_rows(self) -> int:
+        """K."""
+        return self.current.shape[0]
+
+    def gather(self, matrix: np.ndarray) -> np.ndarray:
+        """``matrix[k, union[current[k], m]]``: a (K, X) array's values on each row's set."""
+        return np.take(matrix, self.union + self._rows * matrix.shape[1])
+
+    def at_level(self, values: np.ndarray, level: int) -> np.ndarray:
+        """Values on the union (C, K, M) at the nodes of level l (1..H): (C, K, M_l)."""
+        flat = self._levels[level - 1]
+        if flat is None:
+            return values[..., : self.sizes[level - 1]]
+        return np.take(values.reshape(values.shape[0], -1), flat, axis=1)
+
+    def back(self, values: np.ndarray, level: int) -> np.ndarray:
+        """``sum_d T[i, s_d(i)] values(s_d(i))`` at the nodes i of level l, from values at
+        level l + 1: (C, K, M_{l+1}) to (C, K, M_l); successors summed in increasing order."""
+        channels = values.shape[0]
+        terms = np.take(values.reshape(channels, -1), self._successors[level - 1], axis=1)
+        terms *= self._counts[level - 1]  # (C, D, K, M_l)
+        out = terms[:, 0].copy()
+        for d in range(1, terms.shape[1]):
+            out += terms[:, d]
+        return out
+
+    def first_step(self, values: np.ndarray) -> np.ndarray:
+        """Values at level 1 (C, K, M_1) at each successor column of the current node
+        (C, K, D)."""
+        return np.take(values.reshape(values.shape[0], -1), self._first, axis=1)
+
+    def rescales(self, longest: int) -> bool:
+        """Whether Z could overflow in ``longest`` steps (every weight is at most 1)."""
+        return (longest - 1) * self.log_largest_row_sum > _SAFE_LOG_SCALE
+
+
+_SAFE_LOG_FLOOR = -700.0
+"""ln of the smallest positive normal double is -708.4: a Z above e^-700 is normal."""
+
+
+def local_plan(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """First-action values at the successors of each row's current node, by the recursion
+    on the local sets; and the rows whose Z underflowed (to recompute in log space).
+
+    Parameters
+    ----------
+    g : np.ndarray, shape (K, M)
+        Each row's per-node EFE on its union (:meth:`LocalStep.gather`), one g for every step.
+    step : LocalStep
+    gamma : np.ndarray, shape (K,)
+        Policy precision (> 0).
+    horizon : np.ndarray, shape (K,), int
+        1 <= H <= the layout's horizon.
+
+    Returns
+    -------
+    values : np.ndarray, shape (K, D)
+        ``P(u)`` of a control leading to successor column d (:func:`.recursion.plan_rows`).
+    failed : np.ndarray, shape (K,), bool
+    """
+    longest, shortest = int(horizon.max()), int(horizon.min())
+    weights = g - g.min(axis=1, keepdims=True)
+    weights *= -gamma[:, None]
+    safe = longest * weights.min() > _SAFE_LOG_FLOOR
+    np.exp(weights, out=weights)
+    weights = weights[None]
+    rescale = step.rescales(longest)
+    lowest = np.ones(step.num_rows)
+    z = None
+    for k in range(longest - 1, 0, -1):
+        values = step.at_level(weights, k + 1)
+        if z is not None:
+            values = values * z
+        z = step.back(values, k)
+        if rescale:
+            z /= z.max(axis=2, keepdims=True)
+        if not safe:
+            np.minimum(lowest, z[0].min(axis=1), out=lowest)
+        if k >= shortest:
+            z[:, horizon <= k] = 1.0
+    values = step.at_level(weights, 1)
+    if z is not None:
+        values = values * z
+    values = step.first_step(values)[0]
+    if not safe:
+        np.minimum(lowest, values.min(axis=1), out=lowest)
+    values /= last_axis_sum(values * step.first_counts)[:, None]
+    return values, ~(lowest > 0.0)
+
+
+def local_expectation(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``q_pi · G`` of R beliefs per row by the pair (Z, Y) of :mod:`.expectation` on the
+    local sets, and the (R, K) entries whose Z underflowed.
+
+    Parameters
+    ----------
+    g : np.ndarray, shape (R, K, M)
+        R per-node EFEs per row on its union, each the full value (constant included).
+    step : LocalStep
+    gamma : np.ndarray, shape (K,)
+    horizon : np.ndarray, shape (K,), int
+
+    Returns
+    -------
+    mean : np.ndarray, shape (R, K)
+    failed : np.ndarray, shape (R, K), bool
+    """
+    sets = g.shape[0]
+    longest, shortest = int(horizon.max()), int(horizon.min())
+    low = g.min(axis=2)  # (R, K): each belief's best reachable node, added back at the end
+    shifted = g - low[..., None]
+    weights = shifted * -gamma[:, None]
+    safe = longest * weights.min() > _SAFE_LOG_FLOOR
+    np.exp(weights, out=weights)
+    rescale = step.rescales(longest)
+    lowest = np.ones((sets, step.num_rows))
+    z = y = None
+    for k in range(longest, 0, -1):
+        w, s = step.at_level(weights, k), step.at_level(shifted, k)
+        vz = w if z is None else w * z
+        vy = vz * s
+        if y is not None:
+            vy += w * y
+        if k == 1:
+            break
+        both = step.back(np.concatenate([vz, vy]), k - 1)
+        z, y = both[:sets], both[sets:]
+        if rescale:
+            top = z.max(axis=2, keepdims=True)
+            z /= top
+            y /= top
+        if not safe:
+            np.minimum(lowest, z.min(axis=2), out=lowest)
+        if k - 1 >= shortest:  # rows whose horizon is <= k - 1 have not started
+            late = horizon <= k - 1
+            z[:, late] = 1.0
+            y[:, late] = 0.0
+    both = step.first_step(np.concatenate([vz, vy])) * step.first_counts
+    z0, y0 = last_axis_sum(both[:sets]), last_axis_sum(both[sets:])
+    np.minimum(lowest, z0, out=lowest)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = y0 / z0
+    return mean + horizon * low, ~(lowest > 0.0) | ~np.isfinite(mean)
