@@ -54,7 +54,8 @@ class LocalLayout:
         ``successors[l - 1][d, c, m]``: the column in ``R_{l+1}(c)`` of successor d of the
         m-th node of ``R_l(c)`` (0 in the padding).
     counts : tuple of np.ndarray, one per level l = 1..H-1, shape (D, N, M_l)
-        ``T[i, s_d(i)]`` for those successors, 0 in the padding (padded nodes and columns).
+        ``T[i, s_d(i)]`` for those successors, 0 in padded columns (a padded entry of a set
+        repeats its first node, successors and counts included, so its Z is never 0).
     first : np.ndarray, shape (N, D), int64
         The column in ``R_1(c)`` of each successor column of c (:attr:`NodeTables.successors`).
     sizes : tuple of int
@@ -128,10 +129,10 @@ def build_layout(
         positions.append(None if (pos == np.arange(pos.shape[1])).all() else _frozen(pos))
     succ_tables, count_tables = [], []
     for level in range(horizon - 1):
-        r, m = ordered[level], real[level]
+        r = ordered[level]
         find = _lookup(ordered[level + 1], real[level + 1], n)
         nodes = successors[r]  # (N, M_l, D)
-        cnt = np.where(m[:, :, None], counts[r], 0.0)
+        cnt = counts[r]  # a padded entry repeats its row's first node: never 0, never read
         succ = np.where(cnt > 0, find(nodes.reshape(n, -1)).reshape(nodes.shape), 0)
         # successor-major, (D, N, M_l): a batch's gather is (D, K, M_l) without a transpose
         succ_tables.append(_frozen(succ.transpose(2, 0, 1)))
@@ -304,6 +305,11 @@ def local_plan(
         ``P(u)`` of a control leading to successor column d (:func:`.recursion.plan_rows`).
     failed : np.ndarray, shape (K,), bool
     """
+    with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+        return _local_plan(g, step, gamma, horizon)
+
+
+def _local_plan(g, step, gamma, horizon):
     longest, shortest = int(horizon.max()), int(horizon.min())
     weights = g - g.min(axis=1, keepdims=True)
     weights *= -gamma[:, None]
@@ -353,6 +359,11 @@ def local_expectation(
     mean : np.ndarray, shape (R, K)
     failed : np.ndarray, shape (R, K), bool
     """
+    with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+        return _local_expectation(g, step, gamma, horizon)
+
+
+def _local_expectation(g, step, gamma, horizon):
     sets = g.shape[0]
     longest, shortest = int(horizon.max()), int(horizon.min())
     low = g.min(axis=2)  # (R, K): each belief's best reachable node, added back at the end
@@ -386,6 +397,5 @@ def local_expectation(
     both = step.first_step(np.concatenate([vz, vy])) * step.first_counts
     z0, y0 = last_axis_sum(both[:sets]), last_axis_sum(both[sets:])
     np.minimum(lowest, z0, out=lowest)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = y0 / z0
+    mean = y0 / z0
     return mean + horizon * low, ~(lowest > 0.0) | ~np.isfinite(mean)
