@@ -88,10 +88,16 @@ def test_the_layout_holds_every_reachable_set_and_each_successor_count(name):
         assert set(nodes_at[0][layout.first[c]].tolist()) == levels[0]
 
 
-def test_a_graph_whose_sets_are_too_large_gets_no_layout():
+def test_a_graph_whose_sets_are_too_large_gets_no_layout(monkeypatch):
+    from social_affect.planning import local
+
     tables = node_tables(search_model(grid_world(4, 4), AgentSpec()))
     assert tables.local_layout(1) is not None  # 5 of 16 nodes
     assert tables.local_layout(2) is None  # 13 of 16 nodes: the dense recursion is cheaper
+    args = (tables.successors, tables.successor_counts, 2, 16)
+    assert local.build_layout(*args) is not None
+    monkeypatch.setattr(local, "_BUILD_LIMIT", 16 * 5 * 5 - 1)  # level 2 needs 16 x 5 x 5
+    assert local.build_layout(*args) is None
 
 
 def _batch(tables, rng, count=40, longest=4):

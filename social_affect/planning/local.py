@@ -37,6 +37,10 @@ _SAFE_LOG_SCALE = 600.0
 """ln of the largest Z the probability-space recursion may reach without rescaling (e^600)."""
 
 
+_BUILD_LIMIT = 20_000_000
+"""The most candidate entries (start nodes × set size × successors) a layout is built from."""
+
+
 @dataclass(frozen=True)
 class LocalLayout:
     """The sets reachable from every start node in 1..H moves, as gather tables.
@@ -79,7 +83,8 @@ def build_layout(
     successors: np.ndarray, counts: np.ndarray, horizon: int, limit: int
 ) -> LocalLayout | None:
     """The :class:`LocalLayout` of a graph given by its successor tables, for H moves, or
-    None when some set of nodes reachable in 1..H moves holds more than ``limit`` nodes.
+    None when some set of nodes reachable in 1..H moves holds more than ``limit`` nodes (or
+    building it would take more than :data:`_BUILD_LIMIT` entries).
 
     Vectorised over the start nodes (no loop over them): each level's sets are the sorted
     distinct successors of the last level's, and every "where is node j in c's set" is one
@@ -98,6 +103,8 @@ def build_layout(
     sets, sizes = [], []  # R_l(c), sorted by index (padded with the row's first), and |R_l(c)|
     frontier = starts
     for _ in range(horizon):
+        if frontier.size * successors.shape[1] > _BUILD_LIMIT:
+            return None  # a graph this dense plans faster by the dense recursion anyway
         frontier, size = _row_unique(successors[frontier].reshape(n, -1))
         if frontier.shape[1] > limit:
             return None
