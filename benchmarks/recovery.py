@@ -28,7 +28,9 @@ softmax(−γ g), so P(a) = softmax(−αγ g) and only the product is identifie
 scale, weakly. The labels cannot separate γ from α: the readout reads
 the beliefs only (valence against the prior predictive, arousal from the posterior entropy),
 never q(π), so a label depends on detection and prior precision, not on γ or α. A second
-table fits each parameter on its own, the other three at their true values.
+table fits each parameter on its own, the other three at their true values, and a third γ
+and α jointly with precision and detection at their true values (the most any fit of the
+two could get, were the beliefs known).
 
 Model comparison: ``--confusion`` agents are simulated from each of two models, "uses its
 memory" (precision uniform in [2, 6]) and "ignores it" (precision 0, a uniform prior), with
@@ -195,6 +197,22 @@ def alone(truths, recordings, rng: np.random.Generator) -> None:
         print(f"{name:<18}{_r(name, true, fitted):>8.3f}{np.median(np.abs(true - fitted)):>17.3f}")
 
 
+def pair(truths, recordings, starts: int, rng: np.random.Generator) -> None:
+    """γ and α jointly, prior precision and detection at their true values: the best a fit
+    of the two could do, were the beliefs known exactly (the labels recover both)."""
+    world = paper_world()
+    print("gamma and alpha jointly, precision and detection at their true values (actions only):")
+    fits = []
+    for truth, tr in zip(truths, recordings, strict=True):
+        rest = {k: v for k, v in truth.items() if k not in ("gamma", "alpha")}
+        known = FitProblem(world, remembered=REMEMBERED, absent_state=False, fixed=rest)
+        fits.append(fit_trajectory(Likelihood(known, tr), ("gamma", "alpha"), rng, starts=starts))
+    for name in ("gamma", "alpha"):
+        true = np.array([v[name] for v in truths])
+        fitted = np.array([f.estimates[name] for f in fits])
+        print(f"{name:<18}{_r(name, true, fitted):>8.3f}{np.median(np.abs(true - fitted)):>17.3f}")
+
+
 def confusion(agents: int, starts: int, rng: np.random.Generator) -> np.ndarray:
     """Rows: the simulating model; columns: the model AIC chose. Printed and returned."""
     world = paper_world()
@@ -311,6 +329,7 @@ def main() -> None:
     print("joint fit from the actions and the recorded labels:")
     recovery(truths, recordings, args.starts, rng, labels=True)
     alone(truths, recordings, rng)
+    pair(truths, recordings, args.starts, rng)
     if args.confusion:
         confusion(args.confusion, args.starts, rng)
     if args.social:
