@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from .intervals import PROPORTIONS, RESAMPLES
 
@@ -91,6 +90,8 @@ def holm(p_values: Any) -> np.ndarray:
 
 
 def _expanded_level(n: int, level: float) -> float:
+    from scipy import stats  # here, not at the top: importing scipy.stats takes 1-2 s
+
     return float(
         1 - 2 * stats.norm.cdf(-np.sqrt(n / (n - 1)) * stats.t.ppf((1 + level) / 2, n - 1))
     )
@@ -113,6 +114,8 @@ def _batch_stats(
     axis for the whole batch), so each row's interval and p-value is distributed as from a
     call of its own; the exact sign-flip enumeration does not depend on the generator.
     """
+    from scipy import stats  # here, not at the top: importing scipy.stats takes 1-2 s
+
     n = d.shape[1]
     difference = d.mean(axis=1)
     sd = d.std(axis=1, ddof=1)

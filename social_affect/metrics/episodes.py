@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+
+from .quantiles import t_ppf
 
 KEYS = ("condition", "run_id", "seed", "agent", "episode")
 
@@ -119,7 +120,7 @@ def episode_curves(
     grouped = long.groupby(["condition", "episode", "measure"], sort=False)["value"]
     out = grouped.agg(["mean", "std", "count"]).reset_index()
     n = out["count"].to_numpy()
-    quantile = stats.t.ppf(0.975, np.maximum(n - 1, 1))
+    quantile = t_ppf(0.975, np.maximum(n - 1, 1))
     half = np.where(n > 1, quantile * out["std"].to_numpy() / np.sqrt(n), np.nan)
     return pd.DataFrame(
         {

@@ -2,8 +2,10 @@ r"""Intervals over seeds: which method fits which measure, and :func:`summarise`
 
 The run (one seed) is the independent unit: the agents of a run share one object and the
 social channel, and the rows of a run follow one another, so every interval here is over the
-n per-run values of a group, never over pooled agents or rows. Quantiles come from
-:mod:`scipy.stats`; nothing here inverts a distribution by hand.
+n per-run values of a group, never over pooled agents or rows. Quantiles are scipy's:
+:mod:`scipy.stats`' own numbers through :mod:`.quantiles` (its :mod:`scipy.special` kernels,
+without the one to two seconds of importing :mod:`scipy.stats`; the bootstrap imports it);
+nothing here inverts a distribution by hand.
 
 The methods (the ``interval`` column of :func:`summarise` names the one used per row)
     ``"wilson"``
@@ -60,10 +62,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from ..emotion import LABELS
 from .index import _undefined
+from .quantiles import logistic_cdf, norm_ppf, t_ppf
 
 METHODS = ("auto", "percentile", "BCa")
 """``summarise(method=...)``: the rule of the module notes, or a bootstrap for bounded ones."""
@@ -123,7 +125,7 @@ def wilson_interval(successes: Any, n: Any, level: float = 0.95) -> tuple[np.nda
     (low, high) : ndarrays shaped as the broadcast of ``successes`` and ``n``.
     """
     k, n = np.broadcast_arrays(np.asarray(successes, float), np.asarray(n, float))
-    z = stats.norm.ppf((1 + level) / 2)
+    z = norm_ppf((1 + level) / 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         p = k / n
         denom = 1 + z * z / n
@@ -145,7 +147,7 @@ def _scale(lower: float, upper: float):
             return np.log(u) - np.log1p(-u)
 
         def g_inv(y):
-            return lower + width * stats.logistic.cdf(y)
+            return lower + width * logistic_cdf(y)
 
         def slope(m):
             u = (m - lower) / width
@@ -201,7 +203,7 @@ def mean_interval(
     m, s, k = np.broadcast_arrays(*(np.asarray(v, float) for v in (mean, sd, n)))
     g, g_inv, slope, _ = _scale(lower, upper)
     with np.errstate(invalid="ignore", divide="ignore"):
-        q = stats.t.ppf((1 + level) / 2, k - 1)
+        q = t_ppf((1 + level) / 2, k - 1)
         inside = (m > lower) & (m < upper) & (s > 0)
         centre = g(np.where(inside, m, np.nan))
         half = q * np.abs(slope(np.where(inside, m, np.nan))) * s / np.sqrt(k)
@@ -219,7 +221,7 @@ def t_half_width(sd: Any, n: Any, level: float = 0.95) -> Any:
     """
     n = np.asarray(n, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        q = stats.t.ppf((1 + level) / 2, np.where(n >= 2, n - 1, np.nan))
+        q = t_ppf((1 + level) / 2, np.where(n >= 2, n - 1, np.nan))
     return q * sd / np.sqrt(n)
 
 
@@ -264,6 +266,8 @@ def _bootstrap_rows(
     low, high = values.mean(axis=1), values.mean(axis=1)
     varied = values.std(axis=1) > 0  # BCa is undefined (0/0) on identical values
     if varied.any():
+        from scipy import stats  # here only: importing scipy.stats takes 1-2 s
+
         res = stats.bootstrap(
             (values[varied],),
             np.mean,

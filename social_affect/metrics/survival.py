@@ -35,7 +35,6 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 _NEEDED = ("found", "time_to_find")
 
@@ -66,6 +65,8 @@ def _fit(time: np.ndarray, found: np.ndarray, level: float):
         t = np.unique(time)
         ones = np.ones(len(t))
         return t, ones, ones, ones
+    from scipy import stats  # here, not at the top: importing scipy.stats takes 1-2 s
+
     data = stats.CensoredData(uncensored=time[found], right=time[~found])
     sf = stats.ecdf(data).sf
     with warnings.catch_warnings():
