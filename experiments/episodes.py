@@ -45,7 +45,7 @@ from social_affect.population.learning import (
     initial_counts,
     update_population_counts,
 )
-from social_affect.seeding import WORLD_STREAM, agent_rng, display_rng, world_rng
+from social_affect.seeding import WORLD_STREAM, agent_uniforms, display_rng, world_rng
 from social_affect.spec import AgentSpec, Prior
 
 
@@ -98,7 +98,7 @@ def episode_streams(
     draws, labels : np.ndarray, shape (b, T)
     """
     first, size = episode * steps, (episode + 1) * steps
-    draws = np.stack([agent_rng(seed, i).random(size=size)[first:] for i in indices.tolist()])
+    draws = np.ascontiguousarray(agent_uniforms(seed, indices, size)[:, first:])
     labels = np.zeros((indices.size, steps), dtype=np.int64)
     for r, i in enumerate(indices.tolist()):  # a loop at set-up only
         if random_display[r]:
