@@ -45,6 +45,10 @@ def _positions(sorted_keys: np.ndarray, query: np.ndarray) -> np.ndarray:
     return np.where(sorted_keys[pos] == query, pos, -1)
 
 
+CHUNK = 1 << 16
+"""Occupied (step, node) cells paired at once: bounds the pairing's memory (whole steps)."""
+
+
 @per_index
 def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     ix.need_agents(2)
@@ -56,6 +60,49 @@ def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     cells, cell_of, occupancy = _compact(ix.step_code * size + node)
     num_cells = len(cells)
     hist = np.bincount(cell_of * K + ix.label, minlength=num_cells * K).reshape(num_cells, K)
+    del cell_of
+    cell_step = cells // size
+    ends, diagonal, row = np.empty(m), np.empty(m), np.empty((m, K))
+    # cells are sorted by step, and a cell meets only cells of its own step: pair them a
+    # block of whole steps at a time (every per-step sum then adds the same terms in the
+    # same order as over all cells at once)
+    first = np.searchsorted(cell_step, np.arange(m + 1))  # each step's first cell
+    lo = 0
+    while lo < m:
+        hi = max(lo + 1, int(np.searchsorted(first, first[lo] + CHUNK, side="right")) - 1)
+        hi = min(hi, m)
+        block = slice(int(first[lo]), int(first[hi]))
+        ends[lo:hi], diagonal[lo:hi], row[lo:hi] = _assortativity_block(
+            cells[block] - lo * size, occupancy[block], hist[block], indptr, dst, size, hi - lo
+        )
+        lo = hi
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = row / ends[:, None]
+        expected = (share * share).sum(axis=1)
+        r = (diagonal / ends - expected) / (1.0 - expected)
+    # one label among the pairs' ends (expected = 1) or no pair: r is 0/0
+    defined = (ends > 0) & (1.0 - expected > 1e-12)
+    return {
+        "pairs": (ends / 2).round().astype(np.int64),
+        "assortativity": np.where(defined, r, np.nan),
+    }
+
+
+def _assortativity_block(
+    cells: np.ndarray,
+    occupancy: np.ndarray,
+    hist: np.ndarray,
+    indptr: np.ndarray,
+    dst: np.ndarray,
+    size: int,
+    m: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-step pair ends, same-label ends and label rows of a block of whole steps.
+
+    ``cells`` (C,) are the block's occupied cells (step · size + node, ascending, the step
+    counted within the block: 0..m-1), ``hist`` (C, K) their label counts.
+    """
+    num_cells = len(cells)
     by_label = np.ascontiguousarray(hist.T, dtype=np.float64)  # (K, C): contiguous gathers
     cell_step, cell_node = cells // size, cells % size
 
@@ -81,16 +128,7 @@ def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     row = np.empty((m, K))
     for a in range(K):  # a_a ∝ Σ over agents of label a of their degree
         row[:, a] = np.bincount(cell_step, weights=by_label[a] * agent_degree, minlength=m)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        share = row / ends[:, None]
-        expected = (share * share).sum(axis=1)
-        r = (diagonal / ends - expected) / (1.0 - expected)
-    # one label among the pairs' ends (expected = 1) or no pair: r is 0/0
-    defined = (ends > 0) & (1.0 - expected > 1e-12)
-    return {
-        "pairs": (ends / 2).round().astype(np.int64),
-        "assortativity": np.where(defined, r, np.nan),
-    }
+    return ends, diagonal, row
 
 
 def assortativity(traces: pd.DataFrame, edges: Any = None) -> pd.DataFrame:
