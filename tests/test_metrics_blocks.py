@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from social_affect import metrics as M
-from social_affect.metrics import mixing
+from social_affect.metrics import correlation, mixing
 
 _SPEC = importlib.util.spec_from_file_location(
     "bench_metrics", Path(__file__).parents[1] / "benchmarks" / "metrics.py"
@@ -48,3 +48,39 @@ def test_blocks_cover_two_runs_of_unequal_length(monkeypatch):
     monkeypatch.setattr(mixing, "CHUNK", 3)
     pd.testing.assert_frame_equal(M.assortativity(both, edges=edges), whole, check_exact=True)
     assert len(whole) == 9 + 4
+
+
+@pytest.mark.parametrize(("agents", "steps", "side"), [(30, 25, 4), (150, 3, 12)])
+def test_seen_pairs_in_blocks_equal_one_block(monkeypatch, agents, steps, side):
+    """Dense counts (many entries per pair) and sparse keys (few entries, many agents)."""
+    traces = bench.synthetic_traces(agents, steps, side, seed=1)
+    lengths = traces["seen_agents"].list.len().to_numpy()
+    assert lengths.sum() > 20
+    monkeypatch.setattr(correlation, "BLOCK", 10**9)
+    whole = M.cross_correlation(traces, max_lag=2, max_pairs=1000)
+    monkeypatch.setattr(correlation, "BLOCK", 7)  # blocks of a row or two
+    blocks = M.cross_correlation(traces, max_lag=2, max_pairs=1000)
+    pd.testing.assert_frame_equal(blocks, whole, check_exact=True)
+    assert whole["sightings"].sum() > 0
+
+
+def test_reused_metrics_share_one_result_however_called(world, monkeypatch):
+    """Positional, by name or by default: one computation inside shared_index."""
+    traces, _ = world
+    calls = []
+    original = correlation._pearson
+
+    def counting(x, y):
+        calls.append(1)
+        return original(x, y)
+
+    monkeypatch.setattr(correlation, "_pearson", counting)
+    with M.shared_index():
+        first = M.cross_correlation(traces)
+        again = M.cross_correlation(traces, M.MAX_LAG, max_pairs=M.MAX_PAIRS)
+        M.lead_lag(traces)  # calls cross_correlation(traces, max_lag, max_pairs, variables)
+        other = M.cross_correlation(traces, max_lag=2)
+    lags = 2 * M.MAX_LAG + 1
+    assert len(calls) == 2 * lags + 2 * 5  # valence and arousal: all lags once, then 5 lags
+    pd.testing.assert_frame_equal(first, again, check_exact=True)
+    assert set(other["lag"]) == {-2, -1, 0, 1, 2}

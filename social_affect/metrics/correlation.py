@@ -35,27 +35,37 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(ok, np.clip(r, -1.0, 1.0), np.nan), n
 
 
+BLOCK = 1 << 20
+"""Seen entries turned into pair keys at once: bounds the temporaries of :func:`_seen_pairs`."""
+
+
 @per_index
 def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The pairs that saw each other, most sightings first, at most ``max_pairs`` per run."""
-    lengths, sender = ix.lists("seen_agents", np.int64)
-    # few large temporaries, reused in place: fresh pages cost more than the arithmetic
-    other = ix.global_agent(np.repeat(ix.run_code, lengths), sender, "seen_agents")
-    del sender
-    observer = np.repeat(ix.agent_code, lengths)
+    lengths, sender = ix.lists("seen_agents", np.int64, copy=False)
     size = ix.num_agents_total
-    low = np.minimum(observer, other)
-    np.maximum(observer, other, out=other)
-    del observer
-    low *= size
-    low += other  # the unordered pair's key: min * size + max
-    del other
-    if size * size <= 4 * len(low) + 1024:
-        counts = np.bincount(low, minlength=size * size)
+    dense = size * size <= 4 * len(sender) + 1024
+    counts = np.zeros(size * size if dense else 0, dtype=np.int64)
+    found = []  # sparse: each block's (keys, counts)
+    ends = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=ends[1:])
+    for lo, hi in _blocks(ends, BLOCK):  # rows lo..hi-1; counting is exact in any order
+        start, stop = int(ends[lo]), int(ends[hi])
+        if start == stop:
+            continue
+        low = _pair_keys(ix, lengths[lo:hi], sender[start:stop], slice(lo, hi))
+        if dense:
+            counts += np.bincount(low, minlength=size * size)
+        else:
+            found.append(np.unique(low, return_counts=True))
+    if dense:
         keys = np.flatnonzero(counts)
         sightings = counts[keys]
     else:
-        keys, sightings = np.unique(low, return_counts=True)
+        keys, where = np.unique(np.concatenate([k for k, _ in found] or [[]]), return_inverse=True)
+        sightings = np.zeros(len(keys), dtype=np.int64)
+        np.add.at(sightings, where, np.concatenate([c for _, c in found] or [[]]).astype(np.int64))
+        keys = keys.astype(np.int64)
     a, b = keys // size, keys % size
     keep = a != b  # an agent listed as seeing itself is no pair
     a, b, sightings = a[keep], b[keep], sightings[keep]
@@ -67,6 +77,27 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     rank = np.arange(len(a)) - np.searchsorted(prun, prun, side="left")
     keep = rank < max_pairs
     return a[keep], b[keep], sightings[keep]
+
+
+def _blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:
+    """Row ranges [lo, hi) of about ``block`` list entries each (``ends``: entry offsets)."""
+    rows = len(ends) - 1
+    cuts = np.unique(np.searchsorted(ends, np.arange(0, int(ends[-1]) + block, block)))
+    cuts = np.unique(np.clip(np.r_[0, cuts, rows], 0, rows))
+    return list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
+
+
+def _pair_keys(ix: _Index, lengths: np.ndarray, sender: np.ndarray, rows: slice) -> np.ndarray:
+    """``min · size + max`` of (observer, sender) agent codes of some rows' seen entries."""
+    # few large temporaries, reused in place: fresh pages cost more than the arithmetic
+    other = ix.global_agent(np.repeat(ix.run_code[rows], lengths), sender, "seen_agents")
+    observer = np.repeat(ix.agent_code[rows], lengths)
+    low = np.minimum(observer, other)
+    np.maximum(observer, other, out=other)
+    del observer
+    low *= ix.num_agents_total
+    low += other  # the unordered pair's key: min * size + max
+    return low
 
 
 @reused

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import inspect
 import itertools
 import re
 from collections.abc import Callable, Iterator, Sequence
@@ -129,18 +130,26 @@ def _copied(result: Any) -> Any:
 def reused(function: Callable) -> Callable:
     """A metric whose result, inside :func:`shared_index`, is computed once per table and
     arguments: a repeated call (e.g. :func:`lead_lag` calling :func:`cross_correlation`)
-    gets a copy of the first call's frame. Outside the block it is the plain function."""
+    gets a copy of the first call's frame. The arguments are matched by value after
+    binding them to the signature, defaults filled in, so ``f(t)``, ``f(t, 10)`` and
+    ``f(t, max_lag=10)`` are one call. Outside the block it is the plain function."""
+
+    signature = inspect.signature(function)
 
     @functools.wraps(function)
     def wrapper(traces, *args, **kwargs):
         shared = _SHARED.get()
         if shared is None:
             return function(traces, *args, **kwargs)
+        try:  # one key however the arguments are passed (positionally, by name, defaults)
+            bound = signature.bind(traces, *args, **kwargs)
+        except TypeError:  # let the function itself report the bad call
+            return function(traces, *args, **kwargs)
+        bound.apply_defaults()
         key = (
             function.__qualname__,
             id(traces),
-            tuple(_arg_key(a) for a in args),
-            tuple(sorted((k, _arg_key(v)) for k, v in kwargs.items())),
+            tuple((k, _arg_key(v)) for k, v in list(bound.arguments.items())[1:]),
         )
         if key not in shared:
             shared[key] = ((traces, args, kwargs), function(traces, *args, **kwargs))
@@ -279,16 +288,18 @@ class _Index:
             self._memo["label"] = codes
         return self._memo["label"]
 
-    def lists(self, column: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+    def lists(self, column: str, dtype, copy: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
-        of the elements the caller may overwrite)."""
+        of the elements the caller may overwrite; with ``copy=False`` the shared read-only
+        elements, which for an Arrow list column are its buffer, no copy at all)."""
         key = ("lists", column, np.dtype(dtype).str)
         if key not in self._memo:
             lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
             values.flags.writeable = False
+            lengths.flags.writeable = False
             self._memo[key] = lengths, values
         lengths, values = self._memo[key]
-        return lengths, values.copy()
+        return lengths, values.copy() if copy else values
 
     def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))

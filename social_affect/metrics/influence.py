@@ -54,7 +54,7 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     ix = _Index(traces, "contagion")
     ix.need_agents(2)
     label = ix.label
-    lengths, seen = ix.lists("seen_labels", np.int64)
+    lengths, seen = ix.lists("seen_labels", np.int64, copy=False)  # read only
     if len(seen) and (seen.min() < 0 or seen.max() >= K):
         bad = seen[(seen < 0) | (seen >= K)][0]
         raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
@@ -62,8 +62,11 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     nonempty = lengths > 0
     if len(seen):
         starts = (np.cumsum(lengths) - lengths)[nonempty]
-        np.left_shift(1, seen, out=seen)
-        bits[nonempty] = np.bitwise_or.reduceat(seen, starts)
+        # 1 << l fits a byte while K <= 8: or-ed per row as bytes, the same bits
+        small = np.uint8 if K <= 8 else np.int64
+        flags = np.left_shift(small(1), seen.astype(small))
+        bits[nonempty] = np.bitwise_or.reduceat(flags, starts)
+        del flags
     distinct = np.bitwise_count(bits).astype(np.int64)
     adopted = (np.right_shift(bits, label) & 1).astype(np.int64)
     r, m = ix.run_code, ix.num_runs
@@ -225,15 +228,17 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     """
     ix = _Index(traces, "empathic_accuracy")
     ix.need_agents(2)
-    lengths, prob = ix.lists("seen_label_prob", np.float64)
+    lengths, prob = ix.lists("seen_label_prob", np.float64, copy=False)  # read only
     scored = np.isfinite(prob)
     everything = bool(scored.all())  # skip the masked copies in the usual all-ToM case
     p = prob if everything else prob[scored]
+    del scored
     if len(p) and (p.min() < 0 or p.max() > 1):
         raise ValueError("empathic_accuracy: seen_label_prob must lie in [0, 1]")
     m = ix.num_runs
-    run = np.repeat(ix.run_code, lengths)
-    run = run if everything else run[scored]
+    # run codes fit in 32 bits (bincount counts them the same): half the entries' memory
+    run = np.repeat(ix.run_code.astype(np.int32 if m < 2**31 else np.int64), lengths)
+    run = run if everything else run[np.isfinite(prob)]
     n = np.bincount(run, minlength=m)
     with np.errstate(divide="ignore", invalid="ignore"):
         accuracy = np.bincount(run, weights=p, minlength=m) / n
