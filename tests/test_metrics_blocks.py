@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from social_affect import metrics as M
-from social_affect.metrics import correlation, mixing
+from social_affect.metrics import correlation, influence, mixing
 
 _SPEC = importlib.util.spec_from_file_location(
     "bench_metrics", Path(__file__).parents[1] / "benchmarks" / "metrics.py"
@@ -84,3 +84,29 @@ def test_reused_metrics_share_one_result_however_called(world, monkeypatch):
     assert len(calls) == 2 * lags + 2 * 5  # valence and arousal: all lags once, then 5 lags
     pd.testing.assert_frame_equal(first, again, check_exact=True)
     assert set(other["lag"]) == {-2, -1, 0, 1, 2}
+
+
+@pytest.mark.parametrize("unscored", [0.0, 0.3])
+def test_run_sums_in_blocks_equal_one_bincount(monkeypatch, unscored):
+    """empathic_accuracy a block at a time: runs interleaved, some entries without ToM."""
+    traces = bench.two_conditions(bench.synthetic_traces(40, 20, 4, seed=2), 40)
+    traces = traces.sample(frac=1.0, random_state=5).reset_index(drop=True)  # runs mixed
+    flat = traces["seen_label_prob"].list.flatten().to_numpy().copy()
+    rng = np.random.default_rng(0)
+    flat[rng.random(len(flat)) < unscored] = np.nan
+    lengths = traces["seen_label_prob"].list.len().to_numpy()
+    traces["seen_label_prob"] = bench._arrow_lists(flat, lengths)
+    monkeypatch.setattr(influence, "BLOCK", 10**9)
+    whole = M.empathic_accuracy(traces)
+    monkeypatch.setattr(influence, "BLOCK", 3)
+    blocks = M.empathic_accuracy(traces)
+    pd.testing.assert_frame_equal(blocks, whole, check_exact=True)
+    scored = np.isfinite(flat)
+    assert whole["labels_scored"].sum() == scored.sum()
+    # the plain reference: one bincount over every scored entry
+    run = pd.factorize(traces["run_id"])[0]
+    codes = np.repeat(run, lengths)[scored]
+    plain = np.bincount(codes, weights=np.log(flat[scored])) / np.bincount(codes)
+    order = pd.factorize(traces["run_id"])[1]
+    got = whole.set_index("run_id").loc[list(order), "log_score"].to_numpy()
+    np.testing.assert_array_equal(got, plain)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import NotApplicable, _Index, _undefined, per_index, reused
+from .index import NotApplicable, _entry_blocks, _Index, _undefined, per_index, reused
 
 MAX_LAG: int = 10
 """Default (and suggested) largest lag, in steps, of the lagged cross-correlation."""
@@ -49,7 +49,7 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     found = []  # sparse: each block's (keys, counts)
     ends = np.zeros(len(lengths) + 1, dtype=np.int64)
     np.cumsum(lengths, out=ends[1:])
-    for lo, hi in _blocks(ends, BLOCK):  # rows lo..hi-1; counting is exact in any order
+    for lo, hi in _entry_blocks(ends, BLOCK):  # rows lo..hi-1; counting is exact in any order
         start, stop = int(ends[lo]), int(ends[hi])
         if start == stop:
             continue
@@ -77,14 +77,6 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     rank = np.arange(len(a)) - np.searchsorted(prun, prun, side="left")
     keep = rank < max_pairs
     return a[keep], b[keep], sightings[keep]
-
-
-def _blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:
-    """Row ranges [lo, hi) of about ``block`` list entries each (``ends``: entry offsets)."""
-    rows = len(ends) - 1
-    cuts = np.unique(np.searchsorted(ends, np.arange(0, int(ends[-1]) + block, block)))
-    cuts = np.unique(np.clip(np.r_[0, cuts, rows], 0, rows))
-    return list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
 
 
 def _pair_keys(ix: _Index, lengths: np.ndarray, sender: np.ndarray, rows: slice) -> np.ndarray:

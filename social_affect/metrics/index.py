@@ -78,6 +78,14 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return keys, inverse.astype(np.int64), counts
 
 
+def _has_duplicates(key: np.ndarray) -> bool:
+    """Whether a non-negative key occurs more than once (counting, or sorting when sparse)."""
+    top = int(key.max()) + 1 if len(key) else 0
+    if top <= 4 * len(key) + 1024:
+        return bool(np.bincount(key, minlength=top).max(initial=0) > 1)
+    return len(np.unique(key)) < len(key)
+
+
 _SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
 
 
@@ -204,7 +212,8 @@ class _Index:
         run_code, runs = pd.factorize(traces["run_id"], sort=False)
         if (run_code < 0).any():
             raise ValueError(f"{metric}: column 'run_id' holds missing values")
-        self.run_code = run_code.astype(np.int64)
+        self.run_code = run_code.astype(np.int64, copy=False)
+        del run_code
         self.run_ids = np.asarray(runs, dtype=object)
         self.num_runs = len(runs)
 
@@ -220,9 +229,12 @@ class _Index:
             raise ValueError(f"{metric}: the condition column holds missing values")
         first = np.full(self.num_runs, -1, dtype=np.int64)
         first[self.run_code[::-1]] = cond_code[::-1]  # the last write is a run's first row
-        if (first[self.run_code] != cond_code).any():
-            bad = self.run_ids[np.unique(self.run_code[first[self.run_code] != cond_code])]
+        mixed = first[self.run_code] != cond_code
+        del cond_code  # row-sized temporaries go as soon as they are used: the peak is theirs
+        if mixed.any():
+            bad = self.run_ids[np.unique(self.run_code[mixed])]
             raise ValueError(f"{metric}: runs {list(bad[:5])} have more than one condition")
+        del mixed
         self.run_condition = np.asarray(conds, dtype=object)[first]
 
         agent_code, names = pd.factorize(traces["agent"], sort=False)
@@ -234,10 +246,14 @@ class _Index:
                     f"{metric}: agent name {name!r} is not of the form 'agent_<number>'"
                 )
             numbers[i] = int(match.group(1))
-        self.agent_number = numbers[agent_code]
-        span = int(self.agent_number.max()) + 1
-        key = self.run_code * span + self.agent_number
+        number = numbers[agent_code]
+        del agent_code
+        span = int(number.max()) + 1
+        key = self.run_code * span
+        key += number
+        del number
         agent_keys, self.agent_code, _ = _compact(key)
+        del key
         self.agent_run = agent_keys // span
         self.agent_num = agent_keys % span
         self._agent_span = span
@@ -245,15 +261,17 @@ class _Index:
         self.num_agents_total = len(agent_keys)
         self.agents_per_run = np.bincount(self.agent_run, minlength=self.num_runs)
 
-        step_key = self.run_code * self.t_span + self.t
+        step_key = self.run_code * self.t_span
+        step_key += self.t
         step_keys, self.step_code, self.agents_per_step = _compact(step_key)
+        del step_key
         self.step_run = step_keys // self.t_span
         self.step_t = step_keys % self.t_span
         self.num_steps = len(step_keys)
 
-        cell = self.agent_code * self.t_span + self.t
-        cells, _, _ = _compact(cell)
-        if len(cells) < self.rows:
+        cell = self.agent_code * self.t_span
+        cell += self.t
+        if _has_duplicates(cell):
             dup = pd.Index(cell).duplicated()
             i = int(np.flatnonzero(dup)[0])
             raise ValueError(
@@ -421,6 +439,15 @@ def _lists(
     else:
         values = np.fromiter(itertools.chain.from_iterable(nonempty), dtype=dtype, count=total)
     return lengths, values
+
+
+def _entry_blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:
+    """Row ranges [lo, hi) covering every row, each holding about ``block`` list entries
+    (more where one row alone holds more); ``ends`` (rows + 1,) are the entries' offsets."""
+    rows = len(ends) - 1
+    cuts = np.searchsorted(ends, np.arange(0, int(ends[-1]) + block, block))
+    cuts = np.unique(np.clip(np.r_[0, cuts, rows], 0, rows))
+    return list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
 
 
 def _undefined(frame: pd.DataFrame, column: str, rule: str) -> pd.DataFrame:

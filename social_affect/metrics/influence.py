@@ -13,6 +13,7 @@ from .index import (
     CHANCE,
     K,
     NotApplicable,
+    _entry_blocks,
     _Index,
     _not_applicable_runs,
     _origin_note,
@@ -235,14 +236,10 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     del scored
     if len(p) and (p.min() < 0 or p.max() > 1):
         raise ValueError("empathic_accuracy: seen_label_prob must lie in [0, 1]")
-    m = ix.num_runs
-    # run codes fit in 32 bits (bincount counts them the same): half the entries' memory
-    run = np.repeat(ix.run_code.astype(np.int32 if m < 2**31 else np.int64), lengths)
-    run = run if everything else run[np.isfinite(prob)]
-    n = np.bincount(run, minlength=m)
+    n, total, log_total = _run_sums(ix, lengths, p, None if everything else np.isfinite(prob))
     with np.errstate(divide="ignore", invalid="ignore"):
-        accuracy = np.bincount(run, weights=p, minlength=m) / n
-        log_score = np.bincount(run, weights=np.log(p), minlength=m) / n
+        accuracy = total / n
+        log_score = log_total / n
     frame = _run_keys(ix).assign(
         labels_scored=n,
         accuracy=accuracy,
@@ -254,3 +251,40 @@ def empathic_accuracy(traces: pd.DataFrame) -> pd.DataFrame:
     return _not_applicable_runs(
         frame, n > 0, "empathic_accuracy", "theory-of-mind predictions (seen_label_prob)"
     )
+
+
+BLOCK = 1 << 20
+"""Seen entries summed at once by :func:`_run_sums`: bounds its temporaries."""
+
+
+def _run_sums(
+    ix: _Index, lengths: np.ndarray, p: np.ndarray, scored: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per run: the count, sum and sum of logs of the scored entries ``p``, a block at a time.
+
+    ``scored`` (None: every entry) masks the entries of the rows' lists, in order. Each
+    block's ``bincount`` starts from the sums so far (one leading entry per run carries
+    them), so every sum adds the same terms in the same order as one ``bincount`` over all
+    entries: the same bits.
+    """
+    m = ix.num_runs
+    ends = np.zeros(len(lengths) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=ends[1:])
+    n = np.zeros(m, dtype=np.int64)
+    total, log_total = np.zeros(m), np.zeros(m)
+    carry = np.arange(m)
+    taken = 0  # entries of p used so far
+    for lo, hi in _entry_blocks(ends, BLOCK):
+        run = np.repeat(ix.run_code[lo:hi], lengths[lo:hi])
+        if scored is not None:
+            run = run[scored[ends[lo] : ends[hi]]]
+        values = p[taken : taken + len(run)]
+        taken += len(run)
+        n += np.bincount(run, minlength=m)
+        codes = np.concatenate([carry, run])
+        del run
+        total = np.bincount(codes, weights=np.concatenate([total, values]), minlength=m)
+        log_total = np.bincount(
+            codes, weights=np.concatenate([log_total, np.log(values)]), minlength=m
+        )
+    return n, total, log_total
