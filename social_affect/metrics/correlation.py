@@ -35,7 +35,7 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(ok, np.clip(r, -1.0, 1.0), np.nan), n
 
 
-BLOCK = 1 << 20
+BLOCK = 1 << 18
 """Seen entries turned into pair keys at once: bounds the temporaries of :func:`_seen_pairs`."""
 
 

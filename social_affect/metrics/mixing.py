@@ -59,7 +59,12 @@ def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     # occupied (step, node) cells with their label histograms, (C,) and (C, K)
     cells, cell_of, occupancy = _compact(ix.step_code * size + node)
     num_cells = len(cells)
-    hist = np.bincount(cell_of * K + ix.label, minlength=num_cells * K).reshape(num_cells, K)
+    # counts are exact integers in any width; 32 bits while hist · (hist - 1) fits them
+    small = np.int32 if occupancy.max(initial=0) < 46_000 else np.int64
+    hist = np.empty((num_cells, K), dtype=small)
+    label = ix.label
+    for a in range(K):  # one label at a time: no (C · K) 64-bit temporary
+        hist[:, a] = np.bincount(cell_of[label == a], minlength=num_cells)
     del cell_of
     cell_step = cells // size
     ends, diagonal, row = np.empty(m), np.empty(m), np.empty((m, K))
