@@ -261,14 +261,6 @@ class _Index:
         self.num_agents_total = len(agent_keys)
         self.agents_per_run = np.bincount(self.agent_run, minlength=self.num_runs)
 
-        step_key = self.run_code * self.t_span
-        step_key += self.t
-        step_keys, self.step_code, self.agents_per_step = _compact(step_key)
-        del step_key
-        self.step_run = step_keys // self.t_span
-        self.step_t = step_keys % self.t_span
-        self.num_steps = len(step_keys)
-
         cell = self.agent_code * self.t_span
         cell += self.t
         if _has_duplicates(cell):
@@ -278,6 +270,47 @@ class _Index:
                 f"{metric}: more than one row for run {self.run_ids[self.run_code[i]]!r}, "
                 f"agent {traces['agent'].iloc[i]!r}, t = {self.t[i]}"
             )
+
+    # ---- steps (run, t), coded on first use: a table read only per run never holds them
+
+    def _steps(self) -> dict[str, Any]:
+        if "steps" not in self._memo:
+            step_key = self.run_code * self.t_span
+            step_key += self.t
+            step_keys, step_code, agents_per_step = _compact(step_key)
+            del step_key
+            self._memo["steps"] = {
+                "step_code": step_code,
+                "agents_per_step": agents_per_step,
+                "step_run": step_keys // self.t_span,
+                "step_t": step_keys % self.t_span,
+                "num_steps": len(step_keys),
+            }
+        return self._memo["steps"]
+
+    @property
+    def step_code(self) -> np.ndarray:
+        """(rows,) each row's step: steps ordered by run (first appearance), then t."""
+        return self._steps()["step_code"]
+
+    @property
+    def agents_per_step(self) -> np.ndarray:
+        """(steps,) rows (agents present) per step."""
+        return self._steps()["agents_per_step"]
+
+    @property
+    def step_run(self) -> np.ndarray:
+        """(steps,) each step's run code."""
+        return self._steps()["step_run"]
+
+    @property
+    def step_t(self) -> np.ndarray:
+        """(steps,) each step's t."""
+        return self._steps()["step_t"]
+
+    @property
+    def num_steps(self) -> int:
+        return self._steps()["num_steps"]
 
     # ---- columns, read once
 
@@ -314,7 +347,13 @@ class _Index:
         if key not in self._memo:
             lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
             values.flags.writeable = False
-            lengths.flags.writeable = False
+            for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
+                if np.array_equal(other, lengths):  # hold their equal lengths once
+                    lengths = other
+                    break
+            else:
+                lengths.flags.writeable = False
+                self._memo.setdefault("lengths", []).append(lengths)
             self._memo[key] = lengths, values
         lengths, values = self._memo[key]
         return lengths, values.copy() if copy else values
@@ -328,7 +367,7 @@ class _Index:
             raise ValueError(
                 f"{self.metric}: column 'label' holds {bad!r}; allowed labels are {list(LABELS)}"
             )
-        return codes.astype(np.int64)
+        return codes.astype(np.int64, copy=False)
 
     def node(self) -> np.ndarray:
         _require(self.traces, self.metric, ("node",))
