@@ -59,9 +59,10 @@ def test_t_ppf_tracks_its_argument(shift):
     assert (t_ppf(q, 4) == t_ppf(0.975, 4)) == (shift == 0.0)
 
 
-def test_metrics_and_the_run_command_do_not_import_scipy_stats():
+def test_the_metrics_do_not_import_scipy_stats():
+    """The summary of ``social-affect run`` imports only these (the command imports them late)."""
     code = (
-        "import sys, social_affect.metrics, experiments.run_command; "
+        "import sys, social_affect.metrics; "
         "print(sorted(m for m in sys.modules if m.startswith('scipy.stats')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
