@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import inspect
 import itertools
 import re
 from collections.abc import Callable, Iterator, Sequence
@@ -77,6 +78,14 @@ def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return keys, inverse.astype(np.int64), counts
 
 
+def _has_duplicates(key: np.ndarray) -> bool:
+    """Whether a non-negative key occurs more than once (counting, or sorting when sparse)."""
+    top = int(key.max()) + 1 if len(key) else 0
+    if top <= 4 * len(key) + 1024:
+        return bool(np.bincount(key, minlength=top).max(initial=0) > 1)
+    return len(np.unique(key)) < len(key)
+
+
 _SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
 
 
@@ -129,18 +138,26 @@ def _copied(result: Any) -> Any:
 def reused(function: Callable) -> Callable:
     """A metric whose result, inside :func:`shared_index`, is computed once per table and
     arguments: a repeated call (e.g. :func:`lead_lag` calling :func:`cross_correlation`)
-    gets a copy of the first call's frame. Outside the block it is the plain function."""
+    gets a copy of the first call's frame. The arguments are matched by value after
+    binding them to the signature, defaults filled in, so ``f(t)``, ``f(t, 10)`` and
+    ``f(t, max_lag=10)`` are one call. Outside the block it is the plain function."""
+
+    signature = inspect.signature(function)
 
     @functools.wraps(function)
     def wrapper(traces, *args, **kwargs):
         shared = _SHARED.get()
         if shared is None:
             return function(traces, *args, **kwargs)
+        try:  # one key however the arguments are passed (positionally, by name, defaults)
+            bound = signature.bind(traces, *args, **kwargs)
+        except TypeError:  # let the function itself report the bad call
+            return function(traces, *args, **kwargs)
+        bound.apply_defaults()
         key = (
             function.__qualname__,
             id(traces),
-            tuple(_arg_key(a) for a in args),
-            tuple(sorted((k, _arg_key(v)) for k, v in kwargs.items())),
+            tuple((k, _arg_key(v)) for k, v in list(bound.arguments.items())[1:]),
         )
         if key not in shared:
             shared[key] = ((traces, args, kwargs), function(traces, *args, **kwargs))
@@ -195,7 +212,8 @@ class _Index:
         run_code, runs = pd.factorize(traces["run_id"], sort=False)
         if (run_code < 0).any():
             raise ValueError(f"{metric}: column 'run_id' holds missing values")
-        self.run_code = run_code.astype(np.int64)
+        self.run_code = run_code.astype(np.int64, copy=False)
+        del run_code
         self.run_ids = np.asarray(runs, dtype=object)
         self.num_runs = len(runs)
 
@@ -211,9 +229,12 @@ class _Index:
             raise ValueError(f"{metric}: the condition column holds missing values")
         first = np.full(self.num_runs, -1, dtype=np.int64)
         first[self.run_code[::-1]] = cond_code[::-1]  # the last write is a run's first row
-        if (first[self.run_code] != cond_code).any():
-            bad = self.run_ids[np.unique(self.run_code[first[self.run_code] != cond_code])]
+        mixed = first[self.run_code] != cond_code
+        del cond_code  # row-sized temporaries go as soon as they are used: the peak is theirs
+        if mixed.any():
+            bad = self.run_ids[np.unique(self.run_code[mixed])]
             raise ValueError(f"{metric}: runs {list(bad[:5])} have more than one condition")
+        del mixed
         self.run_condition = np.asarray(conds, dtype=object)[first]
 
         agent_code, names = pd.factorize(traces["agent"], sort=False)
@@ -225,10 +246,14 @@ class _Index:
                     f"{metric}: agent name {name!r} is not of the form 'agent_<number>'"
                 )
             numbers[i] = int(match.group(1))
-        self.agent_number = numbers[agent_code]
-        span = int(self.agent_number.max()) + 1
-        key = self.run_code * span + self.agent_number
+        number = numbers[agent_code]
+        del agent_code
+        span = int(number.max()) + 1
+        key = self.run_code * span
+        key += number
+        del number
         agent_keys, self.agent_code, _ = _compact(key)
+        del key
         self.agent_run = agent_keys // span
         self.agent_num = agent_keys % span
         self._agent_span = span
@@ -236,21 +261,56 @@ class _Index:
         self.num_agents_total = len(agent_keys)
         self.agents_per_run = np.bincount(self.agent_run, minlength=self.num_runs)
 
-        step_key = self.run_code * self.t_span + self.t
-        step_keys, self.step_code, self.agents_per_step = _compact(step_key)
-        self.step_run = step_keys // self.t_span
-        self.step_t = step_keys % self.t_span
-        self.num_steps = len(step_keys)
-
-        cell = self.agent_code * self.t_span + self.t
-        cells, _, _ = _compact(cell)
-        if len(cells) < self.rows:
+        cell = self.agent_code * self.t_span
+        cell += self.t
+        if _has_duplicates(cell):
             dup = pd.Index(cell).duplicated()
             i = int(np.flatnonzero(dup)[0])
             raise ValueError(
                 f"{metric}: more than one row for run {self.run_ids[self.run_code[i]]!r}, "
                 f"agent {traces['agent'].iloc[i]!r}, t = {self.t[i]}"
             )
+
+    # ---- steps (run, t), coded on first use: a table read only per run never holds them
+
+    def _steps(self) -> dict[str, Any]:
+        if "steps" not in self._memo:
+            step_key = self.run_code * self.t_span
+            step_key += self.t
+            step_keys, step_code, agents_per_step = _compact(step_key)
+            del step_key
+            self._memo["steps"] = {
+                "step_code": step_code,
+                "agents_per_step": agents_per_step,
+                "step_run": step_keys // self.t_span,
+                "step_t": step_keys % self.t_span,
+                "num_steps": len(step_keys),
+            }
+        return self._memo["steps"]
+
+    @property
+    def step_code(self) -> np.ndarray:
+        """(rows,) each row's step: steps ordered by run (first appearance), then t."""
+        return self._steps()["step_code"]
+
+    @property
+    def agents_per_step(self) -> np.ndarray:
+        """(steps,) rows (agents present) per step."""
+        return self._steps()["agents_per_step"]
+
+    @property
+    def step_run(self) -> np.ndarray:
+        """(steps,) each step's run code."""
+        return self._steps()["step_run"]
+
+    @property
+    def step_t(self) -> np.ndarray:
+        """(steps,) each step's t."""
+        return self._steps()["step_t"]
+
+    @property
+    def num_steps(self) -> int:
+        return self._steps()["num_steps"]
 
     # ---- columns, read once
 
@@ -279,16 +339,24 @@ class _Index:
             self._memo["label"] = codes
         return self._memo["label"]
 
-    def lists(self, column: str, dtype) -> tuple[np.ndarray, np.ndarray]:
+    def lists(self, column: str, dtype, copy: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
-        of the elements the caller may overwrite)."""
+        of the elements the caller may overwrite; with ``copy=False`` the shared read-only
+        elements, which for an Arrow list column are its buffer, no copy at all)."""
         key = ("lists", column, np.dtype(dtype).str)
         if key not in self._memo:
             lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
             values.flags.writeable = False
+            for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
+                if np.array_equal(other, lengths):  # hold their equal lengths once
+                    lengths = other
+                    break
+            else:
+                lengths.flags.writeable = False
+                self._memo.setdefault("lengths", []).append(lengths)
             self._memo[key] = lengths, values
         lengths, values = self._memo[key]
-        return lengths, values.copy()
+        return lengths, values.copy() if copy else values
 
     def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))
@@ -299,7 +367,7 @@ class _Index:
             raise ValueError(
                 f"{self.metric}: column 'label' holds {bad!r}; allowed labels are {list(LABELS)}"
             )
-        return codes.astype(np.int64)
+        return codes.astype(np.int64, copy=False)
 
     def node(self) -> np.ndarray:
         _require(self.traces, self.metric, ("node",))
@@ -410,6 +478,15 @@ def _lists(
     else:
         values = np.fromiter(itertools.chain.from_iterable(nonempty), dtype=dtype, count=total)
     return lengths, values
+
+
+def _entry_blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:
+    """Row ranges [lo, hi) covering every row, each holding about ``block`` list entries
+    (more where one row alone holds more); ``ends`` (rows + 1,) are the entries' offsets."""
+    rows = len(ends) - 1
+    cuts = np.searchsorted(ends, np.arange(0, int(ends[-1]) + block, block))
+    cuts = np.unique(np.clip(np.r_[0, cuts, rows], 0, rows))
+    return list(zip(cuts[:-1].tolist(), cuts[1:].tolist(), strict=True))
 
 
 def _undefined(frame: pd.DataFrame, column: str, rule: str) -> pd.DataFrame:
