@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_walk import walk_against_reference
 
 from social_affect.planning import (
     NodeTables,
@@ -20,12 +21,11 @@ from social_affect.planning.local import (
     local_expectation,
     local_plan,
 )
-from social_affect.population import Seen, build_population, initial_beliefs, population_step
+from social_affect.population import build_population
 from social_affect.population.acting import local_step
 from social_affect.scenarios import search_model
-from social_affect.social import reference_step
 from social_affect.spec import AgentSpec, Prior
-from social_affect.worlds import grid_world, move_targets, random_world
+from social_affect.worlds import grid_world, random_world
 
 
 def _ring_without_stay(n: int) -> NodeTables:
@@ -186,42 +186,13 @@ def test_the_population_step_on_a_grid_plans_locally_and_equals_the_reference():
     ]
     pop = build_population(world, agents)
     assert local_step(pop.groups[0], np.zeros(len(agents), dtype=np.int64)) is not None
-    beliefs = initial_beliefs(pop)
-    count, n = len(agents), world.num_nodes
-    priors = [a.prior.vector(n) for a in agents]
-    betas = [1.0 / a.gamma for a in agents]
-    rng = np.random.default_rng(2)
-    targets = move_targets(world.adjacency)
-    nodes = np.array([0, 9, 27, 63, 36])
     charged = 0
-    for _ in range(8):
-        visible = nodes == 9
-        observer = np.repeat(np.arange(count), 2)
-        sender = (observer + 1 + np.tile([0, 1], count)) % count
-        seen = Seen(observer, sender, rng.integers(0, 8, observer.size), nodes[sender])
-        draws = rng.random(count)
-        batched = population_step(pop, beliefs, nodes, visible, seen, draws)
-        for i, agent in enumerate(agents):
-            mine = seen.observer == i
-            ref = reference_step(
-                world,
-                agent,
-                priors[i],
-                int(nodes[i]),
-                bool(visible[i]),
-                seen.label[mine],
-                seen.node[mine],
-                float(draws[i]),
-                beta=betas[i],
-            )
-            assert abs(batched.gamma[i] - ref.gamma) < 1e-12
-            np.testing.assert_allclose(
-                batched.affective_charge[i], ref.affective_charge, rtol=0, atol=1e-12
-            )
-            np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
-            assert batched.action[i] == ref.action
-            charged += int(abs(ref.affective_charge) > 1e-6)
-            priors[i], betas[i] = ref.q_object, ref.beta
-        beliefs = batched.beliefs
-        nodes = targets[nodes, batched.action]
+    for _, i, batched, ref in walk_against_reference(world, agents, [0, 9, 27, 63, 36], 8, 2, 9):
+        assert abs(batched.gamma[i] - ref.gamma) < 1e-12
+        np.testing.assert_allclose(
+            batched.affective_charge[i], ref.affective_charge, rtol=0, atol=1e-12
+        )
+        np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
+        assert batched.action[i] == ref.action
+        charged += int(abs(ref.affective_charge) > 1e-6)
     assert charged > 5

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_walk import walk_against_reference
 
 from experiments.experiment import experiment_from_dict
 from experiments.simulation import run_one
@@ -149,51 +150,20 @@ def _mixed_agents():
 
 
 def test_the_batched_step_carries_beta_and_equals_the_reference():
-    world = paper_world()
     agents = _mixed_agents()
-    pop = build_population(world, agents)
-    beliefs = initial_beliefs(pop)
-    count = len(agents)
-    priors = [a.prior.vector(13) for a in agents]
-    betas = [1.0 / a.gamma for a in agents]
-    rng = np.random.default_rng(7)
-    targets = move_targets(world.adjacency)
-    nodes = np.zeros(count, dtype=np.int64)
     moved = 0
-    for _ in range(12):
-        visible = nodes == 9
-        observer = np.repeat(np.arange(count), 2)
-        sender = (observer + 1 + np.tile([0, 1], count)) % count
-        seen = Seen(observer, sender, rng.integers(0, 8, observer.size), nodes[sender])
-        draws = rng.random(count)
-        batched = population_step(pop, beliefs, nodes, visible, seen, draws)
-        for i, agent in enumerate(agents):
-            mine = seen.observer == i
-            ref = reference_step(
-                world,
-                agent,
-                priors[i],
-                int(nodes[i]),
-                bool(visible[i]),
-                seen.label[mine],
-                seen.node[mine],
-                float(draws[i]),
-                beta=betas[i],
-            )
-            assert abs(batched.gamma[i] - ref.gamma) < 1e-12
-            np.testing.assert_allclose(
-                batched.affective_charge[i], ref.affective_charge, rtol=0, atol=1e-12
-            )
-            assert (
-                abs(batched.beliefs.group_beta(pop, pop.group_of[i])[pop.row_of[i]] - ref.beta)
-                < 1e-12
-            )
-            np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
-            assert batched.action[i] == ref.action
-            priors[i], betas[i] = ref.q_object, ref.beta
-        moved += int((np.abs(np.array(betas) - [1 / a.gamma for a in agents]) > 1e-6).sum())
-        beliefs = batched.beliefs
-        nodes = targets[nodes, batched.action]
+    walk = walk_against_reference(paper_world(), agents, [0] * len(agents), 12, 7, 9)
+    for pop, i, batched, ref in walk:
+        assert abs(batched.gamma[i] - ref.gamma) < 1e-12
+        np.testing.assert_allclose(
+            batched.affective_charge[i], ref.affective_charge, rtol=0, atol=1e-12
+        )
+        assert (
+            abs(batched.beliefs.group_beta(pop, pop.group_of[i])[pop.row_of[i]] - ref.beta) < 1e-12
+        )
+        np.testing.assert_allclose(batched.marginal[i], ref.marginal, rtol=0, atol=1e-12)
+        assert batched.action[i] == ref.action
+        moved += int(abs(ref.beta - 1.0 / agents[i].gamma) > 1e-6)
     assert moved > 0  # the precisions did move
 
 
