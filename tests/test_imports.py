@@ -35,6 +35,7 @@ ALLOWED_THIRD_PARTY = {
     "metrics": {"numpy", "pandas", "scipy"},
     "plotting": {"numpy", "matplotlib", "pandas"},
     "fit": {"numpy", "scipy"},
+    "jit": {"numba"},
 }
 FIRST_PARTY = {"social_affect", "envs", "experiments"}
 # the batched step pins its small BLAS products to one thread
