@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import emotion
 from ..planning import Scratch
+from . import own_kernels
 from .groups import Group
 
 _TINY = np.finfo(float).tiny
@@ -66,6 +67,82 @@ def own_evidence(group: Group, q: np.ndarray, at: np.ndarray, vis: np.ndarray) -
     return posterior
 
 
+def own_evidence_fast(
+    group: Group, q: np.ndarray, at: np.ndarray, vis: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`own_evidence` and ``P(visible | n_t, q)`` (g,) in one pass (a kernel).
+
+    ``P(visible | n_t, q) = (1 - p)(Σ_{x<N} q_x - q_{n_t}) + p q_{n_t}`` is what
+    :func:`own_readout` computes for EU and :func:`social_affect.temporal.visibility_surprise`
+    for F_t.
+    """
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    posterior = np.empty_like(q)
+    p_visible = np.empty(q.shape[0])
+    own_kernels.evidence_rows(
+        q,
+        np.ascontiguousarray(at, dtype=np.int64),
+        np.ascontiguousarray(vis, dtype=np.bool_),
+        float(group.detection),
+        int(group.tables.num_states),
+        bool(group.absent_state),
+        posterior,
+        p_visible,
+    )
+    return posterior, p_visible
+
+
+def normalise_entropy(
+    posterior: np.ndarray, agents: np.ndarray, nodes: np.ndarray, visible: np.ndarray
+) -> np.ndarray:
+    """:func:`normalise` in place, and the entropy of each normalised row (g,) (a kernel).
+
+    Raises the same ValueError as :func:`normalise`.
+    """
+    entropy = np.empty(posterior.shape[0])
+    bad = own_kernels.normalise_entropy_rows(posterior, entropy)
+    if bad >= 0:
+        _zero_evidence(int(agents[bad]), nodes, visible)
+    return entropy
+
+
+def entropy_fast(q: np.ndarray) -> np.ndarray:
+    """:func:`entropy_rows` in one pass (a kernel); ``q`` (g, S) C-contiguous float64."""
+    entropy = np.empty(q.shape[0])
+    own_kernels.entropy_rows_kernel(q, entropy)
+    return entropy
+
+
+def readout_from(
+    group: Group, p_visible: np.ndarray, vis: np.ndarray, entropy: np.ndarray
+) -> OwnReadout:
+    """:func:`own_readout` from ``P(visible | n_t, q)`` (g,) and the posterior's entropy (g,)."""
+    log_c = group.log_c
+    utility = np.where(vis, log_c[0], log_c[1])
+    expected = p_visible * log_c[0] + (1.0 - p_visible) * log_c[1]
+    return OwnReadout(
+        utility=utility,
+        expected_utility=expected,
+        valence=utility - expected,
+        entropy=entropy,
+        arousal=emotion.arousal(entropy, group.num_states),
+    )
+
+
+def surprise_from(p_visible: np.ndarray, vis: np.ndarray) -> np.ndarray:
+    """``F_t = -ln P(o_t | n_t, q)`` from ``P(visible | n_t, q)`` (g,), as
+    :func:`social_affect.temporal.visibility_surprise` gives it (inf where impossible)."""
+    with np.errstate(divide="ignore"):
+        return -np.where(vis, np.log(p_visible), np.log1p(-p_visible))
+
+
+def _zero_evidence(bad: int, nodes: np.ndarray, visible: np.ndarray) -> None:
+    raise ValueError(
+        f"agent {bad}: observation at node {int(nodes[bad])} (visible="
+        f"{bool(visible[bad])}) has zero probability under its prior"
+    )
+
+
 def normalise(
     posterior: np.ndarray, agents: np.ndarray, nodes: np.ndarray, visible: np.ndarray
 ) -> None:
@@ -80,11 +157,7 @@ def normalise(
     """
     evidence = posterior.sum(axis=1)
     if not (evidence > 0).all():
-        bad = int(agents[np.flatnonzero(~(evidence > 0))[0]])
-        raise ValueError(
-            f"agent {bad}: observation at node {int(nodes[bad])} (visible="
-            f"{bool(visible[bad])}) has zero probability under its prior"
-        )
+        _zero_evidence(int(agents[np.flatnonzero(~(evidence > 0))[0]]), nodes, visible)
     posterior /= evidence[:, None]
 
 

@@ -13,14 +13,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from .. import emotion
-from ..mood import mood_labels, mood_step
+from ..mood import mood_step
 from ..planning import Scratch
-from ..temporal import visibility_surprise
 from .acting import local_node_efe, local_step, node_efe, plan_and_select
 from .contagion import felt_point
 from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
-from .inference import normalise, own_evidence, own_readout
+from .inference import (
+    entropy_fast,
+    normalise,
+    normalise_entropy,
+    own_evidence_fast,
+    readout_from,
+    surprise_from,
+)
+from .own_kernels import polar_labels
 from .precision import CHARGE, step_precision
 from .seen import Pairs, Seen, route_pairs
 from .tom import keep_support, read_labels
@@ -42,6 +48,7 @@ _FLOAT_FIELDS = (
 # affective precision (social_affect.precision): the plan's gamma and AC_t
 _PRECISION_FIELDS = ("gamma", "affective_charge")
 _FLOAT_FIELDS += _PRECISION_FIELDS
+_DTYPES = {"label": np.int64, "action": np.int64}  # the others are float
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,10 +225,12 @@ def _population_step(
 ) -> PopulationStep:
     """:func:`population_step` on checked inputs, one group at a time."""
     b, n = pop.num_agents, pop.num_nodes
-    out = {name: np.empty(b) for name in _FLOAT_FIELDS}
-    out["label"] = np.empty(b, dtype=np.int64)
-    out["action"] = np.empty(b, dtype=np.int64)
     one_group = len(pop.groups) == 1  # its rows are the agents, in order
+    out = {}
+    if not one_group:
+        out = {name: np.empty(b) for name in _FLOAT_FIELDS}
+        out["label"] = np.empty(b, dtype=np.int64)
+        out["action"] = np.empty(b, dtype=np.int64)
     marginal = None if one_group else np.empty((b, n))
     seen_label_prob = np.full(seen.size, np.nan)
     posteriors, betas, efes = [], [], []
@@ -238,11 +247,15 @@ def _population_step(
         posteriors.append(posterior)
         betas.append(beta)
         efes.append(efe)
-        for name, value in fields.items():
-            out[name][group.agents] = value
-        if one_group:
+        if one_group:  # fresh arrays (a copy: a field may be a group's own array)
+            out = {
+                name: np.array(value, dtype=_DTYPES.get(name, np.float64))
+                for name, value in fields.items()
+            }
             marginal = group_marginal
         else:
+            for name, value in fields.items():
+                out[name][group.agents] = value
             marginal[group.agents] = group_marginal
     mood = mood_step(beliefs.mood, out["valence"], out["arousal"], pop.mood_rate)
     return PopulationStep(
@@ -259,7 +272,7 @@ def _population_step(
         ),
         mood_valence=mood[0],
         mood_arousal=mood[1],
-        mood_label=mood_labels(*mood),
+        mood_label=polar_labels(*mood)[2],
         population=pop,
     )
 
@@ -324,7 +337,7 @@ def _group_step(
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
     contagion_pairs, tom_pairs = pairs
-    posterior = own_evidence(group, q, at, vis)
+    posterior, p_visible = own_evidence_fast(group, q, at, vis)
     if tom_pairs.size:
         allowed = posterior > 0.0
         like_me, tracked = tom_pairs.split(group.tracked[tom_pairs.rows])
@@ -334,15 +347,16 @@ def _group_step(
             read_tracked(group, q, posterior, tracked, visits, t, seen_label_prob, scratch)
         normalise(posterior, idx, nodes, visible)
         keep_support(posterior, allowed)
+        entropy = entropy_fast(posterior)
     else:
-        normalise(posterior, idx, nodes, visible)
-    own = own_readout(group, q, posterior, at, vis, scratch)
+        entropy = normalise_entropy(posterior, idx, nodes, visible)
+    own = readout_from(group, p_visible, vis, entropy)
     valence, arousal = own.valence, own.arousal
     if contagion_pairs.size and (group.contagion > 0).any():  # λ = 0 gives the own point
         valence, arousal = felt_point(
             own.valence, own.arousal, contagion_pairs.label_cells(), group.contagion
         )
-    radius, angle = emotion.polar(valence, arousal)
+    radius, angle, label = polar_labels(valence, arousal)
     # with affective charge, the posterior's per-node EFE serves the plan and AC, and is kept
     # for the next step, whose prior this posterior is (the same values, row by row)
     # on graphs with small H-move neighbourhoods, planning and AC run on each agent's nodes
@@ -370,10 +384,10 @@ def _group_step(
         "arousal": arousal,
         "radius": radius,
         "angle_deg": angle,
-        "label": emotion.label_index(angle),
+        "label": label,
         "action": action,
         "gamma": gamma,
         "affective_charge": charge,
-        "free_energy": visibility_surprise(q, at, vis, group.detection, group.absent_state),
+        "free_energy": surprise_from(p_visible, vis),
     }
     return posterior, fields, marginal, beta, efe
