@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from social_affect.jit import kernel
+
 from .config import NOT_SEEN
 
 if TYPE_CHECKING:
@@ -79,6 +81,96 @@ class SeenView:
 
 
 def seen_pairs(config: SocialSearchConfig, state: WorldState) -> SeenView:
+    """Who sees whom in the observation of ``state``: :func:`seen_pairs_numpy`'s pairs, made
+    for ``"radius"`` and ``"colocated"`` by one kernel (:func:`_pairs_kernel`: the per-node
+    lists and every observer's pairs, in two passes over the agents and the pairs)."""
+    mode = config.observe_others
+    if mode not in ("radius", "colocated") or not (config.displays or config.observe_locations):
+        return seen_pairs_numpy(config, state)
+    if mode == "radius":
+        ball_start, ball_nodes = config.within_radius_lists
+    else:  # u's ball is u itself
+        ball_start = np.arange(config.num_nodes + 1, dtype=np.int64)
+        ball_nodes = ball_start[:-1]
+    columns = _pairs_kernel(
+        np.ascontiguousarray(state.positions, dtype=np.int64),
+        np.ascontiguousarray(state.present, dtype=np.bool_),
+        np.ascontiguousarray(ball_start, dtype=np.int64),
+        np.ascontiguousarray(ball_nodes, dtype=np.int64),
+        np.ascontiguousarray(state.displayed, dtype=np.int64),
+        np.ascontiguousarray(state.display_nodes, dtype=np.int64),
+    )
+    return SeenView(*columns)
+
+
+@kernel
+def _pairs_kernel(positions, present, ball_start, ball_nodes, displayed, display_nodes):
+    """The five :class:`SeenView` columns (``.py_func`` is the same loop, uncompiled).
+
+    The present agents by node (a stable counting sort: index order within a node); for each
+    occupied node u, the agents at the nodes of u's ball, sorted (one list per node); then
+    each present observer, in index order, takes its node's list without itself.
+    """
+    num_nodes = ball_start.shape[0] - 1
+    num_agents = positions.shape[0]
+    at_node = np.zeros(num_nodes, dtype=np.int64)
+    for i in range(num_agents):
+        if present[i]:
+            at_node[positions[i]] += 1
+    node_start = np.zeros(num_nodes + 1, dtype=np.int64)
+    for u in range(num_nodes):
+        node_start[u + 1] = node_start[u] + at_node[u]
+    by_node = np.empty(node_start[num_nodes], dtype=np.int64)
+    fill = node_start[:num_nodes].copy()
+    for i in range(num_agents):
+        if present[i]:
+            by_node[fill[positions[i]]] = i
+            fill[positions[i]] += 1
+    # one list per occupied node: the agents of its ball, increasing
+    list_start = np.zeros(num_nodes + 1, dtype=np.int64)
+    for u in range(num_nodes):
+        size = 0
+        if at_node[u]:
+            for k in range(ball_start[u], ball_start[u + 1]):
+                size += at_node[ball_nodes[k]]
+        list_start[u + 1] = list_start[u] + size
+    member = np.empty(list_start[num_nodes], dtype=np.int64)
+    for u in range(num_nodes):
+        if at_node[u]:
+            j = list_start[u]
+            for k in range(ball_start[u], ball_start[u + 1]):
+                w = ball_nodes[k]
+                for a in range(node_start[w], node_start[w + 1]):
+                    member[j] = by_node[a]
+                    j += 1
+            member[list_start[u] : list_start[u + 1]].sort()
+    total = 0
+    for i in range(num_agents):
+        if present[i]:
+            u = positions[i]
+            total += list_start[u + 1] - list_start[u] - 1
+    observer = np.empty(total, dtype=np.int64)
+    sender = np.empty(total, dtype=np.int64)
+    label = np.empty(total, dtype=np.int64)
+    label_node = np.empty(total, dtype=np.int64)
+    sender_node = np.empty(total, dtype=np.int64)
+    p = 0
+    for i in range(num_agents):
+        if present[i]:
+            u = positions[i]
+            for k in range(list_start[u], list_start[u + 1]):
+                j = member[k]
+                if j != i:
+                    observer[p] = i
+                    sender[p] = j
+                    label[p] = displayed[j]
+                    label_node[p] = display_nodes[j]
+                    sender_node[p] = positions[j]
+                    p += 1
+    return observer, sender, label, label_node, sender_node
+
+
+def seen_pairs_numpy(config: SocialSearchConfig, state: WorldState) -> SeenView:
     """Who sees whom in the observation of ``state``, sparse: only the pairs actually seen.
 
     Observers and senders are the agents that receive this observation (``state.present``:

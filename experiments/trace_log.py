@@ -4,9 +4,11 @@
 layout is columnar from the start, never a row (dict or object) per agent-step:
 
 * every per-agent column (node, action, the floats of the population step, ...) is one
-  preallocated (b, T) array, column t written at step t, so the trace's agent-major row
-  order (agent r, then t) is the array raveled, without a copy when the run took all T steps;
-* the object posteriors are one (b, T, S) block when every agent has the same S;
+  preallocated (T, b) array, row t written at step t (one contiguous copy per column and
+  step); the trace's agent-major row order (agent r, then t) is its transpose, raveled once
+  at assembly;
+* the object posteriors are one (b, T, S) block when every agent has the same S (its
+  (b, S) slice t, rows of S contiguous values, written at step t);
 * the labels seen, a variable number per row, are kept as each step's COO pairs (observer
   rows sorted, each observer's senders in order) and moved to their rows once, at the end,
   by a counting sort: pair p of step t, observer o, goes to ``start[o, t] + p - first_t[o]``
@@ -72,15 +74,37 @@ class TraceLog:
         self.population, self.names, self.identity = population, names, identity
         self.terminate_on_find = terminate_on_find
         self.t = 0
-        self.present = np.empty((b, steps), dtype=bool)
-        self.visible = np.empty((b, steps), dtype=bool)
-        self.ints = {name: np.empty((b, steps), dtype=np.int64) for name in _INTS}
-        self.floats = {name: np.empty((b, steps), dtype=np.float64) for name in _FLOATS}
+        # (T, b): row t is step t, written contiguously; .T gives the (b, T) views
+        self._present = np.empty((steps, b), dtype=bool)
+        self._visible = np.empty((steps, b), dtype=bool)
+        self._ints = {name: np.empty((steps, b), dtype=np.int64) for name in _INTS}
+        self._floats = {name: np.empty((steps, b), dtype=np.float64) for name in _FLOATS}
+        self._counts = np.zeros((steps, b), dtype=np.int64)  # labels seen per (t, agent)
         sizes = {group.num_states for group in population.groups}
         self.q = np.empty((b, steps, sizes.pop())) if len(sizes) == 1 else None
         self.q_rows: list[list[np.ndarray]] = []  # per step, one row per agent, when S differs
-        self.counts = np.zeros((b, steps), dtype=np.int64)  # labels seen per (agent, t)
         self.seen: list[dict[str, np.ndarray]] = []  # per step: the pairs, observer-sorted
+
+    # (b, T) views of the (T, b) step rows, for the assembly
+    @property
+    def present(self) -> np.ndarray:
+        return self._present.T
+
+    @property
+    def visible(self) -> np.ndarray:
+        return self._visible.T
+
+    @property
+    def ints(self) -> dict[str, np.ndarray]:
+        return {name: values.T for name, values in self._ints.items()}
+
+    @property
+    def floats(self) -> dict[str, np.ndarray]:
+        return {name: values.T for name, values in self._floats.items()}
+
+    @property
+    def counts(self) -> np.ndarray:
+        return self._counts.T
 
     def record(
         self,
@@ -93,16 +117,16 @@ class TraceLog:
     ) -> None:
         """Step t's arrays (each shape (b,), the pairs (m,)), copied into the log."""
         t = self.t
-        self.present[:, t] = present
-        self.visible[:, t] = visible
-        ints = self.ints
-        ints["node"][:, t] = nodes
-        ints["action"][:, t] = result.action
-        ints["display"][:, t] = display
-        ints["label"][:, t] = result.label
-        ints["mood_label"][:, t] = result.mood_label
+        self._present[t] = present
+        self._visible[t] = visible
+        ints = self._ints
+        ints["node"][t] = nodes
+        ints["action"][t] = result.action
+        ints["display"][t] = display
+        ints["label"][t] = result.label
+        ints["mood_label"][t] = result.mood_label
         for name in _FLOATS:
-            self.floats[name][:, t] = getattr(result, name)
+            self._floats[name][t] = getattr(result, name)
         self._record_beliefs(t, result)
         observer = np.asarray(seen.observer, dtype=np.int64)
         pairs = {
@@ -115,7 +139,7 @@ class TraceLog:
         if observer.size > 1 and np.any(observer[1:] < observer[:-1]):
             order = np.argsort(observer, kind="stable")  # keeps each observer's sender order
             pairs = {key: values[order] for key, values in pairs.items()}
-        self.counts[:, t] = np.bincount(pairs["observer"], minlength=len(self.names))
+        self._counts[t] = np.bincount(pairs["observer"], minlength=len(self.names))
         self.seen.append(pairs)
         self.t = t + 1
 

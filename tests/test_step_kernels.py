@@ -1,0 +1,161 @@
+"""The fused kernels of the population step and the env's who-sees-whom against their numpy
+references (to 1e-12; integer columns exactly)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs.seen import seen_pairs, seen_pairs_numpy
+from envs.social_search import SocialSearchConfig, initial_state, step_world
+from social_affect import emotion
+from social_affect.population import own_kernels
+from social_affect.population.inference import (
+    entropy_fast,
+    entropy_rows,
+    normalise,
+    normalise_entropy,
+    own_evidence,
+    own_evidence_fast,
+    own_readout,
+    readout_from,
+    surprise_from,
+)
+from social_affect.planning import Scratch
+from social_affect.temporal import visibility_surprise
+
+
+class _Group:
+    """The fields of a Group the own inference reads."""
+
+    def __init__(self, num_nodes: int, absent: bool, p: float) -> None:
+        self.detection = p
+        self.absent_state = absent
+        self.num_states = num_nodes + int(absent)
+        self.log_c = np.log(np.array([0.7, 0.3]))
+
+        class _Tables:
+            num_states = num_nodes
+
+        self.tables = _Tables()
+
+
+def _priors(rng, g, size, zeros=True):
+    q = rng.dirichlet(np.full(size, 0.5), size=g)
+    if zeros and g:
+        q[rng.random((g, size)) < 0.3] = 0.0  # ruled-out states
+        q[:, 0] += 1e-3  # no row all zero
+        q[0, :] = 1.0 / size  # a row of one repeated value
+        q /= q.sum(axis=1, keepdims=True)
+    return q
+
+
+@pytest.mark.parametrize("absent", [False, True])
+@pytest.mark.parametrize("g", [0, 1, 7, 60])
+def test_own_inference_kernels_equal_numpy(absent, g):
+    rng = np.random.default_rng(g + 10 * absent)
+    n = 12
+    group = _Group(n, absent, 0.83)
+    q = _priors(rng, g, group.num_states)
+    at = rng.integers(n, size=g)
+    vis = rng.random(g) < 0.4
+    vis &= q[np.arange(g), at] > 0  # a sighting needs the object possible there
+    agents = np.arange(g)
+    reference = own_evidence(group, q, at, vis)
+    fast, p_visible = own_evidence_fast(group, q, at, vis)
+    np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-15)
+    normalise(reference, agents, at, vis)
+    entropy = normalise_entropy(fast, agents, at, vis)
+    np.testing.assert_allclose(fast, reference, rtol=1e-12, atol=1e-300)
+    scratch = Scratch()
+    np.testing.assert_allclose(entropy, entropy_rows(reference, scratch), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(entropy, emotion.entropy(reference), rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(entropy_fast(fast), entropy, rtol=1e-12, atol=1e-14)
+    slow = own_readout(group, q, reference, at, vis, scratch)
+    quick = readout_from(group, p_visible, vis, entropy)
+    for name in ("utility", "expected_utility", "valence", "entropy", "arousal"):
+        np.testing.assert_allclose(
+            getattr(quick, name), getattr(slow, name), rtol=1e-12, atol=1e-14
+        )
+    np.testing.assert_allclose(
+        surprise_from(p_visible, vis),
+        visibility_surprise(q, at, vis, group.detection, absent),
+        rtol=1e-12,
+        atol=1e-14,
+    )
+
+
+def test_normalise_entropy_names_the_impossible_agent():
+    group = _Group(4, False, 1.0)  # exact detection: a sighting rules out the other nodes
+    q = np.array([[0.25, 0.25, 0.25, 0.25], [0.0, 1.0, 0.0, 0.0]])
+    at, vis = np.array([0, 0]), np.array([False, True])  # agent 1 sees it where q = 0
+    posterior, _ = own_evidence_fast(group, q, at, vis)
+    with pytest.raises(ValueError, match="agent 11: observation at node 0"):
+        normalise_entropy(posterior, np.array([10, 11]), np.arange(12) * 0, np.ones(12, bool))
+
+
+def test_kernels_plain_python_equals_compiled():
+    rng = np.random.default_rng(3)
+    q = _priors(rng, 5, 9)
+    out_c, out_p = np.empty(5), np.empty(5)
+    own_kernels.entropy_rows_kernel(q, out_c)
+    own_kernels.entropy_rows_kernel.py_func(q, out_p)
+    np.testing.assert_array_equal(out_c, out_p)
+
+
+def test_polar_labels_equal_emotion():
+    rng = np.random.default_rng(0)
+    v = np.concatenate([rng.normal(size=500), [0.0, -0.0, 1e-13, -1.0, 1.0, -1.0, 0.0]])
+    a = np.concatenate([rng.normal(size=500), [0.0, 0.0, 0.0, -0.0, -0.0, 0.0, -1.0]])
+    # points on the sector edges
+    edges = np.radians(emotion.SECTOR_UPPER_EDGES_DEG)
+    v, a = np.concatenate([v, np.cos(edges)]), np.concatenate([a, np.sin(edges)])
+    radius, angle, label = own_kernels.polar_labels(v, a)
+    ref_radius, ref_angle = emotion.polar(v, a)
+    np.testing.assert_allclose(radius, ref_radius, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(angle, ref_angle, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(label, emotion.label_index(ref_angle))
+    assert not np.signbit(angle).any()  # +0, never -0
+    empty = own_kernels.polar_labels(np.empty(0), np.empty(0))
+    assert all(x.shape == (0,) for x in empty)
+
+
+def _config(mode, agents=40, rows=4, radius=1):
+    return SocialSearchConfig(
+        graph="grid",
+        graph_params={"rows": rows, "cols": 5},
+        num_agents=agents,
+        start_nodes="spread",
+        object_nodes=None,
+        observe_others=mode,
+        radius=radius,
+        displays=True,
+        observe_locations=True,
+    )
+
+
+@pytest.mark.parametrize(
+    ("mode", "agents", "radius"),
+    [("radius", 40, 1), ("radius", 7, 2), ("colocated", 40, 1), ("radius", 1, 1)],
+)
+def test_seen_pairs_kernel_equals_numpy(mode, agents, radius):
+    config = _config(mode, agents, radius=radius)
+    rng = np.random.default_rng(agents)
+    state = initial_state(config, rng)
+    for t in range(4):
+        fast, slow = seen_pairs(config, state), seen_pairs_numpy(config, state)
+        assert len(fast) == len(slow) and (t > 0 or len(slow) > 0 or agents == 1)
+        for name in ("observer", "sender", "label", "label_node", "sender_node"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+            assert getattr(fast, name).dtype == np.int64
+        moves = rng.integers(config.num_nodes, size=agents)
+        state, _ = step_world(config, state, moves, rng.integers(8, size=agents))
+    # some agents absent (finished): neither observers nor senders
+    absent = state.present.copy()
+    absent[::3] = False
+    import dataclasses
+
+    state = dataclasses.replace(state, present=absent)
+    fast, slow = seen_pairs(config, state), seen_pairs_numpy(config, state)
+    for name in ("observer", "sender", "label", "label_node", "sender_node"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
