@@ -1,5 +1,5 @@
 """The fused kernels of the population step and the env's who-sees-whom against their numpy
-references (to 1e-12; integer columns exactly)."""
+references: the same bits (the row sums stay numpy's), integer columns exactly."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 from envs.seen import seen_pairs, seen_pairs_numpy
 from envs.social_search import SocialSearchConfig, initial_state, step_world
 from social_affect import emotion
+from social_affect.planning import Scratch
 from social_affect.population import own_kernels
 from social_affect.population.inference import (
     entropy_fast,
@@ -21,7 +22,6 @@ from social_affect.population.inference import (
     readout_from,
     surprise_from,
 )
-from social_affect.planning import Scratch
 from social_affect.temporal import visibility_surprise
 
 
@@ -63,25 +63,20 @@ def test_own_inference_kernels_equal_numpy(absent, g):
     agents = np.arange(g)
     reference = own_evidence(group, q, at, vis)
     fast, p_visible = own_evidence_fast(group, q, at, vis)
-    np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(fast, reference)
     normalise(reference, agents, at, vis)
     entropy = normalise_entropy(fast, agents, at, vis)
-    np.testing.assert_allclose(fast, reference, rtol=1e-12, atol=1e-300)
+    np.testing.assert_array_equal(fast, reference)
     scratch = Scratch()
-    np.testing.assert_allclose(entropy, entropy_rows(reference, scratch), rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(entropy, entropy_rows(reference, scratch))
     np.testing.assert_allclose(entropy, emotion.entropy(reference), rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(entropy_fast(fast), entropy, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(entropy_fast(fast), entropy)
     slow = own_readout(group, q, reference, at, vis, scratch)
     quick = readout_from(group, p_visible, vis, entropy)
     for name in ("utility", "expected_utility", "valence", "entropy", "arousal"):
-        np.testing.assert_allclose(
-            getattr(quick, name), getattr(slow, name), rtol=1e-12, atol=1e-14
-        )
-    np.testing.assert_allclose(
-        surprise_from(p_visible, vis),
-        visibility_surprise(q, at, vis, group.detection, absent),
-        rtol=1e-12,
-        atol=1e-14,
+        np.testing.assert_array_equal(getattr(quick, name), getattr(slow, name))
+    np.testing.assert_array_equal(
+        surprise_from(p_visible, vis), visibility_surprise(q, at, vis, group.detection, absent)
     )
 
 
@@ -97,10 +92,14 @@ def test_normalise_entropy_names_the_impossible_agent():
 def test_kernels_plain_python_equals_compiled():
     rng = np.random.default_rng(3)
     q = _priors(rng, 5, 9)
-    out_c, out_p = np.empty(5), np.empty(5)
-    own_kernels.entropy_rows_kernel(q, out_c)
-    own_kernels.entropy_rows_kernel.py_func(q, out_p)
+    evidence = q.sum(axis=1) * 1.5
+    out_c, out_p = np.empty_like(q), np.empty_like(q)
+    q_c, q_p = q.copy(), q.copy()
+    own_kernels.divide_entropy_terms(q_c, evidence, out_c)
+    own_kernels.divide_entropy_terms.py_func(q_p, evidence, out_p)
     np.testing.assert_array_equal(out_c, out_p)
+    np.testing.assert_array_equal(q_c, q_p)
+    np.testing.assert_array_equal(q_c, q / evidence[:, None])
 
 
 def test_polar_labels_equal_emotion():
@@ -110,10 +109,15 @@ def test_polar_labels_equal_emotion():
     # points on the sector edges
     edges = np.radians(emotion.SECTOR_UPPER_EDGES_DEG)
     v, a = np.concatenate([v, np.cos(edges)]), np.concatenate([a, np.sin(edges)])
+    # mean of two neighbouring label vectors: exactly on the edge between them
+    from social_affect.social import LABEL_UNIT_VECTORS
+
+    mid = (LABEL_UNIT_VECTORS + np.roll(LABEL_UNIT_VECTORS, -1, axis=0)) / 2.0
+    v, a = np.concatenate([v, 0.3 * mid[:, 0]]), np.concatenate([a, 0.3 * mid[:, 1]])
     radius, angle, label = own_kernels.polar_labels(v, a)
     ref_radius, ref_angle = emotion.polar(v, a)
-    np.testing.assert_allclose(radius, ref_radius, rtol=1e-15, atol=0)
-    np.testing.assert_allclose(angle, ref_angle, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(radius, ref_radius)
+    np.testing.assert_array_equal(angle, ref_angle)
     np.testing.assert_array_equal(label, emotion.label_index(ref_angle))
     assert not np.signbit(angle).any()  # +0, never -0
     empty = own_kernels.polar_labels(np.empty(0), np.empty(0))

@@ -70,47 +70,51 @@ def own_evidence(group: Group, q: np.ndarray, at: np.ndarray, vis: np.ndarray) -
 def own_evidence_fast(
     group: Group, q: np.ndarray, at: np.ndarray, vis: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`own_evidence` and ``P(visible | n_t, q)`` (g,) in one pass (a kernel).
+    """:func:`own_evidence` (a kernel) and ``P(visible | n_t, q)`` (g,).
 
     ``P(visible | n_t, q) = (1 - p)(Σ_{x<N} q_x - q_{n_t}) + p q_{n_t}`` is what
     :func:`own_readout` computes for EU and :func:`social_affect.temporal.visibility_surprise`
-    for F_t.
+    for F_t, with the same operations (so the same bits).
     """
     q = np.ascontiguousarray(q, dtype=np.float64)
+    p, n = float(group.detection), int(group.tables.num_states)
     posterior = np.empty_like(q)
-    p_visible = np.empty(q.shape[0])
+    q_at = np.empty(q.shape[0])
     own_kernels.evidence_rows(
         q,
         np.ascontiguousarray(at, dtype=np.int64),
         np.ascontiguousarray(vis, dtype=np.bool_),
-        float(group.detection),
-        int(group.tables.num_states),
+        p,
+        n,
         bool(group.absent_state),
         posterior,
-        p_visible,
+        q_at,
     )
-    return posterior, p_visible
+    present = q[:, :n].sum(axis=1)
+    return posterior, (1.0 - p) * (present - q_at) + p * q_at
 
 
 def normalise_entropy(
     posterior: np.ndarray, agents: np.ndarray, nodes: np.ndarray, visible: np.ndarray
 ) -> np.ndarray:
-    """:func:`normalise` in place, and the entropy of each normalised row (g,) (a kernel).
+    """:func:`normalise` in place, and the entropy of each normalised row (g,), as
+    :func:`entropy_rows` gives it (the division and the terms in one kernel pass).
 
     Raises the same ValueError as :func:`normalise`.
     """
-    entropy = np.empty(posterior.shape[0])
-    bad = own_kernels.normalise_entropy_rows(posterior, entropy)
-    if bad >= 0:
-        _zero_evidence(int(agents[bad]), nodes, visible)
-    return entropy
+    evidence = posterior.sum(axis=1)
+    if not (evidence > 0).all():
+        _zero_evidence(int(agents[np.flatnonzero(~(evidence > 0))[0]]), nodes, visible)
+    terms = np.empty_like(posterior)
+    own_kernels.divide_entropy_terms(posterior, evidence, terms)
+    return -terms.sum(axis=1)
 
 
 def entropy_fast(q: np.ndarray) -> np.ndarray:
-    """:func:`entropy_rows` in one pass (a kernel); ``q`` (g, S) C-contiguous float64."""
-    entropy = np.empty(q.shape[0])
-    own_kernels.entropy_rows_kernel(q, entropy)
-    return entropy
+    """:func:`entropy_rows` with the terms in one kernel pass; ``q`` (g, S) C-contiguous."""
+    terms = np.empty_like(q)
+    own_kernels.divide_entropy_terms(q.copy(), np.ones(q.shape[0]), terms)
+    return -terms.sum(axis=1)
 
 
 def readout_from(
