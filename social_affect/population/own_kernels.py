@@ -76,18 +76,21 @@ def divide_entropy_terms(posterior, evidence, terms):  # pragma: no cover
     """Divide each row of ``posterior`` (g, S) by its ``evidence`` (g,) in place (ones leave
     it as it is) and write ``x ln max(x, tiny)`` of every entry into ``terms`` (g, S).
 
-    A row repeats few values, so one log serves each run of equal values.
+    A row repeats few values (on the 10x10 benchmark grid, runs of equal entries are about 4
+    long), so one division and one log serve each run.
     """
     g, size = posterior.shape
     for i in range(g):
         total = evidence[i]
-        last, last_log = -1.0, 0.0
+        last, value, term = -1.0, 0.0, 0.0
         for x in range(size):
-            value = posterior[i, x] / total
+            raw = posterior[i, x]
+            if raw != last:  # equal entries give equal quotients and terms
+                last = raw
+                value = raw / total
+                term = value * math.log(max(value, _TINY))
             posterior[i, x] = value
-            if value != last:
-                last, last_log = value, math.log(max(value, _TINY))
-            terms[i, x] = value * last_log
+            terms[i, x] = term
 
 
 @kernel
