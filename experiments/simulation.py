@@ -59,6 +59,7 @@ from experiments import episodes
 from experiments.experiment import ResolvedExperiment
 from experiments.sections import planning_groups
 from experiments.trace_log import TraceLog
+from social_affect.jit import kernel
 from social_affect.population import (
     Seen,
     build_population,
@@ -240,15 +241,18 @@ class SocialPolicy:
         labels = np.stack([observations[self.names[r]]["others_labels"] for r in rows])
         if self._locations:
             where = np.stack([observations[self.names[r]]["others_label_nodes"] for r in rows])
-        k, slot = np.nonzero(labels != NOT_SEEN)  # row-major: by observer, then sender
-        observer = np.asarray(rows, dtype=np.int64)[k]
-        return Seen(
-            observer=observer,
-            # the sender of observation slot s of agent i is s, or s + 1 from i on
-            sender=(slot + (slot >= self.indices[observer])).astype(np.int64),
-            label=labels[k, slot].astype(np.int64),
-            node=where[k, slot].astype(np.int64) if self._locations else np.full(k.size, -1),
+        else:
+            where = np.full((1, 1), -1, dtype=np.int64)  # read only with locations
+        rows = np.asarray(rows, dtype=np.int64)
+        observer, sender, label, node = _slot_pairs(
+            np.ascontiguousarray(labels, dtype=np.int64),
+            np.ascontiguousarray(where, dtype=np.int64),
+            rows,
+            np.ascontiguousarray(self.indices[rows], dtype=np.int64),
+            NOT_SEEN,
+            bool(self._locations),
         )
+        return Seen(observer=observer, sender=sender, label=label, node=node)
 
     # ---- results ---------------------------------------------------------------------------
 
@@ -259,6 +263,35 @@ class SocialPolicy:
     def traces(self) -> pd.DataFrame:
         """The rows recorded so far: one per (agent, t), agents in index order."""
         return table_to_frame(self.trace_table())
+
+
+@kernel
+def _slot_pairs(labels, where, rows, agent, not_seen, locations):
+    """The labelled slots of the stacked ``others_*`` rows (k, n - 1) as pairs, row-major (by
+    observer, then sender): ``nonzero(labels != not_seen)`` and its entries in one kernel.
+
+    Row k is controlled row ``rows[k]``, agent number ``agent[k]``; the sender of slot s is
+    s, or s + 1 from the agent's own number on. ``node`` is -1 without ``locations``.
+    """
+    count = 0
+    for k in range(labels.shape[0]):
+        for s in range(labels.shape[1]):
+            if labels[k, s] != not_seen:
+                count += 1
+    observer = np.empty(count, dtype=np.int64)
+    sender = np.empty(count, dtype=np.int64)
+    label = np.empty(count, dtype=np.int64)
+    node = np.empty(count, dtype=np.int64)
+    p = 0
+    for k in range(labels.shape[0]):
+        for s in range(labels.shape[1]):
+            if labels[k, s] != not_seen:
+                observer[p] = rows[k]
+                sender[p] = s + 1 if s >= agent[k] else s
+                label[p] = labels[k, s]
+                node[p] = where[k, s] if locations else -1
+                p += 1
+    return observer, sender, label, node
 
 
 # --------------------------------------------------------------------------------------------
