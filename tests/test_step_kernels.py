@@ -163,3 +163,28 @@ def test_seen_pairs_kernel_equals_numpy(mode, agents, radius):
     fast, slow = seen_pairs(config, state), seen_pairs_numpy(config, state)
     for name in ("observer", "sender", "label", "label_node", "sender_node"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+
+
+@pytest.mark.parametrize("locations", [True, False])
+def test_slot_pairs_equal_nonzero(locations):
+    from experiments.simulation import _slot_pairs
+
+    rng = np.random.default_rng(int(locations))
+    n, k_rows, not_seen = 9, 5, 8
+    labels = np.where(rng.random((k_rows, n - 1)) < 0.4, rng.integers(8, size=(k_rows, n - 1)), 8)
+    where = rng.integers(12, size=(k_rows, n - 1))
+    rows = np.array([0, 2, 3, 6, 8])  # controlled rows; agent numbers below
+    agent = rows + 1
+    got = _slot_pairs(
+        labels, where if locations else where[:1, :1], rows, agent, not_seen, locations
+    )
+    k, slot = np.nonzero(labels != not_seen)
+    expected = (
+        rows[k],
+        slot + (slot >= agent[k]),
+        labels[k, slot],
+        where[k, slot] if locations else np.full(k.size, -1),
+    )
+    for a, b in zip(got, expected, strict=True):
+        np.testing.assert_array_equal(a, b)
+        assert a.dtype == np.int64
