@@ -455,10 +455,7 @@ def _lists(
     _require(traces, metric, (column,))
     series = traces[column]
     if isinstance(series.dtype, pd.ArrowDtype) and hasattr(series, "list"):
-        lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
-        if (lengths < 0).any():
-            raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
-        values = series.list.flatten().to_numpy(dtype=dtype)
+        lengths, values = _arrow_lists(series, column, metric, dtype)
         return lengths, values if values.flags.writeable or not fresh else values.copy()
     cells = series.to_numpy(dtype=object)
     try:
@@ -478,6 +475,37 @@ def _lists(
     else:
         values = np.fromiter(itertools.chain.from_iterable(nonempty), dtype=dtype, count=total)
     return lengths, values
+
+
+def _arrow_lists(
+    series: pd.Series, column: str, metric: str, dtype
+) -> tuple[np.ndarray, np.ndarray]:
+    """An Arrow list column's lengths and elements read from its offsets and child buffers.
+
+    One chunk gives its elements with no copy (read-only); pandas' ``.list`` accessor
+    would build a Series with an index entry per element first. ``list`` and
+    ``large_list`` chunks both have offsets; others go through that accessor.
+    """
+    chunks = series.array.__arrow_array__().chunks
+    if not all(hasattr(chunk, "offsets") and hasattr(chunk, "flatten") for chunk in chunks):
+        lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
+        if (lengths < 0).any():
+            raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
+        return lengths, series.list.flatten().to_numpy(dtype=dtype)
+    if any(chunk.null_count for chunk in chunks):
+        raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
+    lengths = np.concatenate(
+        [np.diff(chunk.offsets.to_numpy()) for chunk in chunks] or [np.empty(0, np.int32)]
+    ).astype(np.int64)
+    parts = []
+    for chunk in chunks:
+        values = chunk.flatten()  # the elements of this (possibly sliced) chunk only
+        if values.null_count and not np.issubdtype(np.dtype(dtype), np.floating):
+            raise ValueError(f"{metric}: column {column!r} holds missing list elements")
+        parts.append(values.to_numpy(zero_copy_only=False).astype(dtype, copy=False))
+    if len(parts) == 1:
+        return lengths, parts[0]
+    return lengths, np.concatenate(parts or [np.empty(0, dtype=dtype)])
 
 
 def _entry_blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:
