@@ -45,6 +45,8 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     lengths, sender = ix.lists("seen_agents", np.int64, copy=False)
     size = ix.num_agents_total
     dense = size * size <= 4 * len(sender) + 1024
+    # dense: sightings counted per ordered (observer, sender) pair, so that one observer's
+    # entries (one agent's rows, usually side by side) land in one row of the counts
     counts = np.zeros(size * size if dense else 0, dtype=np.int64)
     found = []  # sparse: each block's (keys, counts)
     ends = np.zeros(len(lengths) + 1, dtype=np.int64)
@@ -53,25 +55,39 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
         start, stop = int(ends[lo]), int(ends[hi])
         if start == stop:
             continue
-        low = _pair_keys(ix, lengths[lo:hi], sender[start:stop], slice(lo, hi))
+        key = _pair_keys(ix, lengths[lo:hi], sender[start:stop], slice(lo, hi), ordered=dense)
         if dense:
-            counts += np.bincount(low, minlength=size * size)
+            np.add.at(counts, key, 1)
         else:
-            found.append(np.unique(low, return_counts=True))
+            found.append(np.unique(key, return_counts=True))
+        del key
     if dense:
-        keys = np.flatnonzero(counts)
+        square = counts.reshape(size, size)
+        square += square.T.copy()  # the unordered pair's sightings, both ways
+        keys = np.flatnonzero(np.triu(square, 1))  # a < b; an agent seeing itself is no pair
         sightings = counts[keys]
     else:
         keys, where = np.unique(np.concatenate([k for k, _ in found] or [[]]), return_inverse=True)
         sightings = np.zeros(len(keys), dtype=np.int64)
         np.add.at(sightings, where, np.concatenate([c for _, c in found] or [[]]).astype(np.int64))
         keys = keys.astype(np.int64)
+    del counts
     a, b = keys // size, keys % size
     keep = a != b  # an agent listed as seeing itself is no pair
     a, b, sightings = a[keep], b[keep], sightings[keep]
     if len(a) == 0:
         raise NotApplicable(f"{ix.metric} needs agents that saw each other; seen_agents is empty")
     prun = ix.agent_run[a]
+    # only pairs with at least their run's max_pairs-th most sightings can be kept: sort those
+    top = int(sightings.max()) + 1
+    by_count = np.argsort(prun * top + (top - 1 - sightings))  # run, then most sightings first
+    ranked = sightings[by_count]
+    first = np.searchsorted(prun[by_count], np.arange(ix.num_runs))
+    last = np.minimum(first + max_pairs, np.r_[first[1:], len(a)]) - 1  # rank max_pairs - 1
+    floor = np.where(last >= first, ranked[np.maximum(last, 0)], 0)
+    del by_count, ranked
+    keep = sightings >= floor[prun]
+    a, b, sightings, prun = a[keep], b[keep], sightings[keep], prun[keep]
     order = np.lexsort((b, a, -sightings, prun))
     a, b, sightings, prun = a[order], b[order], sightings[order], prun[order]
     rank = np.arange(len(a)) - np.searchsorted(prun, prun, side="left")
@@ -79,11 +95,20 @@ def _seen_pairs(ix: _Index, max_pairs: int) -> tuple[np.ndarray, np.ndarray, np.
     return a[keep], b[keep], sightings[keep]
 
 
-def _pair_keys(ix: _Index, lengths: np.ndarray, sender: np.ndarray, rows: slice) -> np.ndarray:
-    """``min · size + max`` of (observer, sender) agent codes of some rows' seen entries."""
+def _pair_keys(
+    ix: _Index, lengths: np.ndarray, sender: np.ndarray, rows: slice, ordered: bool = False
+) -> np.ndarray:
+    """``min · size + max`` of (observer, sender) agent codes of some rows' seen entries
+    (``ordered``: ``observer · size + sender``)."""
     # few large temporaries, reused in place: fresh pages cost more than the arithmetic
-    other = ix.global_agent(np.repeat(ix.run_code[rows], lengths), sender, "seen_agents")
+    run = None if ix.num_runs == 1 else np.repeat(ix.run_code[rows], lengths)
+    other = ix.global_agent(run, sender, "seen_agents")
+    del run
     observer = np.repeat(ix.agent_code[rows], lengths)
+    if ordered:
+        observer *= ix.num_agents_total
+        observer += other
+        return observer
     low = np.minimum(observer, other)
     np.maximum(observer, other, out=other)
     del observer

@@ -86,6 +86,28 @@ def _has_duplicates(key: np.ndarray) -> bool:
     return len(np.unique(key)) < len(key)
 
 
+def _factorize(values: pd.Series) -> tuple[np.ndarray, Any]:
+    """``pd.factorize(values, sort=False)``: codes in order of first appearance, uniques.
+
+    An Arrow string column without missing values whose equal values stand in runs (a run's
+    or an agent's rows one after another) is coded by its runs: one comparison of each row
+    with the one before, then only the runs' first values are hashed. The codes and uniques
+    are those of ``pd.factorize``, which codes any other column.
+    """
+    array = values.array
+    arrow = hasattr(array, "__arrow_array__") and pd.api.types.is_string_dtype(values.dtype)
+    if not arrow or len(values) < 2 or values.isna().any():
+        return pd.factorize(values, sort=False)
+    changed = np.asarray(array[1:] != array[:-1], dtype=bool)
+    starts = np.flatnonzero(changed)
+    if len(starts) > len(values) // 8:  # short runs: hashing every row is cheaper
+        return pd.factorize(values, sort=False)
+    starts = np.r_[0, starts + 1]
+    head_codes, uniques = pd.factorize(values.iloc[starts], sort=False)
+    runs = np.diff(np.r_[starts, len(values)])
+    return np.repeat(head_codes.astype(np.int64, copy=False), runs), uniques
+
+
 _SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
 
 
@@ -209,7 +231,7 @@ class _Index:
         self.traces = traces
         self.metric = metric
         self.rows = len(traces)
-        run_code, runs = pd.factorize(traces["run_id"], sort=False)
+        run_code, runs = _factorize(traces["run_id"])
         if (run_code < 0).any():
             raise ValueError(f"{metric}: column 'run_id' holds missing values")
         self.run_code = run_code.astype(np.int64, copy=False)
@@ -224,7 +246,7 @@ class _Index:
         self.t_span = int(self.t.max()) + 1
 
         condition = traces["condition" if "condition" in traces.columns else "scenario"]
-        cond_code, conds = pd.factorize(condition, sort=False)
+        cond_code, conds = _factorize(condition)
         if (cond_code < 0).any():
             raise ValueError(f"{metric}: the condition column holds missing values")
         first = np.full(self.num_runs, -1, dtype=np.int64)
@@ -237,7 +259,7 @@ class _Index:
         del mixed
         self.run_condition = np.asarray(conds, dtype=object)[first]
 
-        agent_code, names = pd.factorize(traces["agent"], sort=False)
+        agent_code, names = _factorize(traces["agent"])
         numbers = np.empty(len(names), dtype=np.int64)
         for i, name in enumerate(names):  # one per distinct agent name, not per row
             match = _AGENT_NAME.match(str(name))
@@ -360,7 +382,7 @@ class _Index:
 
     def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))
-        code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
+        code, names = _factorize(self.traces["label"])
         codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error
         if (codes < 0).any():
             bad = self.traces["label"].to_numpy()[codes < 0][0]
@@ -376,21 +398,27 @@ class _Index:
             raise ValueError(f"{self.metric}: column 'node' must hold non-negative integers")
         return node.astype(np.int64, copy=False)
 
-    def global_agent(self, run: np.ndarray, number: np.ndarray, column: str) -> np.ndarray:
+    def global_agent(self, run: np.ndarray | None, number: np.ndarray, column: str) -> np.ndarray:
         """Agent codes of (run, agent number) pairs; a number not in the run is an error.
 
-        ``run`` is overwritten (it is a temporary of the caller's).
+        ``run`` is overwritten (it is a temporary of the caller's); None when the table has
+        one run (every pair is of run 0).
         """
         inside = (number >= 0) & (number < self._agent_span)
         if not inside.all():
             i = int(np.flatnonzero(~inside)[0])
             raise ValueError(
                 f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
-                f"rows in run {self.run_ids[run[i]]!r}"
+                f"rows in run {self.run_ids[0 if run is None else run[i]]!r}"
             )
-        key = run
-        key *= self._agent_span
-        key += number
+        if run is None:
+            if self.num_runs != 1:
+                raise ValueError("global_agent: run is None but the table has several runs")
+            key = number  # run 0: the key is the number itself (read, never written)
+        else:
+            key = run
+            key *= self._agent_span
+            key += number
         top = self.num_runs * self._agent_span
         if top <= 4 * len(key) + 1024:
             lookup = np.full(top, -1, dtype=np.int64)
