@@ -352,14 +352,33 @@ class _Index:
             self._memo[key] = values
         return self._memo[key]
 
+    def by_columns(self, what: Any, columns: Sequence[str], compute: Callable[[], Any]) -> Any:
+        """``compute()``, once per index and, inside :func:`shared_index`, once per content
+        of ``columns``: another table holding the same column buffers (a copy of this one
+        with other columns relabelled, as ``DataFrame.assign`` makes) reuses the result.
+        Arrays in it are read-only."""
+        if what in self._memo:
+            return self._memo[what]
+        _require(self.traces, self.metric, columns)
+        shared = _SHARED.get()
+        key = None
+        if shared is not None:
+            parts = tuple(_content_key(self.traces[c]) for c in columns)
+            if all(part is not None for part in parts):
+                key = ("columns", what, parts)
+        if key is not None and key in shared:
+            result = shared[key][1]
+        else:
+            result = _frozen(compute())
+            if key is not None:  # the columns are held, so their buffers are not reused
+                shared[key] = ([self.traces[c] for c in columns], result)
+        self._memo[what] = result
+        return result
+
     @property
     def label(self) -> np.ndarray:
         """(rows,) label index into LABELS of the felt label (read-only)."""
-        if "label" not in self._memo:
-            codes = self._label()
-            codes.flags.writeable = False
-            self._memo["label"] = codes
-        return self._memo["label"]
+        return self.by_columns("label", ("label",), self._label)
 
     def lists(self, column: str, dtype, copy: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
@@ -367,16 +386,16 @@ class _Index:
         elements, which for an Arrow list column are its buffer, no copy at all)."""
         key = ("lists", column, np.dtype(dtype).str)
         if key not in self._memo:
-            lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
-            values.flags.writeable = False
-            for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
-                if np.array_equal(other, lengths):  # hold their equal lengths once
-                    lengths = other
-                    break
-            else:
-                lengths.flags.writeable = False
+
+            def flatten() -> tuple[np.ndarray, np.ndarray]:
+                lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
+                for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
+                    if other is lengths or np.array_equal(other, lengths):  # hold them once
+                        return other, values
                 self._memo.setdefault("lengths", []).append(lengths)
-            self._memo[key] = lengths, values
+                return lengths, values
+
+            self.by_columns(key, (column,), flatten)
         lengths, values = self._memo[key]
         return lengths, values.copy() if copy else values
 
@@ -534,6 +553,30 @@ def _arrow_lists(
     if len(parts) == 1:
         return lengths, parts[0]
     return lengths, np.concatenate(parts or [np.empty(0, dtype=dtype)])
+
+
+def _content_key(series: pd.Series) -> tuple | None:
+    """What identifies a column's content while no one changes it: its buffers' addresses
+    and layout (None when they cannot be read)."""
+    array = series.array
+    arrow = isinstance(series.dtype, pd.ArrowDtype) or (
+        getattr(series.dtype, "storage", None) == "pyarrow"  # Arrow-backed strings
+    )
+    if arrow and hasattr(array, "__arrow_array__"):  # the array's own chunks, not a copy
+        chunked = array.__arrow_array__()
+        return (
+            "arrow",
+            str(chunked.type),
+            tuple(
+                (chunk.offset, len(chunk), tuple(b.address if b else 0 for b in chunk.buffers()))
+                for chunk in chunked.chunks
+            ),
+        )
+    if isinstance(series.dtype, np.dtype):
+        values = series.to_numpy()
+        face = values.__array_interface__
+        return ("numpy", face["data"][0], values.shape, values.strides, values.dtype.str)
+    return None
 
 
 def _entry_blocks(ends: np.ndarray, block: int) -> list[tuple[int, int]]:

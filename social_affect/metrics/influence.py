@@ -54,22 +54,10 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     """
     ix = _Index(traces, "contagion")
     ix.need_agents(2)
-    label = ix.label
-    lengths, seen = ix.lists("seen_labels", np.int64, copy=False)  # read only
-    if len(seen) and (seen.min() < 0 or seen.max() >= K):
-        bad = seen[(seen < 0) | (seen >= K)][0]
-        raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
-    bits = np.zeros(ix.rows, dtype=np.int64)  # bit l set: label l seen in this row
-    nonempty = lengths > 0
-    if len(seen):
-        starts = (np.cumsum(lengths) - lengths)[nonempty]
-        # 1 << l fits a byte while K <= 8: or-ed per row as bytes, the same bits
-        small = np.uint8 if K <= 8 else np.int64
-        flags = np.left_shift(small(1), seen.astype(small))
-        bits[nonempty] = np.bitwise_or.reduceat(flags, starts)
-        del flags
-    distinct = np.bitwise_count(bits).astype(np.int64)
-    adopted = (np.right_shift(bits, label) & 1).astype(np.int64)
+    # per row, shared with any table holding the same label and seen_labels columns
+    distinct, adopted = ix.by_columns(
+        "contagion_rows", ("label", "seen_labels"), lambda: _seen_and_adopted(ix)
+    )
     r, m = ix.run_code, ix.num_runs
     count = np.bincount(r, minlength=m)
     n_seen = np.bincount(r, weights=distinct, minlength=m)
@@ -91,6 +79,27 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     )
     frame = _not_applicable_runs(frame, n_seen > 0, "contagion", "seen labels (seen_labels)")
     return _origin_note(frame, traces)
+
+
+def _seen_and_adopted(ix: _Index) -> tuple[np.ndarray, np.ndarray]:
+    """Per row: how many distinct labels were seen, and whether the felt one was among them."""
+    label = ix.label
+    lengths, seen = ix.lists("seen_labels", np.int64, copy=False)  # read only
+    if len(seen) and (seen.min() < 0 or seen.max() >= K):
+        bad = seen[(seen < 0) | (seen >= K)][0]
+        raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
+    bits = np.zeros(ix.rows, dtype=np.int64)  # bit l set: label l seen in this row
+    nonempty = lengths > 0
+    if len(seen):
+        starts = (np.cumsum(lengths) - lengths)[nonempty]
+        # 1 << l fits a byte while K <= 8: or-ed per row as bytes, the same bits
+        small = np.uint8 if K <= 8 else np.int64
+        flags = np.left_shift(small(1), seen.astype(small))
+        bits[nonempty] = np.bitwise_or.reduceat(flags, starts)
+        del flags
+    distinct = np.bitwise_count(bits).astype(np.uint8)  # at most K
+    adopted = (np.right_shift(bits, label) & 1).astype(np.uint8)
+    return distinct, adopted
 
 
 def reference_of(conditions: Sequence[str], reference: str | None = None) -> str:
