@@ -61,11 +61,12 @@ def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     num_cells = len(cells)
     # counts are exact integers in any width; 32 bits while hist · (hist - 1) fits them
     small = np.int32 if occupancy.max(initial=0) < 46_000 else np.int64
-    hist = np.empty((num_cells, K), dtype=small)
-    label = ix.label
-    for a in range(K):  # one label at a time: no (C · K) 64-bit temporary
-        hist[:, a] = np.bincount(cell_of[label == a], minlength=num_cells)
+    hist = np.zeros((num_cells, K), dtype=small)
+    key = cell_of * K
+    key += ix.label
     del cell_of
+    np.add.at(hist.reshape(-1), key, small(1))  # no (C · K) 64-bit temporary
+    del key
     cell_step = cells // size
     ends, diagonal, row = np.empty(m), np.empty(m), np.empty((m, K))
     # cells are sorted by step, and a cell meets only cells of its own step: pair them a
@@ -108,7 +109,6 @@ def _assortativity_block(
     counted within the block: 0..m-1), ``hist`` (C, K) their label counts.
     """
     num_cells = len(cells)
-    by_label = np.ascontiguousarray(hist.T, dtype=np.float64)  # (K, C): contiguous gathers
     cell_step, cell_node = cells // size, cells % size
 
     # every occupied cell meets the occupied cells on adjacent nodes at the same step
@@ -124,15 +124,17 @@ def _assortativity_block(
     near = np.bincount(source, weights=occupancy[target], minlength=num_cells)
     agent_degree = occupancy - 1 + near
     ends = np.bincount(cell_step, weights=occupancy * agent_degree, minlength=m)
-    same_label = np.zeros(len(source))
-    for a in range(K):  # Σ_a hist[c, a] · hist[c', a] over adjacent occupied cells
-        same_label += by_label[a][source] * by_label[a][target]
-    diagonal = np.bincount(
-        cell_step, weights=(hist * (hist - 1)).sum(axis=1), minlength=m
-    ) + np.bincount(cell_step[source], weights=same_label, minlength=m)
-    row = np.empty((m, K))
-    for a in range(K):  # a_a ∝ Σ over agents of label a of their degree
-        row[:, a] = np.bincount(cell_step, weights=by_label[a] * agent_degree, minlength=m)
+    # Σ_a hist[c, a] · hist[c', a] over adjacent occupied cells, a cell's K counts read as
+    # one row; and Σ_a hist (hist - 1) within a cell (integers: exact in any order)
+    same_label = np.einsum("ij,ij->i", np.take(hist, source, axis=0), np.take(hist, target, axis=0))
+    own = np.einsum("ij,ij->i", hist, hist) - occupancy
+    diagonal = np.bincount(cell_step, weights=own, minlength=m) + np.bincount(
+        cell_step[source], weights=same_label, minlength=m
+    )
+    # a_a ∝ Σ over agents of label a of their degree: one (step, label) bin per count
+    keys = (cell_step * K)[:, None] + np.arange(K)
+    weights = hist * agent_degree[:, None]
+    row = np.bincount(keys.ravel(), weights=weights.ravel(), minlength=m * K).reshape(m, K)
     return ends, diagonal, row
 
 
