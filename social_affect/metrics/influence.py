@@ -280,20 +280,27 @@ def _run_sums(
     ends = np.zeros(len(lengths) + 1, dtype=np.int64)
     np.cumsum(lengths, out=ends[1:])
     n = np.zeros(m, dtype=np.int64)
+    if scored is None:  # every entry counts: a run's count is its rows' lengths
+        n = np.bincount(ix.run_code, weights=lengths, minlength=m).astype(np.int64)
     total, log_total = np.zeros(m), np.zeros(m)
-    carry = np.arange(m)
+    carry, once = np.arange(m), np.ones(m, dtype=np.int64)
     taken = 0  # entries of p used so far
     for lo, hi in _entry_blocks(ends, BLOCK):
-        run = np.repeat(ix.run_code[lo:hi], lengths[lo:hi])
-        if scored is not None:
-            run = run[scored[ends[lo] : ends[hi]]]
-        values = p[taken : taken + len(run)]
-        taken += len(run)
-        n += np.bincount(run, minlength=m)
-        codes = np.concatenate([carry, run])
-        del run
-        total = np.bincount(codes, weights=np.concatenate([total, values]), minlength=m)
-        log_total = np.bincount(
-            codes, weights=np.concatenate([log_total, np.log(values)]), minlength=m
+        # each run's carried sum first, then the block's entries: one repeat makes both
+        codes = np.repeat(
+            np.concatenate([carry, ix.run_code[lo:hi]]), np.concatenate([once, lengths[lo:hi]])
         )
+        if scored is not None:
+            codes = codes[np.concatenate([np.ones(m, dtype=bool), scored[ends[lo] : ends[hi]]])]
+            n += np.bincount(codes[m:], minlength=m)
+        count = len(codes) - m
+        values = p[taken : taken + count]
+        taken += count
+        weights = np.empty(m + count)  # reused: the sums, then the sums of logs
+        weights[:m] = total
+        weights[m:] = values
+        total = np.bincount(codes, weights=weights, minlength=m)
+        weights[:m] = log_total
+        np.log(values, out=weights[m:])
+        log_total = np.bincount(codes, weights=weights, minlength=m)
     return n, total, log_total
