@@ -59,14 +59,16 @@ def _assortativity(ix: _Index, edges: Any) -> dict[str, np.ndarray]:
     # occupied (step, node) cells with their label histograms, (C,) and (C, K)
     cells, cell_of, occupancy = _compact(ix.step_code * size + node)
     num_cells = len(cells)
-    # counts are exact integers in any width; 32 bits while hist · (hist - 1) fits them
-    small = np.int32 if occupancy.max(initial=0) < 46_000 else np.int64
+    # counts are exact integers in any width: the narrowest whose products of two cells'
+    # counts (the same-label ends between them) fit
+    most = int(occupancy.max(initial=0))
+    small = np.int16 if most < 181 else np.int32 if most < 46_000 else np.int64
     hist = np.zeros((num_cells, K), dtype=small)
-    key = cell_of * K
+    key = cell_of  # reused: each row's (cell, label) slot of hist
+    key *= K
     key += ix.label
-    del cell_of
     np.add.at(hist.reshape(-1), key, small(1))  # no (C · K) 64-bit temporary
-    del key
+    del key, cell_of
     cell_step = cells // size
     ends, diagonal, row = np.empty(m), np.empty(m), np.empty((m, K))
     # cells are sorted by step, and a cell meets only cells of its own step: pair them a
