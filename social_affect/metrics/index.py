@@ -408,7 +408,7 @@ class _Index:
             raise ValueError(
                 f"{self.metric}: column 'label' holds {bad!r}; allowed labels are {list(LABELS)}"
             )
-        return codes.astype(np.int64, copy=False)
+        return codes.astype(np.int8)  # K labels fit a byte: the index holds one per row
 
     def node(self) -> np.ndarray:
         _require(self.traces, self.metric, ("node",))
