@@ -14,7 +14,8 @@ import pytest
 
 from social_affect import metrics as M
 from social_affect.metrics import correlation
-from social_affect.metrics.index import _SHARED, _factorize, _Index, _lists
+from social_affect.metrics.columns import _factorize
+from social_affect.metrics.index import _SHARED, _Index, _lists
 
 _SPEC = importlib.util.spec_from_file_location(
     "bench_metrics", Path(__file__).parents[1] / "benchmarks" / "metrics.py"

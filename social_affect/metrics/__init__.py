@@ -33,7 +33,8 @@ The registry :data:`METRICS` maps names to :class:`Metric` reporters (Mesa's Dat
 style): the function, a description, its formula, a reference and the unit of its rows.
 
 Modules
-    :mod:`.index` the shared index of a trace table and the input checks;
+    :mod:`.index` the shared index of a trace table and the input checks; :mod:`.columns`
+    the fast readers of its columns (codes, flattened lists, content keys);
     :mod:`.geometry` centroid and spread; :mod:`.occupancy` label occupancy and entropy;
     :mod:`.sync` synchrony; :mod:`.polarisation` bimodality; :mod:`.mixing` assortativity;
     :mod:`.steps` every per-step metric in one table; :mod:`.correlation` lagged

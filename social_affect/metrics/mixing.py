@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .index import K, NotApplicable, _compact, _Index, _origin_note, _undefined, per_index
+from .columns import _compact
+from .index import K, NotApplicable, _Index, _origin_note, _undefined, per_index
 
 
 def _edge_arrays(edges: Any, num_nodes: int, metric: str) -> tuple[np.ndarray, np.ndarray, int]:
