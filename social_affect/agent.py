@@ -13,10 +13,11 @@ from functools import lru_cache
 import numpy as np
 
 from . import emotion
-from .inference import marginals, posterior_and_evidence, predict
+from .inference import posterior_marginals, predict
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, best_control
-from .planning.dispatch import recursion_marginal
+from .planning.dispatch import recursion_choice
+from .planning.fused import SELECT_BEST, SELECT_DRAW
 from .planning.recursion import model_blocker as recursion_blocker_of_model
 from .planning.selection import draw_control
 from .spec import AgentSpec
@@ -102,7 +103,7 @@ class _StepLayout:
     a_readout: np.ndarray  # A_full[modality], (O_m, S_0, ..., S_{F-1})
     log_c: np.ndarray  # (O_m,)
     log_c_values: tuple[float, ...]  # the same, as Python floats (the utility of each outcome)
-    log_num_states: np.floating  # ln S of the readout factor
+    log_num_states: float  # ln S of the readout factor (np.log's bits, as a Python float)
     controlled: int
     recursion: bool  # the model admits the exact recursion (given a known location)
 
@@ -127,7 +128,7 @@ def _cached_layout(model: GenerativeModel, modality: int, factor: int) -> _StepL
         a_readout=model.A_full[modality],
         log_c=model.log_C[modality],
         log_c_values=tuple(model.log_C[modality].tolist()),
-        log_num_states=np.log(num_states),
+        log_num_states=float(np.log(num_states)),
         controlled=int(np.argmax(model.num_controls)),
         recursion=recursion_blocker_of_model(model) is None,
     )
@@ -145,7 +146,7 @@ def _readout(
     eu = float(p_outcome @ layout.log_c)
     valence = u - eu
     h = float(emotion.entropy(qs[f]))
-    a = float(2.0 * h / layout.log_num_states - 1.0)
+    a = 2.0 * h / layout.log_num_states - 1.0  # Python floats: numpy scalars' bits
     radius, angle, label = emotion.polar_label(valence, a)
     return Readout(u, eu, valence, h, a, radius, angle, label)
 
@@ -198,21 +199,27 @@ def agent_step(
             "population step"
         )
     layout = _step_layout(model, readout_modality, readout_factor)
-    joint, _ = posterior_and_evidence(model, prior, obs)
-    qs = marginals(joint)
+    prior, qs = posterior_marginals(model, prior, obs)
     readout = _readout(layout, prior, qs, obs)
-    marginal = None
-    if planner != "enumerate" and layout.recursion:
-        marginal = recursion_marginal(model, qs, agent.horizon, agent.gamma)
-    if marginal is None:  # enumeration, or an error for planner="recursion"
-        per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
-        marginal = per_factor[layout.controlled]
     if agent.selection == "deterministic":
-        action = best_control(marginal)
+        mode, draw = SELECT_BEST, 0.0
     elif not isinstance(rng, np.random.Generator):
         raise TypeError("stochastic selection needs rng=np.random.Generator")
+    else:  # the step's one draw, taken before planning (nothing else draws in between)
+        mode, draw = SELECT_DRAW, rng.random()
+    found = None
+    if planner != "enumerate" and layout.recursion:
+        found = recursion_choice(model, qs, agent.horizon, agent.gamma, mode, agent.alpha, draw)
+    if found is None:  # enumeration, or an error for planner="recursion"
+        per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
+        marginal, action = per_factor[layout.controlled], -1
     else:
-        action = draw_control(marginal, agent.alpha, rng.random())
+        marginal, action = found
+    if action < 0:  # not chosen by the planner's kernel
+        if mode == SELECT_BEST:
+            action = best_control(marginal)
+        else:
+            action = draw_control(marginal, agent.alpha, draw)
     return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
 
 

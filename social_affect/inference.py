@@ -13,6 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .jit import kernel
 from .model import GenerativeModel
 from .validation import require_int
 
@@ -25,7 +26,21 @@ def safe_log(x: np.ndarray) -> np.ndarray:
     return np.log(np.maximum(np.asarray(x, dtype=float), np.finfo(float).tiny))
 
 
+@lru_cache(maxsize=64)
+def _sizes(model: GenerativeModel) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """``(num_states, num_obs)`` of a model, as tuples made once (the properties rebuild them)."""
+    return model.num_states, model.num_obs
+
+
 def _check_obs(model: GenerativeModel, obs: Sequence[int]) -> tuple[int, ...]:
+    sizes = _sizes(model)[1]
+    if type(obs) is tuple and len(obs) == len(sizes):
+        # the common case, Python ints in range, checked without building a new tuple
+        for o, size in zip(obs, sizes, strict=True):
+            if type(o) is not int or not 0 <= o < size:
+                break
+        else:
+            return obs
     if len(obs) != len(model.A):
         raise ValueError(f"expected {len(model.A)} outcomes (one per modality), got {len(obs)}")
     return tuple(
@@ -57,8 +72,15 @@ def check_prior(model: GenerativeModel, prior: Sequence[np.ndarray]) -> tuple[np
     ValueError
         Naming the factor (index and name), what is wrong and what is allowed.
     """
-    _check_beliefs(model, prior, "prior")
-    checked = tuple(np.asarray(q, dtype=float) for q in prior)
+    sizes = _sizes(model)[0]
+    if len(prior) == len(sizes) and all(
+        type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (size,)
+        for q, size in zip(prior, sizes, strict=True)
+    ):
+        checked = tuple(prior)  # float vectors of the right shapes: what asarray would give
+    else:
+        _check_beliefs(model, prior, "prior")
+        checked = tuple(np.asarray(q, dtype=float) for q in prior)
     for f, q in enumerate(checked):
         # as Python floats (one numpy call): NaN anywhere makes the sum NaN and fails, +inf
         # fails the sum, -inf both; the order of the sum moves it by ulps, far inside the
@@ -129,6 +151,8 @@ def joint_distribution(qs: Sequence[np.ndarray]) -> np.ndarray:
 
 def marginals(joint: np.ndarray) -> tuple[np.ndarray, ...]:
     """Per-factor marginals of a joint distribution over ``(S_0, ..., S_{F-1})``."""
+    if joint.ndim == 2:  # the search model: what joint.sum(axis=(1,)) and (0,) call
+        return np.add.reduce(joint, axis=1), np.add.reduce(joint, axis=0)
     axes = tuple(range(joint.ndim))
     return tuple(joint.sum(axis=tuple(a for a in axes if a != f)) for f in axes)
 
@@ -168,11 +192,169 @@ def posterior_and_evidence(
 ) -> tuple[np.ndarray, float]:
     """:func:`exact_posterior` with the evidence ``P(o)`` itself (no log), same checks."""
     prior = check_prior(model, prior)
-    unnormalised = joint_distribution(prior) * joint_likelihood(model, obs)
-    evidence = unnormalised.sum()
+    return _posterior(prior, joint_likelihood(model, obs), obs)
+
+
+def _posterior(
+    prior: tuple[np.ndarray, ...], likelihood: np.ndarray, obs: Sequence[int]
+) -> tuple[np.ndarray, float]:
+    """Bayes' rule on a checked prior and ``P(o | s)``: ``prior ⊗ ... * likelihood`` over its
+    sum, the sum by numpy's reduction, the product and division in place (the same bits as
+    new arrays)."""
+    unnormalised = joint_distribution(prior)
+    unnormalised *= likelihood
+    evidence = np.add.reduce(unnormalised, axis=None)  # what ndarray.sum() calls
     if not evidence > 0:
         raise ValueError(f"observation {tuple(obs)} has zero probability under the prior")
-    return unnormalised / evidence, evidence
+    unnormalised /= evidence
+    return unnormalised, evidence
+
+
+def posterior_marginals(
+    model: GenerativeModel, prior: Sequence[np.ndarray], obs: Sequence[int]
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """The checked prior (:func:`check_prior`) and the :func:`marginals` of the exact
+    posterior (:func:`posterior_and_evidence`): what one agent step needs, the same bits.
+
+    A two-factor model with a cached likelihood (the search model) runs it in one call of
+    :func:`posterior_kernel`; any prior it does not accept goes through the checks above,
+    which raise.
+    """
+    obs = _check_obs(model, obs)
+    if len(prior) == 2 and _keeps_likelihoods(model):
+        p0, p1 = prior
+        sizes = _sizes(model)[0]
+        if (
+            type(p0) is np.ndarray
+            and type(p1) is np.ndarray
+            and p0.dtype == np.float64
+            and p1.dtype == np.float64
+            and p0.shape == (sizes[0],)
+            and p1.shape == (sizes[1],)
+            and p0.flags.c_contiguous
+            and p1.flags.c_contiguous
+        ):
+            # one compiled signature: writable priors (a read-only one, as D, is copied)
+            k0 = p0 if p0.flags.writeable else p0.copy()
+            k1 = p1 if p1.flags.writeable else p1.copy()
+            status, q0, q1 = posterior_kernel(k0, k1, _cached_likelihood(model, obs))
+            if status == _POSTERIOR_OK:
+                return (p0, p1), (q0, q1)
+            if status == _POSTERIOR_NO_EVIDENCE:
+                raise ValueError(f"observation {tuple(obs)} has zero probability under the prior")
+    prior = check_prior(model, prior)  # raises where the kernel refused the prior
+    joint, _ = _posterior(prior, joint_likelihood(model, obs), obs)
+    return prior, marginals(joint)
+
+
+_POSTERIOR_OK, _POSTERIOR_BAD_PRIOR, _POSTERIOR_NO_EVIDENCE = 0, 1, 2
+_PAIRWISE_BLOCK = 128  # numpy's PW_BLOCKSIZE
+
+
+@kernel
+def posterior_kernel(p0, p1, likelihood):
+    """:func:`check_prior`'s test of the values, :func:`_posterior` and :func:`marginals` of
+    a two-factor model, with numpy's bits.
+
+    The products and the division are elementwise, as numpy's. The sums follow numpy's
+    reductions of a C-contiguous (S_0, S_1) array: the total and each row's sum (axis 1) by
+    numpy's pairwise summation (blocks of at most 128 terms added with 8 accumulators,
+    longer runs split in two at a multiple of 8), the column sums (axis 0) by adding the
+    rows in order (a single column is contiguous, so pairwise). The prior's test is that of
+    :func:`check_prior`: no value below 0 and a sum within :data:`PRIOR_TOLERANCE` of 1.
+
+    Parameters
+    ----------
+    p0, p1 : np.ndarray, shape (S_0,), (S_1,)
+        The prior of each factor.
+    likelihood : np.ndarray, shape (S_0, S_1)
+        ``P(o | s)``, C-contiguous.
+
+    Returns
+    -------
+    status : int
+        0, or 1 where a prior fails the test, 2 where the evidence is not positive.
+    q0, q1 : np.ndarray, shape (S_0,), (S_1,)
+        The posterior marginals (empty unless ``status`` is 0).
+    """
+    if not (  # NaN fails the sums
+        p0.min() >= 0.0
+        and p1.min() >= 0.0
+        and abs(p0.sum() - 1.0) <= PRIOR_TOLERANCE
+        and abs(p1.sum() - 1.0) <= PRIOR_TOLERANCE
+    ):
+        return _POSTERIOR_BAD_PRIOR, np.empty(0), np.empty(0)
+    rows, columns = likelihood.shape
+    joint = np.empty(rows * columns)
+    for i in range(rows):
+        for j in range(columns):
+            joint[i * columns + j] = p0[i] * p1[j] * likelihood[i, j]
+    # the pairwise sums, one code for all: task 0 is the evidence (before the division),
+    # task 1 + i row i, task 1 + rows the single column (when there is one)
+    sums = np.empty(rows + 2)
+    pending = np.empty((128, 3), dtype=np.int64)  # (start, size, halves summed) to visit
+    done = np.empty(128)  # sums waiting for their sibling
+    task, num_tasks = 0, 1
+    while task < num_tasks:
+        if task == 0:
+            start, size = 0, rows * columns
+        elif task <= rows:
+            start, size = (task - 1) * columns, columns
+        else:
+            start, size = 0, rows
+        pending[0, 0], pending[0, 1], pending[0, 2] = start, size, 0
+        depth, count = 1, 0
+        while depth > 0:
+            depth -= 1
+            lo, n = pending[depth, 0], pending[depth, 1]
+            if n <= _PAIRWISE_BLOCK:  # numpy's pairwise_sum of one block
+                if n < 8:
+                    total = 0.0
+                    for k in range(lo, lo + n):
+                        total += joint[k]
+                else:
+                    r = joint[lo : lo + 8].copy()
+                    k = 8
+                    while k < n - n % 8:
+                        for m in range(8):
+                            r[m] += joint[lo + k + m]
+                        k += 8
+                    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+                    for rest in range(lo + k, lo + n):
+                        total += joint[rest]
+                done[count] = total
+                count += 1
+            elif pending[depth, 2]:  # both halves summed: left + right
+                count -= 1
+                done[count - 1] = done[count - 1] + done[count]
+            else:  # halve at a multiple of 8: the left half is summed first
+                half = n // 2
+                half -= half % 8
+                pending[depth, 2] = 1
+                pending[depth + 1, 0], pending[depth + 1, 1] = lo + half, n - half
+                pending[depth + 2, 0], pending[depth + 2, 1] = lo, half
+                pending[depth + 1, 2] = pending[depth + 2, 2] = 0
+                depth += 3
+        sums[task] = done[0]
+        if task == 0:
+            evidence = sums[0]
+            if not evidence > 0:
+                return _POSTERIOR_NO_EVIDENCE, np.empty(0), np.empty(0)
+            for k in range(rows * columns):
+                joint[k] = joint[k] / evidence
+            num_tasks = rows + 2 if columns == 1 else rows + 1
+        task += 1
+    q0 = sums[1 : rows + 1].copy()
+    q1 = np.empty(columns)
+    if columns == 1:
+        q1[0] = sums[rows + 1]
+    else:
+        for j in range(columns):
+            q1[j] = joint[j]
+        for i in range(1, rows):
+            for j in range(columns):
+                q1[j] += joint[i * columns + j]
+    return _POSTERIOR_OK, q0, q1
 
 
 def free_energy(

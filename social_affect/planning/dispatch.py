@@ -16,7 +16,7 @@ from .efe import (
     first_action_marginals,
     policy_posterior,
 )
-from .fused import fused_tables
+from .fused import SELECT_NONE, fused_tables
 from .recursion import (
     _ONE_HOT_TOLERANCE,
     Scratch,
@@ -98,6 +98,32 @@ def recursion_marginal(
     np.ndarray, shape (U,)
         The probabilities (not their log), normalised.
     """
+    found = recursion_choice(model, qs, horizon, gamma)
+    return None if found is None else found[0]
+
+
+def recursion_choice(
+    model: GenerativeModel,
+    qs: Sequence[np.ndarray],
+    horizon: int,
+    gamma: float,
+    mode: int = SELECT_NONE,
+    alpha: float = 1.0,
+    draw: float = 0.0,
+) -> tuple[np.ndarray, int] | None:
+    """:func:`recursion_marginal` and, where the fused kernel planned, the chosen control.
+
+    Small models with static other factors plan by :meth:`.fused.FusedTables.choose`, which
+    also selects the control as ``mode``, ``alpha`` and ``draw`` say
+    (:func:`.fused.fused_step_kernel`); elsewhere the action is -1 and the caller selects
+    from the marginal. None where the recursion does not apply. Unchecked, as
+    :func:`recursion_marginal`.
+
+    Returns
+    -------
+    marginal : np.ndarray, shape (U,)
+    action : int
+    """
     if model_blocker(model) is not None:
         return None
     tables = node_tables(model)
@@ -109,11 +135,11 @@ def recursion_marginal(
     if tables.static_others:
         others = [q for f, q in enumerate(qs) if f != tables.factor]
         joint = others[0] if len(others) == 1 else joint_distribution(others).ravel()
-        fused = fused_tables(model)  # small models: the recursion over Python floats
+        fused = fused_tables(model)  # small models: the recursion compiled, one call
         if fused is not None:
-            marginal = fused.marginal(joint, here, float(gamma), int(horizon))
-            if marginal is not None:
-                return np.array(marginal)
+            found = fused.choose(joint, here, gamma, horizon, mode, alpha, draw)
+            if found is not None:
+                return found
         g = tables.node_efe(joint[None])[:, None, :]  # (1, 1, N): the same at every step
     else:
         g = tables.node_efe(other_factor_beliefs(model, qs, horizon))[None]  # (1, H, N)
@@ -121,4 +147,4 @@ def recursion_marginal(
     rows = plan_rows(
         g, current, tables, np.array([float(gamma)]), np.array([int(horizon)]), Scratch()
     )
-    return rows[1][0]
+    return rows[1][0], -1

@@ -26,7 +26,9 @@ from operator import itemgetter
 
 import numpy as np
 
+from ..jit import kernel
 from ..model import GenerativeModel
+from .selection import TIE_TOLERANCE
 from .tables import NodeTables, node_tables
 
 FUSED_MAX_NODES = 64
@@ -83,20 +85,64 @@ class FusedTables:
         """
         key = (current, horizon)
         if key not in self._plans:
-            levels = self.levels(current, horizon)
-            weights, rows = [None], [None]
-            for k in range(1, horizon + 1):
-                weights.append(_picker(levels[k]))
-            for k in range(1, horizon):
-                position = {j: d for d, j in enumerate(levels[k + 1])}
-                level_rows = []
-                for i in levels[k]:
-                    pairs = sorted(self.successors[i], key=lambda pair: -pair[1])
-                    (top, count), rest = pairs[0], pairs[1:]
-                    repeated = [position[j] for j, c in rest for _ in range(int(c))]
-                    level_rows.append((_picker(repeated or [-1]), position[top], count))
-                rows.append(tuple(level_rows))
-            self._plans[key] = tuple(weights), tuple(rows)
+            levels, rows = self._plan_lists(current, horizon)
+            weights = [None] + [_picker(level) for level in levels[1:]]
+            pickers = [None] + [
+                tuple((_picker(repeated or [-1]), p, c) for repeated, p, c in level_rows)
+                for level_rows in rows[1:]
+            ]
+            self._plans[key] = tuple(weights), tuple(pickers)
+        return self._plans[key]
+
+    def _plan_lists(self, current: int, horizon: int) -> tuple[tuple, list]:
+        """:meth:`levels`, and per level k = 1..H-1 the rows ``(repeated, p, c)`` of
+        :meth:`plan` as plain lists (``rows[0]`` is None)."""
+        levels = self.levels(current, horizon)
+        rows = [None]
+        for k in range(1, horizon):
+            position = {j: d for d, j in enumerate(levels[k + 1])}
+            level_rows = []
+            for i in levels[k]:
+                pairs = sorted(self.successors[i], key=lambda pair: -pair[1])
+                (top, count), rest = pairs[0], pairs[1:]
+                repeated = [position[j] for j, c in rest for _ in range(int(c))]
+                level_rows.append((repeated, position[top], count))
+            rows.append(level_rows)
+        return levels, rows
+
+    def program(self, current: int, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`plan` packed into two arrays for :func:`fused_step_kernel` (made once per
+        pair).
+
+        Returns
+        -------
+        program : np.ndarray, int64
+            ``program[k - 1]`` (k = 1..H) the position where the nodes of level k start, and
+            ``program[H]`` where they end; the nodes of levels 1..H; for k = H-1 down to 1,
+            per node of level k, the number of repeated positions, those positions and
+            ``p``; last, the successor position each control leads to from ``current``.
+        counts : np.ndarray, float64
+            ``c`` of each of those rows, in the same order, then ``T[current, j]`` for the
+            nodes j of level 1.
+        """
+        key = ("program", current, horizon)
+        if key not in self._plans:
+            levels, rows = self._plan_lists(current, horizon)
+            starts = [horizon + 1]
+            for level in levels[1:]:
+                starts.append(starts[-1] + len(level))
+            program = starts + [j for level in levels[1:] for j in level]
+            counts = []
+            for k in range(horizon - 1, 0, -1):
+                for repeated, p, c in rows[k]:
+                    program += [len(repeated), *repeated, p]
+                    counts.append(c)
+            program += list(self.slots[current])
+            counts += [c for _, c in self.successors[current]]
+            arrays = np.array(program, dtype=np.int64), np.array(counts, dtype=np.float64)
+            for array in arrays:
+                array.setflags(write=False)
+            self._plans[key] = arrays
         return self._plans[key]
 
     def node_efe(self, q_other: np.ndarray) -> list[float]:
@@ -137,6 +183,158 @@ class FusedTables:
         # v: w_0 Z_1 at the successors of the current node (level 1), in increasing order
         total = sum([c * x for (_, c), x in zip(self.successors[current], v, strict=True)])
         return [v[d] / total for d in self.slots[current]]
+
+    def choose(
+        self,
+        q_other: np.ndarray,
+        current: int,
+        gamma: float,
+        horizon: int,
+        mode: int = 0,
+        alpha: float = 1.0,
+        draw: float = 0.0,
+    ) -> tuple[np.ndarray, int] | None:
+        """:meth:`marginal` (as an array) and the control ``mode`` selects, by
+        :func:`fused_step_kernel`: the same bits, compiled; None where :meth:`marginal` is.
+
+        Parameters
+        ----------
+        q_other : np.ndarray, shape (X',), float64
+        current, gamma, horizon
+            As for :meth:`marginal`.
+        mode, alpha, draw
+            As for :func:`fused_step_kernel`; the action is -1 for ``mode`` 0.
+        """
+        program, counts = self.program(current, horizon)
+        ok, action, marginal = fused_step_kernel(
+            q_other @ self.expectations,
+            self.num_outcomes,
+            program,
+            counts,
+            float(gamma),
+            int(horizon),
+            self.log_largest_row_sum,
+            int(mode),
+            float(alpha),
+            float(draw),
+        )
+        return (marginal, action) if ok else None
+
+
+SELECT_NONE, SELECT_BEST, SELECT_DRAW = 0, 1, 2
+"""``mode`` of :func:`fused_step_kernel`: no selection, the best control, or a draw."""
+
+
+@kernel
+def fused_step_kernel(
+    flat, num_outcomes, program, counts, gamma, horizon, log_largest_row_sum, mode, alpha, draw
+):
+    """:meth:`FusedTables.marginal` and the control's selection, compiled.
+
+    The same operations in the same order as the Python reference: the node EFE's last part
+    (``p ln p`` with ``0 ln 0 = 0``, summed over the outcomes in order), the weights, the
+    backward sums left to right from 0 as Python's ``sum`` adds floats, the normalisation;
+    then :func:`.selection.best_control` (``mode`` 1) or :func:`.selection.draw_control`
+    (``mode`` 2: numpy's ``**`` with its exact special cases for the exponents 1, -1, 0,
+    0.5 and 2, an inverse CDF summed left to right, the first index whose cumulative weight
+    exceeds ``draw`` times the total).
+
+    Parameters
+    ----------
+    flat : np.ndarray, shape ((O' + 2) N,)
+        ``q_other @ FusedTables.expectations``.
+    num_outcomes : int
+        O'.
+    program, counts : np.ndarray
+        :meth:`FusedTables.program` of the current node and H.
+    gamma : float
+    horizon : int
+    log_largest_row_sum : float
+    mode : int
+        :data:`SELECT_NONE`, :data:`SELECT_BEST` or :data:`SELECT_DRAW`.
+    alpha, draw : float
+        Action precision and the uniform draw (``mode`` 2).
+
+    Returns
+    -------
+    ok : bool
+        False where the probability space is not safe (:meth:`FusedTables.marginal` returns
+        None); the other values are then empty.
+    action : int
+        The chosen control (-1 when ``mode`` is 0 or not ``ok``).
+    marginal : np.ndarray, shape (U,)
+    """
+    n = flat.shape[0] // (num_outcomes + 2)
+    g, low, high = np.empty(n), 0.0, 0.0
+    for j in range(n):
+        total = 0.0
+        for o in range(num_outcomes):
+            p = flat[o * n + j]
+            term = p * np.log(p) if p > 0.0 else 0.0
+            total = term if o == 0 else total + term
+        g[j] = -(-total - flat[num_outcomes * n + j]) - flat[(num_outcomes + 1) * n + j]
+        if j == 0 or g[j] < low:  # min() and max() of the list: the first extreme
+            low = g[j]
+        if j == 0 or g[j] > high:
+            high = g[j]
+    if not horizon * gamma * (high - low) <= _SAFE_LOG_FLOOR or (  # NaN fails too
+        (horizon - 1) * log_largest_row_sum > _SAFE_LOG_SCALE
+    ):
+        return False, -1, np.empty(0)
+    w = np.empty(n)
+    for j in range(n):
+        w[j] = np.exp((g[j] - low) * -gamma)
+    v = np.empty(program[horizon] - program[horizon - 1])
+    for r in range(v.shape[0]):  # w Z_H at level H, Z_H = 1
+        v[r] = w[program[program[horizon - 1] + r]]
+    cursor, row = program[horizon], 0
+    for k in range(horizon - 1, 0, -1):
+        stepped = np.empty(program[k] - program[k - 1])
+        for r in range(stepped.shape[0]):
+            repeated = program[cursor]
+            total = 0.0
+            for t in range(repeated):
+                total += v[program[cursor + 1 + t]]
+            cursor += repeated + 1
+            z = total + counts[row] * v[program[cursor]]
+            cursor += 1
+            row += 1
+            stepped[r] = w[program[program[k - 1] + r]] * z
+        v = stepped
+    total = 0.0
+    for d in range(v.shape[0]):  # v: w_0 Z_1 at the successors of the current node
+        total += counts[row + d] * v[d]
+    num_controls = program.shape[0] - cursor
+    marginal = np.empty(num_controls)
+    for u in range(num_controls):
+        marginal[u] = v[program[cursor + u]] / total
+    if mode == SELECT_NONE:
+        return True, -1, marginal
+    top = marginal.max()
+    if mode == SELECT_BEST:
+        for u in range(num_controls):
+            if marginal[u] >= top * (1.0 - TIE_TOLERANCE):
+                return True, u, marginal
+    cdf = np.empty(num_controls)
+    for u in range(num_controls):
+        x = marginal[u] / top
+        if alpha == 1.0:
+            weight = x
+        elif alpha == -1.0:
+            weight = 1.0 / x
+        elif alpha == 0.0:
+            weight = 1.0
+        elif alpha == 0.5:
+            weight = np.sqrt(x)
+        elif alpha == 2.0:
+            weight = x * x
+        else:
+            weight = x**alpha
+        cdf[u] = weight if u == 0 else cdf[u - 1] + weight
+    for u in range(num_controls):
+        if cdf[u] > draw * cdf[num_controls - 1]:
+            return True, u, marginal
+    return True, num_controls - 1, marginal
 
 
 def _picker(positions):
