@@ -14,6 +14,7 @@ import numpy as np
 
 from . import emotion
 from .inference import posterior_marginals, predict
+from .jit import kernel
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, best_control
 from .planning.dispatch import recursion_choice
@@ -145,10 +146,84 @@ def _readout(
     u = layout.log_c_values[obs[m]]  # emotion.utility's bits; obs was checked by inference
     eu = float(p_outcome @ layout.log_c)
     valence = u - eu
-    h = float(emotion.entropy(qs[f]))
+    q = qs[f]
+    if (
+        type(q) is np.ndarray
+        and q.dtype == np.float64
+        and q.ndim == 1
+        and q.size <= _KERNEL_ENTROPY_SIZE
+        and q.flags.c_contiguous
+        and q.flags.writeable
+    ):  # emotion.entropy's logs, then the rest compiled
+        log_q = np.log(np.where(q > 0, q, 1.0))
+        h, a, radius, angle, label = readout_kernel(
+            q, log_q, valence, layout.log_num_states, _SECTOR_EDGES, emotion.ORIGIN_RADIUS
+        )
+        if label >= 0:
+            return Readout(u, eu, valence, h, a, radius, angle, emotion.LABELS[label])
+    h = float(emotion.entropy(q))
     a = 2.0 * h / layout.log_num_states - 1.0  # Python floats: numpy scalars' bits
-    radius, angle, label = emotion.polar_label(valence, a)
+    radius, angle, label = emotion.polar_label(valence, a)  # raises for a non-finite angle
     return Readout(u, eu, valence, h, a, radius, angle, label)
+
+
+_KERNEL_ENTROPY_SIZE = 128  # numpy sums up to this many terms as one pairwise block
+_SECTOR_EDGES = np.array(emotion.SECTOR_UPPER_EDGES_DEG, dtype=np.float64)
+
+
+@kernel
+def readout_kernel(q, log_q, valence, log_num_states, edges, origin_radius):
+    """Entropy, arousal, polar form and label of one step with numpy's bits.
+
+    ``h = -sum(q * log_q)`` as :func:`~social_affect.emotion.entropy` sums it (numpy's
+    pairwise summation of one block: up to 7 terms from left to right, else 8 accumulators
+    combined in pairs, then the rest), ``a = 2 h / ln S - 1``, then
+    :func:`~social_affect.emotion.polar_label`: ``hypot``, ``atan2``, degrees as
+    ``x * (180 / pi)``, the floating modulo, the origin and 360-degree cases, and the sector
+    by counting the upper edges at or below the angle (``bisect_right``).
+
+    Parameters
+    ----------
+    q, log_q : np.ndarray, shape (S,), S <= 128
+        The readout factor's posterior and ``ln`` of it (0 where q is 0).
+    valence, log_num_states, origin_radius : float
+    edges : np.ndarray, shape (L,)
+        :data:`~social_affect.emotion.SECTOR_UPPER_EDGES_DEG`.
+
+    Returns
+    -------
+    h, a, radius, angle : float
+    label : int
+        Index into :data:`~social_affect.emotion.LABELS`; -1 for a non-finite angle.
+    """
+    n = q.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += q[i] * log_q[i]
+    else:
+        r = q[:8] * log_q[:8]
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += q[i + j] * log_q[i + j]
+            i += 8
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for rest in range(i, n):
+            total += q[rest] * log_q[rest]
+    h = -total
+    a = 2.0 * h / log_num_states - 1.0
+    radius = np.hypot(valence, a)
+    angle = (np.arctan2(a, valence) * (180.0 / np.pi)) % 360.0
+    if angle >= 360.0 or radius < origin_radius:
+        angle = 0.0
+    if not np.isfinite(angle):
+        return h, a, radius, angle, -1
+    label = 0
+    for edge in edges:
+        if edge <= angle:
+            label += 1
+    return h, a, radius, angle, label % edges.shape[0]
 
 
 def agent_step(
