@@ -11,10 +11,12 @@ social channel, readout, contagion, planning and selection for every agent in on
 10 x 10 grid at horizon 4, agent i at node i mod 100, each agent seeing everyone within one
 hop; the env step is not included (``benchmarks/agents.py`` times the whole loop).
 
-Before and after. The step and the batched recursion are also timed on the code as it was
-before the planning speed-up (commit ``BEFORE``, materialised with ``git archive`` into a
-temporary directory and run in a subprocess of this script), alternating with this checkout
-round by round, so both see the same load; the lines ``before/after`` give the ratio.
+Before and after. The step, the 10 x 10 grid's single-agent loop (as the baseline line of
+``benchmarks/agents.py`` runs it: 30 steps of agent_step and next_prior) and the batched
+recursion are also timed on the code as it was before the single step was compiled (commit
+``BEFORE``, materialised with ``git archive`` into a temporary directory and run in a
+subprocess of this script), alternating with this checkout round by round, so both see the
+same load; the lines ``before/after`` give the ratio.
 
 Run: ``python benchmarks/planning.py [--horizons 1 2 3 4] [--seconds 1.0] [--population-only]
 [--skip-enumerator] [--no-before]``
@@ -40,7 +42,7 @@ from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import paper_world
 
 TARGET_MS = 0.15
-BEFORE = "0ee8564"  # the commit before the planning speed-up (issue 18)
+BEFORE = "2b94052"  # the commit before the single step's kernels (issue 18)
 ROUNDS = 3  # before/after alternate this many times; the best round of each is kept
 
 
@@ -118,12 +120,37 @@ def grid_planning_rates(agents: int, seconds: float, horizon: int = 4):
     return wall * agents, cpu * agents
 
 
+def grid_walk_rates(seconds: float, steps: int = 30) -> tuple[float, float]:
+    """Agent-steps per second (wall, CPU) of one agent searching the 10 x 10 grid at H = 4,
+    ``steps`` steps of agent_step and next_prior per run, a fresh model and seed each run."""
+    from social_affect.agent import next_prior
+    from social_affect.scenarios import search_model
+    from social_affect.worlds import grid_world, move_targets
+
+    world, settings = grid_world(10, 10), AgentSpec(horizon=4)
+    moves, seeds = move_targets(world.adjacency), iter(range(10**9))
+
+    def run() -> None:
+        model, rng = search_model(world, settings), np.random.default_rng(next(seeds))
+        node, prior = 0, model.D
+        for _ in range(steps):
+            step = agent_step(model, settings, prior, (node, 0 if node == 55 else 1), rng)
+            prior = next_prior(model, step.qs, step.action)
+            node = int(moves[node, step.action])
+
+    run()  # warm caches
+    wall, cpu = timed_rate(run, seconds, 1)
+    return wall * steps, cpu * steps
+
+
 def measure(kind: str, seconds: float) -> tuple[float, float]:
-    """One figure (wall, CPU) by name: ``step``, ``paper_batch`` or ``grid_batch`` (H = 4,
-    1,000 agents for the batches)."""
+    """One figure (wall, CPU) by name: ``step``, ``grid_step``, ``paper_batch`` or
+    ``grid_batch`` (H = 4, 1,000 agents for the batches)."""
     if kind == "step":
         model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
         return step_rates(model, AgentSpec(horizon=4), "recursion", seconds)
+    if kind == "grid_step":
+        return grid_walk_rates(seconds)
     if kind == "paper_batch":
         model = scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world())
         return batched_planning_rates(model, 4, 1000, seconds)
@@ -166,6 +193,7 @@ def before_after_table(seconds: float) -> None:
             return
         kinds = {
             "step": "agent-step, paper model, H = 4 (agent-steps/s)",
+            "grid_step": "agent-step + next_prior, 10x10 grid, H = 4 (agent-steps/s)",
             "paper_batch": "node EFE + recursion, paper model, 1,000 agents (agent-plans/s)",
             "grid_batch": "plan_batch, 10x10 grid, 1,000 agents (agent-plans/s)",
         }
@@ -190,6 +218,11 @@ def before_after_table(seconds: float) -> None:
     (step, step_cpu), (old_step, old_step_cpu) = best["step", "after"], best["step", "before"]
     verdict = "meets" if 1e3 / step <= TARGET_MS else "misses"
     verdict_cpu = "meets" if 1e3 / step_cpu <= TARGET_MS else "misses"
+    (walk, walk_cpu), (old_walk, old_walk_cpu) = (best["grid_step", s] for s in ("after", "before"))
+    print(
+        f"before/after: single agent on the 10x10 grid at H = 4 {old_walk:,.0f} -> {walk:,.0f} "
+        f"agent-steps/s wall ({old_walk_cpu:,.0f} -> {walk_cpu:,.0f} CPU)"
+    )
     grid, grid_cpu = best["grid_batch", "after"]
     paper, paper_cpu = best["paper_batch", "after"]
     print(
@@ -280,7 +313,9 @@ def main() -> None:
     )
     parser.add_argument("--no-before", action="store_true", help="no before/after table")
     parser.add_argument(
-        "--worker", choices=["step", "paper_batch", "grid_batch"], help=argparse.SUPPRESS
+        "--worker",
+        choices=["step", "grid_step", "paper_batch", "grid_batch"],
+        help=argparse.SUPPRESS,
     )
     args = parser.parse_args()
     if args.worker:  # one figure for before_after_table, from whichever social_affect is found

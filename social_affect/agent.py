@@ -302,6 +302,12 @@ def next_prior(
     model: GenerativeModel, qs: Sequence[np.ndarray], action: int
 ) -> tuple[np.ndarray, ...]:
     """The prior for the next step: ``qs`` pushed through B under the chosen move."""
-    controlled = int(np.argmax(model.num_controls))
+    controlled = _controlled_factor(model)
     actions = [action if f == controlled else 0 for f in range(len(model.B))]
     return predict(model, qs, actions)
+
+
+@lru_cache(maxsize=64)
+def _controlled_factor(model: GenerativeModel) -> int:
+    """The factor with the most controls (the first of them), once per model."""
+    return int(np.argmax(model.num_controls))

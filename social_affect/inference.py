@@ -438,12 +438,59 @@ def predict(
     ----------
     actions : sequence of int
         One control index per factor (0 for uncontrollable factors).
+
+    Notes
+    -----
+    Where ``B[f]`` holds only 0 and 1 the product is computed without the matrix, with the
+    same bits (:func:`_transition_kinds`).
     """
     _check_beliefs(model, qs, "qs")
     if len(actions) != len(model.B):
         raise ValueError(f"expected one action per factor ({len(model.B)}), got {len(actions)}")
     out = []
+    kinds = _transition_kinds(model)
     for f, (b, q, u) in enumerate(zip(model.B, qs, actions, strict=True)):
-        u = require_int(f"action for factor {f}", u, 0, b.shape[2] - 1)
-        out.append(b[:, :, u] @ q)
+        if type(u) is not int or not 0 <= u < b.shape[2]:
+            u = require_int(f"action for factor {f}", u, 0, b.shape[2] - 1)
+        kind = kinds[f]
+        if (
+            kind is not None
+            and type(q) is np.ndarray
+            and q.dtype == np.float64
+            and math.isfinite(np.add.reduce(q))  # NaN or inf would spread through 0 * q
+        ):
+            out.append(q + 0.0 if kind is _SAME else np.bincount(kind[u], q, b.shape[0]))
+        else:
+            out.append(b[:, :, u] @ q)
     return tuple(out)
+
+
+_SAME = np.zeros((0, 0), dtype=np.int64)
+"""The kind of a factor whose one control keeps every state (B is the identity)."""
+
+
+@lru_cache(maxsize=64)
+def _transition_kinds(model: GenerativeModel) -> tuple[np.ndarray | None, ...]:
+    """How :func:`predict` pushes each factor: :data:`_SAME`, the targets (U, S) of a 0/1
+    ``B`` with several controls (``targets[u, i]``: where u takes i), or None (the matrix
+    product).
+
+    The product ``B[:, :, u] @ q`` of a 0/1 matrix sums, for each next state, the entries of
+    ``q`` its column holds, the zeros adding nothing to a sum started at +0: with several
+    controls the slice is strided and numpy sums over the previous state in order from 0,
+    as ``np.bincount`` of the targets with weights ``q`` does; with one control that keeps
+    every state, any order gives ``q + 0`` (``-0`` becomes ``+0``). Finite ``q`` only: a NaN
+    or inf times 0 is NaN in every row of the product.
+    """
+    kinds = []
+    for b in model.B:
+        deterministic = bool(np.all((b == 0.0) | (b == 1.0)))
+        if b.shape[2] == 1 and np.array_equal(b[:, :, 0], np.eye(b.shape[0])):
+            kinds.append(_SAME)
+        elif deterministic and b.shape[2] > 1:
+            targets = np.ascontiguousarray(np.argmax(b, axis=0).T)  # one 1 per column
+            targets.setflags(write=False)
+            kinds.append(targets)
+        else:
+            kinds.append(None)
+    return tuple(kinds)

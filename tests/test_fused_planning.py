@@ -40,6 +40,7 @@ MODELS = {
     "paper": lambda: scenario_model(PAPER_SCENARIOS["paper_s3"], paper_world()),
     "grid3x3": lambda: _search_model(grid_world(3, 3), 0.9),
     "ring8": lambda: _search_model(ring_world(8), 0.7, extra_modality=True),
+    "grid10x10": lambda: _search_model(grid_world(10, 10), 0.8),  # past the old 64-node limit
 }
 
 
@@ -130,9 +131,14 @@ def test_the_single_agent_step_plans_with_the_fused_path():
     np.testing.assert_array_equal(recursion_marginal(model, (np.eye(13)[3], q), 4, 16.0), fused)
 
 
-def test_fused_tables_only_for_small_models_with_static_others():
-    assert fused_tables(_search_model(grid_world(9, 9))) is None  # 81 > FUSED_MAX_NODES nodes
-    assert 81 > FUSED_MAX_NODES >= 64
+def test_fused_tables_only_for_small_models_with_static_others(monkeypatch):
+    from social_affect.planning import fused as fused_module
+
+    assert FUSED_MAX_NODES >= 100  # the 10 x 10 grid plans by the kernel
+    assert fused_tables(_search_model(grid_world(10, 10))) is not None
+    monkeypatch.setattr(fused_module, "FUSED_MAX_NODES", 8)
+    assert fused_tables(_search_model(grid_world(3, 3))) is None  # 9 > 8 nodes
+    assert fused_tables(_search_model(grid_world(2, 4))) is not None
     n = 8
     drifting = np.full((n + 1, n + 1, 1), 0.1 / n)
     for i in range(n + 1):

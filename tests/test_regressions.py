@@ -125,22 +125,26 @@ def test_agent_step_hands_the_planner_exactly_its_settings(monkeypatch):
     from social_affect.spec import AgentSpec
 
     seen = {}
-    real_marginal, real_draw = agent.recursion_marginal, agent.draw_control
+    real_choice, real_draw = agent.recursion_choice, agent.draw_control
 
-    def marginal(model, qs, horizon, gamma, *args, **kwargs):
-        seen["horizon"], seen["gamma"] = horizon, gamma
-        return real_marginal(model, qs, horizon, gamma, *args, **kwargs)
+    def choice(model, qs, horizon, gamma, mode, alpha, draw):
+        # the recursion plans and, in its kernel, selects: it needs all three settings
+        seen["horizon"], seen["gamma"], seen["alpha"] = horizon, gamma, alpha
+        return real_choice(model, qs, horizon, gamma, mode, alpha, draw)
 
     def draw(marginal, alpha, *args, **kwargs):
-        seen["alpha"] = alpha
+        seen["drawn with"] = alpha
         return real_draw(marginal, alpha, *args, **kwargs)
 
-    monkeypatch.setattr(agent, "recursion_marginal", marginal)
+    monkeypatch.setattr(agent, "recursion_choice", choice)
     monkeypatch.setattr(agent, "draw_control", draw)
     model = scenario_model(get_scenario("paper_s1"), paper_world())
     settings = AgentSpec(horizon=3, gamma=7.5, alpha=2.25)
     agent_step(model, settings, model.D, (0, 1), np.random.default_rng(0))
     assert seen == {"horizon": 3, "gamma": 7.5, "alpha": 2.25}
+    seen.clear()  # the enumerator's marginal is drawn from in Python
+    agent_step(model, settings, model.D, (0, 1), np.random.default_rng(0), planner="enumerate")
+    assert seen == {"drawn with": 2.25}
 
 
 def test_read_affect_predicts_at_the_observed_location_not_the_location_prior():

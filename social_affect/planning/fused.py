@@ -1,11 +1,15 @@
-"""The exact recursion for one agent on a small model, fused over Python floats.
+"""The exact recursion for one agent on a small model, fused into one compiled call.
 
 For one agent, a per-step numpy call costs more than the arithmetic it does on a graph of
 a few dozen nodes. :class:`FusedTables` lays out, once per model, what the recursion of
 :mod:`.recursion` needs as Python lists (each node's successors with their counts, the
 successor each control leads to, the nodes each step needs); :meth:`FusedTables.marginal`
 then runs the node EFE's last part, the weights, the backward sums and the normalisation
-in plain floats, after one matrix product for the node EFE's expectations.
+in plain floats, after one matrix product for the node EFE's expectations. That Python
+version is the reference; :meth:`FusedTables.choose` runs the same operations in the same
+order in :func:`fused_step_kernel` (numba, :mod:`social_affect.jit`), so with the same bits,
+and selects the control there too. Compiled, the recursion costs little even at a hundred
+nodes, so models up to :data:`FUSED_MAX_NODES` take this path.
 
 It is the same recursion: ``Z_H = 1``, ``Z_k(i) = sum_j T[i, j] w_j Z_{k+1}(j)`` with
 ``w_j = exp(-gamma (g_j - min g))``, ``P(u) ∝ w_{j_u} Z_1(j_u)``, with ``Z_k`` computed only
@@ -31,7 +35,7 @@ from ..model import GenerativeModel
 from .selection import TIE_TOLERANCE
 from .tables import NodeTables, node_tables
 
-FUSED_MAX_NODES = 64
+FUSED_MAX_NODES = 256
 """Models whose controllable factor has more states than this use the numpy recursion."""
 
 # ln of the smallest positive normal double is -708.4 (as in .recursion)
@@ -365,18 +369,28 @@ def build_fused_tables(tables: NodeTables) -> FusedTables:
     )
     expectations = np.ascontiguousarray(columns.reshape(-1, num_other).T)
     expectations.setflags(write=False)
-    successors, slots = [], []
-    for i in range(n):
-        row = [(int(j), float(tables.transition_counts[i, j])) for j in tables.successors[i]]
-        row = [pair for d, pair in enumerate(row) if tables.successor_counts[i, d] > 0]
-        successors.append(tuple(row))
-        position = {j: d for d, (j, _) in enumerate(row)}
-        slots.append(tuple(position[int(j)] for j in tables.next_state[i]))
+    successors, slots, plans = _graph_layout(tables.next_state.tobytes(), tables.next_state.shape)
     return FusedTables(
         num_states=n,
         num_outcomes=num_outcomes,
         expectations=expectations,
-        successors=tuple(successors),
-        slots=tuple(slots),
+        successors=successors,
+        slots=slots,
         log_largest_row_sum=tables.log_largest_row_sum,
+        _plans=plans,
     )
+
+
+@lru_cache(maxsize=16)
+def _graph_layout(next_state: bytes, shape: tuple[int, int]) -> tuple[tuple, tuple, dict]:
+    """:attr:`FusedTables.successors` and :attr:`FusedTables.slots` of the moves
+    ``next_state`` (N, U) given as bytes, and one cache of plans for them: shared by every
+    model of the same graph (a run builds its model afresh)."""
+    moves = np.frombuffer(next_state, dtype=np.int64).reshape(shape).tolist()
+    successors, slots = [], []
+    for row in moves:  # T[i, j] = the number of controls that take i to j
+        targets = sorted(set(row))
+        successors.append(tuple((j, float(row.count(j))) for j in targets))
+        position = {j: d for d, j in enumerate(targets)}
+        slots.append(tuple(position[j] for j in row))
+    return tuple(successors), tuple(slots), {}
