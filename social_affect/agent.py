@@ -263,7 +263,12 @@ def agent_step(
     -----
     The model's checks and tables are made once per model (:func:`_step_layout`,
     :func:`social_affect.planning.node_tables`); each step checks its prior and observation
-    and runs the recursion without re-checking what ``agent`` already guarantees.
+    and runs the recursion without re-checking what ``agent`` already guarantees. On the
+    search model the step is a few compiled calls with the bits of the numpy code they
+    replace: the posterior (:func:`~social_affect.inference.posterior_kernel`), the readout
+    (:func:`readout_kernel`) and the plan with the choice of move
+    (:func:`~social_affect.planning.fused.fused_step_kernel`); the stochastic choice's one
+    uniform draw is taken before planning.
     """
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
