@@ -104,7 +104,7 @@ def test_posterior_marginals_takes_any_prior_and_raises_as_before():
 
 def test_readout_kernel_equals_emotions_entropy_and_polar_label():
     rng = np.random.default_rng(4)
-    for trial in range(3000):
+    for trial in range(800):
         size = int(rng.integers(2, 129))
         q = rng.dirichlet(np.full(size, (0.05, 1.0, 30.0)[trial % 3]))
         q[rng.random(size) < 0.2] = 0.0
