@@ -28,9 +28,11 @@ report the rows whose Z underflowed, for the caller to recompute in log space.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from . import local_kernels
 from .reductions import last_axis_sum
 
 _SAFE_LOG_SCALE = 600.0
@@ -77,6 +79,34 @@ class LocalLayout:
     def horizon(self) -> int:
         """H, the number of levels."""
         return len(self.sizes)
+
+    @cached_property
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The tables as padded arrays for :mod:`.local_kernels`, read by start node.
+
+        Returns
+        -------
+        positions : np.ndarray, shape (H, N, M), int64
+            ``positions[l - 1, c, m]``, the identity where :attr:`positions` has None.
+        successors : np.ndarray, shape (max(H - 1, 1), D, N, M), int64
+        counts : np.ndarray, shape (max(H - 1, 1), D, N, M), float64
+            :attr:`successors` and :attr:`counts` (0 past each level's size).
+        sizes : np.ndarray, shape (H,), int64
+        """
+        n, width = self.union.shape
+        num_succ = self.first.shape[1]
+        positions = np.zeros((self.horizon, n, width), dtype=np.int64)
+        for level, pos in enumerate(self.positions):
+            size = self.sizes[level]
+            positions[level, :, :size] = np.arange(size) if pos is None else pos
+        levels = max(self.horizon - 1, 1)
+        successors = np.zeros((levels, num_succ, n, width), dtype=np.int64)
+        counts = np.zeros((levels, num_succ, n, width))
+        for level, (succ, cnt) in enumerate(zip(self.successors, self.counts, strict=True)):
+            successors[level, :, :, : succ.shape[2]] = succ
+            counts[level, :, :, : cnt.shape[2]] = cnt
+        sizes = np.array(self.sizes, dtype=np.int64)
+        return tuple(_frozen(a) for a in (positions, successors, counts, sizes))
 
 
 def build_layout(
@@ -229,25 +259,50 @@ class LocalStep:
         successor_counts: np.ndarray,
         log_largest_row_sum: float,
     ) -> None:
-        num_rows = current.shape[0]
-        self.current = current
+        self.current = np.ascontiguousarray(current, dtype=np.int64)
         self.layout = layout
         self.sizes = layout.sizes
         self.log_largest_row_sum = log_largest_row_sum
-        self._rows = np.arange(num_rows)[:, None]
-        self.union = layout.union[current]  # (K, M)
-        width = layout.union.shape[1]
-        self._levels = [
-            None if pos is None else pos[current] + self._rows * width for pos in layout.positions
+        self.successor_counts = np.ascontiguousarray(successor_counts, dtype=np.float64)
+        # the gather indices below serve the numpy reference (the kernels read the layout)
+
+    @cached_property
+    def _rows(self) -> np.ndarray:
+        return np.arange(self.num_rows)[:, None]
+
+    @cached_property
+    def union(self) -> np.ndarray:
+        """Each row's union (K, M): ``layout.union[current]``."""
+        return self.layout.union[self.current]
+
+    @cached_property
+    def _levels(self) -> list:
+        width = self.layout.union.shape[1]
+        return [
+            None if pos is None else pos[self.current] + self._rows * width
+            for pos in self.layout.positions
         ]
+
+    @cached_property
+    def _successors(self) -> list:
         # (D, K, M_l) each: successor column d of every row is one contiguous block
-        self._successors = [
-            np.take(succ, current, axis=1) + (self._rows * layout.sizes[level + 1])[None]
-            for level, succ in enumerate(layout.successors)
+        return [
+            np.take(succ, self.current, axis=1) + (self._rows * self.sizes[level + 1])[None]
+            for level, succ in enumerate(self.layout.successors)
         ]
-        self._counts = [np.take(cnt, current, axis=1) for cnt in layout.counts]
-        self._first = layout.first[current] + self._rows * layout.sizes[0]
-        self.first_counts = successor_counts[current]  # (K, D)
+
+    @cached_property
+    def _counts(self) -> list:
+        return [np.take(cnt, self.current, axis=1) for cnt in self.layout.counts]
+
+    @cached_property
+    def _first(self) -> np.ndarray:
+        return self.layout.first[self.current] + self._rows * self.sizes[0]
+
+    @cached_property
+    def first_counts(self) -> np.ndarray:
+        """``T[c, s_d(c)]`` of each row's current node, (K, D)."""
+        return self.successor_counts[self.current]
 
     @property
     def num_rows(self) -> int:
@@ -312,11 +367,33 @@ def local_plan(
         ``P(u)`` of a control leading to successor column d (:func:`.recursion.plan_rows`).
     failed : np.ndarray, shape (K,), bool
     """
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    num_rows = g.shape[0]
+    values = np.empty((num_rows, step.layout.first.shape[1]))
+    failed = np.zeros(num_rows, dtype=bool)
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    local_kernels.plan_rows(
+        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, _SAFE_LOG_FLOOR, values, failed,
+    )  # fmt: skip
+    return values, failed
+
+
+def local_plan_numpy(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_plan` by whole-batch numpy passes (the reference of its kernel)."""
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        return _local_plan(g, step, gamma, horizon)
+        return _local_plan_numpy(g, step, gamma, horizon)
 
 
-def _local_plan(g, step, gamma, horizon):
+def _row_parameters(gamma: np.ndarray, horizon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    gamma = np.ascontiguousarray(gamma, dtype=np.float64)
+    return gamma, np.ascontiguousarray(horizon, dtype=np.int64)
+
+
+def _local_plan_numpy(g, step, gamma, horizon):
     longest, shortest = int(horizon.max()), int(horizon.min())
     weights = g - g.min(axis=1, keepdims=True)
     weights *= -gamma[:, None]
@@ -366,11 +443,28 @@ def local_expectation(
     mean : np.ndarray, shape (R, K)
     failed : np.ndarray, shape (R, K), bool
     """
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    sets, num_rows = g.shape[:2]
+    mean = np.empty((sets, num_rows))
+    failed = np.zeros((sets, num_rows), dtype=bool)
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    local_kernels.expectation_rows(
+        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, _SAFE_LOG_FLOOR, mean, failed,
+    )  # fmt: skip
+    return mean, failed
+
+
+def local_expectation_numpy(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_expectation` by whole-batch numpy passes (the reference of its kernel)."""
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        return _local_expectation(g, step, gamma, horizon)
+        return _local_expectation_numpy(g, step, gamma, horizon)
 
 
-def _local_expectation(g, step, gamma, horizon):
+def _local_expectation_numpy(g, step, gamma, horizon):
     sets = g.shape[0]
     longest, shortest = int(horizon.max()), int(horizon.min())
     low = g.min(axis=2)  # (R, K): each belief's best reachable node, added back at the end

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..planning import NodeTables, Scratch, best_controls, plan_batch, recursive_marginals
+from ..planning import local_kernels
 from ..planning.local import LocalStep, local_plan
 from .groups import Group
 from .inference import _TINY
@@ -88,7 +89,24 @@ def local_step(group: Group, at: np.ndarray) -> LocalStep | None:
 
 def local_node_efe(belief: np.ndarray, local: LocalStep, p: float, log_c: np.ndarray) -> np.ndarray:
     """:func:`node_efe` of ``belief`` (g, S) on each row's union (:meth:`LocalStep.gather`),
-    shape (g, M), the same values node by node; a fresh array."""
+    shape (g, M), the same values node by node; a fresh array (by a row-by-row kernel:
+    :func:`local_node_efe_numpy` is its reference)."""
+    union = local.layout.union
+    belief = np.ascontiguousarray(belief, dtype=np.float64)
+    present = belief[:, : union.shape[0]].sum(axis=1)
+    guard = bool(p >= 1.0 or not (present > 0.0).all())
+    out = np.empty((belief.shape[0], union.shape[1]))
+    log_c = np.ascontiguousarray(log_c, dtype=np.float64)
+    local_kernels.node_efe_rows(
+        belief, present, local.current, union, float(p), log_c, guard, _TINY, out
+    )
+    return out
+
+
+def local_node_efe_numpy(
+    belief: np.ndarray, local: LocalStep, p: float, log_c: np.ndarray
+) -> np.ndarray:
+    """:func:`local_node_efe` by numpy passes over the gathered beliefs."""
     n = local.layout.union.shape[0]
     present = belief[:, :n].sum(axis=1)
     q_nodes = local.gather(belief)
@@ -115,10 +133,8 @@ def _local_marginals(
     log space)."""
     tables = group.tables
     values, failed = local_plan(g, local, gamma, group.horizon)
-    if values.shape[0] == 1:
-        marginal = values[:, tables.successor_slot[at[0]]]
-    else:
-        marginal = tables.spread_over_controls(values, at)
+    marginal = np.empty((values.shape[0], tables.next_state.shape[1]))
+    local_kernels.spread_rows(values, local.current, tables.successor_slot, marginal)
     if failed.any():
         rows = np.flatnonzero(failed)
         full = node_efe(posterior[rows], tables.num_states, group.detection, group.log_c, Scratch())
@@ -274,11 +290,32 @@ def _select_batch(
     stochastic = ~(deterministic | failed)
     if not stochastic.any():
         return action
-    rows = slice(None) if stochastic.all() else np.flatnonzero(stochastic)
-    successor_values = values[rows]
-    scaled = _powers(successor_values / successor_values.max(axis=1, keepdims=True), alpha[rows])
-    weights = tables.spread_over_controls(
-        scaled, current[rows], out=scratch.get("weights", (scaled.shape[0], num_controls))
+    local_kernels.draw_rows(
+        np.ascontiguousarray(values, dtype=np.float64),
+        np.ascontiguousarray(current, dtype=np.int64),
+        tables.successor_slot,
+        np.ascontiguousarray(alpha, dtype=np.float64),
+        np.ascontiguousarray(draws, dtype=np.float64),
+        np.flatnonzero(stochastic),
+        action,
     )
-    action[rows] = _draw_controls(weights, draws[rows], scratch)
     return action
+
+
+def _draw_numpy(
+    values: np.ndarray,
+    current: np.ndarray,
+    tables: NodeTables,
+    alpha: np.ndarray,
+    draws: np.ndarray,
+    scratch: Scratch,
+) -> np.ndarray:
+    """The stochastic draw of :func:`_select_batch` by numpy passes (its kernel's
+    reference): ``(v / max v) ** alpha`` on the successor values (b, D), spread over the
+    controls, then the cumulative draw of :func:`_draw_controls`."""
+    scaled = _powers(values / values.max(axis=1, keepdims=True), alpha)
+    num_controls = tables.next_state.shape[1]
+    weights = tables.spread_over_controls(
+        scaled, current, out=scratch.get("weights", (scaled.shape[0], num_controls))
+    )
+    return _draw_controls(weights, draws, scratch)

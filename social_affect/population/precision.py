@@ -147,7 +147,7 @@ def _local_charge(
     )
     h = -sum(x * np.log(x) for x in (p, 1.0 - p) if x > 0.0)
     n = group.tables.num_states
-    g = np.empty((2, rows.size, local.union.shape[1]))
+    g = np.empty((2, rows.size, local.layout.union.shape[1]))
     for r, belief in enumerate((prior, posterior)):
         part = belief if every else belief[rows]
         if r == 1 and posterior_g is not None:
