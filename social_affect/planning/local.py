@@ -66,6 +66,10 @@ class LocalLayout:
         The column in ``R_1(c)`` of each successor column of c (:attr:`NodeTables.successors`).
     sizes : tuple of int
         ``M_l``, the padded size of each level l = 1..H.
+    level_sizes : np.ndarray, shape (H, N), int64
+        ``|R_l(c)|``, the real entries of each set (the rest repeat its first entry).
+    union_sizes : np.ndarray, shape (N,), int64
+        ``|U(c)|``.
     """
 
     union: np.ndarray
@@ -74,6 +78,8 @@ class LocalLayout:
     counts: tuple
     first: np.ndarray
     sizes: tuple
+    level_sizes: np.ndarray
+    union_sizes: np.ndarray
 
     @property
     def horizon(self) -> int:
@@ -81,32 +87,40 @@ class LocalLayout:
         return len(self.sizes)
 
     @cached_property
-    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The tables as padded arrays for :mod:`.local_kernels`, read by start node.
+    def packed(self) -> tuple[np.ndarray, ...]:
+        """The tables as flat arrays for :mod:`.local_kernels`, each level's block read by
+        start node: level l's entries of start c are contiguous, successors innermost.
 
         Returns
         -------
-        positions : np.ndarray, shape (H, N, M), int64
-            ``positions[l - 1, c, m]``, the identity where :attr:`positions` has None.
-        successors : np.ndarray, shape (max(H - 1, 1), D, N, M), int64
-        counts : np.ndarray, shape (max(H - 1, 1), D, N, M), float64
-            :attr:`successors` and :attr:`counts` (0 past each level's size).
+        positions, position_offsets : np.ndarray, int64
+            ``positions[position_offsets[l - 1] + c M_l + m]`` is ``positions[l - 1][c, m]``
+            (m where that is None).
+        successors, counts, successor_offsets : np.ndarray
+            ``successors[successor_offsets[l - 1] + (c M_l + m) D + d]`` is
+            ``successors[l - 1][d, c, m]`` (int64), and so for ``counts`` (float64), for the
+            levels l = 1..H-1.
         sizes : np.ndarray, shape (H,), int64
+        level_sizes, union_sizes : np.ndarray, int64
+            As the attributes (the kernels skip each set's padding: its Z is its first
+            entry's, and the union's padding is read by no set's real entry).
         """
-        n, width = self.union.shape
-        num_succ = self.first.shape[1]
-        positions = np.zeros((self.horizon, n, width), dtype=np.int64)
-        for level, pos in enumerate(self.positions):
-            size = self.sizes[level]
-            positions[level, :, :size] = np.arange(size) if pos is None else pos
-        levels = max(self.horizon - 1, 1)
-        successors = np.zeros((levels, num_succ, n, width), dtype=np.int64)
-        counts = np.zeros((levels, num_succ, n, width))
-        for level, (succ, cnt) in enumerate(zip(self.successors, self.counts, strict=True)):
-            successors[level, :, :, : succ.shape[2]] = succ
-            counts[level, :, :, : cnt.shape[2]] = cnt
+        n = self.union.shape[0]
+        positions = [
+            np.broadcast_to(np.arange(size), (n, size)) if pos is None else pos
+            for pos, size in zip(self.positions, self.sizes, strict=True)
+        ]
+        successors = [succ.transpose(1, 2, 0) for succ in self.successors]  # (N, M_l, D)
+        counts = [cnt.transpose(1, 2, 0) for cnt in self.counts]
+        out = []
+        for blocks, dtype in ((positions, np.int64), (successors, np.int64), (counts, float)):
+            flat = [np.asarray(b, dtype=dtype).ravel() for b in blocks]
+            offsets = np.cumsum([0] + [f.size for f in flat])[:-1].astype(np.int64)
+            out.append((np.concatenate([*flat, np.zeros(0, dtype=dtype)]), offsets))
+        (pos, pos_off), (succ, succ_off), (cnt, _) = out
         sizes = np.array(self.sizes, dtype=np.int64)
-        return tuple(_frozen(a) for a in (positions, successors, counts, sizes))
+        arrays = (pos, pos_off, succ, cnt, succ_off, sizes, self.level_sizes, self.union_sizes)
+        return tuple(_frozen(a) for a in arrays)
 
 
 def build_layout(
@@ -182,6 +196,8 @@ def build_layout(
         counts=tuple(count_tables),
         first=_frozen(first),
         sizes=tuple(r.shape[1] for r in ordered),
+        level_sizes=_frozen(np.stack(sizes).astype(np.int64)),
+        union_sizes=_frozen(union_size.astype(np.int64)),
     )
 
 

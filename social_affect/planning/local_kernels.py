@@ -30,42 +30,45 @@ from ..jit import kernel
 
 @kernel
 def plan_rows(
-    g, current, gamma, horizon, pos, succ, cnt, sizes, first, first_counts, rescale, floor,
-    values, failed,
+    g, current, gamma, horizon, pos, pos_off, succ, cnt, succ_off, sizes, real, union_real,
+    first, first_counts, rescale, floor, values, failed,
 ):  # fmt: skip
     """First-action values ``values`` (K, D) and ``failed`` (K,) of :func:`.local.local_plan`
-    from the per-node EFE ``g`` (K, M) on each row's union."""
+    from the per-node EFE ``g`` (K, M) on each row's union (``*.packed`` of the layout)."""
     num_rows, width = g.shape
     num_succ = first.shape[1]
     if num_rows == 0:
         return
     longest, wmin = horizon.max(), np.inf
     for k in range(num_rows):
-        low = g[k].min()
-        for m in range(width):
+        low = g[k, : union_real[current[k]]].min()  # the padding repeats the first entry
+        for m in range(union_real[current[k]]):
             w = (g[k, m] - low) * -gamma[k]
             if not w >= wmin:  # smaller, or NaN (which stays, as in numpy's min)
                 wmin = w if wmin == wmin else wmin
     safe = longest * wmin > floor
-    weights = np.empty(width)
+    weights = np.zeros(width)
     cur = np.empty(width)
     nxt = np.empty(width)
     for k in range(num_rows):
         c = current[k]
-        low = g[k].min()
-        for m in range(width):
+        low = g[k, : union_real[c]].min()
+        for m in range(union_real[c]):
             weights[m] = np.exp((g[k, m] - low) * -gamma[k])
         lowest = 1.0
         started = False
         for lev in range(longest - 1, 0, -1):
-            for m in range(sizes[lev]):  # values at level lev + 1
-                v = weights[pos[lev, c, m]]
+            base = pos_off[lev] + c * sizes[lev]
+            for m in range(real[lev, c]):  # values at level lev + 1
+                v = weights[pos[base + m]]
                 nxt[m] = v * cur[m] if started else v
-            size = sizes[lev - 1]
+            size = real[lev - 1, c]  # padded entries repeat the first: the same Z
+            base = succ_off[lev - 1] + c * sizes[lev - 1] * num_succ
             for m in range(size):
-                acc = nxt[succ[lev - 1, 0, c, m]] * cnt[lev - 1, 0, c, m]
+                j = base + m * num_succ
+                acc = nxt[succ[j]] * cnt[j]
                 for d in range(1, num_succ):
-                    acc += nxt[succ[lev - 1, d, c, m]] * cnt[lev - 1, d, c, m]
+                    acc += nxt[succ[j + d]] * cnt[j + d]
                 cur[m] = acc
             if rescale:
                 top = cur[:size].max()
@@ -78,8 +81,8 @@ def plan_rows(
             if horizon[k] <= lev:
                 cur[:size] = 1.0
             started = True
-        for m in range(sizes[0]):
-            v = weights[pos[0, c, m]]
+        for m in range(real[0, c]):
+            v = weights[pos[c * sizes[0] + m]]
             nxt[m] = v * cur[m] if started else v
         for d in range(num_succ):
             values[k, d] = nxt[first[c, d]]
@@ -97,11 +100,12 @@ def plan_rows(
 
 @kernel
 def expectation_rows(
-    g, current, gamma, horizon, pos, succ, cnt, sizes, first, first_counts, rescale, floor,
-    mean, failed,
+    g, current, gamma, horizon, pos, pos_off, succ, cnt, succ_off, sizes, real, union_real,
+    first, first_counts, rescale, floor, mean, failed,
 ):  # fmt: skip
     """``q_pi · G`` ``mean`` (R, K) and ``failed`` (R, K) of :func:`.local.local_expectation`
-    from R per-node EFEs ``g`` (R, K, M) on each row's union, by the pair (Z, Y)."""
+    from R per-node EFEs ``g`` (R, K, M) on each row's union, by the pair (Z, Y); the R
+    beliefs of a row run together, sharing its tables' reads."""
     sets, num_rows, width = g.shape
     num_succ = first.shape[1]
     if num_rows == 0:
@@ -109,78 +113,88 @@ def expectation_rows(
     longest, wmin = horizon.max(), np.inf
     for r in range(sets):
         for k in range(num_rows):
-            low = g[r, k].min()
-            for m in range(width):
+            low = g[r, k, : union_real[current[k]]].min()
+            for m in range(union_real[current[k]]):
                 w = (g[r, k, m] - low) * -gamma[k]
                 if not w >= wmin:
                     wmin = w if wmin == wmin else wmin
     safe = longest * wmin > floor
-    weights = np.empty(width)
-    shifted = np.empty(width)
-    z = np.empty(width)
-    y = np.empty(width)
-    vz = np.empty(width)
-    vy = np.empty(width)
-    for r in range(sets):
-        for k in range(num_rows):
-            c = current[k]
-            low = g[r, k].min()
-            for m in range(width):
-                s = g[r, k, m] - low
-                shifted[m] = s
-                weights[m] = np.exp(s * -gamma[k])
-            lowest = 1.0
-            started = False
-            for lev in range(longest, 0, -1):
-                for m in range(sizes[lev - 1]):  # the values at level lev
-                    at = pos[lev - 1, c, m]
-                    w = weights[at]
-                    a = w * z[m] if started else w
-                    b = a * shifted[at]
+    weights = np.zeros((sets, width))
+    shifted = np.zeros((sets, width))
+    z = np.empty((sets, width))
+    y = np.empty((sets, width))
+    vz = np.empty((sets, width))
+    vy = np.empty((sets, width))
+    low = np.empty(sets)
+    lowest = np.empty(sets)
+    for k in range(num_rows):
+        c = current[k]
+        for r in range(sets):
+            low[r] = g[r, k, : union_real[c]].min()
+            for m in range(union_real[c]):
+                s = g[r, k, m] - low[r]
+                shifted[r, m] = s
+                weights[r, m] = np.exp(s * -gamma[k])
+            lowest[r] = 1.0
+        started = False
+        for lev in range(longest, 0, -1):
+            base = pos_off[lev - 1] + c * sizes[lev - 1]
+            for m in range(real[lev - 1, c]):  # the values at level lev
+                at = pos[base + m]
+                for r in range(sets):
+                    w = weights[r, at]
+                    a = w * z[r, m] if started else w
+                    b = a * shifted[r, at]
                     if started:
-                        b += w * y[m]
-                    vz[m] = a
-                    vy[m] = b
-                if lev == 1:
-                    break
-                size = sizes[lev - 2]
-                for m in range(size):
-                    za = vz[succ[lev - 2, 0, c, m]] * cnt[lev - 2, 0, c, m]
-                    ya = vy[succ[lev - 2, 0, c, m]] * cnt[lev - 2, 0, c, m]
+                        b += w * y[r, m]
+                    vz[r, m] = a
+                    vy[r, m] = b
+            if lev == 1:
+                break
+            size = real[lev - 2, c]
+            base = succ_off[lev - 2] + c * sizes[lev - 2] * num_succ
+            for m in range(size):
+                j = base + m * num_succ
+                for r in range(sets):
+                    za = vz[r, succ[j]] * cnt[j]
+                    ya = vy[r, succ[j]] * cnt[j]
                     for d in range(1, num_succ):
-                        za += vz[succ[lev - 2, d, c, m]] * cnt[lev - 2, d, c, m]
-                        ya += vy[succ[lev - 2, d, c, m]] * cnt[lev - 2, d, c, m]
-                    z[m] = za
-                    y[m] = ya
+                        za += vz[r, succ[j + d]] * cnt[j + d]
+                        ya += vy[r, succ[j + d]] * cnt[j + d]
+                    z[r, m] = za
+                    y[r, m] = ya
+            for r in range(sets):
                 if rescale:
-                    top = z[:size].max()
+                    top = z[r, :size].max()
                     for m in range(size):
-                        z[m] /= top
-                        y[m] /= top
+                        z[r, m] /= top
+                        y[r, m] /= top
                 if not safe:
                     for m in range(size):
-                        if not z[m] >= lowest:
-                            lowest = z[m] if lowest == lowest else lowest
+                        if not z[r, m] >= lowest[r]:
+                            lowest[r] = z[r, m] if lowest[r] == lowest[r] else lowest[r]
                 if horizon[k] <= lev - 1:  # this row's recursion has not started
-                    z[:size] = 1.0
-                    y[:size] = 0.0
-                started = True
-            z0 = vz[first[c, 0]] * first_counts[c, 0]
-            y0 = vy[first[c, 0]] * first_counts[c, 0]
+                    z[r, :size] = 1.0
+                    y[r, :size] = 0.0
+            started = True
+        for r in range(sets):
+            z0 = vz[r, first[c, 0]] * first_counts[c, 0]
+            y0 = vy[r, first[c, 0]] * first_counts[c, 0]
             for d in range(1, num_succ):
-                z0 += vz[first[c, d]] * first_counts[c, d]
-                y0 += vy[first[c, d]] * first_counts[c, d]
-            if z0 != z0 or lowest != lowest:
-                lowest = np.nan
-            elif z0 < lowest:
-                lowest = z0
+                z0 += vz[r, first[c, d]] * first_counts[c, d]
+                y0 += vy[r, first[c, d]] * first_counts[c, d]
+            least = lowest[r]
+            if z0 != z0 or least != least:
+                least = np.nan
+            elif z0 < least:
+                least = z0
             value = y0 / z0
-            mean[r, k] = value + horizon[k] * low
-            failed[r, k] = not lowest > 0.0 or not np.isfinite(value)
+            mean[r, k] = value + horizon[k] * low[r]
+            failed[r, k] = not least > 0.0 or not np.isfinite(value)
 
 
 @kernel
-def node_efe_rows(belief, present, current, union, p, log_c, guard, tiny, out):
+def node_efe_rows(belief, present, current, union, union_real, p, log_c, guard, tiny, out):
     """:func:`social_affect.population.acting.node_efe` of ``belief`` (K, S) on each row's
     union, into ``out`` (K, M): the same operations, in the same order, per entry."""
     num_rows, width = out.shape
@@ -189,7 +203,7 @@ def node_efe_rows(belief, present, current, union, p, log_c, guard, tiny, out):
     for k in range(num_rows):
         offset = (1.0 - p) * present[k]
         c = current[k]
-        for m in range(width):
+        for m in range(union_real[c]):
             visible = belief[k, union[c, m]] * slope
             visible += offset
             unseen = 1.0 - visible
@@ -200,6 +214,8 @@ def node_efe_rows(belief, present, current, union, p, log_c, guard, tiny, out):
                 log_visible = np.log(visible)
                 log_unseen = np.log(unseen)
             out[k, m] = (log_visible * visible + log_unseen * unseen) - visible * gap
+        for m in range(union_real[c], width):  # the padding repeats the first node
+            out[k, m] = out[k, 0]
 
 
 @kernel

@@ -9,8 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..planning import NodeTables, Scratch, best_controls, plan_batch, recursive_marginals
-from ..planning import local_kernels
+from ..planning import (
+    NodeTables,
+    Scratch,
+    best_controls,
+    local_kernels,
+    plan_batch,
+    recursive_marginals,
+)
 from ..planning.local import LocalStep, local_plan
 from .groups import Group
 from .inference import _TINY
@@ -98,7 +104,16 @@ def local_node_efe(belief: np.ndarray, local: LocalStep, p: float, log_c: np.nda
     out = np.empty((belief.shape[0], union.shape[1]))
     log_c = np.ascontiguousarray(log_c, dtype=np.float64)
     local_kernels.node_efe_rows(
-        belief, present, local.current, union, float(p), log_c, guard, _TINY, out
+        belief,
+        present,
+        local.current,
+        union,
+        local.layout.union_sizes,
+        float(p),
+        log_c,
+        guard,
+        _TINY,
+        out,
     )
     return out
 
@@ -277,7 +292,7 @@ def _select_batch(
     cumulative sum runs over the U controls in order, exactly as
     :func:`social_affect.planning.select_from_draw` does.
     """
-    b, num_controls = marginal.shape
+    b = marginal.shape[0]
     action = np.empty(b, dtype=np.int64)
     if deterministic.any():
         action[deterministic] = best_controls(marginal[deterministic])
