@@ -389,9 +389,10 @@ def local_plan(
     failed = np.zeros(num_rows, dtype=bool)
     gamma, horizon = _row_parameters(gamma, horizon)
     rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    safe = _batch_is_safe(g[None], step, gamma, horizon)
     local_kernels.plan_rows(
         g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
-        step.successor_counts, rescale, _SAFE_LOG_FLOOR, values, failed,
+        step.successor_counts, rescale, safe, values, failed,
     )  # fmt: skip
     return values, failed
 
@@ -402,6 +403,15 @@ def local_plan_numpy(
     """:func:`local_plan` by whole-batch numpy passes (the reference of its kernel)."""
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
         return _local_plan_numpy(g, step, gamma, horizon)
+
+
+def _batch_is_safe(g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray) -> bool:
+    """Whether no Z of the batch can fall below ``exp(_SAFE_LOG_FLOOR)`` (every weight is at
+    least ``exp(min(-gamma (g - min g)))``), as the numpy references test it."""
+    sizes = step.layout.union_sizes
+    return bool(
+        local_kernels.batch_is_safe(g, step.current, gamma, horizon, sizes, _SAFE_LOG_FLOOR)
+    )
 
 
 def _row_parameters(gamma: np.ndarray, horizon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -465,9 +475,10 @@ def local_expectation(
     failed = np.zeros((sets, num_rows), dtype=bool)
     gamma, horizon = _row_parameters(gamma, horizon)
     rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    safe = _batch_is_safe(g, step, gamma, horizon)
     local_kernels.expectation_rows(
         g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
-        step.successor_counts, rescale, _SAFE_LOG_FLOOR, mean, failed,
+        step.successor_counts, rescale, safe, mean, failed,
     )  # fmt: skip
     return mean, failed
 

@@ -29,9 +29,28 @@ from ..jit import kernel
 
 
 @kernel
+def batch_is_safe(g, current, gamma, horizon, union_real, floor):
+    """Whether ``longest * min(-gamma (g - min g)) > floor`` over the whole batch of R per-node
+    EFEs ``g`` (R, K, M): no Z can underflow, so no row's smallest Z need be watched."""
+    sets, num_rows, _ = g.shape
+    if num_rows == 0:
+        return True
+    wmin = np.inf
+    for r in range(sets):
+        for k in range(num_rows):
+            size = union_real[current[k]]  # the padding repeats the first entry
+            low = g[r, k, :size].min()
+            for m in range(size):
+                w = (g[r, k, m] - low) * -gamma[k]
+                if not w >= wmin:  # smaller, or NaN (which stays, as in numpy's min)
+                    wmin = w if wmin == wmin else wmin
+    return horizon.max() * wmin > floor
+
+
+@kernel
 def plan_rows(
     g, current, gamma, horizon, pos, pos_off, succ, cnt, succ_off, sizes, real, union_real,
-    first, first_counts, rescale, floor, values, failed,
+    first, first_counts, rescale, safe, values, failed,
 ):  # fmt: skip
     """First-action values ``values`` (K, D) and ``failed`` (K,) of :func:`.local.local_plan`
     from the per-node EFE ``g`` (K, M) on each row's union (``*.packed`` of the layout)."""
@@ -39,14 +58,7 @@ def plan_rows(
     num_succ = first.shape[1]
     if num_rows == 0:
         return
-    longest, wmin = horizon.max(), np.inf
-    for k in range(num_rows):
-        low = g[k, : union_real[current[k]]].min()  # the padding repeats the first entry
-        for m in range(union_real[current[k]]):
-            w = (g[k, m] - low) * -gamma[k]
-            if not w >= wmin:  # smaller, or NaN (which stays, as in numpy's min)
-                wmin = w if wmin == wmin else wmin
-    safe = longest * wmin > floor
+    longest = horizon.max()
     weights = np.zeros(width)
     cur = np.empty(width)
     nxt = np.empty(width)
@@ -101,7 +113,7 @@ def plan_rows(
 @kernel
 def expectation_rows(
     g, current, gamma, horizon, pos, pos_off, succ, cnt, succ_off, sizes, real, union_real,
-    first, first_counts, rescale, floor, mean, failed,
+    first, first_counts, rescale, safe, mean, failed,
 ):  # fmt: skip
     """``q_pi · G`` ``mean`` (R, K) and ``failed`` (R, K) of :func:`.local.local_expectation`
     from R per-node EFEs ``g`` (R, K, M) on each row's union, by the pair (Z, Y); the R
@@ -110,21 +122,11 @@ def expectation_rows(
     num_succ = first.shape[1]
     if num_rows == 0:
         return
-    longest, wmin = horizon.max(), np.inf
-    for r in range(sets):
-        for k in range(num_rows):
-            low = g[r, k, : union_real[current[k]]].min()
-            for m in range(union_real[current[k]]):
-                w = (g[r, k, m] - low) * -gamma[k]
-                if not w >= wmin:
-                    wmin = w if wmin == wmin else wmin
-    safe = longest * wmin > floor
+    longest = horizon.max()
     weights = np.zeros((sets, width))
     shifted = np.zeros((sets, width))
-    z = np.empty((sets, width))
-    y = np.empty((sets, width))
-    vz = np.empty((sets, width))
-    vy = np.empty((sets, width))
+    work = np.empty((4, sets, width))
+    z, y, vz, vy = work[0], work[1], work[2], work[3]
     low = np.empty(sets)
     lowest = np.empty(sets)
     for k in range(num_rows):
