@@ -22,7 +22,10 @@ marginal and is added back to ``q_pi · G``), so the best reachable node has wei
 
 :func:`local_plan` gives the first-action values (:func:`.recursion.plan_rows`'s ``values``);
 :func:`local_expectation` gives ``q_pi · G`` by the pair (Z, Y) of :mod:`.expectation`. Both
-report the rows whose Z underflowed, for the caller to recompute in log space.
+report the rows whose Z underflowed, for the caller to recompute in log space. Both run row
+by row in the kernels of :mod:`.local_kernels`, which read the layout's tables by current node
+(:attr:`LocalLayout.packed`); :func:`local_plan_numpy` and :func:`local_expectation_numpy`, by
+whole-batch numpy passes over :class:`LocalStep`'s gathers, are their references.
 """
 
 from __future__ import annotations
