@@ -54,22 +54,10 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     """
     ix = _Index(traces, "contagion")
     ix.need_agents(2)
-    label = ix.label
-    lengths, seen = ix.lists("seen_labels", np.int64, copy=False)  # read only
-    if len(seen) and (seen.min() < 0 or seen.max() >= K):
-        bad = seen[(seen < 0) | (seen >= K)][0]
-        raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
-    bits = np.zeros(ix.rows, dtype=np.int64)  # bit l set: label l seen in this row
-    nonempty = lengths > 0
-    if len(seen):
-        starts = (np.cumsum(lengths) - lengths)[nonempty]
-        # 1 << l fits a byte while K <= 8: or-ed per row as bytes, the same bits
-        small = np.uint8 if K <= 8 else np.int64
-        flags = np.left_shift(small(1), seen.astype(small))
-        bits[nonempty] = np.bitwise_or.reduceat(flags, starts)
-        del flags
-    distinct = np.bitwise_count(bits).astype(np.int64)
-    adopted = (np.right_shift(bits, label) & 1).astype(np.int64)
+    # per row, shared with any table holding the same label and seen_labels columns
+    distinct, adopted = ix.by_columns(
+        "contagion_rows", ("label", "seen_labels"), lambda: _seen_and_adopted(ix)
+    )
     r, m = ix.run_code, ix.num_runs
     count = np.bincount(r, minlength=m)
     n_seen = np.bincount(r, weights=distinct, minlength=m)
@@ -91,6 +79,27 @@ def contagion(traces: pd.DataFrame) -> pd.DataFrame:
     )
     frame = _not_applicable_runs(frame, n_seen > 0, "contagion", "seen labels (seen_labels)")
     return _origin_note(frame, traces)
+
+
+def _seen_and_adopted(ix: _Index) -> tuple[np.ndarray, np.ndarray]:
+    """Per row: how many distinct labels were seen, and whether the felt one was among them."""
+    label = ix.label
+    lengths, seen = ix.lists("seen_labels", np.int64, copy=False)  # read only
+    if len(seen) and (seen.min() < 0 or seen.max() >= K):
+        bad = seen[(seen < 0) | (seen >= K)][0]
+        raise ValueError(f"contagion: seen_labels holds {bad}; label indices are 0..{K - 1}")
+    bits = np.zeros(ix.rows, dtype=np.int64)  # bit l set: label l seen in this row
+    nonempty = lengths > 0
+    if len(seen):
+        starts = (np.cumsum(lengths) - lengths)[nonempty]
+        # 1 << l fits a byte while K <= 8: or-ed per row as bytes, the same bits
+        small = np.uint8 if K <= 8 else np.int64
+        flags = np.left_shift(small(1), seen.astype(small))
+        bits[nonempty] = np.bitwise_or.reduceat(flags, starts)
+        del flags
+    distinct = np.bitwise_count(bits).astype(np.uint8)  # at most K
+    adopted = (np.right_shift(bits, label) & 1).astype(np.uint8)
+    return distinct, adopted
 
 
 def reference_of(conditions: Sequence[str], reference: str | None = None) -> str:
@@ -271,20 +280,27 @@ def _run_sums(
     ends = np.zeros(len(lengths) + 1, dtype=np.int64)
     np.cumsum(lengths, out=ends[1:])
     n = np.zeros(m, dtype=np.int64)
+    if scored is None:  # every entry counts: a run's count is its rows' lengths
+        n = np.bincount(ix.run_code, weights=lengths, minlength=m).astype(np.int64)
     total, log_total = np.zeros(m), np.zeros(m)
-    carry = np.arange(m)
+    carry, once = np.arange(m), np.ones(m, dtype=np.int64)
     taken = 0  # entries of p used so far
     for lo, hi in _entry_blocks(ends, BLOCK):
-        run = np.repeat(ix.run_code[lo:hi], lengths[lo:hi])
-        if scored is not None:
-            run = run[scored[ends[lo] : ends[hi]]]
-        values = p[taken : taken + len(run)]
-        taken += len(run)
-        n += np.bincount(run, minlength=m)
-        codes = np.concatenate([carry, run])
-        del run
-        total = np.bincount(codes, weights=np.concatenate([total, values]), minlength=m)
-        log_total = np.bincount(
-            codes, weights=np.concatenate([log_total, np.log(values)]), minlength=m
+        # each run's carried sum first, then the block's entries: one repeat makes both
+        codes = np.repeat(
+            np.concatenate([carry, ix.run_code[lo:hi]]), np.concatenate([once, lengths[lo:hi]])
         )
+        if scored is not None:
+            codes = codes[np.concatenate([np.ones(m, dtype=bool), scored[ends[lo] : ends[hi]]])]
+            n += np.bincount(codes[m:], minlength=m)
+        count = len(codes) - m
+        values = p[taken : taken + count]
+        taken += count
+        weights = np.empty(m + count)  # reused: the sums, then the sums of logs
+        weights[:m] = total
+        weights[m:] = values
+        total = np.bincount(codes, weights=weights, minlength=m)
+        weights[:m] = log_total
+        np.log(values, out=weights[m:])
+        log_total = np.bincount(codes, weights=weights, minlength=m)
     return n, total, log_total
