@@ -22,15 +22,20 @@ marginal and is added back to ``q_pi · G``), so the best reachable node has wei
 
 :func:`local_plan` gives the first-action values (:func:`.recursion.plan_rows`'s ``values``);
 :func:`local_expectation` gives ``q_pi · G`` by the pair (Z, Y) of :mod:`.expectation`. Both
-report the rows whose Z underflowed, for the caller to recompute in log space.
+report the rows whose Z underflowed, for the caller to recompute in log space. Both run row
+by row in the kernels of :mod:`.local_kernels`, which read the layout's tables by current node
+(:attr:`LocalLayout.packed`); :func:`local_plan_numpy` and :func:`local_expectation_numpy`, by
+whole-batch numpy passes over :class:`LocalStep`'s gathers, are their references.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from . import local_kernels
 from .reductions import last_axis_sum
 
 _SAFE_LOG_SCALE = 600.0
@@ -64,6 +69,10 @@ class LocalLayout:
         The column in ``R_1(c)`` of each successor column of c (:attr:`NodeTables.successors`).
     sizes : tuple of int
         ``M_l``, the padded size of each level l = 1..H.
+    level_sizes : np.ndarray, shape (H, N), int64
+        ``|R_l(c)|``, the real entries of each set (the rest repeat its first entry).
+    union_sizes : np.ndarray, shape (N,), int64
+        ``|U(c)|``.
     """
 
     union: np.ndarray
@@ -72,11 +81,49 @@ class LocalLayout:
     counts: tuple
     first: np.ndarray
     sizes: tuple
+    level_sizes: np.ndarray
+    union_sizes: np.ndarray
 
     @property
     def horizon(self) -> int:
         """H, the number of levels."""
         return len(self.sizes)
+
+    @cached_property
+    def packed(self) -> tuple[np.ndarray, ...]:
+        """The tables as flat arrays for :mod:`.local_kernels`, each level's block read by
+        start node: level l's entries of start c are contiguous, successors innermost.
+
+        Returns
+        -------
+        positions, position_offsets : np.ndarray, int64
+            ``positions[position_offsets[l - 1] + c M_l + m]`` is ``positions[l - 1][c, m]``
+            (m where that is None).
+        successors, counts, successor_offsets : np.ndarray
+            ``successors[successor_offsets[l - 1] + (c M_l + m) D + d]`` is
+            ``successors[l - 1][d, c, m]`` (int64), and so for ``counts`` (float64), for the
+            levels l = 1..H-1.
+        sizes : np.ndarray, shape (H,), int64
+        level_sizes, union_sizes : np.ndarray, int64
+            As the attributes (the kernels skip each set's padding: its Z is its first
+            entry's, and the union's padding is read by no set's real entry).
+        """
+        n = self.union.shape[0]
+        positions = [
+            np.broadcast_to(np.arange(size), (n, size)) if pos is None else pos
+            for pos, size in zip(self.positions, self.sizes, strict=True)
+        ]
+        successors = [succ.transpose(1, 2, 0) for succ in self.successors]  # (N, M_l, D)
+        counts = [cnt.transpose(1, 2, 0) for cnt in self.counts]
+        out = []
+        for blocks, dtype in ((positions, np.int64), (successors, np.int64), (counts, float)):
+            flat = [np.asarray(b, dtype=dtype).ravel() for b in blocks]
+            offsets = np.cumsum([0] + [f.size for f in flat])[:-1].astype(np.int64)
+            out.append((np.concatenate([*flat, np.zeros(0, dtype=dtype)]), offsets))
+        (pos, pos_off), (succ, succ_off), (cnt, _) = out
+        sizes = np.array(self.sizes, dtype=np.int64)
+        arrays = (pos, pos_off, succ, cnt, succ_off, sizes, self.level_sizes, self.union_sizes)
+        return tuple(_frozen(a) for a in arrays)
 
 
 def build_layout(
@@ -152,6 +199,8 @@ def build_layout(
         counts=tuple(count_tables),
         first=_frozen(first),
         sizes=tuple(r.shape[1] for r in ordered),
+        level_sizes=_frozen(np.stack(sizes).astype(np.int64)),
+        union_sizes=_frozen(union_size.astype(np.int64)),
     )
 
 
@@ -229,25 +278,50 @@ class LocalStep:
         successor_counts: np.ndarray,
         log_largest_row_sum: float,
     ) -> None:
-        num_rows = current.shape[0]
-        self.current = current
+        self.current = np.ascontiguousarray(current, dtype=np.int64)
         self.layout = layout
         self.sizes = layout.sizes
         self.log_largest_row_sum = log_largest_row_sum
-        self._rows = np.arange(num_rows)[:, None]
-        self.union = layout.union[current]  # (K, M)
-        width = layout.union.shape[1]
-        self._levels = [
-            None if pos is None else pos[current] + self._rows * width for pos in layout.positions
+        self.successor_counts = np.ascontiguousarray(successor_counts, dtype=np.float64)
+        # the gather indices below serve the numpy reference (the kernels read the layout)
+
+    @cached_property
+    def _rows(self) -> np.ndarray:
+        return np.arange(self.num_rows)[:, None]
+
+    @cached_property
+    def union(self) -> np.ndarray:
+        """Each row's union (K, M): ``layout.union[current]``."""
+        return self.layout.union[self.current]
+
+    @cached_property
+    def _levels(self) -> list:
+        width = self.layout.union.shape[1]
+        return [
+            None if pos is None else pos[self.current] + self._rows * width
+            for pos in self.layout.positions
         ]
+
+    @cached_property
+    def _successors(self) -> list:
         # (D, K, M_l) each: successor column d of every row is one contiguous block
-        self._successors = [
-            np.take(succ, current, axis=1) + (self._rows * layout.sizes[level + 1])[None]
-            for level, succ in enumerate(layout.successors)
+        return [
+            np.take(succ, self.current, axis=1) + (self._rows * self.sizes[level + 1])[None]
+            for level, succ in enumerate(self.layout.successors)
         ]
-        self._counts = [np.take(cnt, current, axis=1) for cnt in layout.counts]
-        self._first = layout.first[current] + self._rows * layout.sizes[0]
-        self.first_counts = successor_counts[current]  # (K, D)
+
+    @cached_property
+    def _counts(self) -> list:
+        return [np.take(cnt, self.current, axis=1) for cnt in self.layout.counts]
+
+    @cached_property
+    def _first(self) -> np.ndarray:
+        return self.layout.first[self.current] + self._rows * self.sizes[0]
+
+    @cached_property
+    def first_counts(self) -> np.ndarray:
+        """``T[c, s_d(c)]`` of each row's current node, (K, D)."""
+        return self.successor_counts[self.current]
 
     @property
     def num_rows(self) -> int:
@@ -312,11 +386,43 @@ def local_plan(
         ``P(u)`` of a control leading to successor column d (:func:`.recursion.plan_rows`).
     failed : np.ndarray, shape (K,), bool
     """
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    num_rows = g.shape[0]
+    values = np.empty((num_rows, step.layout.first.shape[1]))
+    failed = np.zeros(num_rows, dtype=bool)
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    safe = _batch_is_safe(g[None], step, gamma, horizon)
+    local_kernels.plan_rows(
+        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, safe, values, failed,
+    )  # fmt: skip
+    return values, failed
+
+
+def local_plan_numpy(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_plan` by whole-batch numpy passes (the reference of its kernel)."""
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        return _local_plan(g, step, gamma, horizon)
+        return _local_plan_numpy(g, step, gamma, horizon)
 
 
-def _local_plan(g, step, gamma, horizon):
+def _batch_is_safe(g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray) -> bool:
+    """Whether no Z of the batch can fall below ``exp(_SAFE_LOG_FLOOR)`` (every weight is at
+    least ``exp(min(-gamma (g - min g)))``), as the numpy references test it."""
+    sizes = step.layout.union_sizes
+    return bool(
+        local_kernels.batch_is_safe(g, step.current, gamma, horizon, sizes, _SAFE_LOG_FLOOR)
+    )
+
+
+def _row_parameters(gamma: np.ndarray, horizon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    gamma = np.ascontiguousarray(gamma, dtype=np.float64)
+    return gamma, np.ascontiguousarray(horizon, dtype=np.int64)
+
+
+def _local_plan_numpy(g, step, gamma, horizon):
     longest, shortest = int(horizon.max()), int(horizon.min())
     weights = g - g.min(axis=1, keepdims=True)
     weights *= -gamma[:, None]
@@ -366,11 +472,29 @@ def local_expectation(
     mean : np.ndarray, shape (R, K)
     failed : np.ndarray, shape (R, K), bool
     """
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    sets, num_rows = g.shape[:2]
+    mean = np.empty((sets, num_rows))
+    failed = np.zeros((sets, num_rows), dtype=bool)
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
+    safe = _batch_is_safe(g, step, gamma, horizon)
+    local_kernels.expectation_rows(
+        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, safe, mean, failed,
+    )  # fmt: skip
+    return mean, failed
+
+
+def local_expectation_numpy(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_expectation` by whole-batch numpy passes (the reference of its kernel)."""
     with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
-        return _local_expectation(g, step, gamma, horizon)
+        return _local_expectation_numpy(g, step, gamma, horizon)
 
 
-def _local_expectation(g, step, gamma, horizon):
+def _local_expectation_numpy(g, step, gamma, horizon):
     sets = g.shape[0]
     longest, shortest = int(horizon.max()), int(horizon.min())
     low = g.min(axis=2)  # (R, K): each belief's best reachable node, added back at the end
