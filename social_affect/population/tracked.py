@@ -50,13 +50,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..emotion import SECTOR_UPPER_EDGES_DEG
 from ..planning import Scratch
 from ..social import NUM_LABELS
 from ..tracked import FINDER_LEAVES
+from . import tracked_kernels as kernels
 from .distinct import distinct_cells, distinct_columns, distinct_rows, mix, pack_columns
 from .groups import Group, Visits
 from .seen import Pairs
 from .tom import _distinct_keys, _multiply_label_evidence, _predicted_labels, _xlogx
+from .visit_merge import record_visits as record_visits
 
 _CANCELLATION_BITS = 10
 
@@ -146,6 +149,8 @@ class _Constants:
     d_id: np.ndarray
     present: np.ndarray
     blogb: np.ndarray
+    xlogx_distinct: np.ndarray
+    """``D ln D`` over the present states of each distinct D (its id's row), (d, N)."""
 
 
 _CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -157,10 +162,12 @@ def _group_constants(group: Group) -> _Constants:
     if constants is None:
         n = group.num_states - int(group.absent_state)
         D_nodes = group.D[:, :n]
+        first, d_id = distinct_rows(np.ascontiguousarray(group.D).view(np.uint64))
         constants = _CONSTANTS[group] = _Constants(
-            d_id=distinct_rows(np.ascontiguousarray(group.D).view(np.uint64))[1],
+            d_id=d_id,
             present=D_nodes.sum(axis=1),
             blogb=_xlogx(D_nodes).sum(axis=1),
+            xlogx_distinct=np.ascontiguousarray(_xlogx(D_nodes[first])),
         )
     return constants
 
@@ -385,7 +392,7 @@ def _terms(group, rows, labels, predicted, inverse, unseen, entries):
     return log_terms, (values[cells_miss_all], np.exp(log_k), values_u[cells_u])
 
 
-def read_tracked(
+def read_tracked_numpy(
     group: Group,
     q: np.ndarray,
     posterior: np.ndarray,
@@ -483,34 +490,84 @@ def _accuracy(group, q, rows, k, entries, terms, pairs, seen_label_prob) -> None
         seen_label_prob[pairs.index] = accuracy
 
 
-def record_visits(
+def read_tracked(
+    group: Group,
+    q: np.ndarray,
+    posterior: np.ndarray,
+    pairs: Pairs,
     visits: Visits,
-    observers: np.ndarray,
-    senders: np.ndarray,
-    nodes: np.ndarray,
-    n: int,
     t: int,
-) -> Visits:
-    """The record after step t: one more visit at each (observer, sender, node), (m,) each
-    (one label per (observer, sender) a step, so the keys are distinct), last seen at t."""
-    if observers.size == 0:
-        return visits
-    new = np.sort(visits.pair_base(observers, senders, n) + nodes)
-    key = visits.key
-    at = np.searchsorted(key, new)
-    known = at < key.size
-    known[known] = key[at[known]] == new[known]
-    fresh = ~known
-    # a merge: the fresh keys go in at their places (earlier fresh ones shift them on), the
-    # old columns fill the rest, in order; one 1-D pass per row, no np.insert
-    place = at + np.cumsum(fresh) - fresh  # every new key's column in the merged table
-    old = np.ones(key.size + int(fresh.sum()), dtype=bool)
-    old[place[fresh]] = False
-    table = np.empty((3, old.size), dtype=np.int64)
-    for row, values in zip(table, visits.table, strict=True):
-        row[old] = values
-    table[0, place[fresh]] = new[fresh]
-    table[1:, place[fresh]] = 0
-    table[1, place] += 1
-    table[2, place] = t
-    return Visits(table)
+    seen_label_prob: np.ndarray,
+    scratch: Scratch,
+) -> None:
+    """:func:`read_tracked_numpy` by the kernels of :mod:`.tracked_kernels` (the same
+    arithmetic to the last bits: the tests hold them to 1e-12)."""
+    n = group.num_states - int(group.absent_state)
+    rows, k, labels = (
+        np.ascontiguousarray(a, np.int64) for a in (pairs.rows, pairs.nodes, pairs.labels)
+    )
+    m = rows.size
+    base = visits.pair_base(group.agents[rows], pairs.senders, n)
+    lo, length, last = (np.empty(m, np.int64) for _ in range(3))
+    kernels.gather_records(visits.key, visits.last, base, n, lo, length, last)
+    # the dwell is the finder's action model, as η: at η = 1 a finder moves like anyone
+    unseen = unseen_steps(last, t) if FINDER_LEAVES < 1.0 else np.zeros(m, np.int64)
+    constants = _group_constants(group)
+    head = np.column_stack([constants.d_id[rows], k, unseen])
+    first, inverse = np.empty(m, np.int64), np.empty(m, np.int64)
+    first = first[: kernels.distinct_records(visits.key, visits.count, base, lo, length, head,
+                                             first, inverse)]  # fmt: skip
+    reps = np.column_stack([rows[first], k[first], unseen[first], lo[first], length[first],
+                            base[first], constants.d_id[rows[first]]])  # fmt: skip
+    offsets = np.concatenate([[0], np.cumsum(2 + unseen[first] + length[first])])
+    parts, sums = np.empty((4, offsets[-1])), np.empty((first.size, 3))
+    D = np.ascontiguousarray(group.D)
+    p = float(group.detection)
+    powers = _powers(group, n, t, int(unseen.max(initial=0)) + int(length.max(initial=0)))
+    rows_constants = (constants.present, constants.blogb, constants.xlogx_distinct)
+    kernels.record_classes(D, n, bool(group.absent_state), rows_constants, reps, visits.key,
+                           visits.count, powers, offsets, parts, sums)  # fmt: skip
+    kernels.entry_classes(D, reps, visits.key, visits.count, constants.xlogx_distinct, powers,
+                          offsets, sums, parts)  # fmt: skip
+    shown = np.empty((2, parts.shape[1]), np.int8)
+    log_c = np.ascontiguousarray(group.log_c, dtype=float)
+    edges = np.ascontiguousarray(SECTOR_UPPER_EDGES_DEG, dtype=float)
+    kernels.class_labels(parts, p, log_c, group.num_states, edges, shown)
+    if (shown < 0).any():  # as emotion.label_index refuses them
+        raise ValueError("angles must be finite to have a label, got a predicted label's NaN")
+    logs, logs_u = _display_tables(group.tom_noise)
+    tables = np.ascontiguousarray(np.concatenate([logs, logs_u, np.exp(logs), np.exp(logs_u)]))
+    log_terms, log_u = np.empty((4, m)), np.zeros((2, int(length.sum())))
+    accuracy = seen_label_prob if pairs.index is None else np.empty(m)
+    q_present = q[:, :n].sum(axis=1)
+    kernels.label_terms(rows, k, labels, inverse, unseen, lo, length, base, visits.key, offsets,
+                        shown, tables, np.ascontiguousarray(q), q_present, p,
+                        np.ascontiguousarray(group.tom_noise, dtype=float), float(NUM_LABELS), n,
+                        bool(group.absent_state), log_terms, log_u, accuracy)  # fmt: skip
+    if pairs.index is not None:
+        seen_label_prob[pairs.index] = accuracy
+    g = q.shape[0]
+    size = m + log_u.shape[1]
+    cell_row, cell_node, extra = np.empty(size, np.int64), np.empty(size, np.int64), np.empty(size)
+    absent_extra = np.zeros(g)
+    with np.errstate(divide="ignore"):
+        log_p, log_miss = np.log(p), np.log(1.0 - p)
+    cells = kernels.row_evidence(rows, k, lo, length, base, visits.key, log_terms, log_u, g, n,
+                                 float(log_p), float(log_miss), cell_row, cell_node, extra,
+                                 absent_extra)  # fmt: skip
+    if not group.absent_state:
+        absent_extra[:] = 0.0
+    _multiply_label_evidence(posterior, cell_row[:cells], cell_node[:cells], extra[:cells],
+                             absent_extra, n, group.absent_state)  # fmt: skip
+
+
+def _powers(group: Group, n: int, t: int, longest: int) -> np.ndarray:
+    """ρ^c, its x ln x, the miss-all factor ``look`` of c visits seen at step t and its
+    x ln x (:func:`_beliefs`, the same numpy operations), for c = 0 .. t + longest, (4, c)."""
+    p = group.detection
+    c = np.arange(t + longest + 2)
+    rho_c = ((1.0 - p) / p) ** c
+    look = p**c
+    if group.absent_state:
+        look = look * (((1.0 - p) + (n - 1) * p) / n) ** np.maximum(t - 1 - c, 0)
+    return np.ascontiguousarray(np.stack([rho_c, _xlogx(rho_c), look, _xlogx(look)]))
