@@ -122,12 +122,12 @@ def test_kernel_labels_equal_the_readout_class_by_class(detection):
     for size in (0, 1, 20_000):
         parts = _class_parts(rng, size)
         expected = np.stack(batched._class_labels(group, tuple(parts)))
-        shown = np.empty((2, size), np.int8)
+        shown = np.empty((size, 2), np.int8)
         tracked_kernels.class_labels(parts, detection, log_c, group.num_states, edges, shown)
-        np.testing.assert_array_equal(shown, expected)
+        np.testing.assert_array_equal(shown.T, expected)
     assert tracked_kernels._ORIGIN_RADIUS == emotion.ORIGIN_RADIUS
     # a belief of no mass has no angle: marked, as emotion.label_index refuses it
-    shown = np.zeros((2, 1), np.int8)
+    shown = np.zeros((1, 2), np.int8)
     tracked_kernels.class_labels(np.zeros((4, 1)), detection, log_c, group.num_states, edges,
                                  shown)  # fmt: skip
     assert (shown == -1).all()

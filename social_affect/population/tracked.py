@@ -529,7 +529,7 @@ def read_tracked(
                            visits.count, powers, offsets, parts, sums)  # fmt: skip
     kernels.entry_classes(D, reps, visits.key, visits.count, constants.xlogx_distinct, powers,
                           offsets, sums, parts)  # fmt: skip
-    shown = np.empty((2, parts.shape[1]), np.int8)
+    shown = np.empty((parts.shape[1], 2), np.int8)
     log_c = np.ascontiguousarray(group.log_c, dtype=float)
     edges = np.ascontiguousarray(SECTOR_UPPER_EDGES_DEG, dtype=float)
     kernels.class_labels(parts, p, log_c, group.num_states, edges, shown)

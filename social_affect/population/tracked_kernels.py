@@ -75,13 +75,19 @@ def gather_records(vkey, vlast, base, n, lo, length, last):
 def distinct_records(vkey, vcount, base, lo, length, head, first, inverse):
     """One label per distinct (``head``, record): ``head`` (m, 3) holds D's id, k and g;
     writes each label's distinct record ``inverse`` (m,) and the distinct ones' first
-    labels in ``first`` (m,), in order of appearance; returns their number."""
+    labels in ``first`` (m,), in order of appearance; returns their number.
+
+    The table's slots hold a hash and a distinct id side by side, and each distinct record
+    is kept packed (its head, length and entries in a row of ``store``), so a label that
+    repeats one reads two places; every match is checked field by field."""
     m = base.shape[0]
     size = 16
     while size < 2 * m:
         size *= 2
-    table = np.full(size, -1, np.int32)
-    distinct = 0
+    table = np.full((size, 2), -1, np.int64)
+    store = np.empty(4 * m + 2 * length.sum(), np.int64)
+    start = np.empty(m + 1, np.int64)
+    distinct, filled = 0, 0
     for i in range(m):
         h = np.uint64(length[i])
         for c in range(3 + 2 * length[i]):  # D's id, k, g, then (node, count) per entry
@@ -91,25 +97,33 @@ def distinct_records(vkey, vcount, base, lo, length, head, first, inverse):
         h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)  # splitmix64's end
         h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
         h = h ^ (h >> np.uint64(31))
+        key = np.int64(h)
         slot = np.int64(h & np.uint64(size - 1))
         while True:
-            j = table[slot]
+            j = table[slot, 1]
             if j < 0:
-                table[slot] = i
-                first[distinct] = i
-                inverse[i] = distinct
+                table[slot, 0], table[slot, 1] = key, distinct
+                first[distinct], inverse[i], start[distinct] = i, distinct, filled
+                for c in range(3):
+                    store[filled + c] = head[i, c]
+                store[filled + 3] = length[i]
+                for e in range(length[i]):
+                    store[filled + 4 + 2 * e] = vkey[lo[i] + e] - base[i]
+                    store[filled + 5 + 2 * e] = vcount[lo[i] + e]
+                filled += 4 + 2 * length[i]
                 distinct += 1
                 break
-            same = length[j] == length[i]
+            at = start[j]
+            same = table[slot, 0] == key and store[at + 3] == length[i]
             for c in range(3):
-                same = same and head[j, c] == head[i, c]
+                same = same and store[at + c] == head[i, c]
             e = 0
             while same and e < length[i]:
-                a, b = lo[i] + e, lo[j] + e
-                same = vkey[a] - base[i] == vkey[b] - base[j] and vcount[a] == vcount[b]
+                same = store[at + 4 + 2 * e] == vkey[lo[i] + e] - base[i]
+                same = same and store[at + 5 + 2 * e] == vcount[lo[i] + e]
                 e += 1
             if same:
-                inverse[i] = inverse[j]
+                inverse[i] = j
                 break
             slot = (slot + 1) & (size - 1)
     return distinct
@@ -224,7 +238,7 @@ def entry_classes(D, reps, vkey, vcount, xlogx_d, powers, offsets, sums, parts):
 @kernel
 def class_labels(parts, p, log_c, num_states, edges, shown):
     """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class given by its unnormalised ``parts``
-    (4, C), into ``shown`` (2, C) (-1 for a non-finite angle): :func:`.tracked._class_labels`
+    (4, C), into ``shown`` (C, 2) (-1 for a non-finite angle): :func:`.tracked._class_labels`
     row by row (the normalisation, then :func:`.tom._predicted_labels` and the readout's
     polar angle and sector, ``edges`` the sectors' upper edges)."""
     log_s = math.log(num_states)
@@ -272,12 +286,12 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
                 if turned >= 360.0 or radius < _ORIGIN_RADIUS:
                     turned = 0.0
                 if not math.isfinite(turned):
-                    shown[o, c] = -1
+                    shown[c, o] = -1
                     continue
                 label = 0
                 for edge in edges:
                     label += edge <= turned
-            shown[o, c] = label % edges.shape[0]
+            shown[c, o] = label % edges.shape[0]
 
 
 @kernel
@@ -302,12 +316,12 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
         at = offsets[inverse[i]]
         e_r = eps[r]
         for o in range(2):
-            miss = 1 if shown[o, at] != label else 0
+            miss = 1 if shown[at, o] != label else 0
             log_terms[2 * o, i] = tables[miss, r]
             values[o, 0] = tables[4 + miss, r]
             matches = 0
             for d in range(g + 1):
-                matches += shown[o, at + 1 + d] == label
+                matches += shown[at + 1 + d, o] == label
             if g == 0:  # ε / K + (1 - ε) 1(match) is the table's (the same two sums)
                 log_terms[2 * o + 1, i] = tables[1 - matches, r]
                 values[o, 1] = tables[5 - matches, r]
@@ -325,7 +339,7 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
             v = vkey[lo[i] + e] - base[i]
             if v != kk:
                 for o in range(2):
-                    miss = 1 if shown[o, at + 2 + g + e] != label else 0
+                    miss = 1 if shown[at + 2 + g + e, o] != label else 0
                     log_u[o, entry + e] = tables[2 + miss, r]
                     values[o, 2] = tables[6 + miss, r]
                 q_u = q[r, v]
