@@ -145,3 +145,47 @@ def test_kernel_merge_equals_the_numpy_merge_in_and_out_of_order():
         slow = visit_merge.record_visits_numpy(slow, observers, senders, nodes, n, t)
         np.testing.assert_array_equal(fast.table, slow.table)
     assert fast.key.size > 50
+
+
+def test_kernel_labels_equal_the_readout_on_both_sides_of_a_sector_edge():
+    # move "absent"'s mass until the reference's label changes, bisect to the last ulp:
+    # there the kernel's test of sides leaves the decision to atan2, as emotion.polar
+    group = build_population(ring_world(9), [AgentSpec(detection=0.9)]).groups[0]
+    log_c, edges = np.asarray(group.log_c, float), emotion.SECTOR_UPPER_EDGES_DEG
+
+    def labels(absent):
+        fixed = np.array([[0.2], [0.5], [-0.9]]) * np.ones(absent.size)  # b_k, R, sum_R b ln b
+        parts = np.ascontiguousarray(np.vstack([fixed, absent]))
+        shown = np.empty((absent.size, 2), np.int8)
+        tracked_kernels.class_labels(parts, 0.9, log_c, group.num_states, edges, shown)
+        return shown.T, np.stack(batched._class_labels(group, tuple(parts)))
+
+    grid = np.linspace(0.0, 50.0, 2001)
+    _, reference = labels(grid)
+    changes = np.flatnonzero(np.diff(reference[1]))
+    assert changes.size >= 1  # the unseen outcome's label turns as "absent" grows
+    for at in changes[:3]:
+        lo, hi = grid[at], grid[at + 1]
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi):
+                break
+            lo, hi = (
+                (mid, hi) if labels(np.array([mid]))[1][1, 0] == reference[1, at] else (lo, mid)
+            )
+        near = np.array([np.nextafter(lo, -1.0), lo, hi, np.nextafter(hi, 99.0)])
+        shown, expected = labels(near)
+        np.testing.assert_array_equal(shown, expected)
+        assert expected[1, 1] != expected[1, 2]  # the edge is between them
+
+
+def test_no_labels_change_nothing():
+    rng = np.random.default_rng(2)
+    pop = build_population(ring_world(4), _agents(rng, 2, 4, 0.9, True))
+    beliefs = initial_beliefs(pop)
+    none = np.zeros(0, np.int64)
+    posterior = beliefs.q[0].copy()
+    batched.read_tracked(pop.groups[0], beliefs.q[0], posterior,
+                         Pairs(Seen(none, none, none, none), none, None), beliefs.visits, 3,
+                         np.zeros(0), Scratch())  # fmt: skip
+    np.testing.assert_array_equal(posterior, beliefs.q[0])

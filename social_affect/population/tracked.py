@@ -30,7 +30,11 @@ outcome, the outcome summed out per hypothesis. Each key's value is common to ev
 x except k and its senders' visited nodes, so only those (row, node) cells and "absent" are
 multiplied in, as in :mod:`.tom`.
 
-Layout, for speed (the arithmetic is unchanged, bit for bit):
+The step runs :func:`read_tracked`: the same formulas in the kernels of
+:mod:`.tracked_kernels`, a few row-by-row passes (each label's or record's work while its
+numbers are in cache), equal to the numpy version :func:`read_tracked_numpy` to the last
+bits (the tests hold them to 1e-12), which stays as the reference. Its layout, for speed
+(the arithmetic of earlier versions unchanged, bit for bit):
 
 * no sort in a step but the new keys' own: distinct records by an open-addressing hash table
   (:func:`.distinct.distinct_hashes`), distinct (key, node) cells by presence tables
