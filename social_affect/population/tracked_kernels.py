@@ -418,16 +418,20 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
             key_first[kk] = -1
             x, y = log_miss + base0, log_p + base1  # the key's value at any other node
             generic = x + _LN2 if x == y else max(x, y) + math.log1p(math.exp(-abs(x - y)))
+            # a cell's value less the generic one, as one logaddexp: the outcomes' weights
+            # at k (p, 1 - p) and elsewhere (1 - p, p) with the key's sums, less generic
+            at_k0, at_k1 = log_p + base0 - generic, log_miss + base1 - generic
+            off_k0, off_k1 = log_miss + base0 - generic, log_p + base1 - generic
             for b in range(num_nodes):
                 v = nodes[b]
-                x = (log_p if v == kk else log_miss) + base0 + dev[0, v]
-                y = (log_miss if v == kk else log_p) + base1 + dev[1, v]
+                x = (at_k0 if v == kk else off_k0) + dev[0, v]
+                y = (at_k1 if v == kk else off_k1) + dev[1, v]
                 value = x + _LN2 if x == y else max(x, y) + math.log1p(math.exp(-abs(x - y)))
                 if not row_on[v]:
                     row_on[v] = True
                     row_nodes[num_row_nodes] = v
                     num_row_nodes += 1
-                row_extra[v] += value - generic
+                row_extra[v] += value
                 dev[0, v], dev[1, v], touched[v] = 0.0, 0.0, False
             absent_extra[r] += base1 - generic
         for b in range(num_row_nodes):
@@ -439,35 +443,25 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
 
 
 @kernel
-def count_fresh(vkey, new):
-    """How many of the sorted distinct keys ``new`` are not in the sorted ``vkey``."""
-    i, fresh = 0, 0
-    for j in range(new.shape[0]):
-        while i < vkey.shape[0] and vkey[i] < new[j]:
-            i += 1
-        if i == vkey.shape[0] or vkey[i] != new[j]:
-            fresh += 1
-    return fresh
-
-
-@kernel
-def merge_visits(table, new, t, out):
-    """The visit table ``table`` (3, v) with one more visit, seen at step t, at each of the
-    sorted distinct keys ``new``, into ``out`` (3, v + fresh): one merge pass."""
-    v = table.shape[1]
+def merge_visits(key, count, last, new, t, out):
+    """The visit table (its rows ``key``, ``count``, ``last``, (v,) each) with one more
+    visit, seen at step t, at each of the sorted distinct keys ``new``, into the first
+    columns of ``out`` (3, v + len(new)): one merge pass; returns how many it filled."""
+    v = key.shape[0]
     i, w = 0, 0
     for j in range(new.shape[0]):
-        while i < v and table[0, i] < new[j]:
-            out[0, w], out[1, w], out[2, w] = table[0, i], table[1, i], table[2, i]
+        while i < v and key[i] < new[j]:
+            out[0, w], out[1, w], out[2, w] = key[i], count[i], last[i]
             i += 1
             w += 1
-        if i < v and table[0, i] == new[j]:
-            out[0, w], out[1, w], out[2, w] = new[j], table[1, i] + 1, t
+        if i < v and key[i] == new[j]:
+            out[0, w], out[1, w], out[2, w] = new[j], count[i] + 1, t
             i += 1
         else:
             out[0, w], out[1, w], out[2, w] = new[j], 1, t
         w += 1
     while i < v:
-        out[0, w], out[1, w], out[2, w] = table[0, i], table[1, i], table[2, i]
+        out[0, w], out[1, w], out[2, w] = key[i], count[i], last[i]
         i += 1
         w += 1
+    return w

@@ -58,7 +58,7 @@ def record_visits(
     if new.size > 1 and not (new[1:] > new[:-1]).all():
         new = np.sort(new)
     new = np.ascontiguousarray(new, dtype=np.int64)
-    table = np.ascontiguousarray(visits.table, dtype=np.int64)
-    out = np.empty((3, table.shape[1] + kernels.count_fresh(table[0], new)), np.int64)
-    kernels.merge_visits(table, new, int(t), out)
-    return Visits(out)
+    rows = (np.ascontiguousarray(row, dtype=np.int64) for row in visits.table)  # no copies
+    out = np.empty((3, visits.key.size + new.size), np.int64)
+    filled = kernels.merge_visits(*rows, new, int(t), out)
+    return Visits(out[:, :filled])  # each row contiguous; the spare columns unused
