@@ -14,17 +14,22 @@ a handful, each label's or record's work done in one go while its few numbers ar
   entry (a stand-in at the entry at k, never read);
 * :func:`class_labels`: ℓ̂(seen, k) and ℓ̂(not seen, k) of every class, as
   :func:`.tracked._class_labels` (normalisation, :func:`.tom._predicted_labels`, and the
-  readout's :func:`social_affect.emotion.polar` and :func:`~social_affect.emotion.label_index`,
-  the same float operations written out);
+  readout's :func:`social_affect.emotion.polar` and :func:`~social_affect.emotion.label_index`:
+  the sector from the point's side of each edge's line, and, within 1e-10 of a line or of
+  the origin, from atan2 and the same float operations as the readout's, so the labels are
+  the readout's);
 * :func:`label_terms`: each label's log display terms and its empathic accuracy
   (:func:`.tracked._terms`, :func:`.tracked._accuracy`);
 * :func:`row_evidence`: equation (4) per (observer, k) key and its (row, node) cells, one
-  observer row at a time (the end of :func:`.tracked.read_tracked_numpy`);
-* :func:`merge_visits`: the visit table after a step (:func:`.tracked.record_visits`).
+  observer row at a time (the end of :func:`.tracked.read_tracked_numpy`), a cell's value
+  less the key's value elsewhere taken as one logaddexp, not as the difference of two;
+* :func:`merge_visits`: the visit table after a step, one merge pass
+  (:func:`.visit_merge.record_visits_numpy`).
 
 Sums run along each record in entry order, and per key in label order, where numpy sums
-pairwise: results differ from the reference at the last bits only (the tests hold them to
-1e-12), and ``exp``, ``log`` and ``atan2`` are the C library's.
+pairwise; powers come from per-step tables built by numpy (the same values), ``exp`` and
+``log`` are the C library's: results differ from the reference at the last bits only (the
+tests hold them to 1e-12, and the labels equal).
 """
 
 from __future__ import annotations
@@ -280,7 +285,7 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
                 label += 1 if side > 0.0 else (0 if arousal >= 0.0 else 2)
             if near:
                 radius = math.hypot(valence, arousal)
-                angle = math.atan2(arousal, valence) * (180.0 / math.pi)
+                angle = math.atan2(arousal, valence) * _RAD_TO_DEG
                 # numpy's mod 360 (fmod is the identity on atan2's range), then polar's rule
                 turned = angle + 360.0 if angle < 0.0 else angle
                 if turned >= 360.0 or radius < _ORIGIN_RADIUS:
