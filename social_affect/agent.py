@@ -13,10 +13,12 @@ from functools import lru_cache
 import numpy as np
 
 from . import emotion
-from .inference import marginals, posterior_and_evidence, predict
+from .inference import posterior_marginals, predict
+from .jit import kernel
 from .model import GenerativeModel
 from .planning import PLANNERS, action_marginals, best_control
-from .planning.dispatch import recursion_marginal
+from .planning.dispatch import recursion_choice
+from .planning.fused import SELECT_BEST, SELECT_DRAW
 from .planning.recursion import model_blocker as recursion_blocker_of_model
 from .planning.selection import draw_control
 from .spec import AgentSpec
@@ -102,7 +104,7 @@ class _StepLayout:
     a_readout: np.ndarray  # A_full[modality], (O_m, S_0, ..., S_{F-1})
     log_c: np.ndarray  # (O_m,)
     log_c_values: tuple[float, ...]  # the same, as Python floats (the utility of each outcome)
-    log_num_states: np.floating  # ln S of the readout factor
+    log_num_states: float  # ln S of the readout factor (np.log's bits, as a Python float)
     controlled: int
     recursion: bool  # the model admits the exact recursion (given a known location)
 
@@ -127,7 +129,7 @@ def _cached_layout(model: GenerativeModel, modality: int, factor: int) -> _StepL
         a_readout=model.A_full[modality],
         log_c=model.log_C[modality],
         log_c_values=tuple(model.log_C[modality].tolist()),
-        log_num_states=np.log(num_states),
+        log_num_states=float(np.log(num_states)),
         controlled=int(np.argmax(model.num_controls)),
         recursion=recursion_blocker_of_model(model) is None,
     )
@@ -144,10 +146,84 @@ def _readout(
     u = layout.log_c_values[obs[m]]  # emotion.utility's bits; obs was checked by inference
     eu = float(p_outcome @ layout.log_c)
     valence = u - eu
-    h = float(emotion.entropy(qs[f]))
-    a = float(2.0 * h / layout.log_num_states - 1.0)
-    radius, angle, label = emotion.polar_label(valence, a)
+    q = qs[f]
+    if (
+        type(q) is np.ndarray
+        and q.dtype == np.float64
+        and q.ndim == 1
+        and q.size <= _KERNEL_ENTROPY_SIZE
+        and q.flags.c_contiguous
+        and q.flags.writeable
+    ):  # emotion.entropy's logs, then the rest compiled
+        log_q = np.log(np.where(q > 0, q, 1.0))
+        h, a, radius, angle, label = readout_kernel(
+            q, log_q, valence, layout.log_num_states, _SECTOR_EDGES, emotion.ORIGIN_RADIUS
+        )
+        if label >= 0:
+            return Readout(u, eu, valence, h, a, radius, angle, emotion.LABELS[label])
+    h = float(emotion.entropy(q))
+    a = 2.0 * h / layout.log_num_states - 1.0  # Python floats: numpy scalars' bits
+    radius, angle, label = emotion.polar_label(valence, a)  # raises for a non-finite angle
     return Readout(u, eu, valence, h, a, radius, angle, label)
+
+
+_KERNEL_ENTROPY_SIZE = 128  # numpy sums up to this many terms as one pairwise block
+_SECTOR_EDGES = np.array(emotion.SECTOR_UPPER_EDGES_DEG, dtype=np.float64)
+
+
+@kernel
+def readout_kernel(q, log_q, valence, log_num_states, edges, origin_radius):
+    """Entropy, arousal, polar form and label of one step with numpy's bits.
+
+    ``h = -sum(q * log_q)`` as :func:`~social_affect.emotion.entropy` sums it (numpy's
+    pairwise summation of one block: up to 7 terms from left to right, else 8 accumulators
+    combined in pairs, then the rest), ``a = 2 h / ln S - 1``, then
+    :func:`~social_affect.emotion.polar_label`: ``hypot``, ``atan2``, degrees as
+    ``x * (180 / pi)``, the floating modulo, the origin and 360-degree cases, and the sector
+    by counting the upper edges at or below the angle (``bisect_right``).
+
+    Parameters
+    ----------
+    q, log_q : np.ndarray, shape (S,), S <= 128
+        The readout factor's posterior and ``ln`` of it (0 where q is 0).
+    valence, log_num_states, origin_radius : float
+    edges : np.ndarray, shape (L,)
+        :data:`~social_affect.emotion.SECTOR_UPPER_EDGES_DEG`.
+
+    Returns
+    -------
+    h, a, radius, angle : float
+    label : int
+        Index into :data:`~social_affect.emotion.LABELS`; -1 for a non-finite angle.
+    """
+    n = q.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += q[i] * log_q[i]
+    else:
+        r = q[:8] * log_q[:8]
+        i = 8
+        while i < n - n % 8:
+            for j in range(8):
+                r[j] += q[i + j] * log_q[i + j]
+            i += 8
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for rest in range(i, n):
+            total += q[rest] * log_q[rest]
+    h = -total
+    a = 2.0 * h / log_num_states - 1.0
+    radius = np.hypot(valence, a)
+    angle = (np.arctan2(a, valence) * (180.0 / np.pi)) % 360.0
+    if angle >= 360.0 or radius < origin_radius:
+        angle = 0.0
+    if not np.isfinite(angle):
+        return h, a, radius, angle, -1
+    label = 0
+    for edge in edges:
+        if edge <= angle:
+            label += 1
+    return h, a, radius, angle, label % edges.shape[0]
 
 
 def agent_step(
@@ -187,7 +263,12 @@ def agent_step(
     -----
     The model's checks and tables are made once per model (:func:`_step_layout`,
     :func:`social_affect.planning.node_tables`); each step checks its prior and observation
-    and runs the recursion without re-checking what ``agent`` already guarantees.
+    and runs the recursion without re-checking what ``agent`` already guarantees. On the
+    search model the step is a few compiled calls with the bits of the numpy code they
+    replace: the posterior (:func:`~social_affect.inference.posterior_kernel`), the readout
+    (:func:`readout_kernel`) and the plan with the choice of move
+    (:func:`~social_affect.planning.fused.fused_step_kernel`); the stochastic choice's one
+    uniform draw is taken before planning.
     """
     if planner not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {planner!r}")
@@ -198,21 +279,27 @@ def agent_step(
             "population step"
         )
     layout = _step_layout(model, readout_modality, readout_factor)
-    joint, _ = posterior_and_evidence(model, prior, obs)
-    qs = marginals(joint)
+    prior, qs = posterior_marginals(model, prior, obs)
     readout = _readout(layout, prior, qs, obs)
-    marginal = None
-    if planner != "enumerate" and layout.recursion:
-        marginal = recursion_marginal(model, qs, agent.horizon, agent.gamma)
-    if marginal is None:  # enumeration, or an error for planner="recursion"
-        per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
-        marginal = per_factor[layout.controlled]
     if agent.selection == "deterministic":
-        action = best_control(marginal)
+        mode, draw = SELECT_BEST, 0.0
     elif not isinstance(rng, np.random.Generator):
         raise TypeError("stochastic selection needs rng=np.random.Generator")
+    else:  # the step's one draw, taken before planning (nothing else draws in between)
+        mode, draw = SELECT_DRAW, rng.random()
+    found = None
+    if planner != "enumerate" and layout.recursion:
+        found = recursion_choice(model, qs, agent.horizon, agent.gamma, mode, agent.alpha, draw)
+    if found is None:  # enumeration, or an error for planner="recursion"
+        per_factor = action_marginals(model, qs, agent.horizon, agent.gamma, method=planner)
+        marginal, action = per_factor[layout.controlled], -1
     else:
-        action = draw_control(marginal, agent.alpha, rng.random())
+        marginal, action = found
+    if action < 0:  # not chosen by the planner's kernel
+        if mode == SELECT_BEST:
+            action = best_control(marginal)
+        else:
+            action = draw_control(marginal, agent.alpha, draw)
     return AgentStep(qs=qs, readout=readout, marginal=marginal, action=action)
 
 
@@ -220,6 +307,12 @@ def next_prior(
     model: GenerativeModel, qs: Sequence[np.ndarray], action: int
 ) -> tuple[np.ndarray, ...]:
     """The prior for the next step: ``qs`` pushed through B under the chosen move."""
-    controlled = int(np.argmax(model.num_controls))
+    controlled = _controlled_factor(model)
     actions = [action if f == controlled else 0 for f in range(len(model.B))]
     return predict(model, qs, actions)
+
+
+@lru_cache(maxsize=64)
+def _controlled_factor(model: GenerativeModel) -> int:
+    """The factor with the most controls (the first of them), once per model."""
+    return int(np.argmax(model.num_controls))

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ..emotion import LABELS, ORIGIN_LABEL, ORIGIN_RADIUS
+from .columns import _arrow_lists, _compact, _content_key, _factorize, _has_duplicates
 
 K: int = len(LABELS)
 CHANCE: float = 1.0 / K
@@ -59,31 +60,6 @@ def _require(traces: pd.DataFrame, metric: str, columns: Sequence[str]) -> None:
         )
     if len(traces) == 0:
         raise ValueError(f"{metric} needs a non-empty trace table, got 0 rows")
-
-
-def _compact(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``np.unique(key, return_inverse=True, return_counts=True)`` for non-negative keys.
-
-    Counting into a table replaces the sort when the key range is not much larger than the
-    number of keys (the usual case: keys are products of small codes).
-    """
-    top = int(key.max()) + 1 if len(key) else 0
-    if top <= 4 * len(key) + 1024:
-        counts = np.bincount(key, minlength=top)
-        present = np.flatnonzero(counts)
-        lookup = np.zeros(top, dtype=np.int64)
-        lookup[present] = np.arange(len(present))
-        return present, lookup[key], counts[present]
-    keys, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
-    return keys, inverse.astype(np.int64), counts
-
-
-def _has_duplicates(key: np.ndarray) -> bool:
-    """Whether a non-negative key occurs more than once (counting, or sorting when sparse)."""
-    top = int(key.max()) + 1 if len(key) else 0
-    if top <= 4 * len(key) + 1024:
-        return bool(np.bincount(key, minlength=top).max(initial=0) > 1)
-    return len(np.unique(key)) < len(key)
 
 
 _SHARED: ContextVar[dict | None] = ContextVar("shared_index", default=None)
@@ -209,7 +185,7 @@ class _Index:
         self.traces = traces
         self.metric = metric
         self.rows = len(traces)
-        run_code, runs = pd.factorize(traces["run_id"], sort=False)
+        run_code, runs = _factorize(traces["run_id"])
         if (run_code < 0).any():
             raise ValueError(f"{metric}: column 'run_id' holds missing values")
         self.run_code = run_code.astype(np.int64, copy=False)
@@ -224,7 +200,7 @@ class _Index:
         self.t_span = int(self.t.max()) + 1
 
         condition = traces["condition" if "condition" in traces.columns else "scenario"]
-        cond_code, conds = pd.factorize(condition, sort=False)
+        cond_code, conds = _factorize(condition)
         if (cond_code < 0).any():
             raise ValueError(f"{metric}: the condition column holds missing values")
         first = np.full(self.num_runs, -1, dtype=np.int64)
@@ -237,7 +213,7 @@ class _Index:
         del mixed
         self.run_condition = np.asarray(conds, dtype=object)[first]
 
-        agent_code, names = pd.factorize(traces["agent"], sort=False)
+        agent_code, names = _factorize(traces["agent"])
         numbers = np.empty(len(names), dtype=np.int64)
         for i, name in enumerate(names):  # one per distinct agent name, not per row
             match = _AGENT_NAME.match(str(name))
@@ -330,14 +306,33 @@ class _Index:
             self._memo[key] = values
         return self._memo[key]
 
+    def by_columns(self, what: Any, columns: Sequence[str], compute: Callable[[], Any]) -> Any:
+        """``compute()``, once per index and, inside :func:`shared_index`, once per content
+        of ``columns``: another table holding the same column buffers (a copy of this one
+        with other columns relabelled, as ``DataFrame.assign`` makes) reuses the result.
+        Arrays in it are read-only."""
+        if what in self._memo:
+            return self._memo[what]
+        _require(self.traces, self.metric, columns)
+        shared = _SHARED.get()
+        key = None
+        if shared is not None:
+            parts = tuple(_content_key(self.traces[c]) for c in columns)
+            if all(part is not None for part in parts):
+                key = ("columns", what, parts)
+        if key is not None and key in shared:
+            result = shared[key][1]
+        else:
+            result = _frozen(compute())
+            if key is not None:  # the columns are held, so their buffers are not reused
+                shared[key] = ([self.traces[c] for c in columns], result)
+        self._memo[what] = result
+        return result
+
     @property
     def label(self) -> np.ndarray:
         """(rows,) label index into LABELS of the felt label (read-only)."""
-        if "label" not in self._memo:
-            codes = self._label()
-            codes.flags.writeable = False
-            self._memo["label"] = codes
-        return self._memo["label"]
+        return self.by_columns("label", ("label",), self._label)
 
     def lists(self, column: str, dtype, copy: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """:func:`_lists` of a column of this table, flattened once: (lengths, a fresh copy
@@ -345,29 +340,29 @@ class _Index:
         elements, which for an Arrow list column are its buffer, no copy at all)."""
         key = ("lists", column, np.dtype(dtype).str)
         if key not in self._memo:
-            lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
-            values.flags.writeable = False
-            for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
-                if np.array_equal(other, lengths):  # hold their equal lengths once
-                    lengths = other
-                    break
-            else:
-                lengths.flags.writeable = False
+
+            def flatten() -> tuple[np.ndarray, np.ndarray]:
+                lengths, values = _lists(self.traces, column, self.metric, dtype, fresh=False)
+                for other in self._memo.get("lengths", []):  # seen_* lists run in parallel:
+                    if other is lengths or np.array_equal(other, lengths):  # hold them once
+                        return other, values
                 self._memo.setdefault("lengths", []).append(lengths)
-            self._memo[key] = lengths, values
+                return lengths, values
+
+            self.by_columns(key, (column,), flatten)
         lengths, values = self._memo[key]
         return lengths, values.copy() if copy else values
 
     def _label(self) -> np.ndarray:
         _require(self.traces, self.metric, ("label",))
-        code, names = pd.factorize(self.traces["label"], use_na_sentinel=True)
+        code, names = _factorize(self.traces["label"])
         codes = np.append(_LABEL_INDEX.get_indexer(names), -1)[code]  # NaN -> -1 -> error
         if (codes < 0).any():
             bad = self.traces["label"].to_numpy()[codes < 0][0]
             raise ValueError(
                 f"{self.metric}: column 'label' holds {bad!r}; allowed labels are {list(LABELS)}"
             )
-        return codes.astype(np.int64, copy=False)
+        return codes.astype(np.int8)  # K labels fit a byte: the index holds one per row
 
     def node(self) -> np.ndarray:
         _require(self.traces, self.metric, ("node",))
@@ -376,21 +371,27 @@ class _Index:
             raise ValueError(f"{self.metric}: column 'node' must hold non-negative integers")
         return node.astype(np.int64, copy=False)
 
-    def global_agent(self, run: np.ndarray, number: np.ndarray, column: str) -> np.ndarray:
+    def global_agent(self, run: np.ndarray | None, number: np.ndarray, column: str) -> np.ndarray:
         """Agent codes of (run, agent number) pairs; a number not in the run is an error.
 
-        ``run`` is overwritten (it is a temporary of the caller's).
+        ``run`` is overwritten (it is a temporary of the caller's); None when the table has
+        one run (every pair is of run 0).
         """
         inside = (number >= 0) & (number < self._agent_span)
         if not inside.all():
             i = int(np.flatnonzero(~inside)[0])
             raise ValueError(
                 f"{self.metric}: column {column!r} names agent {int(number[i])}, which has no "
-                f"rows in run {self.run_ids[run[i]]!r}"
+                f"rows in run {self.run_ids[0 if run is None else run[i]]!r}"
             )
-        key = run
-        key *= self._agent_span
-        key += number
+        if run is None:
+            if self.num_runs != 1:
+                raise ValueError("global_agent: run is None but the table has several runs")
+            key = number  # run 0: the key is the number itself (read, never written)
+        else:
+            key = run
+            key *= self._agent_span
+            key += number
         top = self.num_runs * self._agent_span
         if top <= 4 * len(key) + 1024:
             lookup = np.full(top, -1, dtype=np.int64)
@@ -455,10 +456,7 @@ def _lists(
     _require(traces, metric, (column,))
     series = traces[column]
     if isinstance(series.dtype, pd.ArrowDtype) and hasattr(series, "list"):
-        lengths = series.list.len().to_numpy(dtype=np.int64, na_value=-1)
-        if (lengths < 0).any():
-            raise ValueError(f"{metric}: column {column!r} must hold a list in every row")
-        values = series.list.flatten().to_numpy(dtype=dtype)
+        lengths, values = _arrow_lists(series, column, metric, dtype)
         return lengths, values if values.flags.writeable or not fresh else values.copy()
     cells = series.to_numpy(dtype=object)
     try:
