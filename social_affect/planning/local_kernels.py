@@ -27,6 +27,11 @@ import numpy as np
 
 from ..jit import kernel
 
+_MEMO = 4
+"""How many recent (input, result) pairs a kernel keeps per row: a belief is its prior D
+reweighted at the few nodes an agent has evidence about, so most entries of a row repeat one
+of a handful of values, and an identical input gives identical bits."""
+
 
 @kernel
 def batch_is_safe(g, current, gamma, horizon, union_real, floor):
@@ -62,11 +67,27 @@ def plan_rows(
     weights = np.zeros(width)
     cur = np.empty(width)
     nxt = np.empty(width)
+    seen_g = np.empty(_MEMO)
+    seen_w = np.empty(_MEMO)
     for k in range(num_rows):
         c = current[k]
         low = g[k, : union_real[c]].min()
+        seen_g[:] = np.nan
+        next_slot = 0
         for m in range(union_real[c]):
-            weights[m] = np.exp((g[k, m] - low) * -gamma[k])
+            value = g[k, m]
+            slot = -1
+            if value != 0.0:  # (0.0 and -0.0 compare equal: never cached)
+                for i in range(_MEMO):
+                    if seen_g[i] == value:
+                        slot = i
+            if slot >= 0:
+                weights[m] = seen_w[slot]
+                continue
+            weights[m] = np.exp((value - low) * -gamma[k])
+            seen_g[next_slot] = value
+            seen_w[next_slot] = weights[m]
+            next_slot = (next_slot + 1) % _MEMO
         lowest = 1.0
         started = False
         for lev in range(longest - 1, 0, -1):
@@ -202,11 +223,24 @@ def node_efe_rows(belief, present, current, union, union_real, p, log_c, guard, 
     num_rows, width = out.shape
     slope = 2.0 * p - 1.0
     gap = log_c[0] - log_c[1]
+    seen_q = np.empty(_MEMO)
+    seen_g = np.empty(_MEMO)
+    next_slot = 0
     for k in range(num_rows):
         offset = (1.0 - p) * present[k]
         c = current[k]
+        seen_q[:] = np.nan  # a row's beliefs repeat a few values: their EFE is computed once
         for m in range(union_real[c]):
-            visible = belief[k, union[c, m]] * slope
+            q = belief[k, union[c, m]]
+            slot = -1
+            if q != 0.0:  # (0.0 and -0.0 compare equal: never cached)
+                for i in range(_MEMO):
+                    if seen_q[i] == q:
+                        slot = i
+            if slot >= 0:
+                out[k, m] = seen_g[slot]
+                continue
+            visible = q * slope
             visible += offset
             unseen = 1.0 - visible
             if guard:
@@ -215,7 +249,11 @@ def node_efe_rows(belief, present, current, union, union_real, p, log_c, guard, 
             else:
                 log_visible = np.log(visible)
                 log_unseen = np.log(unseen)
-            out[k, m] = (log_visible * visible + log_unseen * unseen) - visible * gap
+            value = (log_visible * visible + log_unseen * unseen) - visible * gap
+            out[k, m] = value
+            seen_q[next_slot] = q
+            seen_g[next_slot] = value
+            next_slot = (next_slot + 1) % _MEMO
         for m in range(union_real[c], width):  # the padding repeats the first node
             out[k, m] = out[k, 0]
 
