@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from local_graphs import ring_without_stay
 
-from social_affect.planning import NodeTables, Scratch, local_kernels, node_tables
+from social_affect.planning import Scratch, local_kernels, node_tables
 from social_affect.planning import local as local_module
 from social_affect.planning.local import (
     LocalStep,
@@ -21,29 +22,12 @@ from social_affect.scenarios import search_model
 from social_affect.spec import AgentSpec
 from social_affect.worlds import grid_world, random_world
 
-
-def _ring_without_stay(n: int) -> NodeTables:
-    """Two controls that always move: the levels are not prefixes of the union."""
-    next_state = np.stack([(np.arange(n) - 1) % n, (np.arange(n) + 1) % n], axis=1)
-    counts = np.zeros((n, n))
-    np.add.at(counts, (np.repeat(np.arange(n), 2), next_state.ravel()), 1.0)
-    return NodeTables(
-        factor=0,
-        likelihood=np.ones((1, n, 1)),
-        outcome_entropy=np.zeros((n, 1)),
-        utility=np.zeros((n, 1)),
-        next_state=next_state,
-        transition_counts=counts,
-        static_others=True,
-    )
-
-
 _TABLES = {
     "grid": lambda: node_tables(search_model(grid_world(7, 6), AgentSpec())),
     "random": lambda: node_tables(
         search_model(random_world(15, 0.2, np.random.default_rng(3)), AgentSpec())
     ),
-    "ring": lambda: _ring_without_stay(12),
+    "ring": lambda: ring_without_stay(12),
 }
 
 

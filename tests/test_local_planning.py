@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from local_graphs import ring_without_stay
 from reference_walk import walk_against_reference
 
 from social_affect.planning import (
-    NodeTables,
     enumerate_policies,
     expected_free_energy,
     expected_policy_efe,
@@ -28,27 +28,10 @@ from social_affect.spec import AgentSpec, Prior
 from social_affect.worlds import grid_world, random_world
 
 
-def _ring_without_stay(n: int) -> NodeTables:
-    """A directed-free ring whose two controls always move (no self-loops): R_l(c) alternate
-    in parity, so the levels are not prefixes of one another."""
-    next_state = np.stack([(np.arange(n) - 1) % n, (np.arange(n) + 1) % n], axis=1)
-    counts = np.zeros((n, n))
-    np.add.at(counts, (np.repeat(np.arange(n), 2), next_state.ravel()), 1.0)
-    return NodeTables(
-        factor=0,
-        likelihood=np.ones((1, n, 1)),
-        outcome_entropy=np.zeros((n, 1)),
-        utility=np.zeros((n, 1)),
-        next_state=next_state,
-        transition_counts=counts,
-        static_others=True,
-    )
-
-
 def _tables():
     grid = node_tables(search_model(grid_world(6, 6), AgentSpec()))
     rand = node_tables(search_model(random_world(15, 0.2, np.random.default_rng(3)), AgentSpec()))
-    return {"grid": grid, "random": rand, "ring": _ring_without_stay(12)}
+    return {"grid": grid, "random": rand, "ring": ring_without_stay(12)}
 
 
 def _reachable(counts: np.ndarray, start: int, moves: int) -> set[int]:

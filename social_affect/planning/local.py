@@ -390,13 +390,7 @@ def local_plan(
     num_rows = g.shape[0]
     values = np.empty((num_rows, step.layout.first.shape[1]))
     failed = np.zeros(num_rows, dtype=bool)
-    gamma, horizon = _row_parameters(gamma, horizon)
-    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
-    safe = _batch_is_safe(g[None], step, gamma, horizon)
-    local_kernels.plan_rows(
-        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
-        step.successor_counts, rescale, safe, values, failed,
-    )  # fmt: skip
+    _run_rows(local_kernels.plan_rows, g, g[None], step, gamma, horizon, (values, failed))
     return values, failed
 
 
@@ -476,14 +470,20 @@ def local_expectation(
     sets, num_rows = g.shape[:2]
     mean = np.empty((sets, num_rows))
     failed = np.zeros((sets, num_rows), dtype=bool)
-    gamma, horizon = _row_parameters(gamma, horizon)
-    rescale = num_rows > 0 and step.rescales(int(horizon.max()))
-    safe = _batch_is_safe(g, step, gamma, horizon)
-    local_kernels.expectation_rows(
-        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
-        step.successor_counts, rescale, safe, mean, failed,
-    )  # fmt: skip
+    _run_rows(local_kernels.expectation_rows, g, g, step, gamma, horizon, (mean, failed))
     return mean, failed
+
+
+def _run_rows(rows_kernel, g, batch, step, gamma, horizon, outputs) -> None:
+    """Call a row kernel of :mod:`.local_kernels` on ``g`` with the step's tables, the rows'
+    parameters, and the batch's rescale and safe tests (``batch``: ``g`` as (R, K, M))."""
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = batch.shape[1] > 0 and step.rescales(int(horizon.max()))
+    safe = _batch_is_safe(batch, step, gamma, horizon)
+    rows_kernel(
+        g, step.current, gamma, horizon, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, safe, *outputs,
+    )  # fmt: skip
 
 
 def local_expectation_numpy(

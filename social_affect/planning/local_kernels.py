@@ -28,7 +28,7 @@ import numpy as np
 from ..jit import kernel
 
 _MEMO = 4
-"""How many recent (input, result) pairs a kernel keeps per row: a belief is its prior D
+"""How many recent (belief, EFE) pairs :func:`node_efe_rows` keeps per row: a belief is its prior D
 reweighted at the few nodes an agent has evidence about, so most entries of a row repeat one
 of a handful of values, and an identical input gives identical bits."""
 
@@ -67,27 +67,11 @@ def plan_rows(
     weights = np.zeros(width)
     cur = np.empty(width)
     nxt = np.empty(width)
-    seen_g = np.empty(_MEMO)
-    seen_w = np.empty(_MEMO)
     for k in range(num_rows):
         c = current[k]
         low = g[k, : union_real[c]].min()
-        seen_g[:] = np.nan
-        next_slot = 0
         for m in range(union_real[c]):
-            value = g[k, m]
-            slot = -1
-            if value != 0.0:  # (0.0 and -0.0 compare equal: never cached)
-                for i in range(_MEMO):
-                    if seen_g[i] == value:
-                        slot = i
-            if slot >= 0:
-                weights[m] = seen_w[slot]
-                continue
-            weights[m] = np.exp((value - low) * -gamma[k])
-            seen_g[next_slot] = value
-            seen_w[next_slot] = weights[m]
-            next_slot = (next_slot + 1) % _MEMO
+            weights[m] = np.exp((g[k, m] - low) * -gamma[k])
         lowest = 1.0
         started = False
         for lev in range(longest - 1, 0, -1):
