@@ -454,6 +454,9 @@ def test_the_memory_estimate_bounds_a_measured_run(model, trackers):
         world={"graph": "ring", "graph_params": {"n": 600}, "observe_others": "everyone"},
         agents={"count": 40, "each": each, "tom": True, "tom_model": model},
     ).resolve(DEFAULT_CONDITION, {"world.steps": 2})
+    # once before measuring: the first run in a process loads (or compiles) the numba kernels,
+    # a one-off cost of the process that tracemalloc sees and the estimate does not count
+    run_table(resolved, 1)
     tracemalloc.start()
     try:
         run_table(resolved, 0)
