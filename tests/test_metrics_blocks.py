@@ -2,21 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
+from bench_metrics import bench
 
 from social_affect import metrics as M
 from social_affect.metrics import correlation, influence, mixing
-
-_SPEC = importlib.util.spec_from_file_location(
-    "bench_metrics", Path(__file__).parents[1] / "benchmarks" / "metrics.py"
-)
-bench = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(bench)
 
 AGENTS, STEPS, SIDE = 30, 25, 4
 

@@ -4,24 +4,16 @@ tables that hold the same columns."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pytest
+from bench_metrics import bench
 
 from social_affect import metrics as M
 from social_affect.metrics import correlation
 from social_affect.metrics.columns import _factorize
 from social_affect.metrics.index import _SHARED, _Index, _lists
-
-_SPEC = importlib.util.spec_from_file_location(
-    "bench_metrics", Path(__file__).parents[1] / "benchmarks" / "metrics.py"
-)
-bench = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(bench)
 
 
 @pytest.mark.parametrize(
