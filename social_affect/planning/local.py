@@ -35,7 +35,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import local_kernels
+from . import local_kernels, local_lanes
 from .reductions import last_axis_sum
 
 _SAFE_LOG_SCALE = 600.0
@@ -319,6 +319,16 @@ class LocalStep:
         return self.layout.first[self.current] + self._rows * self.sizes[0]
 
     @cached_property
+    def groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rows by current node, for :mod:`.local_lanes`: ``order`` (K,), the rows sorted
+        by current node (stably), and ``starts`` (G + 1,), where each of the G nodes that
+        some row is at begins in ``order`` (and the end)."""
+        order = np.argsort(self.current, kind="stable")
+        sizes = np.bincount(self.current)
+        starts = np.concatenate([[0], np.cumsum(sizes[sizes > 0])])
+        return order.astype(np.int64), starts.astype(np.int64)
+
+    @cached_property
     def first_counts(self) -> np.ndarray:
         """``T[c, s_d(c)]`` of each row's current node, (K, D)."""
         return self.successor_counts[self.current]
@@ -390,6 +400,18 @@ def local_plan(
     num_rows = g.shape[0]
     values = np.empty((num_rows, step.layout.first.shape[1]))
     failed = np.zeros(num_rows, dtype=bool)
+    _run_lanes(local_lanes.plan_lanes, g, step, gamma, horizon, (values, failed))
+    return values, failed
+
+
+def local_plan_rows(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_plan` by the row kernel (:func:`.local_kernels.plan_rows`), one row at a
+    time: the lanes kernel's results, bit for bit."""
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    values = np.empty((g.shape[0], step.layout.first.shape[1]))
+    failed = np.zeros(g.shape[0], dtype=bool)
     _run_rows(local_kernels.plan_rows, g, g[None], step, gamma, horizon, (values, failed))
     return values, failed
 
@@ -470,8 +492,31 @@ def local_expectation(
     sets, num_rows = g.shape[:2]
     mean = np.empty((sets, num_rows))
     failed = np.zeros((sets, num_rows), dtype=bool)
+    _run_lanes(local_lanes.expectation_lanes, g, step, gamma, horizon, (mean, failed))
+    return mean, failed
+
+
+def local_expectation_rows(
+    g: np.ndarray, step: LocalStep, gamma: np.ndarray, horizon: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`local_expectation` by the row kernel (:func:`.local_kernels.expectation_rows`):
+    the lanes kernel's results, bit for bit."""
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    mean = np.empty(g.shape[:2])
+    failed = np.zeros(g.shape[:2], dtype=bool)
     _run_rows(local_kernels.expectation_rows, g, g, step, gamma, horizon, (mean, failed))
     return mean, failed
+
+
+def _run_lanes(lanes_kernel, g, step, gamma, horizon, outputs) -> None:
+    """Call a kernel of :mod:`.local_lanes` on ``g`` with the step's groups and tables, the
+    rows' parameters, the batch's rescale test and the underflow floor."""
+    gamma, horizon = _row_parameters(gamma, horizon)
+    rescale = step.num_rows > 0 and step.rescales(int(horizon.max()))
+    lanes_kernel(
+        g, step.current, gamma, horizon, *step.groups, *step.layout.packed, step.layout.first,
+        step.successor_counts, rescale, _SAFE_LOG_FLOOR, *outputs,
+    )  # fmt: skip
 
 
 def _run_rows(rows_kernel, g, batch, step, gamma, horizon, outputs) -> None:
