@@ -3,6 +3,8 @@ kernels (planning.local_kernels): the same operations per row, so the same bits.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from local_graphs import ring_without_stay
@@ -37,9 +39,12 @@ def _crowded_case(name: str, seed: int, count: int = 90, longest: int = 4):
     layout = build_layout(tables.successors, tables.successor_counts, longest, tables.num_states)
     rng = np.random.default_rng(seed)
     crowded = rng.choice(tables.num_states, size=3, replace=False)
-    current = np.where(
-        rng.random(count) < 0.7, rng.choice(crowded, size=count), rng.integers(0, 10**6, count)
-    ) % tables.num_states
+    current = (
+        np.where(
+            rng.random(count) < 0.7, rng.choice(crowded, size=count), rng.integers(0, 10**6, count)
+        )
+        % tables.num_states
+    )
     step = LocalStep(layout, current, tables.successor_counts, tables.log_largest_row_sum)
     levels = rng.normal(size=(count, 3)) * 0.7
     picks = rng.integers(0, 3, size=(count, tables.num_states))
@@ -100,6 +105,6 @@ def test_groups_are_the_rows_by_current_node():
     assert sorted(order) == list(range(25))
     nodes = step.current[order]
     assert (np.diff(nodes) >= 0).all()
-    for a, b in zip(starts[:-1], starts[1:], strict=True):
+    for a, b in itertools.pairwise(starts):
         assert b > a and (nodes[a:b] == nodes[a]).all() and (np.diff(order[a:b]) > 0).all()
     assert starts[-1] == 25 and len(starts) == np.unique(step.current).size + 1

@@ -22,10 +22,13 @@ marginal and is added back to ``q_pi · G``), so the best reachable node has wei
 
 :func:`local_plan` gives the first-action values (:func:`.recursion.plan_rows`'s ``values``);
 :func:`local_expectation` gives ``q_pi · G`` by the pair (Z, Y) of :mod:`.expectation`. Both
-report the rows whose Z underflowed, for the caller to recompute in log space. Both run row
-by row in the kernels of :mod:`.local_kernels`, which read the layout's tables by current node
-(:attr:`LocalLayout.packed`); :func:`local_plan_numpy` and :func:`local_expectation_numpy`, by
-whole-batch numpy passes over :class:`LocalStep`'s gathers, are their references.
+report the rows whose Z underflowed, for the caller to recompute in log space. Both run in
+the kernels of :mod:`.local_lanes`, which take the rows at one current node together
+(:attr:`LocalStep.groups`) and read the layout's tables by that node
+(:attr:`LocalLayout.packed`). Their references: :func:`local_plan_rows` and
+:func:`local_expectation_rows`, one row at a time in :mod:`.local_kernels` (the same bits),
+and :func:`local_plan_numpy` and :func:`local_expectation_numpy`, by whole-batch numpy passes
+over :class:`LocalStep`'s gathers (equal to 1e-12).
 """
 
 from __future__ import annotations

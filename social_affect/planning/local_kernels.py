@@ -6,6 +6,9 @@ time: the numpy versions in :mod:`.local` gather every row's level into (K, M_l)
 pass over them once per successor column and per level, where a kernel keeps one row's
 levels (a few dozen doubles) in cache. They read the layout's tables by each row's current
 node (:meth:`.local.LocalLayout.packed`), so a batch needs no gather indices of its own.
+The population step plans with :mod:`.local_lanes`, which does the plan's and ``q_pi · G``'s
+operations of these kernels for the rows at one node together; :func:`plan_rows` and
+:func:`expectation_rows` are its references (:func:`.local.local_plan_rows`).
 
 What is kept exactly, as the references have it:
 
