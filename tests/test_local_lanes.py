@@ -63,6 +63,7 @@ def _assert_same_bits(g, step, gamma, horizon):
     ):
         got, expected = lanes(batch, step, gamma, horizon), rows(batch, step, gamma, horizon)
         for a, b in zip(got, expected, strict=True):
+            assert a.dtype == b.dtype
             np.testing.assert_array_equal(a, b)
 
 

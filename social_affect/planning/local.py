@@ -400,11 +400,12 @@ def local_plan(
     failed : np.ndarray, shape (K,), bool
     """
     g = np.ascontiguousarray(g, dtype=np.float64)
-    num_rows = g.shape[0]
-    values = np.empty((num_rows, step.layout.first.shape[1]))
-    failed = np.zeros(num_rows, dtype=bool)
-    _run_lanes(local_lanes.plan_lanes, g, step, gamma, horizon, (values, failed))
-    return values, failed
+    values = np.empty((g.shape[0], step.layout.first.shape[1]))
+    if g.shape[0] == 0:
+        return values, np.zeros(0, dtype=bool)
+    lowest = np.empty(g.shape[0])
+    safe = _run_lanes(local_lanes.plan_lanes, g, step, gamma, horizon, (values, lowest))
+    return values, ~(lowest > 0.0) & (not safe)
 
 
 def local_plan_rows(
@@ -492,11 +493,13 @@ def local_expectation(
     failed : np.ndarray, shape (R, K), bool
     """
     g = np.ascontiguousarray(g, dtype=np.float64)
-    sets, num_rows = g.shape[:2]
-    mean = np.empty((sets, num_rows))
-    failed = np.zeros((sets, num_rows), dtype=bool)
-    _run_lanes(local_lanes.expectation_lanes, g, step, gamma, horizon, (mean, failed))
-    return mean, failed
+    mean, lowest = np.empty(g.shape[:2]), np.empty(g.shape[:2])
+    if g.shape[1] == 0:
+        return mean, np.zeros(g.shape[:2], dtype=bool)
+    sure = np.empty(g.shape[:2], dtype=bool)  # Z_0 > 0 and Y_0 / Z_0 finite
+    outputs = (mean, lowest, sure)
+    safe = _run_lanes(local_lanes.expectation_lanes, g, step, gamma, horizon, outputs)
+    return mean, (~(lowest > 0.0) & (not safe)) | ~sure
 
 
 def local_expectation_rows(
@@ -511,15 +514,18 @@ def local_expectation_rows(
     return mean, failed
 
 
-def _run_lanes(lanes_kernel, g, step, gamma, horizon, outputs) -> None:
+def _run_lanes(lanes_kernel, g, step, gamma, horizon, outputs) -> bool:
     """Call a kernel of :mod:`.local_lanes` on ``g`` with the step's groups and tables, the
-    rows' parameters, the batch's rescale test and the underflow floor."""
+    rows' parameters and the batch's rescale test; returns whether the batch is safe (no row
+    is then tested for underflow)."""
     gamma, horizon = _row_parameters(gamma, horizon)
-    rescale = step.num_rows > 0 and step.rescales(int(horizon.max()))
-    lanes_kernel(
-        g, step.current, gamma, horizon, *step.groups, *step.layout.packed, step.layout.first,
-        step.successor_counts, rescale, _SAFE_LOG_FLOOR, *outputs,
+    rescale = step.rescales(int(horizon.max()))
+    sizes = step.layout.union_sizes
+    wmin = lanes_kernel(
+        g, step.current, gamma, horizon, *step.groups, *step.layout.packed[:7], sizes,
+        step.layout.first, step.successor_counts, rescale, *outputs,
     )  # fmt: skip
+    return bool(horizon.max() * wmin > _SAFE_LOG_FLOOR)
 
 
 def _run_rows(rows_kernel, g, batch, step, gamma, horizon, outputs) -> None:

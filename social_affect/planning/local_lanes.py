@@ -11,10 +11,13 @@ Every lane does the operations of its row in :mod:`.local_kernels`, in the same 
 (successor columns left to right; no reassociation, no fused multiply-add), so the results are
 theirs bit for bit; the tests compare them with the row kernels and the numpy references.
 
-The batch's safe test (``longest * min(-gamma (g - min g)) > floor`` over every row and
-belief, :func:`.local_kernels.batch_is_safe`) is taken in the same pass that computes the
-weights: each lane tracks its smallest Z on every level, and the underflow test applies it
-only when the whole batch turned out unsafe, which is what the row kernels report.
+A group's weights ``exp(-gamma (g - min g))`` are computed into a small (M, lanes) buffer as
+the group starts, and in the same pass the batch's safe test (``longest * min(-gamma (g -
+min g)) > floor`` over every row and belief, :func:`.local_kernels.batch_is_safe`): each
+kernel returns that minimum and each row's smallest Z on every level, and the caller applies
+the underflow test only when the whole batch turned out unsafe, as the row kernels do. A
+lane's recursion starts from ``Z = 1`` (and ``Y = 0``) where the row kernels start from the
+weights themselves: ``w * 1.0`` is ``w``, and ``w s + 0.0`` is ``w s`` (never -0.0: w, s >= 0).
 """
 
 from __future__ import annotations
@@ -27,29 +30,22 @@ from ..jit import kernel
 @kernel
 def plan_lanes(
     g, current, gamma, horizon, order, starts, pos, pos_off, succ, cnt, succ_off, sizes, real,
-    union_real, first, first_counts, rescale, floor, values, failed,
+    union_real, first, first_counts, rescale, values, lowest,
 ):  # fmt: skip
-    """:func:`.local_kernels.plan_rows`'s ``values`` (K, D) and ``failed`` (K,) from the
-    per-node EFE ``g`` (K, M), the rows taken by current node (``order``, group ``starts``)."""
-    num_rows, width = g.shape
-    num_succ = first.shape[1]
-    if num_rows == 0:
-        return
-    longest = horizon.max()
+    """:func:`.local_kernels.plan_rows`'s ``values`` (K, D) from the per-node EFE ``g``
+    (K, M), the rows taken by current node (``order``, group ``starts``); each row's smallest
+    Z (K,) (NaN if one is), and returns ``min(-gamma (g - min g))`` over the batch."""
+    width, num_succ, longest = g.shape[1], first.shape[1], horizon.max()
     lanes = np.diff(starts).max()
-    weights = np.zeros((width, lanes))
-    cur = np.empty((width, lanes))
-    nxt = np.empty((width, lanes))
-    lowest = np.empty(lanes)
+    weights, cur, nxt = np.zeros((width, lanes)), np.empty((width, lanes)), np.empty((width, lanes))
     wmin = np.inf
     for grp in range(starts.size - 1):
         a, count = starts[grp], starts[grp + 1] - starts[grp]
         c = current[order[a]]
         for lane in range(count):
             k = order[a + lane]
-            low = g[k, : union_real[c]].min()
-            k0 = k1 = np.nan  # the last two distinct w and their exps
-            e0 = e1 = 0.0
+            low, lowest[k] = g[k, : union_real[c]].min(), 1.0
+            k0, k1, e0, e1 = np.nan, np.nan, 0.0, 0.0  # the last two distinct w, their exps
             for m in range(union_real[c]):
                 w = (g[k, m] - low) * -gamma[k]
                 if not w >= wmin:  # smaller, or NaN (which stays): batch_is_safe's test
@@ -61,17 +57,13 @@ def plan_lanes(
                 else:
                     k1, e1, k0, e0 = k0, e0, w, np.exp(w)
                     weights[m, lane] = e0
-            lowest[lane] = 1.0
+        cur[: real[longest - 1, c], :count] = 1.0
         for lev in range(longest - 1, -1, -1):
             base = pos_off[lev] + c * sizes[lev]
             for m in range(real[lev, c]):  # values at level lev + 1
                 at = pos[base + m]
-                if lev < longest - 1:
-                    for lane in range(count):
-                        nxt[m, lane] = weights[at, lane] * cur[m, lane]
-                else:
-                    for lane in range(count):
-                        nxt[m, lane] = weights[at, lane]
+                for lane in range(count):
+                    nxt[m, lane] = weights[at, lane] * cur[m, lane]
             if lev == 0:
                 break
             size = real[lev - 1, c]
@@ -89,87 +81,71 @@ def plan_lanes(
                 top = cur[:size, lane].max()
                 for m in range(size):
                     cur[m, lane] /= top
-            for m in range(size):
-                for lane in range(count):
-                    if not cur[m, lane] >= lowest[lane]:
-                        lowest[lane] = cur[m, lane] if lowest[lane] == lowest[lane] else np.nan
             for lane in range(count):
-                if horizon[order[a + lane]] <= lev:
+                k = order[a + lane]
+                for m in range(size):
+                    if not cur[m, lane] >= lowest[k]:
+                        lowest[k] = cur[m, lane] if lowest[k] == lowest[k] else np.nan
+                if horizon[k] <= lev:
                     cur[:size, lane] = 1.0
         for lane in range(count):
             k = order[a + lane]
-            least = lowest[lane]
             for d in range(num_succ):
                 values[k, d] = nxt[first[c, d], lane]
-                if not values[k, d] >= least:
-                    least = values[k, d] if least == least else least
+                if not values[k, d] >= lowest[k]:
+                    lowest[k] = values[k, d] if lowest[k] == lowest[k] else np.nan
             total = values[k, 0] * first_counts[c, 0]
             for d in range(1, num_succ):
                 total += values[k, d] * first_counts[c, d]
-            for d in range(num_succ):
-                values[k, d] /= total
-            failed[k] = not least > 0.0
-    if longest * wmin > floor:  # the batch is safe: no row is tested for underflow
-        failed[:] = False
+            values[k] /= total
+    return wmin
 
 
 @kernel
 def expectation_lanes(
     g, current, gamma, horizon, order, starts, pos, pos_off, succ, cnt, succ_off, sizes, real,
-    union_real, first, first_counts, rescale, floor, mean, failed,
+    union_real, first, first_counts, rescale, mean, lowest, sure,
 ):  # fmt: skip
-    """:func:`.local_kernels.expectation_rows`'s ``mean`` (R, K) and ``failed`` (R, K) from R
-    per-node EFEs ``g`` (R, K, M): the lanes of a group are its rows times the R beliefs."""
-    sets, num_rows, width = g.shape
-    num_succ = first.shape[1]
-    if num_rows == 0:
-        return
-    longest = horizon.max()
-    lanes = sets * np.diff(starts).max()
+    """:func:`.local_kernels.expectation_rows`'s ``mean`` (R, K) from R per-node EFEs ``g``
+    (R, K, M), a group's lanes its rows times the R beliefs; each entry's smallest Z on the
+    levels (R, K) (NaN if one is), ``sure`` (R, K): ``Z_0 > 0`` and ``Y_0 / Z_0`` finite; and
+    returns ``min(-gamma (g - min g))`` over the batch."""
+    sets, width = g.shape[0], g.shape[2]
+    num_succ, longest, lanes = first.shape[1], horizon.max(), sets * np.diff(starts).max()
     weights, shifted = np.zeros((width, lanes)), np.zeros((width, lanes))
-    z, y = np.zeros((width, lanes)), np.zeros((width, lanes))
-    vz, vy = np.zeros((width, lanes)), np.zeros((width, lanes))
-    low, lowest, row = np.empty(lanes), np.empty(lanes), np.empty(lanes, dtype=np.int64)
-    sure = np.empty((sets, num_rows), dtype=np.bool_)  # z0 > 0 and y0 / z0 finite
-    wmin = np.inf
+    z, y = np.empty((width, lanes)), np.empty((width, lanes))
+    vz, vy = np.empty((width, lanes)), np.empty((width, lanes))
+    low, least, wmin = np.empty(lanes), np.empty(lanes), np.inf
     for grp in range(starts.size - 1):
         a, n = starts[grp], starts[grp + 1] - starts[grp]
         c, count = current[order[a]], sets * n
         for lane in range(count):
             r, k = lane // n, order[a + lane % n]
-            row[lane] = k
             lo = low[lane] = g[r, k, : union_real[c]].min()
-            k0 = k1 = np.nan  # the last two distinct w and their exps
-            e0 = e1 = 0.0
+            k0, k1, e0, e1 = np.nan, np.nan, 0.0, 0.0  # as in plan_lanes
             for m in range(union_real[c]):
-                s = g[r, k, m] - lo
-                shifted[m, lane] = s
+                s = shifted[m, lane] = g[r, k, m] - lo
                 w = s * -gamma[k]
                 if not w >= wmin:
                     wmin = w if wmin == wmin else wmin
-                if w == k0:  # a row repeats a few values: exp(w) of one is its bits
+                if w == k0:
                     weights[m, lane] = e0
                 elif w == k1:
                     weights[m, lane] = e1
                 else:
                     k1, e1, k0, e0 = k0, e0, w, np.exp(w)
                     weights[m, lane] = e0
-            lowest[lane] = 1.0
+        z[: real[longest - 1, c], :count], y[: real[longest - 1, c], :count] = 1.0, 0.0
+        least[:count] = 1.0
         for lev in range(longest, 0, -1):
             base = pos_off[lev - 1] + c * sizes[lev - 1]
             for m in range(real[lev - 1, c]):  # the values at level lev
                 at = pos[base + m]
-                if lev < longest:
-                    for lane in range(count):
-                        w = weights[at, lane]
-                        v = w * z[m, lane]
-                        vz[m, lane] = v
-                        vy[m, lane] = v * shifted[at, lane] + w * y[m, lane]
-                else:
-                    for lane in range(count):
-                        w = weights[at, lane]
-                        vz[m, lane] = w
-                        vy[m, lane] = w * shifted[at, lane]
+                for lane in range(count):
+                    w = weights[at, lane]
+                    v = w * z[m, lane]
+                    vz[m, lane] = v
+                    vy[m, lane] = v * shifted[at, lane] + w * y[m, lane]
             if lev == 1:
                 break
             size = real[lev - 2, c]
@@ -178,8 +154,7 @@ def expectation_lanes(
                 j = base + m * num_succ
                 s, t = succ[j], cnt[j]  # locals: the stores below cannot move them
                 for lane in range(count):
-                    z[m, lane] = vz[s, lane] * t
-                    y[m, lane] = vy[s, lane] * t
+                    z[m, lane], y[m, lane] = vz[s, lane] * t, vy[s, lane] * t
                 for d in range(1, num_succ):
                     s, t = succ[j + d], cnt[j + d]
                     for lane in range(count):
@@ -187,29 +162,23 @@ def expectation_lanes(
                         y[m, lane] += vy[s, lane] * t
             for lane in range(count * rescale):
                 top = z[:size, lane].max()
-                for m in range(size):
-                    z[m, lane] /= top
-                    y[m, lane] /= top
+                z[:size, lane], y[:size, lane] = z[:size, lane] / top, y[:size, lane] / top
             for m in range(size):
                 for lane in range(count):
-                    if not z[m, lane] >= lowest[lane]:
-                        lowest[lane] = z[m, lane] if lowest[lane] == lowest[lane] else np.nan
+                    if not z[m, lane] >= least[lane]:
+                        least[lane] = z[m, lane] if least[lane] == least[lane] else np.nan
             for lane in range(count):
-                if horizon[row[lane]] <= lev - 1:  # this row's recursion has not started
-                    z[:size, lane] = 1.0
-                    y[:size, lane] = 0.0
+                if horizon[order[a + lane % n]] <= lev - 1:  # this row has not started
+                    z[:size, lane], y[:size, lane] = 1.0, 0.0
         for lane in range(count):
-            r, k = lane // n, row[lane]
-            z0 = vz[first[c, 0], lane] * first_counts[c, 0]
-            y0 = vy[first[c, 0], lane] * first_counts[c, 0]
+            r, k = lane // n, order[a + lane % n]
+            z0, y0 = (
+                vz[first[c, 0], lane] * first_counts[c, 0],
+                vy[first[c, 0], lane] * first_counts[c, 0],
+            )
             for d in range(1, num_succ):
                 z0 += vz[first[c, d], lane] * first_counts[c, d]
                 y0 += vy[first[c, d], lane] * first_counts[c, d]
-            value = y0 / z0
-            mean[r, k] = value + horizon[k] * low[lane]
-            failed[r, k] = not lowest[lane] > 0.0
-            sure[r, k] = z0 > 0.0 and np.isfinite(value)
-    safe = longest * wmin > floor
-    for r in range(sets):
-        for k in range(num_rows):
-            failed[r, k] = (failed[r, k] and not safe) or not sure[r, k]
+            mean[r, k] = y0 / z0 + horizon[k] * low[lane]
+            lowest[r, k], sure[r, k] = least[lane], z0 > 0.0 and np.isfinite(y0 / z0)
+    return wmin
