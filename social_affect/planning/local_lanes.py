@@ -18,6 +18,9 @@ kernel returns that minimum and each row's smallest Z on every level, and the ca
 the underflow test only when the whole batch turned out unsafe, as the row kernels do. A
 lane's recursion starts from ``Z = 1`` (and ``Y = 0``) where the row kernels start from the
 weights themselves: ``w * 1.0`` is ``w``, and ``w s + 0.0`` is ``w s`` (never -0.0: w, s >= 0).
+A belief repeats a few values over a row's nodes (its prior, reweighted where the agent has
+evidence), so each row keeps its last two distinct exponents and their ``exp``: the same bits
+for about one ``exp`` in ten (on the benchmark's grid, 2.2 distinct values in 28 nodes).
 """
 
 from __future__ import annotations
