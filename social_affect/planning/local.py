@@ -519,13 +519,13 @@ def _run_lanes(lanes_kernel, g, step, gamma, horizon, outputs) -> bool:
     rows' parameters and the batch's rescale test; returns whether the batch is safe (no row
     is then tested for underflow)."""
     gamma, horizon = _row_parameters(gamma, horizon)
-    rescale = step.rescales(int(horizon.max()))
+    longest = int(horizon.max())
     sizes = step.layout.union_sizes
     wmin = lanes_kernel(
         g, step.current, gamma, horizon, *step.groups, *step.layout.packed[:7], sizes,
-        step.layout.first, step.successor_counts, rescale, *outputs,
+        step.layout.first, step.successor_counts, step.rescales(longest), *outputs,
     )  # fmt: skip
-    return bool(horizon.max() * wmin > _SAFE_LOG_FLOOR)
+    return bool(longest * wmin > _SAFE_LOG_FLOOR)
 
 
 def _run_rows(rows_kernel, g, batch, step, gamma, horizon, outputs) -> None:
