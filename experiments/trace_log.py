@@ -28,6 +28,7 @@ import numpy as np
 import pyarrow as pa
 
 from social_affect.emotion import LABELS
+from social_affect.jit import kernel
 from social_affect.population import Seen
 from social_affect.temporal import TEMPORAL_EMOTIONS, temporal_codes
 from social_affect.traces import COLUMN_TYPES, MULTI_AGENT_COLUMNS, MULTI_AGENT_SCHEMA, run_id
@@ -80,10 +81,11 @@ class TraceLog:
         self._ints = {name: np.empty((steps, b), dtype=np.int64) for name in _INTS}
         self._floats = {name: np.empty((steps, b), dtype=np.float64) for name in _FLOATS}
         self._counts = np.zeros((steps, b), dtype=np.int64)  # labels seen per (t, agent)
+        self._pairs = _PairStore(steps)
         sizes = {group.num_states for group in population.groups}
         self.q = np.empty((b, steps, sizes.pop())) if len(sizes) == 1 else None
         self.q_rows: list[list[np.ndarray]] = []  # per step, one row per agent, when S differs
-        self.seen: list[dict[str, np.ndarray]] = []  # per step: the pairs, observer-sorted
+        self.seen: list[dict[str, Any]] = []  # per step: the pairs, observer-sorted (packed)
 
     # (b, T) views of the (T, b) step rows, for the assembly
     @property
@@ -128,19 +130,7 @@ class TraceLog:
         for name in _FLOATS:
             self._floats[name][t] = getattr(result, name)
         self._record_beliefs(t, result)
-        observer = np.asarray(seen.observer, dtype=np.int64)
-        pairs = {
-            "observer": observer,
-            "sender": np.asarray(seen.sender, dtype=np.int64),
-            "label": np.asarray(seen.label, dtype=np.int64),
-            "node": np.asarray(seen.node, dtype=np.int64),
-            "prob": np.asarray(result.seen_label_prob, dtype=np.float64),
-        }
-        if observer.size > 1 and np.any(observer[1:] < observer[:-1]):
-            order = np.argsort(observer, kind="stable")  # keeps each observer's sender order
-            pairs = {key: values[order] for key, values in pairs.items()}
-        self._counts[t] = np.bincount(pairs["observer"], minlength=len(self.names))
-        self.seen.append(pairs)
+        self.seen.append(self._pairs.add(t, seen, result.seen_label_prob, self._counts[t]))
         self.t = t + 1
 
     def _record_beliefs(self, t: int, result: Any) -> None:
@@ -244,7 +234,7 @@ class TraceLog:
         rows_start = start[:-1].reshape(counts.shape)
         for t, pairs in enumerate(self.seen):
             seen_t = self.counts[:, t]  # every pair of step t, a dropped row's too
-            if not pairs["observer"].size:
+            if not pairs["size"]:
                 continue
             first = np.cumsum(seen_t) - seen_t  # where each observer's pairs begin in step t
             dest = np.repeat(rows_start[:, t] - first, seen_t) + np.arange(seen_t.sum())
@@ -252,12 +242,113 @@ class TraceLog:
             if kept is not None:
                 dest = dest[kept]
             for column, key, _ in _SEEN:
-                out[column][dest] = pairs[key] if kept is None else pairs[key][kept]
+                values = pairs[key]
+                if values is None:  # no label of the step was read with ToM
+                    out[column][dest] = np.nan
+                else:
+                    out[column][dest] = values if kept is None else values[kept]
         lengths = counts.ravel()[keep2.ravel()]
         return {
             column: _list(lengths, out[column], MULTI_AGENT_COLUMNS[column].value_type)
             for column, _, _ in _SEEN
         }
+
+
+# the packed dtype of each stored pair column; a step whose values do not fit keeps int64
+_PACKED = {"sender": np.int32, "label": np.int8, "node": np.int32, "prob": np.float64}
+
+
+class _PairStore:
+    """Every step's seen pairs, packed into a few large buffers (no per-step allocation).
+
+    The log keeps the pairs of all T steps until assembly; kept as each step's own int64
+    arrays they are 40 bytes a pair of fresh memory every step. Here each step's pairs are
+    copied, in one kernel pass (:func:`_pack_pairs`), into the free end of a chunk: senders
+    and nodes as int32, labels as int8 (exact: the pass checks that every value fits, else
+    the step keeps int64 copies), and ToM's probabilities only when some are not NaN. The
+    observer column is not kept: the pass counts each observer's pairs into the step's row
+    of the log's counts, which is all the assembly needs (the pairs are observer-sorted).
+    A chunk holds ``pairs of the step x steps left`` pairs (at least :data:`_MIN_CHUNK`), so
+    a run of steps of similar size fills about one.
+    """
+
+    def __init__(self, steps: int) -> None:
+        self.steps = steps
+        self.chunk: dict[str, np.ndarray] = {}
+        self.used = 0
+
+    def add(self, t: int, seen: Seen, prob: Any, counts: np.ndarray) -> dict[str, Any]:
+        """Pack step ``t``'s pairs (observer-sorted first if need be); fill ``counts`` (b,),
+        zeros on entry, with each observer's number of pairs; the packed columns as views."""
+        columns = {
+            "observer": np.ascontiguousarray(seen.observer, dtype=np.int64),
+            "sender": np.ascontiguousarray(seen.sender, dtype=np.int64),
+            "label": np.ascontiguousarray(seen.label, dtype=np.int64),
+            "node": np.ascontiguousarray(seen.node, dtype=np.int64),
+            "prob": np.ascontiguousarray(prob, dtype=np.float64),
+        }
+        m = columns["observer"].shape[0]
+        if m == 0:
+            return {"size": 0}
+        observer = columns["observer"]
+        if observer.min() < 0 or observer.max() >= counts.shape[0]:
+            raise ValueError(f"seen.observer must lie in 0..{counts.shape[0] - 1}, got {observer}")
+        if self.used + m > self.chunk.get("sender", _NO_PAIRS).shape[0]:
+            size = max(m * (self.steps - t), _MIN_CHUNK)
+            self.chunk = {key: np.empty(size, dtype=dtype) for key, dtype in _PACKED.items()}
+            self.used = 0
+        span = slice(self.used, self.used + m)
+        out = {key: chunk[span] for key, chunk in self.chunk.items()}
+        packed = (out["sender"], out["label"], out["node"])
+        status = _pack_pairs(*columns.values(), counts, *packed)
+        if status & _UNSORTED:  # keep each observer's sender order
+            order = np.argsort(observer, kind="stable")
+            columns = {key: values[order] for key, values in columns.items()}
+            counts[:] = 0
+            status = _pack_pairs(*columns.values(), counts, *packed)
+        self.used += m
+        if status & _WIDE:  # some value does not fit its packed dtype: int64 copies
+            out.update({key: columns[key].copy() for key in ("sender", "label", "node")})
+        if status & _READ:
+            out["prob"][:] = columns["prob"]
+        else:  # the chunk's memory is left untouched
+            out["prob"] = None
+        return {"size": m, **out}
+
+
+_NO_PAIRS = np.empty(0)
+_MIN_CHUNK = 4096  # pairs
+_UNSORTED, _WIDE, _READ = 1, 2, 4
+""":func:`_pack_pairs`'s status bits: observers out of order (nothing else is valid), a
+value too wide for its packed dtype, a probability that is not NaN."""
+
+
+@kernel
+def _pack_pairs(
+    observer, sender, label, node, prob, counts, sender_out, label_out, node_out
+):  # pragma: no cover
+    """Count each observer's pairs into ``counts`` and copy the integer columns into the
+    packed ``*_out`` arrays (int32, int8, int32); the status bits of :data:`_UNSORTED`,
+    :data:`_WIDE` and :data:`_READ`. ``observer`` must lie in ``0..len(counts) - 1``."""
+    status = 0
+    last = observer[0]
+    for p in range(observer.shape[0]):
+        o = observer[p]
+        if o < last:
+            return _UNSORTED
+        last = o
+        counts[o] += 1
+        s, k, w = sender[p], label[p], node[p]
+        if s < -2147483648 or s > 2147483647 or k < -128 or k > 127:
+            status |= _WIDE
+        if w < -2147483648 or w > 2147483647:
+            status |= _WIDE
+        sender_out[p] = s
+        label_out[p] = k
+        node_out[p] = w
+        if prob[p] == prob[p]:
+            status |= _READ
+    return status
 
 
 def _at(values: np.ndarray, keep: np.ndarray) -> np.ndarray:

@@ -154,3 +154,71 @@ def test_no_step_gives_the_empty_table():
     population, b = _population([4])
     log = TraceLog(population, [f"agent_{i}" for i in range(b)], 3, IDENTITY, False)
     assert log.table().equals(MULTI_AGENT_SCHEMA.empty_table())
+
+
+def _log_steps(steps, population, b, horizon=None):
+    names = [f"agent_{i}" for i in range(b)]
+    log = TraceLog(population, names, horizon or len(steps), IDENTITY, False)
+    for s in steps:
+        log.record(s["present"], s["nodes"], s["visible"], s["seen"], s["result"], s["display"])
+    return log.table(), _reference(steps, names, False)
+
+
+@pytest.mark.parametrize("min_chunk", [1, 7, 4096])
+def test_packed_pairs_over_many_chunks_equal_the_row_by_row_assembly(monkeypatch, min_chunk):
+    """Small chunks make later, larger steps start new ones: the assembly reads every chunk."""
+    import experiments.trace_log as trace_log
+
+    monkeypatch.setattr(trace_log, "_MIN_CHUNK", min_chunk)
+    rng = np.random.default_rng(min_chunk)
+    population, b = _population([5])
+    steps = [_step(rng, population, b, t) for t in range(6)]
+    table, expected = _log_steps(steps, population, b)
+    assert table.equals(expected)
+
+
+def test_values_too_wide_to_pack_and_steps_without_tom_are_kept_exactly():
+    """Senders and nodes beyond int32 and labels of any int64 keep their int64 values; an
+    all-NaN step of probabilities gives NaN lists of the right lengths."""
+    rng = np.random.default_rng(11)
+    population, b = _population([4])
+    steps = [_step(rng, population, b, t) for t in range(4)]
+    for s in steps:
+        s["seen"] = Seen(
+            observer=np.sort(s["seen"].observer),
+            sender=s["seen"].sender,
+            label=s["seen"].label,
+            node=s["seen"].node,
+        )
+    wide = steps[1]["seen"]
+    m = wide.size
+    assert m > 2
+    sender = wide.sender.copy()
+    sender[0] = 2**31  # one past int32
+    node = wide.node.copy()
+    node[-1] = -(2**31) - 1
+    steps[1]["seen"] = Seen(wide.observer, sender, wide.label, node)
+    steps[2]["result"].seen_label_prob = np.full(steps[2]["seen"].size, np.nan)
+    table, expected = _log_steps(steps, population, b)
+    prob = "seen_label_prob"
+    names = [name for name in MULTI_AGENT_SCHEMA.names if name != prob]
+    assert table.select(names).equals(expected.select(names))  # Arrow's NaN != NaN
+    got, want = (t.column(prob).combine_chunks() for t in (table, expected))
+    assert np.array_equal(got.offsets.to_numpy(), want.offsets.to_numpy())
+    got, want = got.flatten().to_numpy(), want.flatten().to_numpy()
+    assert np.isnan(got).sum() == np.isnan(want).sum() > 0
+    assert np.array_equal(got, want, equal_nan=True)
+    agents = table.column("seen_agents").combine_chunks().flatten().to_numpy()
+    assert agents.max() == 2**31
+    assert table.column("seen_nodes").combine_chunks().flatten().to_numpy().min() == -(2**31) - 1
+
+
+def test_an_observer_outside_the_agents_is_refused():
+    rng = np.random.default_rng(5)
+    population, b = _population([4])
+    log = TraceLog(population, [f"agent_{i}" for i in range(b)], 2, IDENTITY, False)
+    s = _step(rng, population, b, 0)
+    bad = Seen(np.array([0, b]), np.array([1, 2]), np.array([0, 1]), np.array([0, 0]))
+    s["result"].seen_label_prob = np.full(2, np.nan)
+    with pytest.raises(ValueError, match=rf"seen.observer must lie in 0\.\.{b - 1}, got \[0 {b}\]"):
+        log.record(s["present"], s["nodes"], s["visible"], bad, s["result"], s["display"])
