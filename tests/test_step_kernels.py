@@ -18,6 +18,7 @@ from social_affect.population.inference import (
     normalise_entropy,
     own_evidence,
     own_evidence_fast,
+    own_posterior_fast,
     own_readout,
     readout_from,
     surprise_from,
@@ -78,6 +79,68 @@ def test_own_inference_kernels_equal_numpy(absent, g):
     np.testing.assert_array_equal(
         surprise_from(p_visible, vis), visibility_surprise(q, at, vis, group.detection, absent)
     )
+
+
+@pytest.mark.parametrize("absent", [False, True])
+@pytest.mark.parametrize("n", [1, 7, 8, 12, 100, 128, 129, 200, 257, 1031])
+def test_fused_own_posterior_equals_numpy_bit_for_bit(absent, n):
+    """One pass per row (own evidence, numpy's pairwise row sums, division, entropy terms
+    with remembered values) gives the numpy path's bits, on rows of few and of many distinct
+    values (more than the kernel remembers), zero entries and a row of one value."""
+    rng = np.random.default_rng(n + 1000 * absent)
+    group = _Group(n, absent, 0.83)
+    size = group.num_states
+    g = 40
+    q = _priors(rng, g, size)
+    q[1] = np.round(q[1] * 8, 1) + 0.05  # few distinct values, in runs and apart
+    q[2] = rng.random(size) + 0.5  # every value distinct
+    q[3, ::2] = q[3, 0]  # values that come back after others
+    q *= np.exp(rng.uniform(-20, 20, size=(g, 1)))  # unnormalised priors of any scale
+    at = rng.integers(n, size=g)
+    vis = rng.random(g) < 0.4
+    vis &= q[np.arange(g), at] > 0
+    agents = np.arange(g) + 5
+    reference = own_evidence(group, q, at, vis)
+    normalise(reference, agents, at, vis)
+    posterior, p_visible, entropy = own_posterior_fast(group, q, at, vis, (agents, at, vis))
+    np.testing.assert_array_equal(posterior.view(np.int64), reference.view(np.int64))
+    expected = entropy_rows(reference, Scratch())
+    np.testing.assert_array_equal(entropy.view(np.int64), expected.view(np.int64))
+    _, p_expected = own_evidence_fast(group, q, at, vis)
+    np.testing.assert_array_equal(p_visible.view(np.int64), p_expected.view(np.int64))
+    np.testing.assert_allclose(entropy, emotion.entropy(reference), rtol=1e-12, atol=1e-14)
+
+
+def test_fused_own_posterior_signed_zeros_no_rows_and_plain_python():
+    group = _Group(9, True, 0.9)
+    q = np.full((3, 10), 0.1)
+    q[0, 3:] = -0.0  # negative zeros keep their sign through the division
+    q[1, :] = 0.0
+    q[1, 2] = 1.0
+    at, vis = np.array([0, 2, 5]), np.array([False, True, False])
+    agents = np.arange(3)
+    reference = own_evidence(group, q, at, vis)
+    normalise(reference, agents, at, vis)
+    posterior, _, entropy = own_posterior_fast(group, q, at, vis, (agents, at, vis))
+    np.testing.assert_array_equal(np.signbit(posterior), np.signbit(reference))
+    np.testing.assert_array_equal(posterior, reference)
+    np.testing.assert_array_equal(entropy, entropy_rows(reference, Scratch()))
+    out = [np.empty_like(q), np.empty(3), np.empty(3), np.empty(3)]
+    args = (q, at, vis, 0.9, 9, True)
+    assert own_kernels.own_posterior_rows.py_func(*args, *out) == -1
+    np.testing.assert_array_equal(out[0], posterior)
+    np.testing.assert_array_equal(out[3], entropy)
+    empty = own_posterior_fast(group, q[:0], at[:0], vis[:0], (agents[:0], at, vis))
+    assert [a.shape for a in empty] == [(0, 10), (0,), (0,)]
+
+
+def test_fused_own_posterior_names_the_impossible_agent():
+    group = _Group(4, False, 1.0)
+    q = np.array([[0.25, 0.25, 0.25, 0.25], [0.0, 1.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+    at, vis = np.array([0, 0, 0]), np.array([False, True, True])  # agents 1 and 2: q = 0
+    nodes, visible = np.arange(13) * 0, np.ones(13, bool)
+    with pytest.raises(ValueError, match="agent 11: observation at node 0"):
+        own_posterior_fast(group, q, at, vis, (np.array([10, 11, 12]), nodes, visible))
 
 
 def test_normalise_entropy_names_the_impossible_agent():

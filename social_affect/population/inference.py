@@ -94,6 +94,44 @@ def own_evidence_fast(
     return posterior, (1.0 - p) * (present - q_at) + p * q_at
 
 
+def own_posterior_fast(
+    group: Group,
+    q: np.ndarray,
+    at: np.ndarray,
+    vis: np.ndarray,
+    population: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`own_evidence_fast` then :func:`normalise_entropy`, in one kernel pass per row
+    (:func:`~.own_kernels.own_posterior_rows`): the normalised posterior (g, S), fresh,
+    ``P(visible | n_t, q)`` (g,) and the posterior's entropy (g,), with the same bits.
+
+    ``population`` is (agents, nodes, visible): the group's agents and the population's
+    nodes and outcomes, which name an impossible observation (the same ValueError as
+    :func:`normalise`).
+    """
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    p, n = float(group.detection), int(group.tables.num_states)
+    g = q.shape[0]
+    posterior = np.empty_like(q)
+    q_at, present, entropy = np.empty(g), np.empty(g), np.empty(g)
+    bad = own_kernels.own_posterior_rows(
+        q,
+        np.ascontiguousarray(at, dtype=np.int64),
+        np.ascontiguousarray(vis, dtype=np.bool_),
+        p,
+        n,
+        bool(group.absent_state),
+        posterior,
+        q_at,
+        present,
+        entropy,
+    )
+    if bad >= 0:
+        agents, nodes, visible = population
+        _zero_evidence(int(agents[bad]), nodes, visible)
+    return posterior, (1.0 - p) * (present - q_at) + p * q_at, entropy
+
+
 def normalise_entropy(
     posterior: np.ndarray, agents: np.ndarray, nodes: np.ndarray, visible: np.ndarray
 ) -> np.ndarray:

@@ -21,8 +21,8 @@ from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
 from .inference import (
     entropy_fast,
     normalise,
-    normalise_entropy,
     own_evidence_fast,
+    own_posterior_fast,
     readout_from,
     surprise_from,
 )
@@ -337,8 +337,8 @@ def _group_step(
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
     contagion_pairs, tom_pairs = pairs
-    posterior, p_visible = own_evidence_fast(group, q, at, vis)
     if tom_pairs.size:
+        posterior, p_visible = own_evidence_fast(group, q, at, vis)
         allowed = posterior > 0.0
         like_me, tracked = tom_pairs.split(group.tracked[tom_pairs.rows])
         if like_me.size:
@@ -349,7 +349,7 @@ def _group_step(
         keep_support(posterior, allowed)
         entropy = entropy_fast(posterior)
     else:
-        entropy = normalise_entropy(posterior, idx, nodes, visible)
+        posterior, p_visible, entropy = own_posterior_fast(group, q, at, vis, (idx, nodes, visible))
     own = readout_from(group, p_visible, vis, entropy)
     valence, arousal = own.valence, own.arousal
     if contagion_pairs.size and (group.contagion > 0).any():  # λ = 0 gives the own point
