@@ -7,10 +7,12 @@ layout is columnar from the start, never a row (dict or object) per agent-step:
   preallocated (T, b) array, row t written at step t (one contiguous copy per column and
   step); the trace's agent-major row order (agent r, then t) is its transpose, raveled once
   at assembly;
-* the object posteriors are one (b, T, S) block when every agent has the same S (its
-  (b, S) slice t, rows of S contiguous values, written at step t);
+* the object posteriors are one (T, b, S) block when every agent has the same S (slice t,
+  the step's (b, S) posteriors, one contiguous copy at step t), moved to agent-major rows by
+  one transposing copy at assembly;
 * the labels seen, a variable number per row, are kept as each step's COO pairs (observer
-  rows sorted, each observer's senders in order) and moved to their rows once, at the end,
+  rows sorted, each observer's senders in order; packed into a few large buffers, see
+  :class:`_PairStore`) and moved to their rows once, at the end,
   by a counting sort: pair p of step t, observer o, goes to ``start[o, t] + p - first_t[o]``
   with ``start`` the running count of pairs over rows in (agent, t) order and ``first_t[o]``
   the position of o's first pair within step t. That is the stable order a sort of the rows
@@ -83,7 +85,7 @@ class TraceLog:
         self._counts = np.zeros((steps, b), dtype=np.int64)  # labels seen per (t, agent)
         self._pairs = _PairStore(steps)
         sizes = {group.num_states for group in population.groups}
-        self.q = np.empty((b, steps, sizes.pop())) if len(sizes) == 1 else None
+        self.q = np.empty((steps, b, sizes.pop())) if len(sizes) == 1 else None
         self.q_rows: list[list[np.ndarray]] = []  # per step, one row per agent, when S differs
         self.seen: list[dict[str, Any]] = []  # per step: the pairs, observer-sorted (packed)
 
@@ -139,10 +141,10 @@ class TraceLog:
         if self.q is None:  # agents of different S: one row each
             self.q_rows.append([result.q_object(i) for i in range(b)])
         elif len(population.groups) == 1:
-            self.q[:, t] = result.beliefs.q[0][:b]
+            self.q[t] = result.beliefs.q[0][:b]
         else:
             for group, q in zip(population.groups, result.beliefs.q, strict=True):
-                self.q[group.agents, t] = q
+                self.q[t, group.agents] = q
 
     # ---- assembly ----------------------------------------------------------------------
 
@@ -208,11 +210,13 @@ class TraceLog:
 
     def _q_column(self, keep2: np.ndarray) -> pa.Array:
         steps, keep = self.t, keep2.ravel()
-        if self.q is not None:  # one S for everyone: (b, T, S) in one block
+        if self.q is not None:  # one S for everyone: (T, b, S), moved to rows once
             size = self.q.shape[2]
-            block = self.q[:, :steps].reshape(-1, size)
-            if not keep.all():
-                block = block[keep]
+            if keep.all():
+                block = self.q[:steps].transpose(1, 0, 2).reshape(-1, size)  # one copy
+            else:
+                agent, t = np.nonzero(keep2)  # the kept rows, agent-major
+                block = self.q[t, agent]
             offsets = np.arange(block.shape[0] + 1, dtype=np.int32) * size
             return pa.ListArray.from_arrays(pa.array(offsets), pa.array(block.reshape(-1)))
         kept = [self.q_rows[t][r] for r, t in zip(*np.nonzero(keep2), strict=True)]
