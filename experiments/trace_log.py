@@ -83,7 +83,7 @@ class TraceLog:
         self._ints = {name: np.empty((steps, b), dtype=np.int64) for name in _INTS}
         self._floats = {name: np.empty((steps, b), dtype=np.float64) for name in _FLOATS}
         self._counts = np.zeros((steps, b), dtype=np.int64)  # labels seen per (t, agent)
-        self._pairs = _PairStore(steps)
+        self._pairs = _PairStore(steps, b, getattr(population, "num_nodes", None))
         sizes = {group.num_states for group in population.groups}
         self.q = np.empty((steps, b, sizes.pop())) if len(sizes) == 1 else None
         self.q_rows: list[list[np.ndarray]] = []  # per step, one row per agent, when S differs
@@ -258,26 +258,30 @@ class TraceLog:
         }
 
 
-# the packed dtype of each stored pair column; a step whose values do not fit keeps int64
-_PACKED = {"sender": np.int32, "label": np.int8, "node": np.int32, "prob": np.float64}
-
-
 class _PairStore:
     """Every step's seen pairs, packed into a few large buffers (no per-step allocation).
 
     The log keeps the pairs of all T steps until assembly; kept as each step's own int64
     arrays they are 40 bytes a pair of fresh memory every step. Here each step's pairs are
     copied, in one kernel pass (:func:`_pack_pairs`), into the free end of a chunk: senders
-    and nodes as int32, labels as int8 (exact: the pass checks that every value fits, else
-    the step keeps int64 copies), and ToM's probabilities only when some are not NaN. The
-    observer column is not kept: the pass counts each observer's pairs into the step's row
-    of the log's counts, which is all the assembly needs (the pairs are observer-sorted).
-    A chunk holds ``pairs of the step x steps left`` pairs (at least :data:`_MIN_CHUNK`), so
-    a run of steps of similar size fills about one.
+    and nodes as int16 when the run's agent and node numbers fit in it (else int32), labels
+    as int8 (exact: the pass checks that every value fits, else the step keeps int64
+    copies), and ToM's probabilities only when some are not NaN. The observer column is not
+    kept: the pass counts each observer's pairs into the step's row of the log's counts,
+    which is all the assembly needs (the pairs are observer-sorted). A chunk holds ``pairs
+    of the step x steps left`` pairs (at least :data:`_MIN_CHUNK`), so a run of steps of
+    similar size fills about one.
     """
 
-    def __init__(self, steps: int) -> None:
+    def __init__(self, steps: int, num_agents: int, num_nodes: int | None) -> None:
         self.steps = steps
+        small = int(np.iinfo(np.int16).max)
+        self.dtypes = {
+            "sender": np.int16 if num_agents <= small else np.int32,
+            "label": np.int8,
+            "node": np.int16 if num_nodes is not None and num_nodes <= small else np.int32,
+            "prob": np.float64,
+        }
         self.chunk: dict[str, np.ndarray] = {}
         self.used = 0
 
@@ -294,22 +298,23 @@ class _PairStore:
         m = columns["observer"].shape[0]
         if m == 0:
             return {"size": 0}
-        observer = columns["observer"]
-        if observer.min() < 0 or observer.max() >= counts.shape[0]:
-            raise ValueError(f"seen.observer must lie in 0..{counts.shape[0] - 1}, got {observer}")
         if self.used + m > self.chunk.get("sender", _NO_PAIRS).shape[0]:
             size = max(m * (self.steps - t), _MIN_CHUNK)
-            self.chunk = {key: np.empty(size, dtype=dtype) for key, dtype in _PACKED.items()}
+            self.chunk = {key: np.empty(size, dtype=dtype) for key, dtype in self.dtypes.items()}
             self.used = 0
         span = slice(self.used, self.used + m)
         out = {key: chunk[span] for key, chunk in self.chunk.items()}
         packed = (out["sender"], out["label"], out["node"])
-        status = _pack_pairs(*columns.values(), counts, *packed)
+        status = _pack_pairs(*columns.values(), counts, *packed, *self._bounds())
+        if status & _OUTSIDE:
+            counts[:] = 0
+            observer = columns["observer"]
+            raise ValueError(f"seen.observer must lie in 0..{counts.shape[0] - 1}, got {observer}")
         if status & _UNSORTED:  # keep each observer's sender order
-            order = np.argsort(observer, kind="stable")
+            order = np.argsort(columns["observer"], kind="stable")
             columns = {key: values[order] for key, values in columns.items()}
             counts[:] = 0
-            status = _pack_pairs(*columns.values(), counts, *packed)
+            status = _pack_pairs(*columns.values(), counts, *packed, *self._bounds())
         self.used += m
         if status & _WIDE:  # some value does not fit its packed dtype: int64 copies
             out.update({key: columns[key].copy() for key in ("sender", "label", "node")})
@@ -319,33 +324,41 @@ class _PairStore:
             out["prob"] = None
         return {"size": m, **out}
 
+    def _bounds(self) -> tuple[int, int, int, int]:
+        """The ranges of the packed sender and node dtypes."""
+        sender, node = np.iinfo(self.dtypes["sender"]), np.iinfo(self.dtypes["node"])
+        return int(sender.min), int(sender.max), int(node.min), int(node.max)
+
 
 _NO_PAIRS = np.empty(0)
 _MIN_CHUNK = 4096  # pairs
-_UNSORTED, _WIDE, _READ = 1, 2, 4
-""":func:`_pack_pairs`'s status bits: observers out of order (nothing else is valid), a
-value too wide for its packed dtype, a probability that is not NaN."""
+_UNSORTED, _WIDE, _READ, _OUTSIDE = 1, 2, 4, 8
+""":func:`_pack_pairs`'s status bits: observers out of order, a value too wide for its
+packed dtype, a probability that is not NaN, an observer outside the rows."""
 
 
 @kernel
 def _pack_pairs(
-    observer, sender, label, node, prob, counts, sender_out, label_out, node_out
+    observer, sender, label, node, prob, counts, sender_out, label_out, node_out, *bounds
 ):  # pragma: no cover
     """Count each observer's pairs into ``counts`` and copy the integer columns into the
-    packed ``*_out`` arrays (int32, int8, int32); the status bits of :data:`_UNSORTED`,
-    :data:`_WIDE` and :data:`_READ`. ``observer`` must lie in ``0..len(counts) - 1``."""
+    packed ``*_out`` arrays, whose ranges ``bounds`` gives (sender low, high, node low,
+    high); the status bits of :data:`_OUTSIDE` and :data:`_UNSORTED` (either stops the
+    pass: then nothing is valid), :data:`_WIDE` and :data:`_READ`."""
+    s_low, s_high, w_low, w_high = bounds
     status = 0
     last = observer[0]
+    num_rows = counts.shape[0]
     for p in range(observer.shape[0]):
         o = observer[p]
+        if o < 0 or o >= num_rows:
+            return _OUTSIDE
         if o < last:
             return _UNSORTED
         last = o
         counts[o] += 1
         s, k, w = sender[p], label[p], node[p]
-        if s < -2147483648 or s > 2147483647 or k < -128 or k > 127:
-            status |= _WIDE
-        if w < -2147483648 or w > 2147483647:
+        if s < s_low or s > s_high or k < -128 or k > 127 or w < w_low or w > w_high:
             status |= _WIDE
         sender_out[p] = s
         label_out[p] = k

@@ -177,11 +177,20 @@ def test_packed_pairs_over_many_chunks_equal_the_row_by_row_assembly(monkeypatch
     assert table.equals(expected)
 
 
-def test_values_too_wide_to_pack_and_steps_without_tom_are_kept_exactly():
-    """Senders and nodes beyond int32 and labels of any int64 keep their int64 values; an
-    all-NaN step of probabilities gives NaN lists of the right lengths."""
+@pytest.mark.parametrize(
+    ("num_nodes", "wide_sender", "wide_node"),
+    [(None, 2**31, -(2**31) - 1), (9, 2**15, 2**15), (9, -(2**15) - 1, -(2**15) - 1)],
+    ids=["int32", "int16-high", "int16-low"],
+)
+def test_values_too_wide_to_pack_and_steps_without_tom_are_kept_exactly(
+    num_nodes, wide_sender, wide_node
+):
+    """Senders and nodes beyond their packed dtype (int16 for a run's small agent and node
+    numbers, else int32) keep their int64 values; an all-NaN step of probabilities gives NaN
+    lists of the right lengths."""
     rng = np.random.default_rng(11)
     population, b = _population([4])
+    population.num_nodes = num_nodes
     steps = [_step(rng, population, b, t) for t in range(4)]
     for s in steps:
         s["seen"] = Seen(
@@ -194,9 +203,9 @@ def test_values_too_wide_to_pack_and_steps_without_tom_are_kept_exactly():
     m = wide.size
     assert m > 2
     sender = wide.sender.copy()
-    sender[0] = 2**31  # one past int32
+    sender[0] = wide_sender  # one past the packed dtype
     node = wide.node.copy()
-    node[-1] = -(2**31) - 1
+    node[-1] = wide_node
     steps[1]["seen"] = Seen(wide.observer, sender, wide.label, node)
     steps[2]["result"].seen_label_prob = np.full(steps[2]["seen"].size, np.nan)
     table, expected = _log_steps(steps, population, b)
@@ -209,8 +218,8 @@ def test_values_too_wide_to_pack_and_steps_without_tom_are_kept_exactly():
     assert np.isnan(got).sum() == np.isnan(want).sum() > 0
     assert np.array_equal(got, want, equal_nan=True)
     agents = table.column("seen_agents").combine_chunks().flatten().to_numpy()
-    assert agents.max() == 2**31
-    assert table.column("seen_nodes").combine_chunks().flatten().to_numpy().min() == -(2**31) - 1
+    assert wide_sender in agents
+    assert wide_node in table.column("seen_nodes").combine_chunks().flatten().to_numpy()
 
 
 def test_an_observer_outside_the_agents_is_refused():

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..jit import kernel
 from ..mood import mood_step
 from ..planning import Scratch
 from .acting import local_node_efe, local_step, node_efe, plan_and_select
@@ -138,13 +139,14 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
     if not isinstance(seen, Seen):
         raise ValueError(f"seen must be a Seen, got {type(seen).__name__}")
     if seen.size:
-        if seen.observer.min() < 0 or seen.observer.max() >= b:
+        bounds = _seen_bounds(seen.observer, seen.sender, seen.node)
+        if bounds[0] < 0 or bounds[1] >= b:
             raise ValueError(f"Seen.observer must lie in 0..{b - 1}, got {seen.observer}")
-        if seen.sender.min() < 0:
+        if bounds[2] < 0:
             raise ValueError(f"Seen.sender must be agent numbers >= 0, got {seen.sender}")
-        if seen.node.min() < 0 or seen.node.max() >= n:
+        if bounds[4] < 0 or bounds[5] >= n:
             raise ValueError(f"Seen.node must lie in 0..{n - 1}, got {seen.node}")
-        if pop.reads_tracked.any() and seen.sender.max() >= SENDER_LIMIT:
+        if pop.reads_tracked.any() and bounds[3] >= SENDER_LIMIT:
             raise ValueError(
                 f"Seen.sender must be below {SENDER_LIMIT} for tracked theory of mind, "
                 f"got {seen.sender.max()}"
@@ -158,6 +160,23 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
         if q.shape != group.D.shape:
             raise ValueError(f"beliefs of shape {q.shape} do not fit a group of {group.D.shape}")
     return nodes.astype(np.int64, copy=False), visible, draws
+
+
+@kernel
+def _seen_bounds(observer, sender, node):  # pragma: no cover
+    """(min, max) of each of the three int64 columns of a non-empty :class:`Seen`: what six
+    numpy reductions give, in three passes (one per column, both bounds at once)."""
+    out = np.empty(6, dtype=np.int64)
+    for c, column in enumerate((observer, sender, node)):
+        low = high = column[0]
+        for p in range(column.shape[0]):
+            value = column[p]
+            if value < low:
+                low = value
+            if value > high:
+                high = value
+        out[2 * c], out[2 * c + 1] = low, high
+    return out
 
 
 _THREADPOOLS: list[ThreadpoolController] = []
