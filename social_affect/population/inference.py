@@ -102,7 +102,8 @@ def own_posterior_fast(
     population: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`own_evidence_fast` then :func:`normalise_entropy`, in one kernel pass per row
-    (:func:`~.own_kernels.own_posterior_rows`): the normalised posterior (g, S), fresh,
+    (:func:`~.own_kernels.own_posterior_rows`) for S <= 128 (else those two): the
+    normalised posterior (g, S), fresh,
     ``P(visible | n_t, q)`` (g,) and the posterior's entropy (g,), with the same bits.
 
     ``population`` is (agents, nodes, visible): the group's agents and the population's
@@ -110,6 +111,10 @@ def own_posterior_fast(
     :func:`normalise`).
     """
     q = np.ascontiguousarray(q, dtype=np.float64)
+    if q.shape[1] > own_kernels.BLOCK:  # numpy sums longer rows in halves: the two kernels
+        agents, nodes, visible = population
+        posterior, p_visible = own_evidence_fast(group, q, at, vis)
+        return posterior, p_visible, normalise_entropy(posterior, agents, nodes, visible)
     p, n = float(group.detection), int(group.tables.num_states)
     g = q.shape[0]
     posterior = np.empty_like(q)

@@ -94,7 +94,8 @@ def divide_entropy_terms(posterior, evidence, terms):  # pragma: no cover
 
 
 _LOG_TINY = math.log(_TINY)
-_BLOCK = 128  # numpy's PW_BLOCKSIZE
+BLOCK = 128
+"""numpy's ``PW_BLOCKSIZE``: a row of at most this many entries is summed in one block."""
 _CACHE = 8  # distinct values remembered per row
 
 
@@ -102,20 +103,22 @@ _CACHE = 8  # distinct values remembered per row
 def own_posterior_rows(
     q, at, vis, p, num_nodes, absent, posterior, q_at, present, entropy
 ):  # pragma: no cover
-    """The whole own inference of a group in one pass per row: what :func:`evidence_rows`,
-    the row sums of :func:`social_affect.population.inference.normalise_entropy` and
+    """The whole own inference of a group in one pass per row, for rows of at most
+    :data:`BLOCK` states: what :func:`evidence_rows`, the row sums of
+    :func:`social_affect.population.inference.normalise_entropy` and
     :func:`divide_entropy_terms` give, with the same bits.
 
     Per row i: ``posterior[i]`` = the own evidence normalised, ``q_at[i] = q[i, n_t]``,
-    ``present[i] = Σ_{x<N} q[i, x]`` and ``entropy[i] = -Σ_x x ln max(x, tiny)``. Every sum
-    is numpy's pairwise summation of ``sum(axis=1)`` on a contiguous row (8 accumulators over
-    blocks of at most 128, halves of a multiple of 8 above; `numpy/_core/src/umath/
-    loops_utils.h.src`), so each sum has the bits numpy's gives. A row's entries repeat few
-    values (prior x a likelihood that is the same off the agent's node; on the 10x10
-    benchmark grid about 5 distinct values over 101 entries): the last :data:`_CACHE`
-    distinct nonzero raw values of a row keep their quotient and term, so most entries cost a
-    comparison, not a division and a log (equal nonzero floats have equal bits; zeros are
-    computed, as their sign matters).
+    ``present[i] = Σ_{x<N} q[i, x]`` and ``entropy[i] = -Σ_x x ln max(x, tiny)``. Each sum
+    is numpy's pairwise summation of ``sum(axis=1)`` on a contiguous row of at most 128
+    entries (0 plus, below 8 entries, a plain loop; else 8 accumulators over the multiples
+    of 8, combined as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest;
+    ``numpy/_core/src/umath/loops_utils.h.src``), so it has numpy's bits. A row's entries
+    repeat few values (prior x a likelihood that is the same off the agent's node; on the
+    10x10 benchmark grid about 5 distinct values over 101 entries): the last :data:`_CACHE`
+    distinct nonzero raw values of a row keep their quotient and term, so most entries cost
+    a comparison, not a division and a log (equal nonzero floats have equal bits; a zero's
+    sign is kept by computing it).
 
     Returns
     -------
@@ -124,77 +127,30 @@ def own_posterior_rows(
     """
     g, size = q.shape
     terms = np.empty(size)
-    stack_lo = np.empty(64, dtype=np.int64)
-    stack_n = np.empty(64, dtype=np.int64)
-    stack_state = np.empty(64, dtype=np.int64)
-    stack_left = np.empty(64)
-    cache_raw = np.empty(_CACHE)
-    cache_value = np.empty(_CACHE)
-    cache_term = np.empty(_CACHE)
-
-    def block_sum(a, lo, n):
-        if n < 8:
-            res = 0.0
-            for k in range(lo, lo + n):
-                res += a[k]
-            return res
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        k = 8
-        while k < n - (n % 8):
-            j = lo + k
-            r0 += a[j]
-            r1 += a[j + 1]
-            r2 += a[j + 2]
-            r3 += a[j + 3]
-            r4 += a[j + 4]
-            r5 += a[j + 5]
-            r6 += a[j + 6]
-            r7 += a[j + 7]
-            k += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while k < n:
-            res += a[lo + k]
-            k += 1
-        return res
+    cache_raw, cache_value, cache_term = np.empty(_CACHE), np.empty(_CACHE), np.empty(_CACHE)
 
     def pairwise(a, n):
-        # numpy's recursion (halves of a multiple of 8 above _BLOCK), by an explicit stack
-        if n <= _BLOCK:
-            return 0.0 + block_sum(a, 0, n)
-        top, value = 0, 0.0
-        stack_lo[0], stack_n[0], stack_state[0] = 0, n, 0
-        while top >= 0:
-            lo, m, state = stack_lo[top], stack_n[top], stack_state[top]
-            half = m // 2
-            half -= half % 8
-            if m <= _BLOCK:
-                value = block_sum(a, lo, m)
-                top -= 1
-            elif state == 0:  # the left half first
-                stack_state[top] = 1
-                top += 1
-                stack_lo[top], stack_n[top], stack_state[top] = lo, half, 0
-                continue
-            elif state == 1:  # the left half's value is in hand: the right half
-                stack_left[top] = value
-                stack_state[top] = 2
-                top += 1
-                stack_lo[top], stack_n[top], stack_state[top] = lo + half, m - half, 0
-                continue
-            else:
-                value = stack_left[top] + value
-                top -= 1
-        return 0.0 + value
+        if n < 8:
+            res = 0.0
+            for k in range(n):
+                res += a[k]
+            return res
+        r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+        k = 8
+        while k < n - (n % 8):
+            r0, r1, r2, r3 = r0 + a[k], r1 + a[k + 1], r2 + a[k + 2], r3 + a[k + 3]
+            r4, r5, r6, r7 = r4 + a[k + 4], r5 + a[k + 5], r6 + a[k + 6], r7 + a[k + 7]
+            k += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        for j in range(k, n):
+            res += a[j]
+        return 0.0 + res
 
     bad = -1
     for i in range(g):
         row, out = q[i], posterior[i]
         node = at[i]
-        if vis[i]:
-            other, here = 1.0 - p, p
-        else:
-            other, here = p, 1.0 - p
+        other, here = (1.0 - p, p) if vis[i] else (p, 1.0 - p)
         for x in range(size):
             out[x] = row[x] * other
         q_at[i] = row[node]
@@ -204,41 +160,31 @@ def own_posterior_rows(
         present[i] = pairwise(row, num_nodes)
         total = pairwise(out, size)
         if not total > 0.0:
-            if bad < 0:
-                bad = i
+            bad = i if bad < 0 else bad
             entropy[i] = np.nan
             continue
-        filled, oldest = 0, 0
-        last, value, term = np.nan, 0.0, 0.0  # the last nonzero raw value (NaN: none)
+        filled, last, value, term = 0, np.nan, 0.0, 0.0  # last: the last nonzero raw value
         for x in range(size):
             raw = out[x]
-            if raw == last:  # within a run: the same bits as the run's first entry
-                out[x] = value
-                terms[x] = term
-                continue
             if raw == 0.0:  # computed, not remembered: -0 and +0 compare equal
-                zero = raw / total
-                out[x] = zero
-                terms[x] = zero * _LOG_TINY  # ln max(±0, tiny) = ln tiny
-                continue
-            hit = -1
-            for c in range(filled):
-                if cache_raw[c] == raw:
-                    hit = c
-                    break
-            if hit >= 0:
-                value, term = cache_value[hit], cache_term[hit]
-            else:
                 value = raw / total
-                term = value * math.log(max(value, _TINY))
-                if filled < _CACHE:
-                    hit = filled
+                term = value * _LOG_TINY  # ln max(±0, tiny) = ln tiny
+                last = np.nan  # value and term are the zero's now
+            elif raw != last:  # a new run: a remembered value, or a division and a log
+                hit = -1
+                for c in range(min(filled, _CACHE)):
+                    if cache_raw[c] == raw:
+                        hit = c
+                        break
+                if hit >= 0:
+                    value, term = cache_value[hit], cache_term[hit]
+                else:
+                    value = raw / total
+                    term = value * math.log(max(value, _TINY))
+                    slot = filled % _CACHE  # the oldest, once full
+                    cache_raw[slot], cache_value[slot], cache_term[slot] = raw, value, term
                     filled += 1
-                else:  # replace the oldest
-                    hit = oldest
-                    oldest = (oldest + 1) % _CACHE
-                cache_raw[hit], cache_value[hit], cache_term[hit] = raw, value, term
-            last = raw
+                last = raw
             out[x] = value
             terms[x] = term
         entropy[i] = -pairwise(terms, size)

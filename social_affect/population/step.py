@@ -164,19 +164,17 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
 
 @kernel
 def _seen_bounds(observer, sender, node):  # pragma: no cover
-    """(min, max) of each of the three int64 columns of a non-empty :class:`Seen`: what six
-    numpy reductions give, in three passes (one per column, both bounds at once)."""
-    out = np.empty(6, dtype=np.int64)
-    for c, column in enumerate((observer, sender, node)):
-        low = high = column[0]
-        for p in range(column.shape[0]):
-            value = column[p]
-            if value < low:
-                low = value
-            if value > high:
-                high = value
-        out[2 * c], out[2 * c + 1] = low, high
-    return out
+    """(min, max) of each of the three int64 columns of a non-empty :class:`Seen`, in one
+    pass: what six numpy reductions give."""
+    o_min = o_max = observer[0]
+    s_min = s_max = sender[0]
+    n_min = n_max = node[0]
+    for p in range(observer.shape[0]):
+        o, s, w = observer[p], sender[p], node[p]
+        o_min, o_max = min(o_min, o), max(o_max, o)
+        s_min, s_max = min(s_min, s), max(s_max, s)
+        n_min, n_max = min(n_min, w), max(n_max, w)
+    return o_min, o_max, s_min, s_max, n_min, n_max
 
 
 _THREADPOOLS: list[ThreadpoolController] = []
