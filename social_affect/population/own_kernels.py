@@ -13,6 +13,12 @@ The row sums (the evidence, the entropy ``H = -Σ_x x ln max(x, tiny)``, the pri
 mass) stay numpy's ``sum(axis=1)``, one pass each: its pairwise order gives the numpy path's
 bits, so a felt point exactly on a sector edge gets the same label.
 
+Where a step reads no label with theory of mind (nothing between the evidence and the
+normalisation), :func:`own_posterior_rows` does all of it in one pass per row, for rows of
+at most :data:`BLOCK` states: the evidence, the three sums in numpy's own pairwise order
+(one block of 8 accumulators; longer rows keep the two kernels and numpy's sums), the
+division and the entropy's terms, computing each distinct value of a row once.
+
 And one over agents, :func:`polar_label_rows`: from numpy's ``arctan2`` and ``hypot`` of each
 point, its angle and label, as :func:`social_affect.emotion.polar` and
 :func:`social_affect.emotion.label_index` give them (the same bits).
