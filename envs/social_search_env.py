@@ -25,6 +25,7 @@ from social_affect.worlds import World
 from . import rendering
 from .actions import action_space, allowed_actions, mask_space, parse_action, parse_actions
 from .config import NOT_SEEN, NUM_LABELS, SocialSearchConfig
+from .observation_rows import SLOT_KEYS, Observations
 from .social_search import (
     WorldState,
     flatten_observations,
@@ -321,7 +322,12 @@ class SocialSearchParallelEnv(ParallelEnv):
 
     def _observations_and_infos(self, index: np.ndarray) -> tuple[dict[str, Any], dict]:
         """The observations and infos of the agents ``index`` (all of them, or those that
-        acted), from one call of the engine's stacked :func:`observe`."""
+        acted), from one call of the engine's stacked :func:`observe`.
+
+        Each ``others_*`` entry of an agent's dict is a row view of one stacked array built
+        for this step (no per-agent copy); the dicts are gathered in an
+        :class:`Observations`, which keeps those arrays for :func:`stacked_rows`.
+        """
         config = self._config
         arrays = observe(config, self._state)  # type: ignore[arg-type]
         everyone = len(index) == self._n  # then no rows need gathering
@@ -343,22 +349,22 @@ class SocialSearchParallelEnv(ParallelEnv):
             flat = flatten_observations(config, arrays)
             rows = flat if everyone else flat[index]
             return dict(zip(names, rows, strict=True)), infos
-        keys = list(arrays)
-        columns = [arrays[k] if everyone else arrays[k][index] for k in keys]
+        stacked = {k: arrays[k] if everyone else arrays[k][index] for k in arrays}
+        dicts = [
+            {"location": loc, "visible": vis}
+            for loc, vis in zip(stacked["location"], stacked["visible"], strict=True)
+        ]
+        views = {}
+        for key in SLOT_KEYS:
+            if key in stacked:
+                views[key] = rows = list(stacked[key])  # row views, not copies
+                for entry, row in zip(dicts, rows, strict=True):
+                    entry[key] = row
         if masks is not None:
-            keys.append("action_mask")
-            columns.append(masks)
-        if len(keys) == 2:
-            observations = {
-                name: {"location": loc, "visible": vis}
-                for name, loc, vis in zip(names, columns[0], columns[1], strict=True)
-            }
-        else:
-            observations = {
-                name: dict(zip(keys, row, strict=True))
-                for name, *row in zip(names, *columns, strict=True)
-            }
-        return observations, infos
+            for entry, mask in zip(dicts, masks, strict=True):
+                entry["action_mask"] = mask
+        blocks = {k: (stacked[k], views[k]) for k in views}
+        return Observations(names, dicts, blocks), infos
 
     def _infos(self, index: np.ndarray, names: list[str]) -> dict[str, dict[str, Any]]:
         state: WorldState = self._state  # type: ignore[assignment]

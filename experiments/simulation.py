@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from envs import social_search_v0
+from envs.observation_rows import stacked_rows
 from envs.social_search import (
     NOT_SEEN,
     initial_state,
@@ -213,37 +213,40 @@ class SocialPolicy:
         """The env's action dict for the controlled agents in ``observations``.
 
         Each action is ``int`` (move target) with displays off, else an int64 array
-        ``[move, label]``.
+        ``[move, label]`` (row views of one (b, 2) array).
         """
-        b = self.indices.size
-        present = np.zeros(b, dtype=bool)
+        picked = sorted(
+            (r, name, obs)
+            for name, obs in observations.items()
+            if (r := self._row.get(name)) is not None  # else another policy's agent
+        )
+        count = len(picked)
+        rows = np.fromiter((r for r, _, _ in picked), dtype=np.int64, count=count)
+        present = np.zeros(self.indices.size, dtype=bool)
+        present[rows] = True
         nodes = self._last_nodes.copy()
-        visible = np.zeros(b, dtype=bool)
-        rows = []
-        for name, obs in observations.items():
-            r = self._row.get(name)
-            if r is None:
-                continue  # another policy's agent
-            present[r] = True
-            nodes[r] = int(obs["location"])
-            visible[r] = bool(obs["visible"])
-            rows.append(r)
-        seen = self._parse_seen(observations, rows)
+        nodes[rows] = np.fromiter((o["location"] for _, _, o in picked), np.int64, count)
+        visible = np.zeros(self.indices.size, dtype=bool)
+        visible[rows] = np.fromiter((o["visible"] for _, _, o in picked), np.int64, count) != 0
+        names = [name for _, name, _ in picked]
+        seen = self._parse_seen(observations, names, rows)
         moves, display = self.step(nodes, visible, seen, present)
         if not self._displays:
-            return {self.names[r]: int(moves[r]) for r in rows}
-        return {self.names[r]: np.array([moves[r], display[r]], dtype=np.int64) for r in rows}
+            return dict(zip(names, moves[rows].tolist(), strict=True))
+        pairs = np.stack([moves, display], axis=1)
+        return dict(zip(names, pairs if count == pairs.shape[0] else pairs[rows], strict=True))
 
-    def _parse_seen(self, observations: Mapping[str, Mapping[str, Any]], rows: list[int]) -> Seen:
-        if not self._displays or not rows or self._num_agents < 2:
+    def _parse_seen(
+        self, observations: Mapping[str, Mapping[str, Any]], names: list[str], rows: np.ndarray
+    ) -> Seen:
+        """The labelled slots of the named agents' observations (rows ``rows``, ascending)."""
+        if not self._displays or not names or self._num_agents < 2:
             return Seen.empty()
-        rows = sorted(rows)
-        labels = np.stack([observations[self.names[r]]["others_labels"] for r in rows])
+        labels = _stacked(observations, names, "others_labels")
         if self._locations:
-            where = np.stack([observations[self.names[r]]["others_label_nodes"] for r in rows])
+            where = _stacked(observations, names, "others_label_nodes")
         else:
             where = np.full((1, 1), -1, dtype=np.int64)  # read only with locations
-        rows = np.asarray(rows, dtype=np.int64)
         observer, sender, label, node = _slot_pairs(
             np.ascontiguousarray(labels, dtype=np.int64),
             np.ascontiguousarray(where, dtype=np.int64),
@@ -263,6 +266,15 @@ class SocialPolicy:
     def traces(self) -> pd.DataFrame:
         """The rows recorded so far: one per (agent, t), agents in index order."""
         return table_to_frame(self.trace_table())
+
+
+def _stacked(observations: Mapping[str, Mapping[str, Any]], names: list[str], key: str):
+    """The ``key`` entries of ``names`` as one (len(names), n - 1) array: read back from the
+    env's stacked arrays when they are its untouched row views, else stacked here."""
+    block = stacked_rows(observations, names, key)
+    if block is None:
+        block = np.stack([observations[name][key] for name in names])
+    return block
 
 
 @kernel
@@ -352,6 +364,8 @@ def drive_pettingzoo(policy: SocialPolicy, env: Any = None) -> SocialPolicy:
     one); it is reset with the policy's seed. The policy must control every agent and be fresh.
     """
     if env is None:
+        from envs import social_search_v0
+
         env = social_search_v0.parallel_env(config=policy.experiment.env_config)
     observations, _ = env.reset(seed=policy.seed)
     steps = policy.experiment.world.steps
