@@ -11,6 +11,7 @@ hold. Kept apart from the env so a policy can use it without importing Gymnasium
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
 from typing import Any
 
@@ -60,14 +61,13 @@ def stacked_rows(observations: Mapping[str, Any], names: list[str], key: str) ->
     if not isinstance(observations, Observations) or key not in observations._stacked:
         return None
     block, views = observations._stacked[key]
-    row = observations._row
-    picked = []
-    for name in names:
-        k = row.get(name)
-        entry = observations.get(name)
-        if k is None or not isinstance(entry, Mapping) or entry.get(key) is not views[k]:
-            return None
-        picked.append(k)
+    try:
+        picked = [observations._row[name] for name in names]
+        given = [observations[name][key] for name in names]
+    except (KeyError, IndexError, TypeError):  # not this env's agent, dict or entry
+        return None
+    if not all(map(operator.is_, given, [views[k] for k in picked])):
+        return None
     if picked == list(range(len(views))):
         return block
     return block[np.asarray(picked, dtype=np.int64)]

@@ -283,26 +283,29 @@ def _slot_pairs(labels, where, rows, agent, not_seen, locations):
     observer, then sender): ``nonzero(labels != not_seen)`` and its entries in one kernel.
 
     Row k is controlled row ``rows[k]``, agent number ``agent[k]``; the sender of slot s is
-    s, or s + 1 from the agent's own number on. ``node`` is -1 without ``locations``.
+    s, or s + 1 from the agent's own number on. ``node`` is -1 without ``locations``. One
+    pass over ``labels``: the labelled slots' flat positions go to a buffer of the
+    worst-case size (left untouched past the slots found), and only those are read again.
     """
+    width = labels.shape[1]
+    found = np.empty(labels.size, dtype=np.int64)
     count = 0
     for k in range(labels.shape[0]):
-        for s in range(labels.shape[1]):
+        for s in range(width):
             if labels[k, s] != not_seen:
+                found[count] = k * width + s
                 count += 1
     observer = np.empty(count, dtype=np.int64)
     sender = np.empty(count, dtype=np.int64)
     label = np.empty(count, dtype=np.int64)
     node = np.empty(count, dtype=np.int64)
-    p = 0
-    for k in range(labels.shape[0]):
-        for s in range(labels.shape[1]):
-            if labels[k, s] != not_seen:
-                observer[p] = rows[k]
-                sender[p] = s + 1 if s >= agent[k] else s
-                label[p] = labels[k, s]
-                node[p] = where[k, s] if locations else -1
-                p += 1
+    for p in range(count):
+        k = found[p] // width
+        s = found[p] - k * width
+        observer[p] = rows[k]
+        sender[p] = s + 1 if s >= agent[k] else s
+        label[p] = labels[k, s]
+        node[p] = where[k, s] if locations else -1
     return observer, sender, label, node
 
 
