@@ -45,6 +45,7 @@ class Observations(dict):
     ) -> None:
         super().__init__(zip(names, dicts, strict=True))
         self._stacked = stacked
+        self._names = list(names)
         self._row = {name: k for k, name in enumerate(names)}
 
 
@@ -61,16 +62,17 @@ def stacked_rows(observations: Mapping[str, Any], names: list[str], key: str) ->
     if not isinstance(observations, Observations) or key not in observations._stacked:
         return None
     block, views = observations._stacked[key]
+    everyone = names == observations._names
     try:
-        picked = [observations._row[name] for name in names]
         given = [observations[name][key] for name in names]
+        picked = views if everyone else [views[observations._row[name]] for name in names]
     except (KeyError, IndexError, TypeError):  # not this env's agent, dict or entry
         return None
-    if not all(map(operator.is_, given, [views[k] for k in picked])):
+    if not all(map(operator.is_, given, picked)):
         return None
-    if picked == list(range(len(views))):
+    if everyone:
         return block
-    return block[np.asarray(picked, dtype=np.int64)]
+    return block[np.array([observations._row[name] for name in names], dtype=np.int64)]
 
 
 __all__ = ["SLOT_KEYS", "Observations", "stacked_rows"]

@@ -38,6 +38,7 @@ the agent's display stream, ``none`` nothing (the env's displays are off for eve
 
 from __future__ import annotations
 
+import operator
 import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -78,6 +79,7 @@ SECONDS_PER_AGENT_PAIR_STEP = 1e-7
 SECONDS_PER_TOM_PAIR_STEP = 1.8e-6
 SECONDS_PER_TOM_PAIR_NODE_STEP = 2.5e-8
 HONEST, RANDOM, NONE = 0, 1, 2
+_LOCATION, _VISIBLE = operator.itemgetter("location"), operator.itemgetter("visible")
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 
 
@@ -215,26 +217,34 @@ class SocialPolicy:
         Each action is ``int`` (move target) with displays off, else an int64 array
         ``[move, label]`` (row views of one (b, 2) array).
         """
-        picked = sorted(
-            (r, name, obs)
-            for name, obs in observations.items()
-            if (r := self._row.get(name)) is not None  # else another policy's agent
-        )
-        count = len(picked)
-        rows = np.fromiter((r for r, _, _ in picked), dtype=np.int64, count=count)
+        names, rows, given = self._controlled(observations)
+        count = len(names)
         present = np.zeros(self.indices.size, dtype=bool)
         present[rows] = True
         nodes = self._last_nodes.copy()
-        nodes[rows] = np.fromiter((o["location"] for _, _, o in picked), np.int64, count)
+        nodes[rows] = np.fromiter(map(_LOCATION, given), np.int64, count)
         visible = np.zeros(self.indices.size, dtype=bool)
-        visible[rows] = np.fromiter((o["visible"] for _, _, o in picked), np.int64, count) != 0
-        names = [name for _, name, _ in picked]
+        visible[rows] = np.fromiter(map(_VISIBLE, given), np.int64, count) != 0
         seen = self._parse_seen(observations, names, rows)
         moves, display = self.step(nodes, visible, seen, present)
         if not self._displays:
             return dict(zip(names, moves[rows].tolist(), strict=True))
         pairs = np.stack([moves, display], axis=1)
         return dict(zip(names, pairs if count == pairs.shape[0] else pairs[rows], strict=True))
+
+    def _controlled(
+        self, observations: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[list[str], np.ndarray, list[Mapping[str, Any]]]:
+        """The controlled agents in ``observations``: names, rows (ascending), observations."""
+        names = list(observations)
+        if names == self.names:  # every controlled agent and no other, in row order
+            return names, np.arange(len(names)), list(observations.values())
+        picked = sorted(
+            (r, name) for name in names if (r := self._row.get(name)) is not None
+        )  # others are another policy's agents
+        names = [name for _, name in picked]
+        rows = np.array([r for r, _ in picked], dtype=np.int64)
+        return names, rows, [observations[name] for name in names]
 
     def _parse_seen(
         self, observations: Mapping[str, Mapping[str, Any]], names: list[str], rows: np.ndarray
