@@ -426,10 +426,12 @@ def command(args: Any) -> int:
             for table in run_tables(resolved, seeds, description=f"{experiment.name} runs"):
                 writer.write(table)
                 small.append(table.select(list(SUMMARY_COLUMNS)))
+            # the summary is computed while the writer thread encodes the last run's table
+            steps = {r.condition: r.world.steps for r in resolved}
+            frame = table_to_frame(pa.concat_tables(small))
+            runs = run_measures(frame, steps)
+            summary = summary_table(runs, [r.condition for r in resolved], steps)
         rows = writer.rows
-        steps = {r.condition: r.world.steps for r in resolved}
-        frame = table_to_frame(pa.concat_tables(small))
-        summary = summary_table(run_measures(frame, steps), [r.condition for r in resolved], steps)
         summary.to_csv(stage / "summary.csv", index=False, float_format="%.6g")
         markdown = summary_markdown(summary, experiment, resolved, seeds, run_overrides(args))
         write_text(markdown, stage / "summary.md")
