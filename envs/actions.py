@@ -9,6 +9,7 @@ form (:mod:`envs.social_search_env`) check actions here.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,6 +20,7 @@ from .config import NUM_LABELS, SocialSearchConfig
 
 _INT_TYPES = (int, np.integer)
 _BOOL_TYPES = (bool, np.bool_)
+_DTYPE = operator.attrgetter("dtype")
 
 
 def action_space(config: SocialSearchConfig) -> spaces.Space:
@@ -99,7 +101,7 @@ def _parse_all_at_once(values: list[Any], displays: bool, num_nodes: int) -> np.
     if displays:
         if types != {np.ndarray}:
             return None  # lists/tuples, or junk: the careful per-agent path decides
-        if any(v.dtype.kind not in "iu" for v in values):
+        if any(dtype.kind not in "iu" for dtype in set(map(_DTYPE, values))):
             return None
         try:
             array = np.asarray(values)

@@ -45,8 +45,14 @@ class Observations(dict):
     ) -> None:
         super().__init__(zip(names, dicts, strict=True))
         self._stacked = stacked
-        self._names = list(names)
-        self._row = {name: k for k, name in enumerate(names)}
+        self._names = names
+        self._rows: dict[str, int] | None = None
+
+    def _row(self, name: str) -> int:
+        """The stacked arrays' row of ``name`` (KeyError for an agent not among them)."""
+        if self._rows is None:
+            self._rows = {agent: k for k, agent in enumerate(self._names)}
+        return self._rows[name]
 
 
 def stacked_rows(observations: Mapping[str, Any], names: list[str], key: str) -> np.ndarray | None:
@@ -65,14 +71,14 @@ def stacked_rows(observations: Mapping[str, Any], names: list[str], key: str) ->
     everyone = names == observations._names
     try:
         given = [observations[name][key] for name in names]
-        picked = views if everyone else [views[observations._row[name]] for name in names]
+        picked = views if everyone else [views[observations._row(name)] for name in names]
     except (KeyError, IndexError, TypeError):  # not this env's agent, dict or entry
         return None
     if not all(map(operator.is_, given, picked)):
         return None
     if everyone:
         return block
-    return block[np.array([observations._row[name] for name in names], dtype=np.int64)]
+    return block[np.array([observations._row(name) for name in names], dtype=np.int64)]
 
 
 __all__ = ["SLOT_KEYS", "Observations", "stacked_rows"]
