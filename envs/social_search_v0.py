@@ -65,6 +65,11 @@ A ``Dict``, keys in this order:
   ``(moves (N,), labels (K,))`` in a ``Tuple`` space, every label allowed. (PettingZoo's
   ``TerminateIllegalWrapper`` edits the internals of a native AEC environment; the AEC form
   here is PettingZoo's conversion of the parallel one, which it cannot edit.)
+* The observations of a ``reset`` or ``step`` come in a ``dict`` (an
+  ``envs.observation_rows.Observations``, a plain ``dict`` subclass), and each agent's
+  ``others_*`` entries are row views of one (agents, n - 1) array per key, built fresh for
+  that step (no per-agent copies; an observation kept from an earlier step is never changed
+  by a later one). Writing into one agent's entry writes into that array only.
 * ``flat_observation=True``: the observation is one int64 ``Box`` of length
   ``D = 2 + (n - 1) * (number of others_* keys)``, the keys above laid end to end
   (``envs.social_search.observation_layout``), for wrappers that need a ``Box`` (SuperSuit's
