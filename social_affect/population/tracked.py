@@ -512,12 +512,13 @@ def read_tracked(
     )
     m = rows.size
     base = visits.pair_base(group.agents[rows], pairs.senders, n)
-    lo, length, last = (np.empty(m, np.int64) for _ in range(3))
-    kernels.gather_records(visits.key, visits.last, base, n, lo, length, last)
+    lo, length, unseen = (np.empty(m, np.int64) for _ in range(3))
     # the dwell is the finder's action model, as η: at η = 1 a finder moves like anyone
-    unseen = unseen_steps(last, t) if FINDER_LEAVES < 1.0 else np.zeros(m, np.int64)
+    # (g = unseen_steps of the last sighting, else 0)
+    kernels.gather_records(visits.key, visits.last, base, n, t, FINDER_LEAVES < 1.0, lo,
+                           length, unseen)  # fmt: skip
     constants = _group_constants(group)
-    head = np.column_stack([constants.d_id[rows], k, unseen])
+    head = np.stack([constants.d_id[rows], k, unseen])
     first, inverse = np.empty(m, np.int64), np.empty(m, np.int64)
     first = first[: kernels.distinct_records(visits.key, visits.count, base, lo, length, head,
                                              first, inverse)]  # fmt: skip

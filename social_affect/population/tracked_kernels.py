@@ -46,10 +46,11 @@ _LN2 = math.log(2.0)
 
 
 @kernel
-def gather_records(vkey, vlast, base, n, lo, length, last):
+def gather_records(vkey, vlast, base, n, t, dwell, lo, length, unseen):
     """Each label's record: its first column ``lo`` in the table (sorted ``vkey``), its
-    ``length`` (columns from ``base`` to ``base + n``) and the largest ``last`` there
-    (0 for none); (m,) each, written in place."""
+    ``length`` (columns from ``base`` to ``base + n``) and its g, ``unseen``: with ``dwell``,
+    :func:`.tracked.unseen_steps` of the largest ``last`` there at step t (0 for none), else
+    0; (m,) each, written in place."""
     v = vkey.shape[0]
     at, previous = 0, -1
     for i in range(base.shape[0]):
@@ -72,56 +73,70 @@ def gather_records(vkey, vlast, base, n, lo, length, last):
         while end < v and vkey[end] < b + n:
             top = max(top, vlast[end])
             end += 1
-        lo[i], length[i], last[i] = at, end - at, top
+        lo[i], length[i] = at, end - at
+        unseen[i] = max(t - top - 1, 0) if dwell else 0
         previous = b
 
 
 @kernel
 def distinct_records(vkey, vcount, base, lo, length, head, first, inverse):
-    """One label per distinct (``head``, record): ``head`` (m, 3) holds D's id, k and g;
+    """One label per distinct (``head``, record): ``head`` (3, m) holds D's id, k and g;
     writes each label's distinct record ``inverse`` (m,) and the distinct ones' first
     labels in ``first`` (m,), in order of appearance; returns their number.
 
-    The table's slots hold a hash and a distinct id side by side, and each distinct record
-    is kept packed (its head, length and entries in a row of ``store``), so a label that
-    repeats one reads two places; every match is checked field by field."""
+    The table's slots hold a hash and a distinct id side by side, at most half full: it
+    starts small and doubles as distinct records come (a crowd's labels repeat a few records
+    many times, and a table sized by them stays in cache). Each distinct record is kept
+    packed (its head, length and entries in a row of ``store``), so a label that repeats one
+    reads two places; every match is checked field by field."""
     m = base.shape[0]
     size = 16
-    while size < 2 * m:
+    while size < min(2 * m, 4096):
         size *= 2
     table = np.full((size, 2), -1, np.int64)
+    hashes = np.empty(m, np.int64)
     store = np.empty(4 * m + 2 * length.sum(), np.int64)
     start = np.empty(m + 1, np.int64)
     distinct, filled = 0, 0
     for i in range(m):
         h = np.uint64(length[i])
-        for c in range(3 + 2 * length[i]):  # D's id, k, g, then (node, count) per entry
-            e = lo[i] + (c - 3) // 2
-            x = head[i, c] if c < 3 else (vkey[e] - base[i] if c % 2 else vcount[e])
-            h = (h ^ np.uint64(x)) * np.uint64(0x9E3779B97F4A7C15)
+        for c in range(3):  # D's id, k, g, then (node, count) per entry
+            h = (h ^ np.uint64(head[c, i])) * np.uint64(0x9E3779B97F4A7C15)
+        for e in range(lo[i], lo[i] + length[i]):
+            h = (h ^ np.uint64(vkey[e] - base[i])) * np.uint64(0x9E3779B97F4A7C15)
+            h = (h ^ np.uint64(vcount[e])) * np.uint64(0x9E3779B97F4A7C15)
         h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)  # splitmix64's end
         h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        h = h ^ (h >> np.uint64(31))
-        key = np.int64(h)
-        slot = np.int64(h & np.uint64(size - 1))
+        key = np.int64(h ^ (h >> np.uint64(31)))
+        slot = key & (size - 1)
         while True:
             j = table[slot, 1]
             if j < 0:
-                table[slot, 0], table[slot, 1] = key, distinct
                 first[distinct], inverse[i], start[distinct] = i, distinct, filled
+                hashes[distinct] = key
                 for c in range(3):
-                    store[filled + c] = head[i, c]
+                    store[filled + c] = head[c, i]
                 store[filled + 3] = length[i]
                 for e in range(length[i]):
                     store[filled + 4 + 2 * e] = vkey[lo[i] + e] - base[i]
                     store[filled + 5 + 2 * e] = vcount[lo[i] + e]
                 filled += 4 + 2 * length[i]
                 distinct += 1
+                if 2 * distinct > size:  # double the table, the ids kept
+                    size *= 2
+                    table = np.full((size, 2), -1, np.int64)
+                    for d in range(distinct):
+                        slot = hashes[d] & (size - 1)
+                        while table[slot, 1] >= 0:
+                            slot = (slot + 1) & (size - 1)
+                        table[slot, 0], table[slot, 1] = hashes[d], d
+                else:
+                    table[slot, 0], table[slot, 1] = key, distinct - 1
                 break
             at = start[j]
             same = table[slot, 0] == key and store[at + 3] == length[i]
             for c in range(3):
-                same = same and store[at + c] == head[i, c]
+                same = same and store[at + c] == head[c, i]
             e = 0
             while same and e < length[i]:
                 same = store[at + 4 + 2 * e] == vkey[lo[i] + e] - base[i]
@@ -139,7 +154,9 @@ def record_classes(D, n, absent, constants, reps, vkey, vcount, powers, offsets,
     """The parts (b_k, R, sum_R b ln b, b_absent) of the miss-all and x = k classes of each
     distinct record, unnormalised, into ``parts`` (4, C): record u's classes from
     ``offsets[u]`` on, miss-all, then x = k for d = 0..g (:func:`entry_classes` writes the
-    x = u ones after them); and its U, sum_U D ln D and w_k into ``sums`` (u, 3).
+    x = u ones after them); and its U, sum_U D ln D and w_k into ``sums`` (u, 3). An x = k
+    class never seen at k (c_k + d = 0) is the miss-all class: it is written as a copy of
+    it (b_k part -1, then its column; :func:`class_labels` copies its labels).
 
     ``reps`` (u, 7) holds each record's row, k, g, first column, length, pair base and D's
     id; ``constants`` is (present mass (g,), its sum D ln D (g,), D ln D per D id (d, N));
@@ -194,14 +211,14 @@ def record_classes(D, n, absent, constants, reps, vkey, vcount, powers, offsets,
                 parts[1, at + 1 + d] = powers[0, s] * rest
                 parts[2, at + 1 + d] = powers[0, s] * rest_b + powers[1, s] * rest
                 parts[3, at + 1 + d] = 0.0
-            else:
-                parts[:, at + 1 + d] = parts[:, at]
+            else:  # the miss-all class again: its labels copied (see class_labels)
+                parts[0, at + 1 + d], parts[1, at + 1 + d] = -1.0, at
 
 
 @kernel
 def entry_classes(D, reps, vkey, vcount, xlogx_d, powers, offsets, sums, parts):
     """The x = u classes' parts of each distinct record (one per entry, after its x = k
-    ones; the miss-all parts at the entry at k, never read), from :func:`record_classes`'
+    ones; at the entry at k, never read, a copy of the miss-all class), from :func:`record_classes`'
     ``sums``: the sums over the record's other entries come from prefix and suffix sums (no
     cancellation), as :func:`.tracked._exclusive_sums`."""
     longest = 1
@@ -228,8 +245,8 @@ def entry_classes(D, reps, vkey, vcount, xlogx_d, powers, offsets, sums, parts):
             v, c = vkey[lo + e] - base, vcount[lo + e]
             if e:
                 before, before_x = before + w[e - 1], before_x + xw[e - 1]
-            if v == k:
-                parts[:, at + e] = parts[:, offsets[u]]
+            if v == k:  # never read: a copy of the miss-all class's labels
+                parts[0, at + e], parts[1, at + e] = -1.0, offsets[u]
                 continue
             others = mass + (before + after[e])
             others_b = blogb + (before_x + after_x[e])
@@ -245,7 +262,9 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
     """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class given by its unnormalised ``parts``
     (4, C), into ``shown`` (C, 2) (-1 for a non-finite angle): :func:`.tracked._class_labels`
     row by row (the normalisation, then :func:`.tom._predicted_labels` and the readout's
-    polar angle and sector, ``edges`` the sectors' upper edges)."""
+    polar angle and sector, ``edges`` the sectors' upper edges). A class whose ``b_k`` part
+    is negative (never a belief's) is a copy of the earlier class ``parts[1, c]``: its labels
+    are copied, not computed again (the same inputs give the same labels)."""
     log_s = math.log(num_states)
     lines = np.empty((2, 4))  # cos and sin of the edges 22.5, 67.5, 112.5 and 157.5 degrees
     for a in range(4):
@@ -255,6 +274,10 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
     for a, w in enumerate((p, 1.0 - p)):
         xw[a] = w * math.log(w) if w > 0 else 0.0
     for c in range(parts.shape[1]):
+        if parts[0, c] < 0.0:  # a copy of the earlier class parts[1, c]
+            source = int(parts[1, c])
+            shown[c, 0], shown[c, 1] = shown[source, 0], shown[source, 1]
+            continue
         total = parts[0, c] + parts[1, c] + parts[3, c]
         log_total = math.log(total)
         b_k, rest, b_a = parts[0, c] / total, parts[1, c] / total, parts[3, c] / total
