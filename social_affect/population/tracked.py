@@ -543,12 +543,14 @@ def read_tracked(
     logs, logs_u = _display_tables(group.tom_noise)
     tables = np.ascontiguousarray(np.concatenate([logs, logs_u, np.exp(logs), np.exp(logs_u)]))
     log_terms, log_u = np.empty((4, m)), np.zeros((2, int(length.sum())))
+    entry_node = np.empty(log_u.shape[1], np.int64)
     accuracy = seen_label_prob if pairs.index is None else np.empty(m)
     q_present = q[:, :n].sum(axis=1)
     kernels.label_terms(rows, k, labels, inverse, unseen, lo, length, base, visits.key, offsets,
                         shown, tables, np.ascontiguousarray(q), q_present, p,
                         np.ascontiguousarray(group.tom_noise, dtype=float), float(NUM_LABELS), n,
-                        bool(group.absent_state), log_terms, log_u, accuracy)  # fmt: skip
+                        bool(group.absent_state), log_terms, log_u, accuracy,
+                        entry_node)  # fmt: skip
     if pairs.index is not None:
         seen_label_prob[pairs.index] = accuracy
     g = q.shape[0]
@@ -557,7 +559,7 @@ def read_tracked(
     absent_extra = np.zeros(g)
     with np.errstate(divide="ignore"):
         log_p, log_miss = np.log(p), np.log(1.0 - p)
-    cells = kernels.row_evidence(rows, k, lo, length, base, visits.key, log_terms, log_u, g, n,
+    cells = kernels.row_evidence(rows, k, length, entry_node, log_terms, log_u, g, n,
                                  float(log_p), float(log_miss), cell_row, cell_node, extra,
                                  absent_extra)  # fmt: skip
     if not group.absent_state:

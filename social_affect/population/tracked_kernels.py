@@ -325,10 +325,12 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
 @kernel
 def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offsets, shown,
                 tables, q, q_present, p, eps, num_labels, n, absent, log_terms, log_u,
-                accuracy):  # fmt: skip
+                accuracy, entry_node):  # fmt: skip
     """Each label's log display terms, miss-all and x = k, into ``log_terms`` (4, m) (o = 0,
     then 1, each class), and x = u at each record entry off k into ``log_u`` (2, E) (entry
-    ``sum of earlier lengths + position``); and its empathic accuracy, into ``accuracy`` (m,).
+    ``sum of earlier lengths + position``); its empathic accuracy, into ``accuracy`` (m,);
+    and each entry's node, into ``entry_node`` (E,) (:func:`row_evidence` then reads the
+    record beside its terms, not in the visit table).
 
     ``tables`` (8, g) holds per observer row the log display terms of a match and a miss,
     then the same with ln η, then their exps (:func:`.tracked._display_tables`); ``q``
@@ -365,6 +367,7 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
         q_visited, at_visited = 0.0, 0.0
         for e in range(length[i]):
             v = vkey[lo[i] + e] - base[i]
+            entry_node[entry + e] = v
             if v != kk:
                 for o in range(2):
                     miss = 1 if shown[at + 2 + g + e, o] != label else 0
@@ -385,34 +388,37 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
 
 
 @kernel
-def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n, log_p,
-                 log_miss, cell_row, cell_node, extra, absent_extra):  # fmt: skip
+def row_evidence(rows, k, length, entry_node, log_terms, log_u, num_rows, n, log_p, log_miss,
+                 cell_row, cell_node, extra, absent_extra):  # fmt: skip
     """Equation (4) of the labels, one observer row at a time: per (row, k) key the labels'
     log terms summed per outcome, and per (row, node) cell the sum over its keys of each
     key's value there less its value at any other present node; writes the cells and their
     sums (returns how many) and each row's "absent" sum ``absent_extra`` (g,), as the end of
-    :func:`.tracked.read_tracked_numpy`."""
+    :func:`.tracked.read_tracked_numpy`. ``entry_node`` (E,) holds the records' nodes, entry
+    by entry (:func:`label_terms`)."""
     m = rows.shape[0]
     start = np.zeros(num_rows + 1, np.int64)  # the labels by row (a counting sort)
     entry = np.zeros(m, np.int64)
+    ordered = True
     for i in range(m):
         start[rows[i] + 1] += 1
+        ordered = ordered and (i == 0 or rows[i - 1] <= rows[i])
     for i in range(1, m):
         entry[i] = entry[i - 1] + length[i - 1]
     for r in range(num_rows):
         start[r + 1] += start[r]
-    order, fill = np.empty(m, np.int64), start[:-1].copy()
-    for i in range(m):
+    order, fill = np.arange(m), start[:-1].copy()
+    for i in range(0 if ordered else m):  # labels by row already: the identity
         order[fill[rows[i]]] = i
         fill[rows[i]] += 1
     key_first = np.full(n, -1, np.int64)  # per row: each key's labels, chained
     chain = np.full(m, -1, np.int64)
     keys = np.empty(n, np.int64)
     dev = np.zeros((2, n))
-    touched = np.zeros(n, np.bool_)
+    touched = np.zeros(n, np.int64)
     nodes = np.empty(n, np.int64)
     row_extra = np.zeros(n)
-    row_on = np.zeros(n, np.bool_)
+    row_on = np.zeros(n, np.int64)
     row_nodes = np.empty(n, np.int64)
     cells = 0
     for r in range(num_rows):
@@ -426,22 +432,22 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
             key_first[k[i]] = i
         for a in range(num_keys - 1, -1, -1):
             kk = keys[a]
-            base0, base1, num_nodes = 0.0, 0.0, 0
+            base0, base1, num_nodes = 0.0, 0.0, 1
+            nodes[0], touched[kk] = kk, 1  # the key's node first, then its senders'
             i = key_first[kk]
             while i >= 0:
                 base0 += log_terms[0, i]
                 base1 += log_terms[2, i]
-                for e in range(-1, length[i]):
-                    v = kk if e < 0 else vkey[lo[i] + e] - base[i]
-                    if e >= 0 and v == kk:
-                        continue
-                    if not touched[v]:
-                        touched[v] = True
+                dev[0, kk] += log_terms[1, i] - log_terms[0, i]
+                dev[1, kk] += log_terms[3, i] - log_terms[2, i]
+                for e in range(entry[i], entry[i] + length[i]):
+                    v = entry_node[e]
+                    if v != kk:  # appended unless there, without a branch
                         nodes[num_nodes] = v
-                        num_nodes += 1
-                    for o in range(2):
-                        term = log_terms[2 * o + 1, i] if e < 0 else log_u[o, entry[i] + e]
-                        dev[o, v] += term - log_terms[2 * o, i]
+                        num_nodes += 1 - touched[v]
+                        touched[v] = 1
+                        dev[0, v] += log_u[0, e] - log_terms[0, i]
+                        dev[1, v] += log_u[1, e] - log_terms[2, i]
                 i = chain[i]
             key_first[kk] = -1
             x, y = log_miss + base0, log_p + base1  # the key's value at any other node
@@ -455,18 +461,17 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
                 x = (at_k0 if v == kk else off_k0) + dev[0, v]
                 y = (at_k1 if v == kk else off_k1) + dev[1, v]
                 value = x + _LN2 if x == y else max(x, y) + math.log1p(math.exp(-abs(x - y)))
-                if not row_on[v]:
-                    row_on[v] = True
-                    row_nodes[num_row_nodes] = v
-                    num_row_nodes += 1
+                row_nodes[num_row_nodes] = v  # appended unless there, without a branch
+                num_row_nodes += 1 - row_on[v]
+                row_on[v] = 1
                 row_extra[v] += value
-                dev[0, v], dev[1, v], touched[v] = 0.0, 0.0, False
+                dev[0, v], dev[1, v], touched[v] = 0.0, 0.0, 0
             absent_extra[r] += base1 - generic
         for b in range(num_row_nodes):
             v = row_nodes[b]
             cell_row[cells], cell_node[cells], extra[cells] = r, v, row_extra[v]
             cells += 1
-            row_extra[v], row_on[v] = 0.0, False
+            row_extra[v], row_on[v] = 0.0, 0
     return cells
 
 
