@@ -5,24 +5,29 @@ step's labels and record entries, with gathers and scatters between them; these 
 a handful, each label's or record's work done in one go while its few numbers are in cache:
 
 * :func:`gather_records`: each label's record in the visit table (its first column and
-  length) and its last sighting, by a galloping search from the previous label's column
-  (labels come in key order, so the search is short), O(m + v) at worst;
+  length) and its g from its last sighting, by a galloping search from the previous label's
+  column (labels come in key order, so the search is short), O(m + v) at worst;
 * :func:`distinct_records`: one label per distinct (D, record, k, g), by an open-addressing
-  table on a hash of them, every match checked entry by entry (so exact: no fallback);
+  table on a hash of them, every match checked entry by entry (so exact: no fallback); the
+  table is sized by the distinct records, not the labels (a crowd's are a fifth of them or
+  fewer), so it stays in cache;
 * :func:`record_classes`: the parts of every class's belief of each distinct record (the
   formulas of :func:`.tracked._beliefs`), flat: miss-all, x = k for d = 0..g, x = u at each
-  entry (a stand-in at the entry at k, never read);
+  entry; a class that is the miss-all one (x = k never seen there, c_k + d = 0) and the
+  stand-in at the entry at k (never read) are marked as copies of it;
 * :func:`class_labels`: ℓ̂(seen, k) and ℓ̂(not seen, k) of every class, as
   :func:`.tracked._class_labels` (normalisation, :func:`.tom._predicted_labels`, and the
   readout's :func:`social_affect.emotion.polar` and :func:`~social_affect.emotion.label_index`:
   the sector from the point's side of each edge's line, and, within 1e-10 of a line or of
   the origin, from atan2 and the same float operations as the readout's, so the labels are
-  the readout's);
+  the readout's); a copy takes its class's labels (about a sixth of a crowd's classes);
 * :func:`label_terms`: each label's log display terms and its empathic accuracy
-  (:func:`.tracked._terms`, :func:`.tracked._accuracy`);
+  (:func:`.tracked._terms`, :func:`.tracked._accuracy`), and its record's nodes, flat;
 * :func:`row_evidence`: equation (4) per (observer, k) key and its (row, node) cells, one
   observer row at a time (the end of :func:`.tracked.read_tracked_numpy`), a cell's value
-  less the key's value elsewhere taken as one logaddexp, not as the difference of two;
+  less the key's value elsewhere taken as one logaddexp, not as the difference of two; it
+  reads each label's nodes beside its terms (not through the visit table), and the labels
+  as they come when they come by row (as a step's do);
 * :func:`merge_visits`: the visit table after a step, one merge pass
   (:func:`.visit_merge.record_visits_numpy`).
 
