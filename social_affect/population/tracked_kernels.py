@@ -5,24 +5,29 @@ step's labels and record entries, with gathers and scatters between them; these 
 a handful, each label's or record's work done in one go while its few numbers are in cache:
 
 * :func:`gather_records`: each label's record in the visit table (its first column and
-  length) and its last sighting, by a galloping search from the previous label's column
-  (labels come in key order, so the search is short), O(m + v) at worst;
+  length) and its g from its last sighting, by a galloping search from the previous label's
+  column (labels come in key order, so the search is short), O(m + v) at worst;
 * :func:`distinct_records`: one label per distinct (D, record, k, g), by an open-addressing
-  table on a hash of them, every match checked entry by entry (so exact: no fallback);
+  table on a hash of them, every match checked entry by entry (so exact: no fallback); the
+  table is sized by the distinct records, not the labels (a crowd's are a fifth of them or
+  fewer), so it stays in cache;
 * :func:`record_classes`: the parts of every class's belief of each distinct record (the
   formulas of :func:`.tracked._beliefs`), flat: miss-all, x = k for d = 0..g, x = u at each
-  entry (a stand-in at the entry at k, never read);
+  entry; a class that is the miss-all one (x = k never seen there, c_k + d = 0) and the
+  stand-in at the entry at k (never read) are marked as copies of it;
 * :func:`class_labels`: ℓ̂(seen, k) and ℓ̂(not seen, k) of every class, as
   :func:`.tracked._class_labels` (normalisation, :func:`.tom._predicted_labels`, and the
   readout's :func:`social_affect.emotion.polar` and :func:`~social_affect.emotion.label_index`:
   the sector from the point's side of each edge's line, and, within 1e-10 of a line or of
   the origin, from atan2 and the same float operations as the readout's, so the labels are
-  the readout's);
+  the readout's); a copy takes its class's labels (about a sixth of a crowd's classes);
 * :func:`label_terms`: each label's log display terms and its empathic accuracy
-  (:func:`.tracked._terms`, :func:`.tracked._accuracy`);
+  (:func:`.tracked._terms`, :func:`.tracked._accuracy`), and its record's nodes, flat;
 * :func:`row_evidence`: equation (4) per (observer, k) key and its (row, node) cells, one
   observer row at a time (the end of :func:`.tracked.read_tracked_numpy`), a cell's value
-  less the key's value elsewhere taken as one logaddexp, not as the difference of two;
+  less the key's value elsewhere taken as one logaddexp, not as the difference of two; it
+  reads each label's nodes beside its terms (not through the visit table), and the labels
+  as they come when they come by row (as a step's do);
 * :func:`merge_visits`: the visit table after a step, one merge pass
   (:func:`.visit_merge.record_visits_numpy`).
 
@@ -46,10 +51,11 @@ _LN2 = math.log(2.0)
 
 
 @kernel
-def gather_records(vkey, vlast, base, n, lo, length, last):
+def gather_records(vkey, vlast, base, n, t, dwell, lo, length, unseen):
     """Each label's record: its first column ``lo`` in the table (sorted ``vkey``), its
-    ``length`` (columns from ``base`` to ``base + n``) and the largest ``last`` there
-    (0 for none); (m,) each, written in place."""
+    ``length`` (columns from ``base`` to ``base + n``) and its g, ``unseen``: with ``dwell``,
+    :func:`.tracked.unseen_steps` of the largest ``last`` there at step t (0 for none), else
+    0; (m,) each, written in place."""
     v = vkey.shape[0]
     at, previous = 0, -1
     for i in range(base.shape[0]):
@@ -72,56 +78,70 @@ def gather_records(vkey, vlast, base, n, lo, length, last):
         while end < v and vkey[end] < b + n:
             top = max(top, vlast[end])
             end += 1
-        lo[i], length[i], last[i] = at, end - at, top
+        lo[i], length[i] = at, end - at
+        unseen[i] = max(t - top - 1, 0) if dwell else 0
         previous = b
 
 
 @kernel
 def distinct_records(vkey, vcount, base, lo, length, head, first, inverse):
-    """One label per distinct (``head``, record): ``head`` (m, 3) holds D's id, k and g;
+    """One label per distinct (``head``, record): ``head`` (3, m) holds D's id, k and g;
     writes each label's distinct record ``inverse`` (m,) and the distinct ones' first
     labels in ``first`` (m,), in order of appearance; returns their number.
 
-    The table's slots hold a hash and a distinct id side by side, and each distinct record
-    is kept packed (its head, length and entries in a row of ``store``), so a label that
-    repeats one reads two places; every match is checked field by field."""
+    The table's slots hold a hash and a distinct id side by side, at most half full: it
+    starts small and doubles as distinct records come (a crowd's labels repeat a few records
+    many times, and a table sized by them stays in cache). Each distinct record is kept
+    packed (its head, length and entries in a row of ``store``), so a label that repeats one
+    reads two places; every match is checked field by field."""
     m = base.shape[0]
     size = 16
-    while size < 2 * m:
+    while size < min(2 * m, 4096):
         size *= 2
     table = np.full((size, 2), -1, np.int64)
+    hashes = np.empty(m, np.int64)
     store = np.empty(4 * m + 2 * length.sum(), np.int64)
     start = np.empty(m + 1, np.int64)
     distinct, filled = 0, 0
     for i in range(m):
         h = np.uint64(length[i])
-        for c in range(3 + 2 * length[i]):  # D's id, k, g, then (node, count) per entry
-            e = lo[i] + (c - 3) // 2
-            x = head[i, c] if c < 3 else (vkey[e] - base[i] if c % 2 else vcount[e])
-            h = (h ^ np.uint64(x)) * np.uint64(0x9E3779B97F4A7C15)
+        for c in range(3):  # D's id, k, g, then (node, count) per entry
+            h = (h ^ np.uint64(head[c, i])) * np.uint64(0x9E3779B97F4A7C15)
+        for e in range(lo[i], lo[i] + length[i]):
+            h = (h ^ np.uint64(vkey[e] - base[i])) * np.uint64(0x9E3779B97F4A7C15)
+            h = (h ^ np.uint64(vcount[e])) * np.uint64(0x9E3779B97F4A7C15)
         h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)  # splitmix64's end
         h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        h = h ^ (h >> np.uint64(31))
-        key = np.int64(h)
-        slot = np.int64(h & np.uint64(size - 1))
+        key = np.int64(h ^ (h >> np.uint64(31)))
+        slot = key & (size - 1)
         while True:
             j = table[slot, 1]
             if j < 0:
-                table[slot, 0], table[slot, 1] = key, distinct
                 first[distinct], inverse[i], start[distinct] = i, distinct, filled
+                hashes[distinct] = key
                 for c in range(3):
-                    store[filled + c] = head[i, c]
+                    store[filled + c] = head[c, i]
                 store[filled + 3] = length[i]
                 for e in range(length[i]):
                     store[filled + 4 + 2 * e] = vkey[lo[i] + e] - base[i]
                     store[filled + 5 + 2 * e] = vcount[lo[i] + e]
                 filled += 4 + 2 * length[i]
                 distinct += 1
+                if 2 * distinct > size:  # double the table, the ids kept
+                    size *= 2
+                    table = np.full((size, 2), -1, np.int64)
+                    for d in range(distinct):
+                        slot = hashes[d] & (size - 1)
+                        while table[slot, 1] >= 0:
+                            slot = (slot + 1) & (size - 1)
+                        table[slot, 0], table[slot, 1] = hashes[d], d
+                else:
+                    table[slot, 0], table[slot, 1] = key, distinct - 1
                 break
             at = start[j]
             same = table[slot, 0] == key and store[at + 3] == length[i]
             for c in range(3):
-                same = same and store[at + c] == head[i, c]
+                same = same and store[at + c] == head[c, i]
             e = 0
             while same and e < length[i]:
                 same = store[at + 4 + 2 * e] == vkey[lo[i] + e] - base[i]
@@ -139,7 +159,9 @@ def record_classes(D, n, absent, constants, reps, vkey, vcount, powers, offsets,
     """The parts (b_k, R, sum_R b ln b, b_absent) of the miss-all and x = k classes of each
     distinct record, unnormalised, into ``parts`` (4, C): record u's classes from
     ``offsets[u]`` on, miss-all, then x = k for d = 0..g (:func:`entry_classes` writes the
-    x = u ones after them); and its U, sum_U D ln D and w_k into ``sums`` (u, 3).
+    x = u ones after them); and its U, sum_U D ln D and w_k into ``sums`` (u, 3). An x = k
+    class never seen at k (c_k + d = 0) is the miss-all class: it is written as a copy of
+    it (b_k part -1, then its column; :func:`class_labels` copies its labels).
 
     ``reps`` (u, 7) holds each record's row, k, g, first column, length, pair base and D's
     id; ``constants`` is (present mass (g,), its sum D ln D (g,), D ln D per D id (d, N));
@@ -194,14 +216,14 @@ def record_classes(D, n, absent, constants, reps, vkey, vcount, powers, offsets,
                 parts[1, at + 1 + d] = powers[0, s] * rest
                 parts[2, at + 1 + d] = powers[0, s] * rest_b + powers[1, s] * rest
                 parts[3, at + 1 + d] = 0.0
-            else:
-                parts[:, at + 1 + d] = parts[:, at]
+            else:  # the miss-all class again: its labels copied (see class_labels)
+                parts[0, at + 1 + d], parts[1, at + 1 + d] = -1.0, at
 
 
 @kernel
 def entry_classes(D, reps, vkey, vcount, xlogx_d, powers, offsets, sums, parts):
     """The x = u classes' parts of each distinct record (one per entry, after its x = k
-    ones; the miss-all parts at the entry at k, never read), from :func:`record_classes`'
+    ones; at the entry at k, never read, a copy of the miss-all class), from :func:`record_classes`'
     ``sums``: the sums over the record's other entries come from prefix and suffix sums (no
     cancellation), as :func:`.tracked._exclusive_sums`."""
     longest = 1
@@ -228,8 +250,8 @@ def entry_classes(D, reps, vkey, vcount, xlogx_d, powers, offsets, sums, parts):
             v, c = vkey[lo + e] - base, vcount[lo + e]
             if e:
                 before, before_x = before + w[e - 1], before_x + xw[e - 1]
-            if v == k:
-                parts[:, at + e] = parts[:, offsets[u]]
+            if v == k:  # never read: a copy of the miss-all class's labels
+                parts[0, at + e], parts[1, at + e] = -1.0, offsets[u]
                 continue
             others = mass + (before + after[e])
             others_b = blogb + (before_x + after_x[e])
@@ -245,7 +267,9 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
     """ℓ̂(seen, k) and ℓ̂(not seen, k) of every class given by its unnormalised ``parts``
     (4, C), into ``shown`` (C, 2) (-1 for a non-finite angle): :func:`.tracked._class_labels`
     row by row (the normalisation, then :func:`.tom._predicted_labels` and the readout's
-    polar angle and sector, ``edges`` the sectors' upper edges)."""
+    polar angle and sector, ``edges`` the sectors' upper edges). A class whose ``b_k`` part
+    is negative (never a belief's) is a copy of the earlier class ``parts[1, c]``: its labels
+    are copied, not computed again (the same inputs give the same labels)."""
     log_s = math.log(num_states)
     lines = np.empty((2, 4))  # cos and sin of the edges 22.5, 67.5, 112.5 and 157.5 degrees
     for a in range(4):
@@ -255,6 +279,10 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
     for a, w in enumerate((p, 1.0 - p)):
         xw[a] = w * math.log(w) if w > 0 else 0.0
     for c in range(parts.shape[1]):
+        if parts[0, c] < 0.0:  # a copy of the earlier class parts[1, c]
+            source = int(parts[1, c])
+            shown[c, 0], shown[c, 1] = shown[source, 0], shown[source, 1]
+            continue
         total = parts[0, c] + parts[1, c] + parts[3, c]
         log_total = math.log(total)
         b_k, rest, b_a = parts[0, c] / total, parts[1, c] / total, parts[3, c] / total
@@ -302,10 +330,12 @@ def class_labels(parts, p, log_c, num_states, edges, shown):
 @kernel
 def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offsets, shown,
                 tables, q, q_present, p, eps, num_labels, n, absent, log_terms, log_u,
-                accuracy):  # fmt: skip
+                accuracy, entry_node):  # fmt: skip
     """Each label's log display terms, miss-all and x = k, into ``log_terms`` (4, m) (o = 0,
     then 1, each class), and x = u at each record entry off k into ``log_u`` (2, E) (entry
-    ``sum of earlier lengths + position``); and its empathic accuracy, into ``accuracy`` (m,).
+    ``sum of earlier lengths + position``); its empathic accuracy, into ``accuracy`` (m,);
+    and each entry's node, into ``entry_node`` (E,) (:func:`row_evidence` then reads the
+    record beside its terms, not in the visit table).
 
     ``tables`` (8, g) holds per observer row the log display terms of a match and a miss,
     then the same with ln η, then their exps (:func:`.tracked._display_tables`); ``q``
@@ -342,6 +372,7 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
         q_visited, at_visited = 0.0, 0.0
         for e in range(length[i]):
             v = vkey[lo[i] + e] - base[i]
+            entry_node[entry + e] = v
             if v != kk:
                 for o in range(2):
                     miss = 1 if shown[at + 2 + g + e, o] != label else 0
@@ -362,34 +393,37 @@ def label_terms(rows, k, labels, inverse, unseen, lo, length, base, vkey, offset
 
 
 @kernel
-def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n, log_p,
-                 log_miss, cell_row, cell_node, extra, absent_extra):  # fmt: skip
+def row_evidence(rows, k, length, entry_node, log_terms, log_u, num_rows, n, log_p, log_miss,
+                 cell_row, cell_node, extra, absent_extra):  # fmt: skip
     """Equation (4) of the labels, one observer row at a time: per (row, k) key the labels'
     log terms summed per outcome, and per (row, node) cell the sum over its keys of each
     key's value there less its value at any other present node; writes the cells and their
     sums (returns how many) and each row's "absent" sum ``absent_extra`` (g,), as the end of
-    :func:`.tracked.read_tracked_numpy`."""
+    :func:`.tracked.read_tracked_numpy`. ``entry_node`` (E,) holds the records' nodes, entry
+    by entry (:func:`label_terms`)."""
     m = rows.shape[0]
     start = np.zeros(num_rows + 1, np.int64)  # the labels by row (a counting sort)
     entry = np.zeros(m, np.int64)
+    ordered = True
     for i in range(m):
         start[rows[i] + 1] += 1
+        ordered = ordered and (i == 0 or rows[i - 1] <= rows[i])
     for i in range(1, m):
         entry[i] = entry[i - 1] + length[i - 1]
     for r in range(num_rows):
         start[r + 1] += start[r]
-    order, fill = np.empty(m, np.int64), start[:-1].copy()
-    for i in range(m):
+    order, fill = np.arange(m), start[:-1].copy()
+    for i in range(0 if ordered else m):  # labels by row already: the identity
         order[fill[rows[i]]] = i
         fill[rows[i]] += 1
     key_first = np.full(n, -1, np.int64)  # per row: each key's labels, chained
     chain = np.full(m, -1, np.int64)
     keys = np.empty(n, np.int64)
     dev = np.zeros((2, n))
-    touched = np.zeros(n, np.bool_)
+    touched = np.zeros(n, np.int64)
     nodes = np.empty(n, np.int64)
     row_extra = np.zeros(n)
-    row_on = np.zeros(n, np.bool_)
+    row_on = np.zeros(n, np.int64)
     row_nodes = np.empty(n, np.int64)
     cells = 0
     for r in range(num_rows):
@@ -403,22 +437,22 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
             key_first[k[i]] = i
         for a in range(num_keys - 1, -1, -1):
             kk = keys[a]
-            base0, base1, num_nodes = 0.0, 0.0, 0
+            base0, base1, num_nodes = 0.0, 0.0, 1
+            nodes[0], touched[kk] = kk, 1  # the key's node first, then its senders'
             i = key_first[kk]
             while i >= 0:
                 base0 += log_terms[0, i]
                 base1 += log_terms[2, i]
-                for e in range(-1, length[i]):
-                    v = kk if e < 0 else vkey[lo[i] + e] - base[i]
-                    if e >= 0 and v == kk:
-                        continue
-                    if not touched[v]:
-                        touched[v] = True
+                dev[0, kk] += log_terms[1, i] - log_terms[0, i]
+                dev[1, kk] += log_terms[3, i] - log_terms[2, i]
+                for e in range(entry[i], entry[i] + length[i]):
+                    v = entry_node[e]
+                    if v != kk:  # appended unless there, without a branch
                         nodes[num_nodes] = v
-                        num_nodes += 1
-                    for o in range(2):
-                        term = log_terms[2 * o + 1, i] if e < 0 else log_u[o, entry[i] + e]
-                        dev[o, v] += term - log_terms[2 * o, i]
+                        num_nodes += 1 - touched[v]
+                        touched[v] = 1
+                        dev[0, v] += log_u[0, e] - log_terms[0, i]
+                        dev[1, v] += log_u[1, e] - log_terms[2, i]
                 i = chain[i]
             key_first[kk] = -1
             x, y = log_miss + base0, log_p + base1  # the key's value at any other node
@@ -432,18 +466,17 @@ def row_evidence(rows, k, lo, length, base, vkey, log_terms, log_u, num_rows, n,
                 x = (at_k0 if v == kk else off_k0) + dev[0, v]
                 y = (at_k1 if v == kk else off_k1) + dev[1, v]
                 value = x + _LN2 if x == y else max(x, y) + math.log1p(math.exp(-abs(x - y)))
-                if not row_on[v]:
-                    row_on[v] = True
-                    row_nodes[num_row_nodes] = v
-                    num_row_nodes += 1
+                row_nodes[num_row_nodes] = v  # appended unless there, without a branch
+                num_row_nodes += 1 - row_on[v]
+                row_on[v] = 1
                 row_extra[v] += value
-                dev[0, v], dev[1, v], touched[v] = 0.0, 0.0, False
+                dev[0, v], dev[1, v], touched[v] = 0.0, 0.0, 0
             absent_extra[r] += base1 - generic
         for b in range(num_row_nodes):
             v = row_nodes[b]
             cell_row[cells], cell_node[cells], extra[cells] = r, v, row_extra[v]
             cells += 1
-            row_extra[v], row_on[v] = 0.0, False
+            row_extra[v], row_on[v] = 0.0, 0
     return cells
 
 
