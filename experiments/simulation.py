@@ -38,6 +38,7 @@ the agent's display stream, ``none`` nothing (the env's displays are off for eve
 
 from __future__ import annotations
 
+import operator
 import sys
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -47,7 +48,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from envs import social_search_v0
+from envs.observation_rows import stacked_rows
 from envs.social_search import (
     NOT_SEEN,
     initial_state,
@@ -78,6 +79,7 @@ SECONDS_PER_AGENT_PAIR_STEP = 1e-7
 SECONDS_PER_TOM_PAIR_STEP = 1.8e-6
 SECONDS_PER_TOM_PAIR_NODE_STEP = 2.5e-8
 HONEST, RANDOM, NONE = 0, 1, 2
+_LOCATION, _VISIBLE = operator.itemgetter("location"), operator.itemgetter("visible")
 _DISPLAY_CODES = {"honest": HONEST, "random": RANDOM, "none": NONE}
 
 
@@ -213,37 +215,48 @@ class SocialPolicy:
         """The env's action dict for the controlled agents in ``observations``.
 
         Each action is ``int`` (move target) with displays off, else an int64 array
-        ``[move, label]``.
+        ``[move, label]`` (row views of one (b, 2) array).
         """
-        b = self.indices.size
-        present = np.zeros(b, dtype=bool)
+        names, rows, given = self._controlled(observations)
+        count = len(names)
+        present = np.zeros(self.indices.size, dtype=bool)
+        present[rows] = True
         nodes = self._last_nodes.copy()
-        visible = np.zeros(b, dtype=bool)
-        rows = []
-        for name, obs in observations.items():
-            r = self._row.get(name)
-            if r is None:
-                continue  # another policy's agent
-            present[r] = True
-            nodes[r] = int(obs["location"])
-            visible[r] = bool(obs["visible"])
-            rows.append(r)
-        seen = self._parse_seen(observations, rows)
+        nodes[rows] = np.fromiter(map(_LOCATION, given), np.int64, count)
+        visible = np.zeros(self.indices.size, dtype=bool)
+        visible[rows] = np.fromiter(map(_VISIBLE, given), np.int64, count) != 0
+        seen = self._parse_seen(observations, names, rows)
         moves, display = self.step(nodes, visible, seen, present)
         if not self._displays:
-            return {self.names[r]: int(moves[r]) for r in rows}
-        return {self.names[r]: np.array([moves[r], display[r]], dtype=np.int64) for r in rows}
+            return dict(zip(names, moves[rows].tolist(), strict=True))
+        pairs = np.stack([moves, display], axis=1)
+        return dict(zip(names, pairs if count == pairs.shape[0] else pairs[rows], strict=True))
 
-    def _parse_seen(self, observations: Mapping[str, Mapping[str, Any]], rows: list[int]) -> Seen:
-        if not self._displays or not rows or self._num_agents < 2:
+    def _controlled(
+        self, observations: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[list[str], np.ndarray, list[Mapping[str, Any]]]:
+        """The controlled agents in ``observations``: names, rows (ascending), observations."""
+        names = list(observations)
+        if names == self.names:  # every controlled agent and no other, in row order
+            return names, np.arange(len(names)), list(observations.values())
+        picked = sorted(
+            (r, name) for name in names if (r := self._row.get(name)) is not None
+        )  # others are another policy's agents
+        names = [name for _, name in picked]
+        rows = np.array([r for r, _ in picked], dtype=np.int64)
+        return names, rows, [observations[name] for name in names]
+
+    def _parse_seen(
+        self, observations: Mapping[str, Mapping[str, Any]], names: list[str], rows: np.ndarray
+    ) -> Seen:
+        """The labelled slots of the named agents' observations (rows ``rows``, ascending)."""
+        if not self._displays or not names or self._num_agents < 2:
             return Seen.empty()
-        rows = sorted(rows)
-        labels = np.stack([observations[self.names[r]]["others_labels"] for r in rows])
+        labels = _stacked(observations, names, "others_labels")
         if self._locations:
-            where = np.stack([observations[self.names[r]]["others_label_nodes"] for r in rows])
+            where = _stacked(observations, names, "others_label_nodes")
         else:
             where = np.full((1, 1), -1, dtype=np.int64)  # read only with locations
-        rows = np.asarray(rows, dtype=np.int64)
         observer, sender, label, node = _slot_pairs(
             np.ascontiguousarray(labels, dtype=np.int64),
             np.ascontiguousarray(where, dtype=np.int64),
@@ -265,32 +278,44 @@ class SocialPolicy:
         return table_to_frame(self.trace_table())
 
 
+def _stacked(observations: Mapping[str, Mapping[str, Any]], names: list[str], key: str):
+    """The ``key`` entries of ``names`` as one (len(names), n - 1) array: read back from the
+    env's stacked arrays when they are its untouched row views, else stacked here."""
+    block = stacked_rows(observations, names, key)
+    if block is None:
+        block = np.stack([observations[name][key] for name in names])
+    return block
+
+
 @kernel
 def _slot_pairs(labels, where, rows, agent, not_seen, locations):
     """The labelled slots of the stacked ``others_*`` rows (k, n - 1) as pairs, row-major (by
     observer, then sender): ``nonzero(labels != not_seen)`` and its entries in one kernel.
 
     Row k is controlled row ``rows[k]``, agent number ``agent[k]``; the sender of slot s is
-    s, or s + 1 from the agent's own number on. ``node`` is -1 without ``locations``.
+    s, or s + 1 from the agent's own number on. ``node`` is -1 without ``locations``. One
+    pass over ``labels``: the labelled slots' flat positions go to a buffer of the
+    worst-case size (left untouched past the slots found), and only those are read again.
     """
+    width = labels.shape[1]
+    found = np.empty(labels.size, dtype=np.int64)
     count = 0
     for k in range(labels.shape[0]):
-        for s in range(labels.shape[1]):
+        for s in range(width):
             if labels[k, s] != not_seen:
+                found[count] = k * width + s
                 count += 1
     observer = np.empty(count, dtype=np.int64)
     sender = np.empty(count, dtype=np.int64)
     label = np.empty(count, dtype=np.int64)
     node = np.empty(count, dtype=np.int64)
-    p = 0
-    for k in range(labels.shape[0]):
-        for s in range(labels.shape[1]):
-            if labels[k, s] != not_seen:
-                observer[p] = rows[k]
-                sender[p] = s + 1 if s >= agent[k] else s
-                label[p] = labels[k, s]
-                node[p] = where[k, s] if locations else -1
-                p += 1
+    for p in range(count):
+        k = found[p] // width
+        s = found[p] - k * width
+        observer[p] = rows[k]
+        sender[p] = s + 1 if s >= agent[k] else s
+        label[p] = labels[k, s]
+        node[p] = where[k, s] if locations else -1
     return observer, sender, label, node
 
 
@@ -352,6 +377,8 @@ def drive_pettingzoo(policy: SocialPolicy, env: Any = None) -> SocialPolicy:
     one); it is reset with the policy's seed. The policy must control every agent and be fresh.
     """
     if env is None:
+        from envs import social_search_v0
+
         env = social_search_v0.parallel_env(config=policy.experiment.env_config)
     observations, _ = env.reset(seed=policy.seed)
     steps = policy.experiment.world.steps

@@ -512,12 +512,13 @@ def read_tracked(
     )
     m = rows.size
     base = visits.pair_base(group.agents[rows], pairs.senders, n)
-    lo, length, last = (np.empty(m, np.int64) for _ in range(3))
-    kernels.gather_records(visits.key, visits.last, base, n, lo, length, last)
+    lo, length, unseen = (np.empty(m, np.int64) for _ in range(3))
     # the dwell is the finder's action model, as η: at η = 1 a finder moves like anyone
-    unseen = unseen_steps(last, t) if FINDER_LEAVES < 1.0 else np.zeros(m, np.int64)
+    # (g = unseen_steps of the last sighting, else 0)
+    kernels.gather_records(visits.key, visits.last, base, n, t, FINDER_LEAVES < 1.0, lo,
+                           length, unseen)  # fmt: skip
     constants = _group_constants(group)
-    head = np.column_stack([constants.d_id[rows], k, unseen])
+    head = np.stack([constants.d_id[rows], k, unseen])
     first, inverse = np.empty(m, np.int64), np.empty(m, np.int64)
     first = first[: kernels.distinct_records(visits.key, visits.count, base, lo, length, head,
                                              first, inverse)]  # fmt: skip
@@ -542,12 +543,14 @@ def read_tracked(
     logs, logs_u = _display_tables(group.tom_noise)
     tables = np.ascontiguousarray(np.concatenate([logs, logs_u, np.exp(logs), np.exp(logs_u)]))
     log_terms, log_u = np.empty((4, m)), np.zeros((2, int(length.sum())))
+    entry_node = np.empty(log_u.shape[1], np.int64)
     accuracy = seen_label_prob if pairs.index is None else np.empty(m)
     q_present = q[:, :n].sum(axis=1)
     kernels.label_terms(rows, k, labels, inverse, unseen, lo, length, base, visits.key, offsets,
                         shown, tables, np.ascontiguousarray(q), q_present, p,
                         np.ascontiguousarray(group.tom_noise, dtype=float), float(NUM_LABELS), n,
-                        bool(group.absent_state), log_terms, log_u, accuracy)  # fmt: skip
+                        bool(group.absent_state), log_terms, log_u, accuracy,
+                        entry_node)  # fmt: skip
     if pairs.index is not None:
         seen_label_prob[pairs.index] = accuracy
     g = q.shape[0]
@@ -556,7 +559,7 @@ def read_tracked(
     absent_extra = np.zeros(g)
     with np.errstate(divide="ignore"):
         log_p, log_miss = np.log(p), np.log(1.0 - p)
-    cells = kernels.row_evidence(rows, k, lo, length, base, visits.key, log_terms, log_u, g, n,
+    cells = kernels.row_evidence(rows, k, length, entry_node, log_terms, log_u, g, n,
                                  float(log_p), float(log_miss), cell_row, cell_node, extra,
                                  absent_extra)  # fmt: skip
     if not group.absent_state:
