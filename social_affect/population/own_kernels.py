@@ -13,6 +13,12 @@ The row sums (the evidence, the entropy ``H = -Σ_x x ln max(x, tiny)``, the pri
 mass) stay numpy's ``sum(axis=1)``, one pass each: its pairwise order gives the numpy path's
 bits, so a felt point exactly on a sector edge gets the same label.
 
+Where a step reads no label with theory of mind (nothing between the evidence and the
+normalisation), :func:`own_posterior_rows` does all of it in one pass per row, for rows of
+at most :data:`BLOCK` states: the evidence, the three sums in numpy's own pairwise order
+(one block of 8 accumulators; longer rows keep the two kernels and numpy's sums), the
+division and the entropy's terms, computing each distinct value of a row once.
+
 And one over agents, :func:`polar_label_rows`: from numpy's ``arctan2`` and ``hypot`` of each
 point, its angle and label, as :func:`social_affect.emotion.polar` and
 :func:`social_affect.emotion.label_index` give them (the same bits).
@@ -91,6 +97,104 @@ def divide_entropy_terms(posterior, evidence, terms):  # pragma: no cover
                 term = value * math.log(max(value, _TINY))
             posterior[i, x] = value
             terms[i, x] = term
+
+
+_LOG_TINY = math.log(_TINY)
+BLOCK = 128
+"""numpy's ``PW_BLOCKSIZE``: a row of at most this many entries is summed in one block."""
+_CACHE = 8  # distinct values remembered per row
+
+
+@kernel
+def own_posterior_rows(
+    q, at, vis, p, num_nodes, absent, posterior, q_at, present, entropy
+):  # pragma: no cover
+    """The whole own inference of a group in one pass per row, for rows of at most
+    :data:`BLOCK` states: what :func:`evidence_rows`, the row sums of
+    :func:`social_affect.population.inference.normalise_entropy` and
+    :func:`divide_entropy_terms` give, with the same bits.
+
+    Per row i: ``posterior[i]`` = the own evidence normalised, ``q_at[i] = q[i, n_t]``,
+    ``present[i] = Σ_{x<N} q[i, x]`` and ``entropy[i] = -Σ_x x ln max(x, tiny)``. Each sum
+    is numpy's pairwise summation of ``sum(axis=1)`` on a contiguous row of at most 128
+    entries (0 plus, below 8 entries, a plain loop; else 8 accumulators over the multiples
+    of 8, combined as ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest;
+    ``numpy/_core/src/umath/loops_utils.h.src``), so it has numpy's bits. A row's entries
+    repeat few values (prior x a likelihood that is the same off the agent's node; on the
+    10x10 benchmark grid about 5 distinct values over 101 entries): the last :data:`_CACHE`
+    distinct nonzero raw values of a row keep their quotient and term, so most entries cost
+    a comparison, not a division and a log (equal nonzero floats have equal bits; a zero's
+    sign is kept by computing it).
+
+    Returns
+    -------
+    int
+        The first row whose evidence is not > 0 (its posterior is left unnormalised), or -1.
+    """
+    g, size = q.shape
+    terms = np.empty(size)
+    cache_raw, cache_value, cache_term = np.empty(_CACHE), np.empty(_CACHE), np.empty(_CACHE)
+
+    def pairwise(a, n):
+        if n < 8:
+            res = 0.0
+            for k in range(n):
+                res += a[k]
+            return res
+        r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+        k = 8
+        while k < n - (n % 8):
+            r0, r1, r2, r3 = r0 + a[k], r1 + a[k + 1], r2 + a[k + 2], r3 + a[k + 3]
+            r4, r5, r6, r7 = r4 + a[k + 4], r5 + a[k + 5], r6 + a[k + 6], r7 + a[k + 7]
+            k += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        for j in range(k, n):
+            res += a[j]
+        return 0.0 + res
+
+    bad = -1
+    for i in range(g):
+        row, out = q[i], posterior[i]
+        node = at[i]
+        other, here = (1.0 - p, p) if vis[i] else (p, 1.0 - p)
+        for x in range(size):
+            out[x] = row[x] * other
+        q_at[i] = row[node]
+        out[node] = row[node] * here
+        if absent:
+            out[num_nodes] = 0.0 if vis[i] else row[num_nodes]
+        present[i] = pairwise(row, num_nodes)
+        total = pairwise(out, size)
+        if not total > 0.0:
+            bad = i if bad < 0 else bad
+            entropy[i] = np.nan
+            continue
+        filled, last, value, term = 0, np.nan, 0.0, 0.0  # last: the last nonzero raw value
+        for x in range(size):
+            raw = out[x]
+            if raw == 0.0:  # computed, not remembered: -0 and +0 compare equal
+                value = raw / total
+                term = value * _LOG_TINY  # ln max(±0, tiny) = ln tiny
+                last = np.nan  # value and term are the zero's now
+            elif raw != last:  # a new run: a remembered value, or a division and a log
+                hit = -1
+                for c in range(min(filled, _CACHE)):
+                    if cache_raw[c] == raw:
+                        hit = c
+                        break
+                if hit >= 0:
+                    value, term = cache_value[hit], cache_term[hit]
+                else:
+                    value = raw / total
+                    term = value * math.log(max(value, _TINY))
+                    slot = filled % _CACHE  # the oldest, once full
+                    cache_raw[slot], cache_value[slot], cache_term[slot] = raw, value, term
+                    filled += 1
+                last = raw
+            out[x] = value
+            terms[x] = term
+        entropy[i] = -pairwise(terms, size)
+    return bad
 
 
 @kernel

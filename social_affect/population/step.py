@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..jit import kernel
 from ..mood import mood_step
 from ..planning import Scratch
 from .acting import local_node_efe, local_step, node_efe, plan_and_select
@@ -21,8 +22,8 @@ from .groups import SENDER_LIMIT, Beliefs, Group, Population, Visits
 from .inference import (
     entropy_fast,
     normalise,
-    normalise_entropy,
     own_evidence_fast,
+    own_posterior_fast,
     readout_from,
     surprise_from,
 )
@@ -138,13 +139,14 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
     if not isinstance(seen, Seen):
         raise ValueError(f"seen must be a Seen, got {type(seen).__name__}")
     if seen.size:
-        if seen.observer.min() < 0 or seen.observer.max() >= b:
+        bounds = _seen_bounds(seen.observer, seen.sender, seen.node)
+        if bounds[0] < 0 or bounds[1] >= b:
             raise ValueError(f"Seen.observer must lie in 0..{b - 1}, got {seen.observer}")
-        if seen.sender.min() < 0:
+        if bounds[2] < 0:
             raise ValueError(f"Seen.sender must be agent numbers >= 0, got {seen.sender}")
-        if seen.node.min() < 0 or seen.node.max() >= n:
+        if bounds[4] < 0 or bounds[5] >= n:
             raise ValueError(f"Seen.node must lie in 0..{n - 1}, got {seen.node}")
-        if pop.reads_tracked.any() and seen.sender.max() >= SENDER_LIMIT:
+        if pop.reads_tracked.any() and bounds[3] >= SENDER_LIMIT:
             raise ValueError(
                 f"Seen.sender must be below {SENDER_LIMIT} for tracked theory of mind, "
                 f"got {seen.sender.max()}"
@@ -158,6 +160,21 @@ def _check_step_inputs(pop, beliefs, nodes, visible, seen, draws):
         if q.shape != group.D.shape:
             raise ValueError(f"beliefs of shape {q.shape} do not fit a group of {group.D.shape}")
     return nodes.astype(np.int64, copy=False), visible, draws
+
+
+@kernel
+def _seen_bounds(observer, sender, node):  # pragma: no cover
+    """(min, max) of each of the three int64 columns of a non-empty :class:`Seen`, in one
+    pass: what six numpy reductions give."""
+    o_min = o_max = observer[0]
+    s_min = s_max = sender[0]
+    n_min = n_max = node[0]
+    for p in range(observer.shape[0]):
+        o, s, w = observer[p], sender[p], node[p]
+        o_min, o_max = min(o_min, o), max(o_max, o)
+        s_min, s_max = min(s_min, s), max(s_max, s)
+        n_min, n_max = min(n_min, w), max(n_max, w)
+    return o_min, o_max, s_min, s_max, n_min, n_max
 
 
 _THREADPOOLS: list[ThreadpoolController] = []
@@ -337,8 +354,8 @@ def _group_step(
     idx = group.agents
     at, vis = nodes[idx], visible[idx]
     contagion_pairs, tom_pairs = pairs
-    posterior, p_visible = own_evidence_fast(group, q, at, vis)
     if tom_pairs.size:
+        posterior, p_visible = own_evidence_fast(group, q, at, vis)
         allowed = posterior > 0.0
         like_me, tracked = tom_pairs.split(group.tracked[tom_pairs.rows])
         if like_me.size:
@@ -349,7 +366,7 @@ def _group_step(
         keep_support(posterior, allowed)
         entropy = entropy_fast(posterior)
     else:
-        entropy = normalise_entropy(posterior, idx, nodes, visible)
+        posterior, p_visible, entropy = own_posterior_fast(group, q, at, vis, (idx, nodes, visible))
     own = readout_from(group, p_visible, vis, entropy)
     valence, arousal = own.valence, own.arousal
     if contagion_pairs.size and (group.contagion > 0).any():  # λ = 0 gives the own point
