@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from social_affect.planning import NodeTables
+from social_affect.planning import NodeTables, node_tables
+from social_affect.scenarios import search_model
+from social_affect.spec import AgentSpec
+from social_affect.worlds import grid_world, random_world
 
 
 def ring_without_stay(n: int) -> NodeTables:
@@ -22,3 +25,14 @@ def ring_without_stay(n: int) -> NodeTables:
         transition_counts=counts,
         static_others=True,
     )
+
+
+KERNEL_TABLES = {
+    "grid": lambda: node_tables(search_model(grid_world(7, 6), AgentSpec())),
+    "random": lambda: node_tables(
+        search_model(random_world(15, 0.2, np.random.default_rng(3)), AgentSpec())
+    ),
+    "ring": lambda: ring_without_stay(12),
+}
+"""Builders of the three tables the kernel tests run on: a 7x6 grid, a random 15-node graph,
+and the 12-node ring without self-loops."""

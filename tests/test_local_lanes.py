@@ -7,10 +7,9 @@ import itertools
 
 import numpy as np
 import pytest
-from local_graphs import ring_without_stay
+from local_graphs import KERNEL_TABLES
 
 from social_affect.planning import local as local_module
-from social_affect.planning import node_tables
 from social_affect.planning.local import (
     LocalStep,
     build_layout,
@@ -19,17 +18,8 @@ from social_affect.planning.local import (
     local_plan,
     local_plan_rows,
 )
-from social_affect.scenarios import search_model
-from social_affect.spec import AgentSpec
-from social_affect.worlds import grid_world, random_world
 
-_TABLES = {
-    "grid": lambda: node_tables(search_model(grid_world(7, 6), AgentSpec())),
-    "random": lambda: node_tables(
-        search_model(random_world(15, 0.2, np.random.default_rng(3)), AgentSpec())
-    ),
-    "ring": lambda: ring_without_stay(12),
-}
+_TABLES = KERNEL_TABLES
 
 
 def _crowded_case(name: str, seed: int, count: int = 90, longest: int = 4):
