@@ -243,17 +243,8 @@ def own_readout(
 
     ``at`` and ``vis`` (g,) are each agent's node and own visibility outcome.
     """
-    n, p, log_c = group.tables.num_states, group.detection, group.log_c
+    n, p = group.tables.num_states, group.detection
     prior_present = q[:, :n].sum(axis=1)
     q_at = q[np.arange(q.shape[0]), at]
     p_visible = (1.0 - p) * (prior_present - q_at) + p * q_at
-    utility = np.where(vis, log_c[0], log_c[1])
-    expected = p_visible * log_c[0] + (1.0 - p_visible) * log_c[1]
-    h = entropy_rows(posterior, scratch)
-    return OwnReadout(
-        utility=utility,
-        expected_utility=expected,
-        valence=utility - expected,
-        entropy=h,
-        arousal=emotion.arousal(h, group.num_states),
-    )
+    return readout_from(group, p_visible, vis, entropy_rows(posterior, scratch))
